@@ -1,0 +1,349 @@
+"""Track files: COIL Lab's JSON format, the paper's original CSV, and the Formula Student ``tag,x,y`` CSV.
+
+JSON format, version 1 (metres, y up)::
+
+    {
+      "format": "coil-lab-track",
+      "version": 1,
+      "name": "kidney",
+      "description": "free text",
+      "start": {"position": [x, y], "heading_deg": 90.0},
+      "left":  [[x, y], ...],     # driving order
+      "right": [[x, y], ...]      # driving order
+    }
+
+Every reader raises :class:`~coil_lab.tracks.validate.TrackError` naming the
+file and the field or row at fault; none of them changes any file.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.tracks.model import Track
+from coil_lab.tracks.validate import TrackError
+
+FORMAT_NAME = "coil-lab-track"
+FORMAT_VERSION = 1
+
+# The paper's original simulator starts its car here (its units, y down), facing +x.
+ORIGINAL_START = (7.0, 10.0)
+
+
+# ---------------------------------------------------------------------------- JSON
+def _number(value, source: str, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TrackError(f"{value!r} is not a number", source, where)
+    if not math.isfinite(value):
+        raise TrackError(f"{value!r} is not a finite number", source, where)
+    return float(value)
+
+
+def _points(value, source: str, field: str) -> np.ndarray:
+    if not isinstance(value, list):
+        raise TrackError(f"field '{field}' must be a list of [x, y] pairs", source, field)
+    out = []
+    for i, p in enumerate(value):
+        where = f"{field} cone {i}"
+        if not isinstance(p, (list, tuple)) or len(p) != 2:
+            raise TrackError(f"expected [x, y], got {p!r}", source, where)
+        out.append((_number(p[0], source, where + " x"), _number(p[1], source, where + " y")))
+    return np.array(out, dtype=float).reshape(-1, 2)
+
+
+def track_from_dict(data: dict, source: str = "") -> Track:
+    """Build a :class:`Track` from a parsed JSON document (no validation of the geometry)."""
+    if not isinstance(data, dict):
+        raise TrackError("a track file must hold a JSON object", source)
+    if data.get("format") != FORMAT_NAME:
+        raise TrackError(f"field 'format' must be {FORMAT_NAME!r}, got {data.get('format')!r}", source, "format")
+    version = data.get("version")
+    if version != FORMAT_VERSION:
+        raise TrackError(
+            f"file version {version!r} is not supported; this COIL Lab reads version {FORMAT_VERSION}",
+            source, "version")
+    for key in ("left", "right", "start"):
+        if key not in data:
+            raise TrackError(f"missing field '{key}'", source, key)
+    start = data["start"]
+    if not isinstance(start, dict) or "position" not in start or "heading_deg" not in start:
+        raise TrackError("field 'start' must be {\"position\": [x, y], \"heading_deg\": h}", source, "start")
+    pos = _points([start["position"]], source, "start.position")[0]
+    heading = math.radians(_number(start["heading_deg"], source, "start.heading_deg"))
+    name = data.get("name") or (Path(source).stem if source else "track")
+    return Track(
+        name=str(name),
+        left=_points(data["left"], source, "left"),
+        right=_points(data["right"], source, "right"),
+        start_position=pos,
+        start_heading=heading,
+        description=str(data.get("description", "")),
+        source=source,
+        metadata=dict(data.get("metadata", {})),
+    )
+
+
+def track_to_dict(track: Track) -> dict:
+    def pts(a):
+        return [[round(float(x), 6), round(float(y), 6)] for x, y in a]
+
+    out = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "name": track.name,
+        "description": track.description,
+        "start": {
+            "position": [round(float(v), 6) for v in track.start_position],
+            "heading_deg": round(math.degrees(track.start_heading), 6),
+        },
+        "left": pts(track.left),
+        "right": pts(track.right),
+    }
+    if track.metadata:
+        out["metadata"] = track.metadata
+    return out
+
+
+def load_track_json(path: str | os.PathLike) -> Track:
+    """Read a COIL Lab JSON track file (not validated; see :func:`load_track`)."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TrackError(f"not valid JSON: {exc.msg}", source, f"line {exc.lineno} column {exc.colno}") from None
+    return track_from_dict(data, source)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file and a rename, so a crash never leaves half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_track_json(track: Track, path: str | os.PathLike) -> None:
+    atomic_write_text(path, json.dumps(track_to_dict(track), indent=1) + "\n")
+
+
+# ---------------------------------------------------------------------------- CSV helpers
+def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str) -> list[tuple[int, dict]]:
+    source = str(path)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            reader = csv.reader(fh)
+            rows = list(reader)
+    except OSError as exc:
+        raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise TrackError(f"not a readable CSV file ({exc})", source) from None
+    if not rows:
+        raise TrackError(f"empty file; a {fmt} CSV starts with the header {','.join(expected)}", source, "row 1")
+    header = [h.strip() for h in rows[0]]
+    if [h.lower() for h in header] != [h.lower() for h in expected]:
+        raise TrackError(
+            f"header is {','.join(header)!r}; a {fmt} CSV starts with {','.join(expected)!r}", source, "row 1")
+    out = []
+    for n, row in enumerate(rows[1:], start=2):
+        if not any(c.strip() for c in row):
+            continue
+        if len(row) != len(expected):
+            raise TrackError(f"expected {len(expected)} columns, found {len(row)}", source, f"row {n}")
+        out.append((n, {k: v.strip() for k, v in zip(expected, row)}))
+    return out
+
+
+def _csv_number(text: str, source: str, where: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise TrackError(f"{text!r} is not a number", source, where) from None
+    if not math.isfinite(value):
+        raise TrackError(f"{text!r} is not a finite number", source, where)
+    return value
+
+
+# ---------------------------------------------------------------------------- the paper's original CSV
+def import_original_csv(path: str | os.PathLike, scale: float, name: str | None = None) -> Track:
+    """Read a track of the paper's original simulator (``,Cone_Type,Cone_X,Cone_Y``).
+
+    ``scale`` is metres per original unit (the original car is 2 units long;
+    COIL Lab's car is 2 m long, so ``scale=1.0`` keeps the paper's
+    proportions). The original's y axis grows downwards; it is flipped here.
+    The car starts where the original started it, at (7, 10) facing +x.
+    """
+    source = str(path)
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        raise TrackError(f"scale must be a positive number of metres per unit, got {scale!r}", source, "--scale")
+    rows = _read_csv(path, ["", "Cone_Type", "Cone_X", "Cone_Y"], "original-simulator")
+    left, right = [], []
+    for n, row in rows:
+        kind = row["Cone_Type"].upper()
+        x = _csv_number(row["Cone_X"], source, f"row {n} Cone_X")
+        y = _csv_number(row["Cone_Y"], source, f"row {n} Cone_Y")
+        point = (x * scale, -y * scale)
+        if kind == "LEFT":
+            left.append(point)
+        elif kind == "RIGHT":
+            right.append(point)
+        else:
+            raise TrackError(f"unknown Cone_Type {row['Cone_Type']!r}; expected LEFT or RIGHT", source, f"row {n}")
+    start = (ORIGINAL_START[0] * scale, -ORIGINAL_START[1] * scale)
+    return Track(
+        name=name or Path(source).stem,
+        left=np.array(left).reshape(-1, 2),
+        right=np.array(right).reshape(-1, 2),
+        start_position=start,
+        start_heading=0.0,
+        description=f"imported from the original simulator's CSV {Path(source).name} at {scale} m/unit",
+        source=source,
+    )
+
+
+# ---------------------------------------------------------------------------- Formula Student tag,x,y
+FS_TAGS = {"blue": "left", "yellow": "right", "orange": "start_area", "big_orange": "start"}
+
+
+def _chain(points: np.ndarray, first: int) -> np.ndarray:
+    """Order points by a nearest-neighbour walk starting at index ``first``."""
+    remaining = list(range(len(points)))
+    order = [remaining.pop(first)]
+    while remaining:
+        last = points[order[-1]]
+        d = np.hypot(*(points[remaining] - last).T)
+        order.append(remaining.pop(int(np.argmin(d))))
+    return points[order]
+
+
+def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None = None) -> Track:
+    """Read a Formula Student ``tag,x,y`` CSV (metres; blue = left, yellow = right, orange/big_orange = start).
+
+    ``big_orange`` cones mark the ends of the start/finish line; small
+    ``orange`` cones are boundary cones of the start area and join the nearer
+    side. Each side is put in driving order by a nearest-neighbour walk from
+    the start, and the driving direction is the one that keeps blue on the left.
+    """
+    source = str(path)
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        raise TrackError(f"scale must be a positive number, got {scale!r}", source, "--scale")
+    rows = _read_csv(path, ["tag", "x", "y"], "Formula Student")
+    groups: dict[str, list] = {"left": [], "right": [], "start_area": [], "start": []}
+    for n, row in rows:
+        tag = row["tag"].lower()
+        if tag not in FS_TAGS:
+            raise TrackError(
+                f"unknown tag {row['tag']!r}; expected one of {', '.join(FS_TAGS)}", source, f"row {n}")
+        x = _csv_number(row["x"], source, f"row {n} x") * scale
+        y = _csv_number(row["y"], source, f"row {n} y") * scale
+        groups[FS_TAGS[tag]].append((x, y))
+    left = np.array(groups["left"], dtype=float).reshape(-1, 2)
+    right = np.array(groups["right"], dtype=float).reshape(-1, 2)
+    if len(left) < 2 or len(right) < 2:
+        raise TrackError(
+            f"needs blue and yellow cones on both sides (found {len(left)} blue, {len(right)} yellow)", source)
+    markers = np.array(groups["start"], dtype=float).reshape(-1, 2)
+    if len(markers):
+        start = markers.mean(axis=0)
+    elif groups["start_area"]:
+        start = np.array(groups["start_area"]).mean(axis=0)
+    else:
+        start = (left[0] + right[np.argmin(np.hypot(*(right - left[0]).T))]) / 2
+
+    # Small orange cones belong to whichever side they are closer to.
+    for p in groups["start_area"]:
+        p = np.array(p)
+        dl = np.hypot(*(left - p).T).min()
+        dr = np.hypot(*(right - p).T).min()
+        if dl <= dr:
+            left = np.vstack([left, p])
+        else:
+            right = np.vstack([right, p])
+
+    left = _chain(left, int(np.argmin(np.hypot(*(left - start).T))))
+    right = _chain(right, int(np.argmin(np.hypot(*(right - start).T))))
+    if len(markers) >= 2:
+        across = markers[-1] - markers[0]
+        heading_vec = np.array([-across[1], across[0]])
+    else:
+        heading_vec = left[1] - left[-1]
+    # Each chain may run either way round: make both follow the heading.
+    if float((left[1] - left[-1]) @ heading_vec) < 0:
+        left = np.vstack([left[:1], left[1:][::-1]])
+    if float((right[1] - right[-1]) @ heading_vec) < 0:
+        right = np.vstack([right[:1], right[1:][::-1]])
+    # Blue must be on the driver's left; if not, drive the other way round.
+    rel = left[0] - start
+    if float(heading_vec[0] * rel[1] - heading_vec[1] * rel[0]) < 0:
+        heading_vec = -heading_vec
+        left = np.vstack([left[:1], left[1:][::-1]])
+        right = np.vstack([right[:1], right[1:][::-1]])
+    return Track(
+        name=name or Path(source).stem,
+        left=left,
+        right=right,
+        start_position=start,
+        start_heading=math.atan2(heading_vec[1], heading_vec[0]),
+        description=f"imported from the Formula Student CSV {Path(source).name}",
+        source=source,
+    )
+
+
+def export_fs_csv(track: Track, path: str | os.PathLike, marker_offset: float = 0.5) -> None:
+    """Write ``track`` as a Formula Student ``tag,x,y`` CSV.
+
+    Left cones are ``blue``, right cones ``yellow``, and two ``big_orange``
+    cones mark the ends of the start/finish line, ``marker_offset`` metres
+    outside the boundaries.
+    """
+    h = np.array([math.cos(track.start_heading), math.sin(track.start_heading)])
+    n = np.array([-h[1], h[0]])
+    half = float(np.hypot(*(track.left - track.start_position).T).min()) + marker_offset
+    lines = ["tag,x,y"]
+    lines += [f"blue,{x:.6f},{y:.6f}" for x, y in track.left]
+    lines += [f"yellow,{x:.6f},{y:.6f}" for x, y in track.right]
+    for p in (track.start_position + n * half, track.start_position - n * half):
+        lines.append(f"big_orange,{p[0]:.6f},{p[1]:.6f}")
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------------- one entry point
+def read_track_file(path: str | os.PathLike, fmt: str | None = None, scale: float | None = None) -> Track:
+    """Read a track from ``path``: ``fmt`` is ``json``, ``original`` or ``fs`` (default: from the extension/header)."""
+    source = str(path)
+    if fmt is None:
+        if source.lower().endswith(".json"):
+            fmt = "json"
+        else:
+            try:
+                with open(path, encoding="utf-8-sig") as fh:
+                    head = fh.readline().strip().lower()
+            except OSError as exc:
+                raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
+            fmt = "fs" if head.startswith("tag") else "original" if "cone_type" in head else "json"
+    if fmt == "json":
+        return load_track_json(path)
+    if fmt == "original":
+        if scale is None:
+            raise TrackError("the original simulator's units need an explicit --scale (metres per unit)", source)
+        return import_original_csv(path, scale)
+    if fmt == "fs":
+        return import_fs_csv(path, 1.0 if scale is None else scale)
+    raise TrackError(f"unknown format {fmt!r}; expected json, original or fs", source)

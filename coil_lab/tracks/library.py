@@ -1,0 +1,80 @@
+"""The shipped tracks in ``tracks/`` and the named sets ``train`` and ``test``.
+
+``tracks/sets.json`` lists which shipped tracks are for training (7) and which
+are held out for testing (3), as in the paper. Any other ``*.json`` track in
+``tracks/`` (for example one saved by the editor) is listed too, in no set.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from coil_lab.tracks.io import read_track_file
+from coil_lab.tracks.model import Track
+from coil_lab.tracks.validate import TrackError, validate_track
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+def tracks_dir() -> Path:
+    """Where shipped tracks live (override with the ``COIL_LAB_TRACKS`` environment variable)."""
+    return Path(os.environ.get("COIL_LAB_TRACKS", PROJECT_ROOT / "tracks"))
+
+
+def track_sets() -> dict[str, list[str]]:
+    path = tracks_dir() / "sets.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise TrackError(f"cannot read the track sets ({exc})", str(path)) from None
+    return {k: list(v) for k, v in data.items() if isinstance(v, list)}
+
+
+def track_names() -> list[str]:
+    """Names of every track file in the tracks folder, shipped sets first."""
+    sets = track_sets()
+    ordered = [n for names in sets.values() for n in names]
+    extra = sorted(p.stem for p in tracks_dir().glob("*.json") if p.stem != "sets" and p.stem not in ordered)
+    return ordered + extra
+
+
+@lru_cache(maxsize=64)
+def _load_cached(path: str, mtime: float) -> Track:
+    return validate_track(read_track_file(path))
+
+
+def load_track(name_or_path: str | os.PathLike) -> Track:
+    """A validated track, by shipped name (``"kidney"``) or by file path (JSON or CSV)."""
+    text = str(name_or_path)
+    path = Path(text)
+    if not path.exists():
+        candidate = tracks_dir() / f"{text}.json"
+        if candidate.exists():
+            path = candidate
+        else:
+            raise TrackError(
+                f"no such track; shipped tracks are: {', '.join(track_names())}", text)
+    return _load_cached(str(path), path.stat().st_mtime).copy()
+
+
+def resolve_tracks(spec) -> list[Track]:
+    """Tracks for a spec: ``"train"``, ``"test"``, ``"all"``, a name, a path, a comma list, a list, or Track objects."""
+    if isinstance(spec, Track):
+        return [spec]
+    if isinstance(spec, (list, tuple)):
+        out: list[Track] = []
+        for item in spec:
+            out.extend(resolve_tracks(item))
+        return out
+    text = str(spec)
+    if "," in text:
+        return resolve_tracks([s.strip() for s in text.split(",") if s.strip()])
+    sets = track_sets()
+    if text == "all":
+        return [load_track(n) for names in sets.values() for n in names]
+    if text in sets:
+        return [load_track(n) for n in sets[text]]
+    return [load_track(text)]

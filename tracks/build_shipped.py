@@ -1,0 +1,142 @@
+"""Rebuild the 10 shipped tracks (7 train, 3 test) from their centre-line definitions.
+
+    python tracks/build_shipped.py
+
+Each track is a closed centre line (control points, metres) turned into cones
+2.5 m apart across (1.25 car lengths) and about 1.6 m apart along each side
+(0.8 car lengths), the paper's proportions. The script validates every track
+and writes ``tracks/NAME.json`` and ``tracks/sets.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.tracks import save_track_json, track_from_centre_line, validate_track
+
+HERE = Path(__file__).resolve().parent
+
+
+def polar(radius_fn, n: int = 36, phase: float = 0.0) -> np.ndarray:
+    phi = np.linspace(0, 2 * math.pi, n, endpoint=False) + phase
+    r = radius_fn(phi)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+
+
+def stadium(length: float, radius: float, n_side: int = 6, n_arc: int = 6) -> np.ndarray:
+    pts = []
+    for x in np.linspace(-length / 2, length / 2, n_side, endpoint=False):
+        pts.append((x, -radius))
+    for a in np.linspace(-math.pi / 2, math.pi / 2, n_arc, endpoint=False):
+        pts.append((length / 2 + radius * math.cos(a), radius * math.sin(a)))
+    for x in np.linspace(length / 2, -length / 2, n_side, endpoint=False):
+        pts.append((x, radius))
+    for a in np.linspace(math.pi / 2, 3 * math.pi / 2, n_arc, endpoint=False):
+        pts.append((-length / 2 + radius * math.cos(a), radius * math.sin(a)))
+    return np.array(pts)
+
+
+def snake() -> np.ndarray:
+    """A rectangle-ish loop whose bottom straight is a run of S-bends."""
+    bottom = [(x, -14 + 3.2 * math.sin(x / 4.5)) for x in np.linspace(-28, 28, 15)]
+    right = [(34 + 6 * math.cos(a), 6 * math.sin(a) - 8) for a in np.linspace(-math.pi / 2, math.pi / 2, 5)][1:-1]
+    top = [(x, 10.0) for x in np.linspace(30, -30, 7)]
+    left = [(-34 - 6 * math.cos(a), -6 * math.sin(a) - 2) for a in np.linspace(-math.pi / 2, math.pi / 2, 5)][1:-1]
+    pts = np.array(bottom + right + top + left)
+    return pts
+
+
+def hairpin() -> np.ndarray:
+    """A long loop that folds back on itself: a narrow hairpin bay on one side."""
+    outer = stadium(40, 16, n_side=7, n_arc=7)
+    # Pull the middle of the top straight down into a deep, narrow bay.
+    bay = []
+    for p in outer:
+        x, y = p
+        if y > 0:
+            depth = 17.0 * math.exp(-(x / 6.5) ** 2)
+            y = y - depth
+        bay.append((x, y))
+    return np.array(bay)
+
+
+def lshape() -> np.ndarray:
+    pts = [(-20, -20), (0, -20), (20, -20), (30, -14), (32, 0), (30, 8), (16, 10), (8, 14), (6, 26), (0, 34),
+           (-14, 34), (-22, 28), (-24, 10), (-26, -8)]
+    return np.array(pts, dtype=float)
+
+
+def chicanes() -> np.ndarray:
+    """A stadium with a chicane on each straight."""
+    pts = []
+    for x in np.linspace(-30, 30, 13):
+        y = -15 + (2.6 if -6 < x < 2 else 0.0)
+        pts.append((x, y))
+    for a in np.linspace(-math.pi / 2, math.pi / 2, 7)[1:-1]:
+        pts.append((30 + 15 * math.cos(a), 15 * math.sin(a)))
+    for x in np.linspace(30, -30, 13):
+        y = 15 - (2.6 if -2 < x < 10 else 0.0)
+        pts.append((x, y))
+    for a in np.linspace(math.pi / 2, 3 * math.pi / 2, 7)[1:-1]:
+        pts.append((-30 + 15 * math.cos(a), 15 * math.sin(a)))
+    return np.array(pts)
+
+
+def esses() -> np.ndarray:
+    """A wide loop whose far side wanders left and right."""
+    top = [(x, 12 + 4.0 * math.sin(x / 6.0 + 0.5)) for x in np.linspace(32, -32, 17)]
+    left = [(-38 - 8 * math.cos(a), 8 * math.sin(a) - 0) for a in np.linspace(math.pi / 2, -math.pi / 2, 5)][1:-1]
+    bottom = [(x, -12.0) for x in np.linspace(-32, 32, 9)]
+    right = [(38 + 8 * math.cos(a), 8 * math.sin(a)) for a in np.linspace(-math.pi / 2, math.pi / 2, 5)][1:-1]
+    return np.array(top + left + bottom + right)
+
+
+def monza() -> np.ndarray:
+    """Long straights joined by tight corners and one sharp chicane."""
+    pts = [(-40, -12), (-20, -12), (0, -12), (8, -12), (12, -9), (16, -12), (24, -12), (40, -12), (47, -8),
+           (48, 0), (44, 8), (30, 12), (10, 12), (0, 16), (-10, 20), (-30, 20), (-44, 16), (-48, 6), (-47, -6)]
+    return np.array(pts, dtype=float)
+
+
+SHIPPED = {
+    # name: (centre line, set, reverse (clockwise), description)
+    "oval": (lambda: stadium(36, 14), "train", False, "a stadium oval: two straights, two constant-radius turns"),
+    "kidney": (lambda: polar(lambda p: 22 * (1 - 0.38 * np.exp(-((p - math.pi / 2) / 0.55) ** 2)) * (1 + 0.15 * np.cos(p))),
+               "train", True, "a kidney bean: one side bends inwards"),
+    "hairpin": (hairpin, "train", False, "a long loop folded into a deep hairpin bay"),
+    "snake": (snake, "train", True, "a run of S-bends on one straight"),
+    "triangle": (lambda: polar(lambda p: 24 * (1 + 0.16 * np.cos(3 * p))), "train", False,
+                 "a rounded triangle: three long sweeping corners"),
+    "lshape": (lshape, "train", True, "an L-shaped circuit with right-angle corners"),
+    "chicanes": (chicanes, "train", False, "a stadium with a chicane on each straight"),
+    "clover": (lambda: polar(lambda p: 24 * (1 + 0.28 * np.cos(3 * p + 0.4))), "test", True,
+               "three lobes: alternating bends in both directions"),
+    "esses": (esses, "test", False, "a wide loop whose far side wanders left and right"),
+    "monza": (monza, "test", True, "long straights, tight corners and a sharp chicane"),
+}
+
+
+def build() -> dict[str, list[str]]:
+    sets: dict[str, list[str]] = {"train": [], "test": []}
+    for name, (make, which, reverse, description) in SHIPPED.items():
+        centre = np.asarray(make(), dtype=float)
+        if reverse:
+            centre = centre[::-1].copy()
+        track = track_from_centre_line(name, centre, width=2.5, spacing=1.6, description=description)
+        track.metadata = {"set": which, "built_by": "tracks/build_shipped.py"}
+        validate_track(track)
+        save_track_json(track, HERE / f"{name}.json")
+        sets[which].append(name)
+        s = track.summary()
+        print(f"{name:10s} {which:5s} length {s['length_m']:7.1f} m  cones {track.cone_count:4d}  "
+              f"min radius {s['min_turn_radius_m']:5.1f} m  {s['direction']}")
+    (HERE / "sets.json").write_text(json.dumps(sets, indent=1) + "\n", encoding="utf-8")
+    return sets
+
+
+if __name__ == "__main__":
+    build()
