@@ -1,0 +1,48 @@
+"""``python main.py``: one entry point. No arguments opens the desktop demo; subcommands do the rest.
+
+Each subcommand lives in its own module here with a ``register(subparsers)``
+function that adds its parser and sets ``func`` (called with the parsed args,
+returning an exit code). Add a module name to ``COMMANDS`` to add a subcommand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMANDS = ["tracks", "demo"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python main.py",
+        description="COIL Lab: a 2D driving lab for Contextual Online Imitation Learning. "
+                    "Run without a subcommand to open the desktop demo.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"coil_lab.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        from coil_lab.cli.demo import default_demo
+
+        return default_demo()
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+class UserError(Exception):
+    """An error the user can fix (bad file, bad value): printed as one line, exit code 2."""

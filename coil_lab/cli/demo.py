@@ -1,0 +1,72 @@
+"""``python main.py demo``: a headless drive — a driver laps a track and the result is printed.
+
+Also what ``python main.py`` falls back to when the desktop app cannot open.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from coil_lab.cli import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="headless drive: the centre guide laps a track and prints the result")
+    p.add_argument("--track", default="test", help="track name, file or set (default: the 3 test tracks)")
+    p.add_argument("--laps", type=int, default=3)
+    p.add_argument("--frame", help="save the last frame of each drive as a PNG with this prefix")
+    p.set_defaults(func=cmd_demo)
+
+
+def drive(track, laps: int = 3, frame: str | None = None) -> dict:
+    import gymnasium as gym
+
+    import coil_lab  # noqa: F401
+    from coil_lab.guides.centre import CentreGuide
+
+    env = gym.make("CoilLab/ConeTrack-v0", tracks=[track], laps=laps,
+                   render_mode="rgb_array" if frame else None)
+    guide = CentreGuide()
+    obs, info = env.reset(seed=0)
+    ret = 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step([guide.act(obs, info)])
+        ret += reward
+        if terminated or truncated:
+            break
+    if frame:
+        import pygame
+
+        image = env.render()
+        pygame.image.save(pygame.surfarray.make_surface(image.transpose(1, 0, 2)), f"{frame}{track.name}.png")
+    env.close()
+    return {"track": track.name, "laps": info["laps"], "crash": info["crash"], "lap_times": info["lap_times"],
+            "return": ret}
+
+
+def cmd_demo(args) -> int:
+    from coil_lab.tracks import TrackError, resolve_tracks
+
+    try:
+        tracks = resolve_tracks(args.track)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    for track in tracks:
+        r = drive(track, args.laps, args.frame)
+        laps = ", ".join(f"{t:.1f}s" for t in r["lap_times"]) or "-"
+        status = "finished" if r["laps"] >= args.laps else f"crashed ({r['crash']})" if r["crash"] else "timed out"
+        print(f"{r['track']:10s} {status:18s} laps {r['laps']}/{args.laps}  lap times {laps}  reward {r['return']:.1f}")
+    return 0
+
+
+def default_demo() -> int:
+    """``python main.py`` with no arguments: the desktop app when there is one, else a headless drive."""
+    try:
+        from coil_lab.app.main import run_default  # the desktop app
+    except ImportError:
+        run_default = None
+    if run_default is not None:
+        return run_default()
+    print("The desktop app is not installed in this build; running a headless drive instead "
+          "(python main.py --help lists every command).", file=sys.stderr)
+    return cmd_demo(type("Args", (), {"track": "test", "laps": 3, "frame": None})())

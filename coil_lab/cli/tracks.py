@@ -1,0 +1,138 @@
+"""``python main.py tracks ...``: list, show, validate, import, export and generate tracks."""
+
+from __future__ import annotations
+
+import json
+
+from coil_lab.cli import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("tracks", help="list, show, validate, import, export and generate tracks")
+    tsub = p.add_subparsers(dest="tracks_command", metavar="ACTION", required=True)
+
+    q = tsub.add_parser("list", help="the shipped tracks and their sets")
+    q.set_defaults(func=cmd_list)
+
+    q = tsub.add_parser("show", help="summary of a track: length, width, cones, curvature")
+    q.add_argument("name", help="shipped track name or a file")
+    q.add_argument("--json", action="store_true", help="print the summary as JSON")
+    q.set_defaults(func=cmd_show)
+
+    q = tsub.add_parser("validate", help="check a track file against every track rule")
+    q.add_argument("file")
+    q.add_argument("--format", choices=["json", "original", "fs"], help="default: from the file")
+    q.add_argument("--scale", type=float, help="metres per unit (needed for --format original)")
+    q.set_defaults(func=cmd_validate)
+
+    q = tsub.add_parser("import", help="convert an original-simulator or Formula Student CSV to COIL Lab JSON")
+    q.add_argument("file")
+    q.add_argument("--format", choices=["original", "fs"], required=True)
+    q.add_argument("--scale", type=float, help="metres per unit (required for original; default 1 for fs)")
+    q.add_argument("--name", help="track name (default: the file name)")
+    q.add_argument("-o", "--output", required=True, help="JSON file to write")
+    q.set_defaults(func=cmd_import)
+
+    q = tsub.add_parser("export", help="write a track as a Formula Student tag,x,y CSV")
+    q.add_argument("name", help="shipped track name or a file")
+    q.add_argument("--format", choices=["fs"], default="fs")
+    q.add_argument("-o", "--output", required=True)
+    q.set_defaults(func=cmd_export)
+
+    q = tsub.add_parser("generate", help="a random valid closed track from a seed")
+    q.add_argument("--seed", type=int, required=True)
+    q.add_argument("--name", help="track name (default: generated-SEED)")
+    q.add_argument("-o", "--output", required=True, help="JSON file to write")
+    q.set_defaults(func=cmd_generate)
+
+
+def _load(name: str):
+    from coil_lab.tracks import TrackError, load_track
+
+    try:
+        return load_track(name)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+
+
+def cmd_list(args) -> int:
+    from coil_lab.tracks import track_names, track_sets
+
+    sets = track_sets()
+    membership = {n: s for s, names in sets.items() for n in names}
+    print(f"{'name':12s} {'set':6s} {'length':>9s} {'cones':>6s}  description")
+    for name in track_names():
+        track = _load(name)
+        print(f"{name:12s} {membership.get(name, '-'):6s} {track.length:8.1f}m {track.cone_count:6d}  {track.description}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    track = _load(args.name)
+    summary = track.summary()
+    if args.json:
+        print(json.dumps(summary, indent=1))
+        return 0
+    print(f"{track.name}: {track.description}")
+    for key, value in summary.items():
+        if key != "name":
+            print(f"  {key:26s} {value}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from coil_lab.tracks import TrackError, check_track, read_track_file
+
+    try:
+        track = read_track_file(args.file, args.format, args.scale)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    problems = check_track(track)
+    if not problems:
+        s = track.summary()
+        print(f"{args.file}: valid ({s['length_m']} m, {track.cone_count} cones, {s['direction']})")
+        return 0
+    for p in problems:
+        print(f"{args.file}: {p.location}: {p.message}")
+    return 1
+
+
+def cmd_import(args) -> int:
+    from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, save_track_json, validate_track
+
+    try:
+        if args.format == "original":
+            if args.scale is None:
+                raise UserError(f"{args.file}: the original simulator's units need --scale (metres per unit; "
+                                "1.0 keeps the paper's 2 m car)")
+            track = import_original_csv(args.file, args.scale, name=args.name)
+        else:
+            track = import_fs_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name)
+        validate_track(track)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    save_track_json(track, args.output)
+    print(f"wrote {args.output}: {track.name}, {track.length:.1f} m, {track.cone_count} cones")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from coil_lab.tracks import export_fs_csv
+
+    track = _load(args.name)
+    export_fs_csv(track, args.output)
+    print(f"wrote {args.output}: {len(track.left)} blue, {len(track.right)} yellow, 2 big_orange")
+    return 0
+
+
+def cmd_generate(args) -> int:
+    from coil_lab.tracks import generate_track, save_track_json
+
+    track = generate_track(args.seed, name=args.name or f"generated-{args.seed}")
+    save_track_json(track, args.output)
+    s = track.summary()
+    print(f"wrote {args.output}: {track.description}; {s['length_m']} m, {track.cone_count} cones, "
+          f"tightest turn {s['min_turn_radius_m']} m")
+    return 0
+
+

@@ -1,0 +1,291 @@
+"""``CoilLab/ConeTrack-v0``: drive laps of a cone track with a steering angle, as in the COIL paper."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from coil_lab.env.progress import Progress
+from coil_lab.env.rewards import Reward, RewardConfig
+from coil_lab.perception import OBS_SIZE, BoundaryPerception, Perception, SensorConfig
+from coil_lab.sim import SimConfig, World
+from coil_lab.tracks import Track, resolve_tracks
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an environment; defaults reproduce the paper."""
+
+    sim: SimConfig = field(default_factory=SimConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    laps: int = 3
+    time_limit_factor: float = 2.5  # truncate after this many times the time 'laps' take at cruise speed
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "EnvConfig":
+        """Inverse of :meth:`to_dict`; unknown keys raise a ``ValueError`` naming them."""
+        from coil_lab.sim import CarSpec
+
+        data = dict(data or {})
+
+        def build(klass, values, where):
+            values = dict(values or {})
+            names = {f.name for f in dataclasses.fields(klass)}
+            unknown = sorted(set(values) - names)
+            if unknown:
+                raise ValueError(f"unknown {where} setting(s): {', '.join(unknown)}")
+            return values
+
+        sim = build(SimConfig, data.pop("sim", {}), "sim")
+        if "car" in sim:
+            sim["car"] = CarSpec(**build(CarSpec, sim["car"], "sim.car"))
+        out = build(cls, data, "environment")
+        out["sim"] = SimConfig(**sim)
+        out["sensor"] = SensorConfig(**build(SensorConfig, out.pop("sensor", {}), "sensor"))
+        out["reward"] = RewardConfig(**build(RewardConfig, out.pop("reward", {}), "reward"))
+        return cls(**out)
+
+
+class _TrackState:
+    """The per-track machinery, built once and reused across episodes."""
+
+    def __init__(self, track: Track, config: EnvConfig) -> None:
+        self.track = track
+        self.world = World(track, config.sim)
+        step_len = config.sim.speed * config.sim.control_dt
+        self.progress = Progress(track.centre_line)
+        self.perception = BoundaryPerception(config.sensor)
+        self.side_lengths = (len(track.left), len(track.right))
+        self.max_steps = int(math.ceil(
+            config.time_limit_factor * config.laps * self.progress.length / step_len))
+
+
+class ConeTrackEnv(gym.Env):
+    """Drive a car round a track marked by left and right cones, seeing only the cones ahead.
+
+    ## Description
+    The COIL paper's simulation (§3.1) on a pymunk world: a 2 m car at a
+    constant cruise speed (5 m/s) steers round a closed track of cones.
+    Touching a cone (a pymunk contact) or leaving the track (the car's centre
+    crossing a boundary line) is a crash.
+
+    ## Action Space
+    ``Box(-80, 80, (1,), float32)``: the steering angle in degrees (positive = left).
+
+    ## Observation Space
+    ``Box(-1, 1, (20,), float32)``: five equidistant samples along the spline
+    boundary estimate of each side, each as (r, θ) relative to the car, left
+    side first; see :mod:`coil_lab.perception.boundary` for the layout and
+    normalisation.
+
+    ## Rewards
+    The paper's equation (1), see :mod:`coil_lab.env.rewards`; each term is in
+    ``info["reward_terms"]``.
+
+    ## Starting State
+    At the start/finish line of a track drawn at random from ``tracks`` (or
+    ``options={"track": name}``), facing the driving direction.
+
+    ## Episode End
+    Terminates on a crash or when ``laps`` laps are complete (``info["is_success"]``);
+    truncates after ``time_limit_factor`` times the time the laps take at cruise speed.
+
+    ## Arguments
+    ``tracks``: ``"train"`` (7 tracks), ``"test"`` (3), ``"all"``, a name, a
+    file path, a list, or Track objects. ``config``: an :class:`EnvConfig` or
+    its dict. ``laps`` and ``speed``: shortcuts for those settings.
+    ``render_mode``: ``None`` or ``"rgb_array"``.
+
+    ## Info
+    ``laps``, ``lap_times``, ``lap_progress`` (0..1 of the current lap),
+    ``progress`` (laps driven, fractional), ``distance`` (m along the centre
+    line), ``time`` (s), ``reward_terms``, ``crash`` (None, ``"cone"`` or
+    ``"off_track"``), ``track``, ``steering_deg`` (applied), ``is_success``
+    and ``perception`` (a :class:`~coil_lab.perception.Perception`: detected
+    cones, spline estimates and samples — what a guide needs).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        tracks="train",
+        render_mode: str | None = None,
+        config: EnvConfig | dict | None = None,
+        laps: int | None = None,
+        speed: float | None = None,
+        render_size: tuple[int, int] = (640, 480),
+    ) -> None:
+        if isinstance(config, dict):
+            config = EnvConfig.from_dict(config)
+        config = config or EnvConfig()
+        if laps is not None:
+            config = dataclasses.replace(config, laps=int(laps))
+        if speed is not None:
+            config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, speed=float(speed)))
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.config = config
+        self.render_mode = render_mode
+        self.render_size = render_size
+        self.tracks = resolve_tracks(tracks)
+        if not self.tracks:
+            raise ValueError(f"no tracks in {tracks!r}")
+        self._states: dict[int, _TrackState] = {}
+        max_steer = config.sim.car.max_steer_deg
+        self.action_space = spaces.Box(-max_steer, max_steer, shape=(1,), dtype=np.float32)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(OBS_SIZE,), dtype=np.float32)
+        self._reward = Reward(config.reward)
+        self._state: _TrackState | None = None
+        self.perception: Perception | None = None
+        self._renderer = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def track(self) -> Track:
+        return self._current().track
+
+    @property
+    def world(self) -> World:
+        return self._current().world
+
+    @property
+    def progress(self) -> Progress:
+        return self._current().progress
+
+    def _current(self) -> _TrackState:
+        if self._state is None:
+            raise RuntimeError("call reset() before using the environment")
+        return self._state
+
+    def track_index(self, name: str) -> int:
+        for i, t in enumerate(self.tracks):
+            if t.name == name:
+                return i
+        raise ValueError(f"track {name!r} is not in this environment's tracks: {[t.name for t in self.tracks]}")
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "track" in options:
+            index = self.track_index(str(options["track"]))
+        else:
+            index = int(self.np_random.integers(len(self.tracks)))
+        state = self._states.get(index)
+        if state is None:
+            state = self._states[index] = _TrackState(self.tracks[index], self.config)
+        self._state = state
+        world = state.world
+        world.reset()
+        state.progress.reset(world.track.start_position)
+        self._steps = 0
+        self._laps = 0
+        self._lap_start = 0.0
+        self._lap_times: list[float] = []
+        self._seen = np.zeros(len(world.cone_positions), dtype=bool)
+        self._episode_return = 0.0
+        perception = self._perceive()
+        self._seen[perception.detected] = True
+        self._reward.reset(world.car.angle, 0.0)
+        return perception.observation.copy(), self._info(perception, None, False, None)
+
+    def _perceive(self) -> Perception:
+        state = self._state
+        w = state.world
+        self.perception = state.perception.perceive(
+            w.pose, w.cone_positions, w.cone_side, w.cone_index, state.side_lengths, w.cones_version)
+        return self.perception
+
+    def step(self, action):
+        state = self._current()
+        world = state.world
+        steer = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        if not math.isfinite(steer):
+            raise ValueError(f"steering action must be a finite number of degrees, got {action!r}")
+        last = self.perception
+        crash = world.step(steer)
+        x, y, heading = world.pose
+        total = state.progress.update((x, y))
+        self._steps += 1
+
+        laps_now = max(0, int(total // state.progress.length))
+        completed = 0
+        lap_time = None
+        if crash is None and laps_now > self._laps:
+            completed = laps_now - self._laps
+            lap_time = world.time - self._lap_start
+            self._lap_times.extend([lap_time] * completed)
+            self._lap_start = world.time
+            self._laps = laps_now
+        finished = crash is None and self._laps >= self.config.laps
+
+        perception = self._perceive()
+        new_cones = 0
+        if perception.detected is not last.detected:
+            det = perception.detected
+            fresh = det[~self._seen[det]]
+            new_cones = len(fresh)
+            self._seen[fresh] = True
+        if completed:
+            self._seen[:] = False
+            self._seen[perception.detected] = True
+
+        terms = self._reward.step(
+            heading=heading,
+            steering_rad=math.radians(world.steering_deg),
+            crashed=crash is not None,
+            new_cones=new_cones,
+            laps_completed=completed,
+            finished=finished,
+            episode_time=world.time,
+            lap_time=lap_time,
+        )
+        reward = terms["total"]
+        self._episode_return += reward
+        terminated = crash is not None or finished
+        truncated = not terminated and self._steps >= state.max_steps
+        info = self._info(perception, crash, finished, terms)
+        return perception.observation.copy(), float(reward), terminated, truncated, info
+
+    def _info(self, perception: Perception, crash, finished: bool, terms) -> dict:
+        state = self._state
+        length = state.progress.length
+        total = state.progress.total
+        return {
+            "track": state.track.name,
+            "laps": self._laps,
+            "lap_times": list(self._lap_times),
+            "lap_progress": float((total % length) / length) if total >= 0 else 0.0,
+            "progress": float(total / length),
+            "distance": float(total),
+            "time": state.world.time,
+            "steering_deg": state.world.steering_deg,
+            "crash": crash,
+            "is_success": finished,
+            "reward_terms": terms or {"omega1": 0.0, "omega2": 0.0, "omega3": 0.0, "finish": 0.0, "crash": 0.0,
+                                      "new_cones": 0.0, "total": 0.0},
+            "episode_return": self._episode_return,
+            "perception": perception,
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from coil_lab.render.topdown import TopDownRenderer  # pygame surfaces only, no display
+
+        if self._renderer is None:
+            self._renderer = TopDownRenderer(self.render_size)
+        return self._renderer.rgb_array(self.world, self.perception)
+
+    def close(self) -> None:
+        self._renderer = None

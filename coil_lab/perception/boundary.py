@@ -1,0 +1,363 @@
+"""Boundary perception: detected cones -> cubic-spline boundary estimates -> the 20-number observation.
+
+This is the paper's observation (§3.1), shared by the simulator and the robot
+link (which calls :meth:`BoundaryPerception.perceive` with cones from a lidar):
+
+1. A cone is *detected* when it is within ``range`` metres of the car and
+   within ``±fov_deg`` of the car's heading.
+2. Per side, the detected cones are put in order along the boundary (by their
+   index along the track when known, else by a nearest-neighbour walk from
+   the rearmost cone) and a natural cubic spline (scipy), parameterised by
+   chord length, is fitted through them: the boundary estimate.
+3. ``samples`` (n = 5) points equidistant in arc length along each estimate,
+   from its first to its last cone.
+4. Each sample as (r, θ) relative to the car: r the distance (m), θ the angle
+   from the car's heading (radians, positive to the left).
+
+Observation layout (20 float32, left side first, as in the paper)::
+
+    [r1, θ1, r2, θ2, ..., r5, θ5,   r6, θ6, ..., r10, θ10]
+      left boundary, near to far     right boundary, near to far
+
+normalised to [-1, 1] with ``r_n = 2 r / range - 1`` and ``θ_n = θ / theta_scale``
+(``theta_scale`` = 90°), both clipped.
+
+Few cones on a side:
+
+* **1 detected cone**: all five samples are that cone.
+* **2 detected cones**: the spline is the straight segment between them.
+* **0 detected cones**: the side is "not seen": all five samples are at the
+  edge of the field of view — r = range (r_n = 1) and θ = +fov on the left,
+  −fov on the right (θ_n = ±fov/90°) — the nearest place a boundary could be
+  and still be unseen.
+
+Spline fits are cached by the exact set of detected cones, so a step where the
+set did not change (most steps) costs only the transform into the car frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+OBS_SIZE = 20
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Field of view and sampling; defaults are the paper's (3.5 car lengths of a 2 m car, ±60°, n = 5)."""
+
+    range: float = 7.0
+    fov_deg: float = 60.0
+    samples_per_side: int = 5
+    theta_scale_deg: float = 90.0
+    spline_resolution: int = 8  # spline evaluations per gap between cones (drawing and arc length)
+
+
+@dataclass(eq=False)
+class SideEstimate:
+    """One side's boundary estimate in world coordinates."""
+
+    cones: np.ndarray  # (k, 2) detected cones in boundary order
+    keys: tuple  # their indices along the side (empty when unknown)
+    curve: np.ndarray  # (m, 2) the spline, densely evaluated (empty when k == 0)
+    samples: np.ndarray  # (n, 2) the equidistant samples (empty when k == 0)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, SideEstimate):
+            return NotImplemented
+        return self.keys == other.keys and all(
+            np.array_equal(a, b) for a, b in ((self.cones, other.cones), (self.curve, other.curve),
+                                               (self.samples, other.samples)))
+
+
+class Perception:
+    """What the car perceives at one step. Arrays are world coordinates unless said otherwise."""
+
+    __slots__ = ("observation", "r", "theta", "left", "right", "pose", "detected")
+
+    def __init__(self, observation, r, theta, left, right, pose, detected):
+        self.observation: np.ndarray = observation  # (20,) float32 in [-1, 1]
+        self.r: np.ndarray = r  # (10,) metres to each sample, left first
+        self.theta: np.ndarray = theta  # (10,) radians from the heading, positive to the left
+        self.left: SideEstimate = left
+        self.right: SideEstimate = right
+        self.pose: tuple = pose  # (x, y, heading) the perception was taken from
+        self.detected: np.ndarray = detected  # indices into the cone array that were detected
+
+    @property
+    def polar(self) -> np.ndarray:
+        """(10, 2): (r metres, θ radians) per sample, left side first."""
+        return np.column_stack([self.r, self.theta])
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Perception):
+            return NotImplemented
+        return (self.pose == other.pose and np.array_equal(self.observation, other.observation)
+                and np.array_equal(self.r, other.r) and np.array_equal(self.theta, other.theta)
+                and np.array_equal(self.detected, other.detected)
+                and self.left == other.left and self.right == other.right)
+
+    __hash__ = None
+
+    @property
+    def samples_world(self) -> np.ndarray:
+        """The 10 sample points in world coordinates (unseen sides at the edge of the view)."""
+        x, y, h = self.pose
+        c, s = math.cos(h), math.sin(h)
+        r, th = self.r, self.theta
+        lx, ly = r * np.cos(th), r * np.sin(th)
+        return np.column_stack([x + c * lx - s * ly, y + s * lx + c * ly])
+
+    def car_frame(self, points: np.ndarray) -> np.ndarray:
+        """World points -> car frame (x forward, y left)."""
+        x, y, h = self.pose
+        c, s = math.cos(h), math.sin(h)
+        rel = np.asarray(points, dtype=float).reshape(-1, 2) - (x, y)
+        return np.column_stack([rel[:, 0] * c + rel[:, 1] * s, -rel[:, 0] * s + rel[:, 1] * c])
+
+
+def _order_by_keys(keys: np.ndarray, side_len: int) -> np.ndarray:
+    """Order indices along a closed side so a run that wraps past index 0 stays contiguous."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    if len(k) > 1 and side_len > 0:
+        gaps = np.diff(np.concatenate([k, [k[0] + side_len]]))
+        # The run starts after the largest gap between detected indices; when the gap
+        # across the end of the list is (one of) the largest, it is already in order.
+        if gaps[-1] < gaps.max():
+            order = np.roll(order, -(int(np.argmax(gaps)) + 1))
+    return order
+
+
+def _order_by_walk(points: np.ndarray, heading_vec: np.ndarray) -> np.ndarray:
+    """Order unlabelled cones: start at the rearmost, then repeatedly the nearest remaining."""
+    remaining = list(range(len(points)))
+    first = int(np.argmin(points @ heading_vec))
+    order = [remaining.pop(remaining.index(first))]
+    while remaining:
+        d = np.hypot(*(points[remaining] - points[order[-1]]).T)
+        order.append(remaining.pop(int(np.argmin(d))))
+    return np.array(order, dtype=int)
+
+
+def fit_side(cones: np.ndarray, n: int, resolution: int) -> tuple[np.ndarray, np.ndarray]:
+    """Spline through ordered cones; returns (dense curve, n equidistant samples). ``cones`` has k >= 1 rows."""
+    pts = np.asarray(cones, dtype=float)
+    if len(pts) > 1:
+        step = np.hypot(*np.diff(pts, axis=0).T)
+        pts = pts[np.concatenate([[True], step > 1e-6])]
+    if len(pts) == 1:
+        return pts.copy(), np.repeat(pts, n, axis=0)
+    t = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    if len(pts) == 2:
+        curve = pts
+    else:
+        spline = CubicSpline(t, pts, bc_type="natural")
+        curve = spline(np.linspace(0.0, t[-1], (len(pts) - 1) * resolution + 1))
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(curve, axis=0).T))])
+    targets = np.linspace(0.0, arc[-1], n)
+    samples = np.column_stack([np.interp(targets, arc, curve[:, 0]), np.interp(targets, arc, curve[:, 1])])
+    return curve, samples
+
+
+class BoundaryPerception:
+    """Turns cones and a car pose into a :class:`Perception`. Keeps a cache of spline fits."""
+
+    def __init__(self, config: SensorConfig = SensorConfig(), cache_size: int = 8192) -> None:
+        self.config = config
+        self.cache_size = cache_size
+        self._cache: dict = {}
+        self._r2 = config.range ** 2
+        self._cos_fov = math.cos(math.radians(config.fov_deg))
+        self._fov = math.radians(config.fov_deg)
+        self._theta_scale = math.radians(config.theta_scale_deg)
+        self._last_key = None
+        self._last_entry = None
+        self._masks: dict = {}
+        self._cones_key = None
+        self._cell = config.range
+        n = config.samples_per_side
+        self._scale = np.tile(np.array([2.0 / config.range, 1.0 / self._theta_scale], np.float32), 2 * n)
+        self._offset = np.tile(np.array([-1.0, 0.0], np.float32), 2 * n)
+        # Observation entries of a side with no detected cone: (r = range, θ = ±fov), normalised.
+        unseen_theta = min(1.0, self._fov / self._theta_scale)
+        self._sentinel = {
+            True: np.tile(np.array([1.0, unseen_theta], np.float32), n),
+            False: np.tile(np.array([1.0, -unseen_theta], np.float32), n),
+        }
+        self.fits = 0  # spline fits done (for benchmarks)
+
+    def clear_cache(self) -> None:
+        self._cache.clear()
+        self._cones_key = None
+
+    def _inside(self, z: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        """Field-of-view test on car-frame complex positions ``z`` with magnitudes ``dist``."""
+        if self._cos_fov >= 0:
+            inside = dist <= self.config.range
+            inside &= z.real >= dist * self._cos_fov
+            return inside
+        return (dist <= self.config.range) & (np.abs(np.angle(z)) <= self._fov)
+
+    def detect(self, pose, positions: np.ndarray) -> np.ndarray:
+        """Boolean mask of the cones (N, 2) in the field of view from ``pose``."""
+        x, y, h = pose
+        z = (positions[:, 0] + 1j * positions[:, 1]) - complex(x, y)
+        z *= complex(math.cos(h), -math.sin(h))
+        return self._inside(z, np.abs(z))
+
+    def perceive(
+        self,
+        pose,
+        positions: np.ndarray,
+        sides: np.ndarray,
+        keys: np.ndarray | None = None,
+        side_lengths: tuple[int, int] = (0, 0),
+        version: int = 0,
+    ) -> Perception:
+        """Perceive cones from ``pose`` = (x, y, heading).
+
+        ``positions`` (N, 2) world coordinates; ``sides`` (N,) 0 = left, 1 = right;
+        ``keys`` (N,) each cone's index along its side in driving order, or None
+        for unlabelled cones (a lidar), ordered by a nearest-neighbour walk;
+        ``side_lengths`` the number of cones per side (for wrap-around);
+        ``version`` changes whenever cone positions change: with the array's
+        identity it keys the caches, so pass a new one (or ``keys=None``) after moving cones.
+
+        Cones are complex numbers (x + iy): one subtraction and one rotation put
+        them in the car's frame. With ``keys`` (the simulator), cones are
+        bucketed in a grid of cells one sensor range wide, so only the 3x3 cells
+        around the car are tested, and results are cached per set of detected cones.
+        """
+        x, y, h = pose
+        cones_key = (id(positions), version) if keys is not None else None
+        if cones_key is None or cones_key != self._cones_key:
+            self._index_cones(positions, cones_key)
+        rot = complex(math.cos(h), -math.sin(h))
+        here = complex(x, y)
+        if cones_key is None:
+            cell = None
+            idx, pz = self._all_cones
+        else:
+            cell = (math.floor(x / self._cell), math.floor(y / self._cell))
+            found = self._cells.get(cell)
+            if found is None:
+                found = self._cells[cell] = self._candidates(cell)
+            idx, pz = found
+        z = pz - here
+        z *= rot
+        mask = self._inside(z, np.abs(z))
+        key = (cell, mask.tobytes())
+        if key == self._last_key:
+            entry = self._last_entry
+        else:
+            entry = self._masks.get(key) if cones_key is not None else None
+            if entry is None:
+                entry = self._build_entry(idx[mask], positions, sides, keys, side_lengths, pose, version)
+                if cones_key is not None:
+                    if len(self._masks) >= self.cache_size:
+                        self._masks.clear()
+                    self._masks[key] = entry
+            self._last_key = key
+            self._last_entry = entry
+        left, right, detected, samples = entry
+        zs = samples - here
+        zs *= rot
+        ds = np.abs(zs)
+        theta = np.angle(zs)
+        obs = np.empty(len(self._scale), dtype=np.float32)
+        obs[0::2] = ds
+        obs[1::2] = theta
+        obs *= self._scale
+        obs += self._offset
+        np.minimum(obs, 1.0, out=obs)
+        np.maximum(obs, -1.0, out=obs)
+        n = self.config.samples_per_side
+        if not len(left.samples) or not len(right.samples):
+            ds = ds.copy()
+            for est, rows, sign in ((left, slice(0, n), 1.0), (right, slice(n, 2 * n), -1.0)):
+                if not len(est.samples):
+                    ds[rows] = self.config.range
+                    theta[rows] = sign * self._fov
+                    obs[2 * rows.start:2 * rows.stop] = self._sentinel[sign > 0]
+        return Perception(obs, ds, theta, left, right, (x, y, h), detected)
+
+    def perceive_points(self, pose, left_xy, right_xy) -> Perception:
+        """Perceive unlabelled cones given per side (e.g. from a lidar), in world or car coordinates."""
+        left_xy = np.asarray(left_xy, dtype=float).reshape(-1, 2)
+        right_xy = np.asarray(right_xy, dtype=float).reshape(-1, 2)
+        positions = np.vstack([left_xy, right_xy])
+        sides = np.concatenate([np.zeros(len(left_xy), int), np.ones(len(right_xy), int)])
+        return self.perceive(pose, positions, sides, keys=None)
+
+    # ------------------------------------------------------------------ internals
+    def _index_cones(self, positions: np.ndarray, cones_key) -> None:
+        pz = positions[:, 0] + 1j * positions[:, 1]
+        self._all_cones = (np.arange(len(positions)), pz)
+        self._cones_key = cones_key
+        self._last_key = None
+        self._masks = {}
+        self._cells = {}
+        self._cell_members: dict = {}
+        if cones_key is not None and len(positions):
+            cells = np.floor(positions / self._cell).astype(np.int64)
+            for i, (cx, cy) in enumerate(cells.tolist()):
+                self._cell_members.setdefault((cx, cy), []).append(i)
+
+    def _candidates(self, cell) -> tuple[np.ndarray, np.ndarray]:
+        """Cones in the 3x3 cells around ``cell``: every cone within range of a car in ``cell``."""
+        cx, cy = cell
+        members = [i for dx in (-1, 0, 1) for dy in (-1, 0, 1) for i in self._cell_members.get((cx + dx, cy + dy), ())]
+        idx = np.array(sorted(members), dtype=np.int64)
+        return idx, self._all_cones[1][idx]
+
+    def _build_entry(self, detected, positions, sides, keys, side_lengths, pose, version):
+        """Boundary estimates for one set of detected cones: (left, right, detected, samples as complex)."""
+        left = self._side(detected[sides[detected] == 0], positions, keys, side_lengths[0], pose, version, 0)
+        right = self._side(detected[sides[detected] == 1], positions, keys, side_lengths[1], pose, version, 1)
+        n = self.config.samples_per_side
+        samples = np.zeros(2 * n, dtype=complex)
+        if len(left.samples):
+            samples[:n] = left.samples[:, 0] + 1j * left.samples[:, 1]
+        if len(right.samples):
+            samples[n:] = right.samples[:, 0] + 1j * right.samples[:, 1]
+        return left, right, detected, samples
+
+    def _side(self, idx, positions, keys, side_len, pose, version, side) -> SideEstimate:
+        n = self.config.samples_per_side
+        if len(idx) == 0:
+            empty = np.empty((0, 2))
+            return SideEstimate(empty, (), empty, empty)
+        if keys is not None:
+            cache_key = (version, side, idx.tobytes())
+            hit = self._cache.get(cache_key)
+            if hit is not None:
+                return hit
+            ordered = idx[_order_by_keys(keys[idx], side_len)]
+            okeys = tuple(int(k) for k in keys[ordered])
+        else:
+            cache_key = None
+            h = pose[2]
+            ordered = idx[_order_by_walk(positions[idx], np.array([math.cos(h), math.sin(h)]))]
+            okeys = ()
+        cones = positions[ordered]
+        curve, samples = fit_side(cones, n, self.config.spline_resolution)
+        self.fits += 1
+        est = SideEstimate(cones, okeys, curve, samples)
+        if cache_key is not None:
+            if len(self._cache) >= self.cache_size:
+                self._cache.clear()
+            self._cache[cache_key] = est
+        return est
+
+def observation_labels(samples_per_side: int = 5) -> list[str]:
+    """Names of the observation's entries: ``left_r1, left_theta1, ..., right_theta5``."""
+    out = []
+    for side in ("left", "right"):
+        for i in range(1, samples_per_side + 1):
+            out += [f"{side}_r{i}", f"{side}_theta{i}"]
+    return out

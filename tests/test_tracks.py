@@ -1,0 +1,202 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from coil_lab.tracks import (
+    TrackError,
+    check_track,
+    export_fs_csv,
+    generate_track,
+    import_fs_csv,
+    import_original_csv,
+    load_track,
+    load_track_json,
+    save_track_json,
+    track_from_centre_line,
+    track_names,
+    track_sets,
+    validate_track,
+)
+from coil_lab.tracks.io import track_to_dict
+
+
+def test_ten_shipped_tracks_seven_train_three_test_all_valid():
+    sets = track_sets()
+    assert len(sets["train"]) == 7 and len(sets["test"]) == 3
+    assert not set(sets["train"]) & set(sets["test"])
+    for name in sets["train"] + sets["test"]:
+        track = load_track(name)
+        assert check_track(track) == [], name
+        s = track.summary()
+        assert 2.3 < s["width_mean_m"] < 2.7  # 1.25 car lengths
+        assert 1.4 < s["cone_spacing_mean_m"] < 1.8  # 0.8 car lengths
+
+
+def test_shipped_tracks_have_different_shapes_and_both_directions():
+    tracks = [load_track(n) for n in track_names()[:10]]
+    lengths = sorted(round(t.length) for t in tracks)
+    assert len(set(lengths)) >= 8
+    assert {t.direction for t in tracks} == {"clockwise", "counter-clockwise"}
+
+
+def _square_track(**kw):
+    pts = [(-20, -20), (0, -22), (20, -20), (22, 0), (20, 20), (0, 22), (-20, 20), (-22, 0)]
+    return track_from_centre_line("square", np.array(pts, float), **kw)
+
+
+def _write(tmp_path, data, name="t.json"):
+    p = tmp_path / name
+    p.write_text(json.dumps(data))
+    return p
+
+
+def test_json_round_trip(tmp_path):
+    t = load_track("kidney")
+    save_track_json(t, tmp_path / "k.json")
+    back = load_track_json(tmp_path / "k.json")
+    assert np.allclose(back.left, t.left, atol=1e-6) and np.allclose(back.right, t.right, atol=1e-6)
+    assert back.start_heading == pytest.approx(t.start_heading, abs=1e-7)
+    assert track_to_dict(back) == track_to_dict(load_track_json(tmp_path / "k.json"))
+
+
+def test_fs_round_trip(tmp_path):
+    t = load_track("monza")
+    export_fs_csv(t, tmp_path / "m.csv")
+    text = (tmp_path / "m.csv").read_text().splitlines()
+    assert text[0] == "tag,x,y"
+    assert sum(line.startswith("big_orange") for line in text) == 2
+    back = import_fs_csv(tmp_path / "m.csv")
+    assert np.allclose(back.left, t.left, atol=1e-5)
+    assert np.allclose(back.right, t.right, atol=1e-5)
+    assert np.allclose(back.start_position, t.start_position, atol=1e-5)
+    assert math.isclose(back.start_heading, t.start_heading, abs_tol=1e-5)
+    assert check_track(back) == []
+
+
+def test_fs_import_orders_shuffled_cones_and_keeps_blue_on_the_left(tmp_path):
+    t = load_track("oval")
+    export_fs_csv(t, tmp_path / "o.csv")
+    lines = (tmp_path / "o.csv").read_text().splitlines()
+    rng = np.random.default_rng(3)
+    body = lines[1:]
+    rng.shuffle(body)
+    (tmp_path / "s.csv").write_text("\n".join([lines[0]] + body) + "\n")
+    back = import_fs_csv(tmp_path / "s.csv")
+    assert check_track(back) == []
+    assert math.isclose(back.length, t.length, rel_tol=1e-3)
+    assert {tuple(p) for p in np.round(back.left, 4)} == {tuple(p) for p in np.round(t.left, 4)}
+
+
+def test_original_csv_import_scales_and_flips_y(tmp_path):
+    t = _square_track()
+    # Write it as the original simulator would: its units (scale 0.5 m/unit), y down, start at (7, 10).
+    scale = 0.5
+    shift = np.array([7.0, -10.0]) * scale - t.start_position
+    rows = [",Cone_Type,Cone_X,Cone_Y"]
+    k = 0
+    for side, pts in (("LEFT", t.left), ("RIGHT", t.right)):
+        for x, y in pts + shift:
+            rows.append(f"{k},{side},{x / scale:.6f},{-y / scale:.6f}")
+            k += 1
+    (tmp_path / "orig.csv").write_text("\n".join(rows) + "\n")
+    back = import_original_csv(tmp_path / "orig.csv", scale=scale)
+    assert np.allclose(back.left, t.left + shift, atol=1e-5)
+    assert np.allclose(back.start_position, (3.5, -5.0))
+    assert back.start_heading == 0.0
+
+
+@pytest.mark.parametrize("row,expected", [
+    ("0,MIDDLE,1,2", "unknown Cone_Type 'MIDDLE'"),
+    ("0,LEFT,abc,2", "row 2 Cone_X: 'abc' is not a number"),
+])
+def test_original_csv_errors_name_the_row(tmp_path, row, expected):
+    p = tmp_path / "bad.csv"
+    p.write_text(",Cone_Type,Cone_X,Cone_Y\n" + row + "\n")
+    with pytest.raises(TrackError) as err:
+        import_original_csv(p, scale=1.0)
+    assert expected in str(err.value) and str(p) in str(err.value)
+
+
+def test_fs_errors_unknown_tag_and_non_numeric(tmp_path):
+    p = tmp_path / "bad.csv"
+    p.write_text("tag,x,y\nblue,1,2\npurple,3,4\n")
+    with pytest.raises(TrackError, match=r"row 3: unknown tag 'purple'"):
+        import_fs_csv(p)
+    p.write_text("tag,x,y\nblue,1,2\nyellow,3,four\n")
+    with pytest.raises(TrackError, match=r"row 3 y: 'four' is not a number"):
+        import_fs_csv(p)
+
+
+def test_json_errors_name_file_and_field(tmp_path):
+    good = track_to_dict(load_track("oval"))
+    bad = dict(good, version=2)
+    with pytest.raises(TrackError, match=r"t.json: version: file version 2 is not supported"):
+        load_track_json(_write(tmp_path, bad))
+    bad = dict(good)
+    bad["left"] = [list(p) for p in good["left"]]
+    bad["left"][5] = ["x", 1]
+    with pytest.raises(TrackError, match=r"left cone 5 x: 'x' is not a number"):
+        load_track_json(_write(tmp_path, bad))
+    (tmp_path / "broken.json").write_text("{ not json")
+    with pytest.raises(TrackError, match=r"broken.json: line 1 column 3: not valid JSON"):
+        load_track_json(tmp_path / "broken.json")
+
+
+def _codes(track):
+    return {p.code for p in check_track(track)}
+
+
+def test_validation_too_few_cones():
+    t = _square_track()
+    bad = t.copy(left=t.left[:4])
+    problems = check_track(bad)
+    assert problems[0].code == "too_few_cones" and "left side has 4 cones" in problems[0].message
+
+
+def test_validation_side_does_not_close():
+    t = _square_track()
+    bad = t.copy(right=t.right[: len(t.right) - 8])
+    assert "not_closed" in _codes(bad)
+    msg = [p for p in check_track(bad) if p.code == "not_closed"][0].message
+    assert "right side does not close" in msg
+
+
+def test_validation_too_sparse():
+    t = _square_track()
+    bad = t.copy(left=np.delete(t.left, [10, 11], axis=0))
+    problems = [p for p in check_track(bad) if p.code == "too_sparse"]
+    assert problems and "left cones 9 and 10" in problems[0].message
+
+
+def test_validation_crossing_boundaries():
+    t = _square_track()
+    left = t.left.copy()
+    left[10] = t.right[10] + (t.right[10] - t.left[10])  # pull one left cone across the right boundary
+    assert "crossing" in _codes(t.copy(left=left))
+
+
+def test_validation_narrower_than_car():
+    t = _square_track(width=0.9)
+    problems = [p for p in check_track(t) if p.code == "too_narrow"]
+    assert problems and "narrower than the car" in problems[0].message
+
+
+def test_validation_wrong_side_and_error_names_file(tmp_path):
+    t = load_track("oval")
+    swapped = t.copy(left=t.right, right=t.left, source=str(tmp_path / "x.json"))
+    assert "wrong_side" in _codes(swapped)
+    with pytest.raises(TrackError, match=r"x.json: (left|right) cone \d+"):
+        validate_track(swapped)
+
+
+def test_generator_is_seeded_and_valid():
+    a, b, c = generate_track(11), generate_track(11), generate_track(12)
+    assert np.array_equal(a.left, b.left)
+    assert not (len(a.left) == len(c.left) and np.allclose(a.left, c.left))
+    for seed in range(6):
+        assert check_track(generate_track(seed)) == []
+    features = " ".join(generate_track(s).description for s in range(12))
+    for word in ("hairpin", "chicane", "clockwise", "counter-clockwise"):
+        assert word in features
