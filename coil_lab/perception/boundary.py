@@ -181,13 +181,12 @@ class BoundaryPerception:
         self._cones_key = None
         self._cell = config.range
         n = config.samples_per_side
-        self._scale = np.tile(np.array([2.0 / config.range, 1.0 / self._theta_scale], np.float32), 2 * n)
-        self._offset = np.tile(np.array([-1.0, 0.0], np.float32), 2 * n)
-        # Observation entries of a side with no detected cone: (r = range, θ = ±fov), normalised.
-        unseen_theta = min(1.0, self._fov / self._theta_scale)
-        self._sentinel = {
-            True: np.tile(np.array([1.0, unseen_theta], np.float32), n),
-            False: np.tile(np.array([1.0, -unseen_theta], np.float32), n),
+        self._scale = np.tile(np.array([2.0 / config.range, 1.0 / self._theta_scale]), 2 * n)
+        self._offset = np.tile(np.array([-1.0, 0.0]), 2 * n)
+        # A side with no detected cone: every sample at (r = range, θ = ±fov), the edge of the view.
+        self._unseen = {
+            True: np.tile(np.array([config.range, self._fov]), n),
+            False: np.tile(np.array([config.range, -self._fov]), n),
         }
         self.fits = 0  # spline fits done (for benchmarks)
 
@@ -267,23 +266,20 @@ class BoundaryPerception:
         left, right, detected, samples = entry
         zs = samples - here
         zs *= rot
-        ds = np.abs(zs)
-        theta = np.angle(zs)
-        obs = np.empty(len(self._scale), dtype=np.float32)
-        obs[0::2] = ds
-        obs[1::2] = theta
-        obs *= self._scale
+        raw = np.empty(len(self._scale))  # r1, θ1, r2, θ2, ... in metres and radians
+        np.abs(zs, out=raw[0::2])
+        np.arctan2(zs.imag, zs.real, out=raw[1::2])
+        n = self.config.samples_per_side
+        if not len(left.samples):
+            raw[0:2 * n] = self._unseen[True]
+        if not len(right.samples):
+            raw[2 * n:] = self._unseen[False]
+        obs = raw * self._scale
         obs += self._offset
         np.minimum(obs, 1.0, out=obs)
         np.maximum(obs, -1.0, out=obs)
-        n = self.config.samples_per_side
-        if not len(left.samples) or not len(right.samples):
-            ds = ds.copy()
-            for est, rows, sign in ((left, slice(0, n), 1.0), (right, slice(n, 2 * n), -1.0)):
-                if not len(est.samples):
-                    ds[rows] = self.config.range
-                    theta[rows] = sign * self._fov
-                    obs[2 * rows.start:2 * rows.stop] = self._sentinel[sign > 0]
+        obs = obs.astype(np.float32)
+        ds, theta = raw[0::2], raw[1::2]
         return Perception(obs, ds, theta, left, right, (x, y, h), detected)
 
     def perceive_points(self, pose, left_xy, right_xy) -> Perception:

@@ -239,6 +239,7 @@ class World:
             for _ in range(cfg.substeps):
                 h = get_angle(body) + half  # midpoint heading over the step
                 c, s = cos(h), sin(h)
+                # Both are set every step: the space's damping (for knocked cones) decays them.
                 set_w(body, omega)
                 set_v(body, (v * c - lateral * s, v * s + lateral * c))
                 space_step(cp_space, dt)
