@@ -1,14 +1,36 @@
-"""Guide policies: hand-written drivers that work from perception only.
+"""Guide policies: drivers that work from perception only.
 
-``make_guide("centre")`` builds one by name; ``GUIDES`` lists the names.
+``make_guide("centre")`` builds one by name (keyword arguments go to its
+constructor); ``GUIDES`` lists the names. ``guide_from_spec`` reads the short
+spec strings used on the command line, in ``load_policy("guide:...")`` and in
+model metadata:
+
+=====================  ===========================================================
+spec                   guide
+=====================  ===========================================================
+``centre``             the paper's safety policy: follow the estimated centre path
+``racing``             corner-cutting: shorter line through bends, closer to cones
+``straights``          the centre guide on straights, straight ahead in corners
+``noisy:SIGMA[:SEED]`` centre + N(0, (SIGMA·80°)²) noise, SIGMA in normalised units
+``random[:SEED]``      uniform in [-80°, 80°], ignores the observation
+``bc:PATH``            a Behavioral Cloning model (``.skops``) used as a guide
+=====================  ===========================================================
 """
 
 from __future__ import annotations
 
 from coil_lab.guides.centre import CentreGuide
+from coil_lab.guides.noisy import NoisyGuide
+from coil_lab.guides.racing import RacingGuide
+from coil_lab.guides.random_guide import RandomGuide
+from coil_lab.guides.straights import StraightsGuide
 
 GUIDES = {
     "centre": CentreGuide,
+    "racing": RacingGuide,
+    "straights": StraightsGuide,
+    "noisy": NoisyGuide,
+    "random": RandomGuide,
 }
 
 
@@ -17,8 +39,41 @@ def make_guide(name: str, **kwargs):
     try:
         factory = GUIDES[name]
     except KeyError:
-        raise ValueError(f"unknown guide {name!r}; known guides: {', '.join(sorted(GUIDES))}") from None
+        raise ValueError(f"unknown guide {name!r}; known guides: {', '.join(sorted(GUIDES))}, "
+                         "or bc:PATH") from None
     return factory(**kwargs)
 
 
-__all__ = ["GUIDES", "CentreGuide", "make_guide"]
+def guide_from_spec(spec: str):
+    """A guide from a spec string (table in the module docstring); errors name the spec and what was expected."""
+    text = str(spec).strip()
+    name, _, rest = text.partition(":")
+    if name == "bc":
+        if not rest:
+            raise ValueError(f"guide spec {text!r}: expected bc:PATH to a .skops model")
+        from coil_lab.agents.bc import BCDriver
+
+        return BCDriver.load(rest)
+    args = [a for a in rest.split(":")] if rest else []
+    try:
+        if name == "noisy":
+            if not 1 <= len(args) <= 2:
+                raise ValueError
+            sigma = float(args[0])
+            seed = int(args[1]) if len(args) > 1 else None
+            return NoisyGuide(sigma=sigma, seed=seed, name=text)
+        if name == "random":
+            if len(args) > 1:
+                raise ValueError
+            return RandomGuide(seed=int(args[0]) if args else None, name=text)
+    except ValueError as exc:
+        detail = f" ({exc})" if str(exc) else ""
+        raise ValueError(f"guide spec {text!r}: expected noisy:SIGMA[:SEED] or random[:SEED] "
+                         f"with numbers{detail}") from None
+    if args:
+        raise ValueError(f"guide spec {text!r}: guide {name!r} takes no parameters")
+    return make_guide(name)
+
+
+__all__ = ["GUIDES", "CentreGuide", "NoisyGuide", "RacingGuide", "RandomGuide", "StraightsGuide",
+           "guide_from_spec", "make_guide"]

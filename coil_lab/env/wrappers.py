@@ -1,0 +1,206 @@
+"""Wrappers: COIL's guide observation, normalised and discretised steering, and slimmer infos for training.
+
+:class:`GuideObservation` is the paper's equation (4) and its multi-guide
+generalisation: π(s₁…s_m, π_guide₁(s), …, π_guideₙ(s), a). It works on any
+environment whose ``info`` carries ``"perception"`` (as ``CoilLab/ConeTrack-v0``
+does), with any number of guides, and under every Stable-Baselines3 algorithm
+with a Box action space (PPO, A2C, SAC, TD3); :class:`DiscreteSteering` turns
+the steering into ``n`` choices so DQN can run too.
+
+The observation layout a policy was trained with is an :class:`ObservationLayout`;
+model files store it and loading a model into another layout fails with a
+message that states both (:func:`check_layout`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from coil_lab.perception import OBS_SIZE
+
+
+class LayoutMismatch(ValueError):
+    """A policy and an environment disagree on what the observation holds."""
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """What each number of an observation is: ``base_size`` boundary samples, then one suggestion per guide."""
+
+    base_size: int = OBS_SIZE
+    guides: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def size(self) -> int:
+        return self.base_size + len(self.guides)
+
+    def describe(self) -> str:
+        text = f"{self.base_size} boundary samples"
+        if self.guides:
+            n = len(self.guides)
+            text += f" + {n} guide suggestion{'s' if n > 1 else ''} ({', '.join(self.guides)})"
+        else:
+            text += ", no guide"
+        return f"[{text}] = {self.size} numbers"
+
+    def to_dict(self) -> dict:
+        return {"base_size": self.base_size, "guides": list(self.guides), "size": self.size}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ObservationLayout":
+        return cls(int(data.get("base_size", OBS_SIZE)), tuple(str(g) for g in data.get("guides", ())))
+
+
+def check_layout(expected: ObservationLayout, actual: ObservationLayout, what: str = "the model") -> None:
+    """Raise :class:`LayoutMismatch` stating both layouts unless they are the same."""
+    if expected != actual:
+        raise LayoutMismatch(
+            f"observation layout mismatch: {what} was trained with {expected.describe()}, "
+            f"but the environment gives {actual.describe()}")
+
+
+def env_layout(env) -> ObservationLayout:
+    """The observation layout of an environment (plain or wrapped in :class:`GuideObservation`)."""
+    e = env
+    while e is not None:
+        if isinstance(e, GuideObservation):
+            return e.layout
+        e = getattr(e, "env", None)
+    shape = env.observation_space.shape
+    return ObservationLayout(int(shape[0]) if shape else 0, ())
+
+
+def _guide_name(guide) -> str:
+    return str(getattr(guide, "name", type(guide).__name__))
+
+
+class GuideObservation(gym.Wrapper):
+    """Append each guide's suggested steering, normalised to [-1, 1], to the observation (COIL).
+
+    ## Observation Space
+    ``Box(-1, 1, (base + n,), float32)``: the wrapped observation, then guide
+    1's suggestion / ``max_steer_deg``, …, guide n's (clipped to [-1, 1]).
+
+    ## Info
+    Adds ``guide_actions``: a list of each guide's raw suggestion in degrees,
+    in the order of ``guides``, and ``guide_names``.
+
+    ## Arguments
+    ``guides``: spec strings (see :func:`coil_lab.guides.guide_from_spec`) or
+    driver objects with ``act(observation, info)``. ``max_steer_deg``: the
+    normalisation (default: the environment's steering limit, else 80).
+
+    Guides are reset at every ``reset``; a guide with a ``seed`` method (noisy,
+    random) is reseeded from the reset seed, so a seeded run is reproducible.
+    """
+
+    def __init__(self, env: gym.Env, guides, max_steer_deg: float | None = None) -> None:
+        super().__init__(env)
+        from coil_lab.guides import guide_from_spec
+
+        guides = [guides] if isinstance(guides, str) else list(guides)
+        if not guides:
+            raise ValueError("GuideObservation needs at least one guide")
+        self.guides = [guide_from_spec(g) if isinstance(g, str) else g for g in guides]
+        self.guide_specs = tuple(g if isinstance(g, str) else _guide_name(g) for g in guides)
+        if max_steer_deg is None:
+            config = getattr(env.unwrapped, "config", None)
+            max_steer_deg = config.sim.car.max_steer_deg if config is not None else 80.0
+        self.max_steer_deg = float(max_steer_deg)
+        base = env.observation_space
+        if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+            raise ValueError(f"GuideObservation needs a flat Box observation, got {base}")
+        n = len(self.guides)
+        low = np.concatenate([base.low, -np.ones(n)]).astype(np.float32)
+        high = np.concatenate([base.high, np.ones(n)]).astype(np.float32)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        inner = env_layout(env)
+        self.layout = ObservationLayout(inner.base_size, inner.guides + self.guide_specs)
+
+    def suggestions(self, observation, info) -> np.ndarray:
+        """Each guide's suggestion in degrees for this step."""
+        if "perception" not in info:
+            raise ValueError("GuideObservation needs an environment whose info has 'perception' "
+                             "(CoilLab/ConeTrack-v0 does); this one's info has: " + ", ".join(sorted(info)))
+        return np.array([float(g.act(observation, info)) for g in self.guides], dtype=np.float64)
+
+    def _augment(self, observation, info):
+        raw = self.suggestions(observation, info)
+        info["guide_actions"] = raw.tolist()
+        info["guide_names"] = list(self.guide_specs)
+        norm = np.clip(raw / self.max_steer_deg, -1.0, 1.0).astype(np.float32)
+        return np.concatenate([np.asarray(observation, dtype=np.float32), norm]), info
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        for i, g in enumerate(self.guides):
+            if seed is not None and hasattr(g, "seed"):
+                g.seed(seed * 1009 + i)
+            g.reset()
+        return self._augment(obs, info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        obs, info = self._augment(obs, info)
+        return obs, reward, terminated, truncated, info
+
+
+def augment_observation(observation, info, guides, max_steer_deg: float = 80.0) -> np.ndarray:
+    """The COIL observation outside an environment: what a loaded COIL driver computes itself."""
+    raw = [float(g.act(observation, info)) for g in guides]
+    norm = np.clip(np.asarray(raw) / max_steer_deg, -1.0, 1.0).astype(np.float32)
+    return np.concatenate([np.asarray(observation, dtype=np.float32), norm])
+
+
+class NormalizedSteering(gym.wrappers.RescaleAction):
+    """The steering as [-1, 1] (× the limit in degrees): what PPO trains in.
+
+    PPO's Gaussian starts with a standard deviation of about 1 in action units;
+    on the raw ±80° space that explores almost nothing. Model metadata records
+    this scaling so a loaded model returns degrees.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env, min_action=-1.0, max_action=1.0)
+
+
+class DiscreteSteering(gym.ActionWrapper):
+    """``Discrete(n)`` steering: action k is the k-th of ``n`` evenly spaced angles over the Box range (for DQN)."""
+
+    def __init__(self, env: gym.Env, n: int = 9) -> None:
+        super().__init__(env)
+        box = env.action_space
+        if not isinstance(box, spaces.Box) or box.shape != (1,):
+            raise ValueError(f"DiscreteSteering needs a (1,) Box action space, got {box}")
+        if n < 2:
+            raise ValueError(f"DiscreteSteering needs n >= 2, got {n}")
+        self.values = np.linspace(float(box.low[0]), float(box.high[0]), int(n)).astype(np.float32)
+        self.action_space = spaces.Discrete(int(n))
+
+    def action(self, action):
+        return np.array([self.values[int(np.asarray(action).reshape(-1)[0])]], dtype=np.float32)
+
+
+class DropInfo(gym.Wrapper):
+    """Remove bulky info entries (``perception``) so vectorised workers send less between processes."""
+
+    def __init__(self, env: gym.Env, keys=("perception",)) -> None:
+        super().__init__(env)
+        self.keys = tuple(keys)
+
+    def _drop(self, info):
+        for k in self.keys:
+            info.pop(k, None)
+        return info
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return obs, self._drop(info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, self._drop(info)

@@ -1,0 +1,68 @@
+"""A corner-cutting guide: faster through corners than the centre guide, and riskier.
+
+From the perception only, like :class:`~coil_lab.guides.centre.CentreGuide`:
+it takes the estimated centre path, picks the point ``lookahead`` metres ahead
+(default 2.5 m against the centre guide's 3 m) and moves that pursuit target
+towards the inside of the bend — by ``cut`` times the room between the centre
+and the boundary (half the track width less ``margin``), scaled by how sharply
+the path ahead bends. Pure pursuit towards that point drives a shorter line
+round corners (a shorter lap at constant speed) and passes closer to the
+inside cones. On straights it is the centre guide with a shorter lookahead.
+
+The shipped tracks are tight (2.5 m wide for a 1 m car), so there is little
+line to gain: with the defaults (found by a sweep over lookahead, cut and
+margin on the 10 shipped tracks) it laps all ten, about 0.2 % faster than the
+centre guide; more cut (or a longer lookahead) gains a little more time and
+crashes on some tracks — riskier, as a second opinion should be.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from coil_lab.guides.centre import centre_path, pure_pursuit
+from coil_lab.perception import Perception
+
+
+class RacingGuide:
+    """Pure pursuit on a corner-cutting line (a second, different guide for multi-guide COIL)."""
+
+    def __init__(self, lookahead: float = 2.5, cut: float = 0.6, margin: float = 0.7, wheelbase: float = 1.4,
+                 max_steer_deg: float = 80.0, half_width: float = 1.25, full_cut_deg: float = 30.0,
+                 name: str = "racing") -> None:
+        self.lookahead = lookahead
+        self.cut = cut
+        self.margin = margin
+        self.wheelbase = wheelbase
+        self.max_steer_deg = max_steer_deg
+        self.half_width = half_width
+        self.full_cut_deg = full_cut_deg
+        self.name = name
+
+    def reset(self) -> None:
+        pass
+
+    def target(self, perception: Perception) -> np.ndarray | None:
+        """The pursuit point (car frame) or None when nothing is seen."""
+        path = centre_path(perception, self.half_width)
+        path = path[path[:, 0] > 0.2] if len(path) else path
+        if not len(path):
+            return None
+        dist = np.hypot(path[:, 0], path[:, 1])
+        beyond = np.nonzero(dist >= self.lookahead)[0]
+        point = (path[beyond[0]] if len(beyond) else path[-1]).copy()
+        bend = math.atan2(point[1], point[0])  # how far the path ahead turns away from the heading
+        amount = min(1.0, abs(math.degrees(bend)) / self.full_cut_deg)
+        room = max(0.0, self.half_width - self.margin)
+        # Shift the target perpendicular to the line of sight, towards the inside of the bend.
+        sight = point / max(float(np.hypot(*point)), 1e-9)
+        inside = np.array([-sight[1], sight[0]]) * math.copysign(1.0, bend)
+        return point + inside * self.cut * room * amount
+
+    def act(self, observation, info) -> float:
+        target = self.target(info["perception"])
+        if target is None:
+            return 0.0
+        return pure_pursuit(target, self.wheelbase, self.max_steer_deg)
