@@ -1,0 +1,104 @@
+"""What a reproduction sweep runs: scales (smoke, quick, paper) and their overrides.
+
+A scale is a named set of defaults; every field can be overridden from the
+command line or a JSON config file (``--config sweep.json``), and the report
+records the exact settings used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PAPER = {
+    # Table 1: mean over 6 runs of the max average episode reward during training (2M steps each).
+    "table1": {"coil": 477.6, "rl": 414.2, "p": 0.034},
+    # Table 2: unseen test tracks, 10 trials x 3 laps.
+    "table2": {
+        "guide": {"lap_time": 48.81, "smoothness": 0.121, "reward": 609.4},
+        "oil": {"lap_time": 48.82, "smoothness": 0.061, "reward": 620.8},
+        "rl": {"lap_time": 48.58, "smoothness": 0.557, "reward": 614.5},
+        "coil": {"lap_time": 48.48, "smoothness": 0.606, "reward": 632.9},
+        "p_reward_coil_vs_rl": 4.79e-8,
+    },
+    "bc_mse": 0.01489,
+    "bc_pairs": 16510,
+}
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Every choice of a sweep. Defaults are the paper's (scale "paper")."""
+
+    scale: str = "paper"
+    seeds: int = 6
+    first_seed: int = 0
+    steps: int = 2_000_000
+    preset: str = "paper"
+    guides: tuple[str, ...] = ("centre",)
+    train_tracks: str = "train"
+    test_tracks: str = "test"
+    trials: int = 10
+    laps: int = 3
+    demo_laps: int = 3
+    curve_steps: int = 200_000  # Figure 6 shows the first this many steps (or the whole run if shorter)
+    checkpoint_every: int = 50_000
+    eval_on_train: bool = True  # also evaluate on the training tracks (generalisation gap)
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["guides"] = list(self.guides)
+        return d
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.first_seed, self.first_seed + self.seeds))
+
+
+SCALES: dict[str, dict] = {
+    "paper": {},
+    "quick": {"scale": "quick", "seeds": 3, "steps": 60_000, "preset": "fast", "trials": 5, "laps": 3,
+              "checkpoint_every": 10_000},
+    "smoke": {"scale": "smoke", "seeds": 2, "steps": 512, "preset": "fast", "trials": 2, "laps": 1,
+              "demo_laps": 1, "checkpoint_every": 256, "curve_steps": 512, "eval_on_train": False,
+              "test_tracks": "clover", "train_tracks": "oval,kidney"},
+}
+
+
+def build_config(scale: str, overrides: dict | None = None, config_file: str | None = None) -> SweepConfig:
+    """The scale's defaults, then the config file's values, then ``overrides`` (the command line's)."""
+    if scale not in SCALES:
+        raise ValueError(f"unknown scale {scale!r}; expected one of {', '.join(SCALES)}")
+    values = dict(SCALES[scale])
+    values["scale"] = scale
+    if config_file:
+        try:
+            data = json.loads(Path(config_file).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{config_file}: cannot read the sweep config ({exc})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{config_file}: a sweep config is a JSON object of settings")
+        values.update(data)
+    values.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    names = {f.name for f in dataclasses.fields(SweepConfig)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"unknown sweep setting(s): {', '.join(unknown)}; known: {', '.join(sorted(names))}")
+    if isinstance(values.get("guides"), str):
+        values["guides"] = tuple(g for g in values["guides"].split(",") if g)
+    elif "guides" in values:
+        values["guides"] = tuple(values["guides"])
+    cfg = SweepConfig(**values)
+    for name in ("seeds", "steps", "trials", "laps", "demo_laps"):
+        if int(getattr(cfg, name)) < 1:
+            raise ValueError(f"sweep setting {name} must be at least 1, got {getattr(cfg, name)!r}")
+    return cfg
+
+
+def config_from_dict(data: dict) -> SweepConfig:
+    data = dict(data)
+    data["guides"] = tuple(data.get("guides", ("centre",)))
+    return SweepConfig(**data)

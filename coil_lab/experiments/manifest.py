@@ -1,0 +1,127 @@
+"""The sweep's manifest: which runs exist, what each depends on, and the state of each.
+
+A run is *done* when its folder holds a valid ``result.json`` (written last,
+atomically), so a finished run is never redone, and run folders copied from
+other machines count as done. The manifest (``manifest.json``, rewritten
+atomically at every change) records states, attempts and errors for humans
+and for the progress display.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from coil_lab.tracks.io import atomic_write_text
+
+PENDING, RUNNING, DONE, FAILED, BLOCKED = "pending", "running", "done", "failed", "blocked"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One unit of work of a sweep."""
+
+    id: str
+    kind: str  # "demos" | "bc" | "train" | "eval"
+    params: dict = field(default_factory=dict)
+    depends: tuple[str, ...] = ()
+    steps: int = 0  # environment steps it will take (for the ETA); 0 if negligible
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "kind": self.kind, "params": self.params, "depends": list(self.depends),
+                "steps": self.steps}
+
+
+def write_json(path: Path, data) -> None:
+    atomic_write_text(path, json.dumps(data, indent=1, sort_keys=True, default=str) + "\n")
+
+
+def read_result(run_dir: Path) -> dict | None:
+    """The run's result, or None when it has not finished (missing or unreadable result.json)."""
+    try:
+        data = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+class Manifest:
+    """``results/NAME/manifest.json``."""
+
+    def __init__(self, root: Path, config: dict, runs: list[RunSpec]) -> None:
+        self.root = Path(root)
+        self.path = self.root / "manifest.json"
+        self.config = config
+        self.runs = {r.id: r for r in runs}
+        self.state: dict[str, dict] = {}
+        previous = self._load()
+        if previous is not None:
+            old = previous.get("config", {})
+            changed = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+            if changed:
+                raise ValueError(
+                    f"{self.path}: this results folder was started with different settings "
+                    f"({', '.join(f'{k}: {old.get(k)!r} -> {config.get(k)!r}' for k in changed)}); "
+                    "use the same settings to continue it, or another --out")
+            self.state = previous.get("state", {})
+        for run_id in self.runs:
+            entry = self.state.setdefault(run_id, {"state": PENDING, "attempts": 0})
+            if read_result(self.run_dir(run_id)) is not None:
+                entry["state"] = DONE
+            elif entry["state"] in (RUNNING, FAILED, BLOCKED, DONE):
+                entry["state"] = PENDING  # interrupted, failed before, or its result is gone: run it (again)
+        self.save()
+
+    def _load(self) -> dict | None:
+        if not self.path.exists():
+            return None
+        try:
+            return json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{self.path}: unreadable manifest ({exc}); move it away to start afresh") from None
+
+    def run_dir(self, run_id: str) -> Path:
+        return self.root / "runs" / run_id
+
+    def save(self) -> None:
+        write_json(self.path, {
+            "config": self.config,
+            "runs": [r.to_dict() for r in self.runs.values()],
+            "state": self.state,
+            "updated": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        })
+
+    def mark(self, run_id: str, state: str, **info) -> None:
+        entry = self.state[run_id]
+        entry["state"] = state
+        if state == RUNNING:
+            entry["attempts"] = entry.get("attempts", 0) + 1
+            entry.pop("error", None)
+        entry.update(info)
+        self.save()
+
+    def counts(self) -> dict[str, int]:
+        out = {PENDING: 0, RUNNING: 0, DONE: 0, FAILED: 0, BLOCKED: 0}
+        for entry in self.state.values():
+            out[entry["state"]] = out.get(entry["state"], 0) + 1
+        return out
+
+    def ready(self) -> list[RunSpec]:
+        """Pending runs whose dependencies are done."""
+        return [r for r in self.runs.values()
+                if self.state[r.id]["state"] == PENDING
+                and all(self.state[d]["state"] == DONE for d in r.depends)]
+
+    def block_dependents(self) -> None:
+        """Mark pending runs that depend on a failed or blocked run as blocked."""
+        changed = True
+        while changed:
+            changed = False
+            for r in self.runs.values():
+                if self.state[r.id]["state"] == PENDING and any(
+                        self.state[d]["state"] in (FAILED, BLOCKED) for d in r.depends):
+                    self.state[r.id]["state"] = BLOCKED
+                    changed = True
+        self.save()

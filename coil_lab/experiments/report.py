@@ -1,0 +1,332 @@
+"""The reproduction report: Tables 1 and 2, Figure 6, the BC error and a verdict per claim, beside the paper.
+
+``collect(root)`` gathers every finished run's ``result.json`` under
+``root/runs/`` (runs from several machines can be merged by copying their
+folders there); ``build_report(root)`` writes ``report.md``, ``results.json``,
+the CSVs and ``figure6.png``.
+
+Run results (written by :mod:`coil_lab.experiments.tasks`):
+
+* train: ``{"kind": "train", "label": "rl"|"coil", "seed", "steps", "max_avg_reward",
+  "curve_t": [...], "curve_r": [...]}`` — the average episode reward of each
+  PPO iteration (paper footnote 1) against the steps at its end.
+* eval: ``{"kind": "eval", "driver": "guide"|"oil"|"rl"|"coil", "split": "test"|"train",
+  "seed", "trials": [{"track", "completed", "crashed", "lap_times", "smoothness", "reward"}, ...]}``.
+* bc: ``{"kind": "bc", "mse", "pairs"}``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.experiments.config import PAPER
+from coil_lab.experiments.manifest import read_result, write_json
+from coil_lab.experiments.stats import Summary, fmt_p, summarise, welch_greater
+from coil_lab.tracks.io import atomic_write_text
+
+DRIVERS = ("guide", "oil", "rl", "coil")
+DRIVER_NAMES = {"guide": "Guide policy", "oil": "OIL (BC)", "rl": "RL (PPO)", "coil": "COIL"}
+ALPHA = 0.05
+
+
+def collect(root: str | Path) -> dict:
+    """All finished runs of a results folder, grouped for the report."""
+    root = Path(root)
+    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "demos": None}
+    manifest = root / "manifest.json"
+    if manifest.exists():
+        try:
+            out["config"] = json.loads(manifest.read_text(encoding="utf-8")).get("config", {})
+        except (OSError, json.JSONDecodeError):
+            out["config"] = {}
+    for run_dir in sorted((root / "runs").glob("*")):
+        result = read_result(run_dir)
+        if result is None:
+            continue
+        kind = result.get("kind")
+        if kind == "train":
+            out["training"].setdefault(result["label"], []).append(result)
+        elif kind == "eval":
+            split = out["eval"].setdefault(result["split"], {})
+            split.setdefault(result["driver"], []).extend(
+                dict(t, seed=result.get("seed")) for t in result["trials"])
+        elif kind == "bc":
+            out["bc"] = result
+        elif kind == "demos":
+            out["demos"] = result
+    for runs in out["training"].values():
+        runs.sort(key=lambda r: r.get("seed", 0))
+    return out
+
+
+# ---------------------------------------------------------------------------- tables
+def table1(data: dict) -> dict:
+    rl = [r["max_avg_reward"] for r in data["training"].get("rl", [])]
+    coil = [r["max_avg_reward"] for r in data["training"].get("coil", [])]
+    return {"rl": summarise(rl), "coil": summarise(coil), "p": welch_greater(coil, rl),
+            "rl_values": rl, "coil_values": coil}
+
+
+def driver_metrics(trials: list[dict]) -> dict[str, Summary]:
+    lap_times = [t for trial in trials for t in trial.get("lap_times", [])]
+    return {
+        "lap_time": summarise(lap_times),
+        "smoothness": summarise([t.get("smoothness") for t in trials]),
+        "reward": summarise([t.get("reward") for t in trials]),
+        "crash_rate": summarise([1.0 if t.get("crashed") else 0.0 for t in trials]),
+        "completion": summarise([1.0 if t.get("completed") else 0.0 for t in trials]),
+    }
+
+
+def table2(data: dict, split: str = "test") -> dict:
+    trials = data["eval"].get(split, {})
+    rows = {d: driver_metrics(trials[d]) for d in DRIVERS if trials.get(d)}
+    rl_r = [t["reward"] for t in trials.get("rl", [])]
+    coil_r = [t["reward"] for t in trials.get("coil", [])]
+    return {"rows": rows, "p_reward": welch_greater(coil_r, rl_r), "trials": trials}
+
+
+def learning_curves(data: dict, window: int | None) -> dict:
+    """Per method: a common step grid, the mean and std over seeds of the average episode reward."""
+    out = {}
+    runs_all = [r for runs in data["training"].values() for r in runs if r.get("curve_t")]
+    if not runs_all:
+        return out
+    horizon = min(max(r["curve_t"]) for r in runs_all)
+    if window:
+        horizon = min(horizon, window)
+    grid = np.linspace(0, horizon, 50)
+    for label, runs in data["training"].items():
+        ys = []
+        for r in runs:
+            t = np.asarray(r.get("curve_t", []), float)
+            y = np.asarray(r.get("curve_r", []), float)
+            if len(t) == 0:
+                continue
+            ys.append(np.interp(grid, t, y, left=np.nan))
+        if ys:
+            stack = np.vstack(ys)
+            with np.errstate(all="ignore"):
+                mean = np.nanmean(stack, axis=0)
+                std = np.nanstd(stack, axis=0)
+            out[label] = {"t": grid, "mean": mean, "std": std, "runs": stack}
+    return out
+
+
+def early_areas(data: dict, window: int | None) -> dict[str, list[float]]:
+    """Per method and seed, the mean of the learning curve over the early window (how fast it learns)."""
+    curves = learning_curves(data, window)
+    return {label: [float(np.nanmean(run)) for run in c["runs"]] for label, c in curves.items()}
+
+
+# ---------------------------------------------------------------------------- verdicts
+def _verdict(better: bool, p: float) -> str:
+    if not better:
+        return "does not hold"
+    if p is None or math.isnan(p):
+        return "not testable at this scale"
+    return "holds" if p < ALPHA else "not significant at this scale"
+
+
+def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str]]:
+    """(claim, verdict, evidence) for each claim of the paper."""
+    out = []
+    t1 = table1(data)
+    better = t1["coil"].n and t1["rl"].n and t1["coil"].mean > t1["rl"].mean
+    out.append(("COIL reaches a higher max average episode reward than RL in training (Table 1)",
+                _verdict(bool(better), t1["p"]),
+                f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()}, one-sided Welch p = {fmt_p(t1['p'])}"))
+
+    t2 = table2(data, "test")
+    rows = t2["rows"]
+    if rows:
+        best = max(rows, key=lambda d: rows[d]["reward"].mean)
+        out.append(("COIL has the highest mean reward on the unseen test tracks (Table 2)",
+                    _verdict(best == "coil", t2["p_reward"]),
+                    f"highest: {DRIVER_NAMES[best]} ({rows[best]['reward'].fmt()}); COIL vs RL one-sided "
+                    f"p = {fmt_p(t2['p_reward'])}"))
+        timed = {d: m for d, m in rows.items() if m["lap_time"].n}
+        if timed:
+            fastest = min(timed, key=lambda d: timed[d]["lap_time"].mean)
+            others = [d for d in timed if d != "coil"]
+            if fastest == "coil" and others:
+                runner_up = min(others, key=lambda d: timed[d]["lap_time"].mean)
+                laps_c = [t for tr in t2["trials"]["coil"] for t in tr.get("lap_times", [])]
+                laps_o = [t for tr in t2["trials"][runner_up] for t in tr.get("lap_times", [])]
+                p = welch_greater([-t for t in laps_c], [-t for t in laps_o])
+                evidence = (f"COIL {timed['coil']['lap_time'].fmt(2)} s vs next fastest "
+                            f"{DRIVER_NAMES[runner_up]} {timed[runner_up]['lap_time'].fmt(2)} s, p = {fmt_p(p)}")
+            else:
+                p = math.nan
+                evidence = (f"fastest: {DRIVER_NAMES[fastest]} ({timed[fastest]['lap_time'].fmt(2)} s)"
+                            if "coil" in timed else "COIL completed no lap")
+            out.append(("COIL has the lowest mean lap time of the four drivers (Table 2)",
+                        _verdict(fastest == "coil", p), evidence))
+    areas = early_areas(data, window)
+    if areas.get("coil") and areas.get("rl"):
+        c, r = summarise(areas["coil"]), summarise(areas["rl"])
+        p = welch_greater(areas["coil"], areas["rl"])
+        out.append(("COIL learns faster than RL early in training (Figure 6)",
+                    _verdict(c.mean > r.mean, p),
+                    f"mean average episode reward over the plotted window: COIL {c.fmt()} vs RL {r.fmt()}, "
+                    f"p = {fmt_p(p)}"))
+    return out
+
+
+# ---------------------------------------------------------------------------- writing
+def _figure(curves: dict, path: Path, window: int | None) -> bool:
+    if not curves:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    colours = {"rl": "#d95f02", "coil": "#1b9e77"}
+    for label in ("rl", "coil"):
+        c = curves.get(label)
+        if c is None:
+            continue
+        n = len(c["runs"])
+        ax.plot(c["t"], c["mean"], color=colours[label], label=f"{'COIL' if label == 'coil' else 'RL (PPO)'} "
+                                                              f"(mean of {n} seed{'s' if n != 1 else ''})")
+        ax.fill_between(c["t"], c["mean"] - c["std"], c["mean"] + c["std"], color=colours[label], alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("average episode reward")
+    ax.set_title("Figure 6: early training, PPO with and without COIL (band: ± 1 std over seeds)")
+    ax.title.set_fontsize(9)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    tmp.replace(path)
+    return True
+
+
+def _csv(rows: list[list]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
+def _table2_md(t2: dict, paper: bool) -> list[str]:
+    lines = ["| driver | mean lap time (s) | mean smoothness | mean reward | crash rate | completion |"
+             + (" paper lap time | paper smoothness | paper reward |" if paper else ""),
+             "| --- | --- | --- | --- | --- | --- |" + (" --- | --- | --- |" if paper else "")]
+    for d in DRIVERS:
+        m = t2["rows"].get(d)
+        if m is None:
+            continue
+        row = (f"| {DRIVER_NAMES[d]} | {m['lap_time'].fmt(2)} | {m['smoothness'].fmt(3)} | {m['reward'].fmt(1)} | "
+               f"{m['crash_rate'].fmt(2)} | {m['completion'].fmt(2)} |")
+        if paper:
+            p = PAPER["table2"][d]
+            row += f" {p['lap_time']:.2f} | {p['smoothness']:.3f} | {p['reward']:.1f} |"
+        lines.append(row)
+    n_trials = sum(len(v) for v in t2["trials"].values())
+    lines.append("")
+    lines.append(f"COIL vs RL, one-sided Welch test on the per-trial reward: p = {fmt_p(t2['p_reward'])}"
+                 + (f" (paper: {PAPER['table2']['p_reward_coil_vs_rl']:.2e})" if paper else "")
+                 + f". {n_trials} trials in all.")
+    return lines
+
+
+def render_markdown(data: dict) -> str:
+    cfg = data.get("config", {})
+    window = cfg.get("curve_steps")
+    t1 = table1(data)
+    lines = ["# COIL Lab: reproduction of the COIL paper's results", ""]
+    if cfg:
+        lines += [f"Scale **{cfg.get('scale', '?')}**: {cfg.get('seeds', '?')} seeds × {cfg.get('steps', '?'):,} "
+                  f"steps per method, preset {cfg.get('preset', '?')}, guides {', '.join(cfg.get('guides', []))}, "
+                  f"{cfg.get('trials', '?')} trials × {cfg.get('laps', '?')} laps per evaluation; training tracks "
+                  f"{cfg.get('train_tracks')}, test tracks {cfg.get('test_tracks')}." if isinstance(cfg.get('steps'), int)
+                  else f"Scale {cfg.get('scale', '?')}.", ""]
+    lines += ["## Table 1: training (max average episode reward, mean ± std over seeds)", "",
+              "| method | ours | seeds | paper |", "| --- | --- | --- | --- |",
+              f"| COIL | {t1['coil'].fmt()} | {t1['coil'].n} | {PAPER['table1']['coil']} |",
+              f"| RL (PPO) | {t1['rl'].fmt()} | {t1['rl'].n} | {PAPER['table1']['rl']} |", "",
+              f"One-sided Welch t-test, COIL > RL: p = {fmt_p(t1['p'])} (paper: p = {PAPER['table1']['p']}).", ""]
+    lines += ["## Table 2: the unseen test tracks", ""] + _table2_md(table2(data, "test"), paper=True) + [""]
+    if data["eval"].get("train"):
+        lines += ["## The same on the training tracks (generalisation gap)", ""]
+        lines += _table2_md(table2(data, "train"), paper=False) + [""]
+    lines += ["## Figure 6: learning curves", ""]
+    if data.get("figure"):
+        lines += ["![Figure 6](figure6.png)", "",
+                  f"Average episode reward of each PPO iteration over the first "
+                  f"{int(data['curve_horizon']):,} steps, mean ± std over seeds.", ""]
+    else:
+        lines += ["No training curves yet.", ""]
+    bc = data.get("bc")
+    lines += ["## Behavioral Cloning (OIL)", ""]
+    if bc:
+        pairs = bc.get("pairs")
+        lines += [f"Random Forest held-out MSE (normalised action units): {bc['mse']:.5f} "
+                  f"(paper: {PAPER['bc_mse']}), from {pairs:,} demonstration pairs (paper: {PAPER['bc_pairs']:,})."
+                  if pairs else f"Random Forest held-out MSE: {bc['mse']:.5f} (paper: {PAPER['bc_mse']}).", ""]
+    else:
+        lines += ["Not trained yet.", ""]
+    lines += ["## Verdicts", "", "| claim of the paper | verdict | evidence |", "| --- | --- | --- |"]
+    for claim, verdict, evidence in verdicts(data, window):
+        lines.append(f"| {claim} | **{verdict}** | {evidence} |")
+    lines.append("")
+    versions = cfg.get("versions")
+    if versions:
+        lines += ["## Settings and versions", "", "```json", json.dumps(cfg, indent=1, sort_keys=True), "```", ""]
+    return "\n".join(lines)
+
+
+def _summary_json(s: Summary) -> dict:
+    return {"mean": None if math.isnan(s.mean) else s.mean, "std": None if math.isnan(s.std) else s.std, "n": s.n}
+
+
+def build_report(root: str | Path) -> Path:
+    """Write report.md, results.json, the CSVs and figure6.png into ``root``; returns the report's path."""
+    root = Path(root)
+    data = collect(root)
+    cfg = data.get("config", {})
+    curves = learning_curves(data, cfg.get("curve_steps"))
+    data["figure"] = _figure(curves, root / "figure6.png", cfg.get("curve_steps"))
+    data["curve_horizon"] = float(max((c["t"][-1] for c in curves.values()), default=0.0))
+    atomic_write_text(root / "report.md", render_markdown(data))
+
+    t1 = table1(data)
+    results = {
+        "config": cfg,
+        "table1": {"rl": _summary_json(t1["rl"]), "coil": _summary_json(t1["coil"]),
+                   "p_coil_greater": None if math.isnan(t1["p"]) else t1["p"],
+                   "rl_values": t1["rl_values"], "coil_values": t1["coil_values"], "paper": PAPER["table1"]},
+        "bc": data.get("bc"),
+        "verdicts": [{"claim": c, "verdict": v, "evidence": e} for c, v, e in verdicts(data, cfg.get("curve_steps"))],
+    }
+    for split in data["eval"]:
+        t2 = table2(data, split)
+        results[f"table2_{split}"] = {
+            "rows": {d: {k: _summary_json(v) for k, v in m.items()} for d, m in t2["rows"].items()},
+            "p_reward_coil_greater": None if math.isnan(t2["p_reward"]) else t2["p_reward"],
+        }
+        rows = [["driver", "metric", "mean", "std", "n"]]
+        for d, m in t2["rows"].items():
+            for k, v in m.items():
+                rows.append([d, k, v.mean, v.std, v.n])
+        atomic_write_text(root / f"table2_{split}.csv", _csv(rows))
+    results["table2_paper"] = PAPER["table2"]
+    write_json(root / "results.json", results)
+    atomic_write_text(root / "table1.csv", _csv(
+        [["method", "seed", "max_avg_reward"]]
+        + [[label, r.get("seed"), r["max_avg_reward"]] for label, runs in data["training"].items() for r in runs]))
+    rows = [["method", "steps", "mean", "std"]]
+    for label, c in curves.items():
+        rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"])]
+    atomic_write_text(root / "curves.csv", _csv(rows))
+    return root / "report.md"
