@@ -347,12 +347,12 @@ class Document:
         state = build_from_centre_line(self.state.replace(control_points=ctrl))
         self.apply(state, label, merge)
 
-    def add_control_point(self, p, index: int | None = None) -> int:
+    def add_control_point(self, p, index: int | None = None, merge: object = None) -> int:
         """Insert a control point (default: at the end of the loop, i.e. between the last and the first)."""
         ctrl = self.state.control_points
         index = len(ctrl) if index is None else int(index)
         new = np.insert(ctrl, index, np.asarray(p, dtype=float), axis=0)
-        self._centre(new, f"add control point {index}")
+        self._centre(new, f"add control point {index}", merge)
         return index
 
     def insert_control_point(self, p) -> int:
@@ -373,12 +373,12 @@ class Document:
         self.apply(self.state.replace(control_points=np.zeros((0, 2)), build_error=""), "detach cones from centre line")
 
     # ------------------------------------------------------------------ cones
-    def add_cone(self, side: str, p) -> int:
+    def add_cone(self, side: str, p, merge: object = None) -> int:
         """Add a cone to ``side``, inserted where that side's line grows least; returns its index."""
         cones = self.state.side(side)
         i = insertion_index(cones, p)
         new = np.insert(cones, i, np.asarray(p, dtype=float), axis=0)
-        self.apply(self.state.replace(**{side: new}), f"add {side} cone {i}")
+        self.apply(self.state.replace(**{side: new}), f"add {side} cone {i}", merge)
         return i
 
     def move_cones(self, selection: dict[str, list[int]], delta, merge: object = None) -> None:

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["tracks", "demo"]
+COMMANDS = ["tracks", "demo", "editor"]
 
 
 def build_parser() -> argparse.ArgumentParser:
