@@ -411,9 +411,10 @@ class EditorApp:
         self._time += dt
         for event in pygame.event.get():
             self.handle_event(event)
-        self.manager.update(dt)
         self._advance_drive(dt)
+        self._prune_selection()
         self._sync_widgets()
+        self.manager.update(dt)
         self.draw()
 
     def handle_event(self, event: pygame.event.Event) -> None:
@@ -433,6 +434,12 @@ class EditorApp:
         consumed = self.manager.process_events(event)
         if self._handle_ui_event(event):
             return
+        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1 and not consumed:
+            for rect, point in self._problem_rects:
+                if rect.collidepoint(event.pos):
+                    self.camera.centre = np.asarray(point, dtype=float)
+                    self.camera.scale = max(self.camera.scale, 20.0)
+                    return
         if event.type == pygame.MOUSEBUTTONUP:
             self.doc.end_gesture()
         modal = self._dialog is not None or self._prompt is not None
@@ -1451,7 +1458,7 @@ class EditorApp:
         scr = self.screen
         w, h = self.size
         shade = pygame.Surface((w, h), pygame.SRCALPHA)
-        shade.fill((10, 12, 16, 225))
+        shade.fill((10, 12, 16, 238))
         scr.blit(shade, (0, 0))
         big, bold, font = self.fonts["big"], self.fonts["bold"], self.fonts["normal"]
         scr.blit(big.render("Track editor — keys and mouse", True, (255, 255, 255)), (40, 26))
@@ -1466,9 +1473,9 @@ class EditorApp:
                 y += 24
                 for key, what in rows:
                     scr.blit(bold.render(key, True, PALETTE["right"]), (x, y))
-                    lines = _wrap(what, font, col_w - 150)
+                    lines = _wrap(what, font, col_w - 200)
                     for j, line in enumerate(lines):
-                        scr.blit(font.render(line, True, PALETTE["text"]), (x + 140, y + j * 18))
+                        scr.blit(font.render(line, True, PALETTE["text"]), (x + 182, y + j * 18))
                     y += 18 * max(1, len(lines)) + 4
                 y += 14
         foot = ("Cones follow the centre line: moving a control point or a slider rebuilds them. Validation is live: "
