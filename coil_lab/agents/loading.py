@@ -2,19 +2,69 @@
 
 Specs:
 
-* ``guide:NAME`` — a hand-written guide (``guide:centre``).
+* ``guide:NAME`` — a guide (``guide:centre``, ``guide:racing``, ``guide:straights``,
+  ``guide:noisy:0.2``, ``guide:noisy:0.2:7``, ``guide:random:3``; see
+  :mod:`coil_lab.guides`).
+* ``bc:PATH`` — a Behavioral Cloning model (``bc:models/bc.skops``).
+* ``PATH`` (or ``model:PATH``) — any model file with its metadata beside it:
+  an SB3 ``.zip`` (PPO / COIL / A2C / SAC / TD3 / DQN) or a BC ``.skops``; the
+  extension may be left out (``models/coil``).
+
+Every driver answers ``act(obs20, info) -> degrees``; a COIL model computes
+its guides' suggestions itself from ``info["perception"]``. Pass ``env`` to
+check that a model's observation layout matches that environment's — a
+mismatch raises :class:`~coil_lab.env.LayoutMismatch` stating both layouts.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from coil_lab.agents.policy import Driver
 
 
-def load_policy(spec: str) -> Driver:
+def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
     """A driver ready to use, from a spec string (see the module docstring)."""
-    text = str(spec)
+    text = str(spec).strip()
     if text.startswith("guide:"):
-        from coil_lab.guides import make_guide
+        from coil_lab.guides import guide_from_spec
 
-        return make_guide(text.split(":", 1)[1])
-    raise ValueError(f"cannot load policy {text!r}: expected guide:NAME")
+        return guide_from_spec(text.split(":", 1)[1])
+    if text.startswith("bc:"):
+        from coil_lab.agents.bc import BCDriver
+
+        driver = BCDriver.load(text[3:])
+        _check(driver, env, text)
+        return driver
+    if text.startswith("model:"):
+        text = text[len("model:"):]
+    from coil_lab.agents.modelfile import ModelFileError, find_model, read_metadata
+
+    try:
+        file = find_model(text)
+    except ModelFileError:
+        from coil_lab.guides import GUIDES
+
+        if text.split(":", 1)[0] in GUIDES and not Path(text).exists():
+            raise ValueError(f"cannot load policy {text!r}: a guide is written guide:{text}") from None
+        raise ValueError(f"cannot load policy {text!r}: expected guide:NAME, bc:PATH or a model file "
+                         f"(PATH.zip / PATH.skops with PATH.json beside it), and {text} is none") from None
+    meta = read_metadata(file)
+    if meta["method"] == "bc" or file.suffix == ".skops":
+        from coil_lab.agents.bc import BCDriver
+
+        driver = BCDriver.load(file)
+        _check(driver, env, text)
+        return driver
+    from coil_lab.agents.drivers import ModelDriver
+
+    return ModelDriver.load(file, deterministic=deterministic, env=env)
+
+
+def _check(driver, env, what) -> None:
+    if env is None:
+        return
+    from coil_lab.agents.modelfile import layout_of
+    from coil_lab.env.wrappers import check_layout, env_layout
+
+    check_layout(layout_of(driver.meta), env_layout(env), what=f"model {what}")

@@ -165,7 +165,8 @@ class NormalizedSteering(gym.wrappers.RescaleAction):
     """
 
     def __init__(self, env: gym.Env) -> None:
-        super().__init__(env, min_action=-1.0, max_action=1.0)
+        one = np.ones(env.action_space.shape, dtype=np.float32)
+        super().__init__(env, min_action=-one, max_action=one)
 
 
 class DiscreteSteering(gym.ActionWrapper):

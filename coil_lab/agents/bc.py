@@ -1,0 +1,270 @@
+"""Behavioral Cloning (the paper's OIL): demonstrations, a Random Forest, and the BC driver.
+
+1. :func:`collect_demos` — a guide drives ``laps`` laps of each track; every
+   step's (observation, guide action) pair is kept (paper: 3 laps of each of
+   the 7 training tracks). :func:`save_demos` / :func:`load_demos` store them
+   as ``.npz`` with their metadata.
+2. :func:`train_bc` — scikit-learn ``RandomForestRegressor`` from the 20
+   observations to the guide's steering in normalised units (degrees / 80),
+   held-out MSE on a random ``test_fraction`` of the pairs (paper: 0.01489).
+   Saved with skops (``.skops``, not pickle: loading a shared file cannot run
+   code) and a metadata ``.json`` beside it.
+3. :class:`BCDriver` — the model as a driver, and as a guide (``bc:PATH``):
+   the paper's answer to a *non-present* guide is to learn it first and give
+   COIL the learned one.
+
+Predicting one sample with scikit-learn costs milliseconds (its per-call
+overhead), too slow for a guide queried at every training step; the driver
+walks the fitted trees itself with numpy (:class:`ForestWalker`), which gives
+the same numbers in tens of microseconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.agents.modelfile import (ModelFileError, box_action, library_versions, model_stem, read_metadata,
+                                       to_degrees, write_metadata)
+
+SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
+
+
+# ---------------------------------------------------------------------- demonstrations
+def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, config=None) -> dict:
+    """The guide drives ``laps`` laps of each track; returns arrays of every step's (observation, action) pair.
+
+    Keys: ``observations`` (N, 20) float32, ``actions`` (N,) normalised to
+    [-1, 1], ``actions_deg`` (N,), ``track_index`` (N,) into ``tracks``, and
+    ``episodes`` (one dict per track: steps, laps, crash).
+    """
+    import dataclasses as dc
+
+    from coil_lab.env import ConeTrackEnv, EnvConfig
+    from coil_lab.guides import guide_from_spec
+
+    cfg = EnvConfig.from_dict(config) if isinstance(config, dict) else (config or EnvConfig())
+    cfg = dc.replace(cfg, laps=int(laps))
+    max_steer = cfg.sim.car.max_steer_deg
+    env = ConeTrackEnv(tracks=tracks, config=cfg)
+    spec = guide if isinstance(guide, str) else getattr(guide, "name", "guide")
+    obs_rows, act_rows, track_rows, episodes = [], [], [], []
+    for i, track in enumerate(env.tracks):
+        driver = guide_from_spec(guide) if isinstance(guide, str) else guide
+        if hasattr(driver, "seed"):
+            driver.seed(seed + i)
+        driver.reset()
+        obs, info = env.reset(seed=seed + i, options={"track": track.name})
+        steps = 0
+        while True:
+            action = float(driver.act(obs, info))
+            obs_rows.append(obs)
+            act_rows.append(action)
+            track_rows.append(i)
+            obs, _, terminated, truncated, info = env.step([action])
+            steps += 1
+            if terminated or truncated:
+                break
+        episodes.append({"track": track.name, "steps": steps, "laps": info["laps"], "crash": info["crash"]})
+    actions_deg = np.asarray(act_rows, dtype=np.float64)
+    return {
+        "observations": np.asarray(obs_rows, dtype=np.float32),
+        "actions": (np.clip(actions_deg, -max_steer, max_steer) / max_steer).astype(np.float32),
+        "actions_deg": actions_deg.astype(np.float32),
+        "track_index": np.asarray(track_rows, dtype=np.int16),
+        "meta": {"guide": spec, "tracks": [t.name for t in env.tracks], "laps": int(laps), "seed": int(seed),
+                 "max_steer_deg": max_steer, "env_config": cfg.to_dict(), "episodes": episodes,
+                 "pairs": len(act_rows), "versions": library_versions()},
+    }
+
+
+def save_demos(path, demos: dict) -> Path:
+    """Write demonstrations as ``.npz`` (metadata as JSON inside), atomically."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_suffix(".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: v for k, v in demos.items() if k != "meta"}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
+    os.close(fd)
+    try:
+        np.savez_compressed(tmp, meta=np.array(json.dumps(demos["meta"], default=str)), **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_demos(path) -> dict:
+    """Read :func:`save_demos` output; errors name the file and the missing part."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            out = {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise ModelFileError(f"{path}: cannot read demonstrations ({exc})") from None
+    for key in ("observations", "actions", "meta"):
+        if key not in out:
+            raise ModelFileError(f"{path}: not a COIL Lab demonstrations file (no {key!r})")
+    out["meta"] = json.loads(str(out["meta"]))
+    return out
+
+
+# ---------------------------------------------------------------------- the model
+class ForestWalker:
+    """Single-sample prediction of a fitted ``RandomForestRegressor`` by walking its trees with numpy."""
+
+    def __init__(self, forest) -> None:
+        trees = [e.tree_ for e in forest.estimators_]
+        n = max(t.node_count for t in trees)
+        k = len(trees)
+        self.left = np.full((k, n), -1, dtype=np.int64)
+        self.right = np.full((k, n), -1, dtype=np.int64)
+        self.feature = np.zeros((k, n), dtype=np.int64)
+        self.threshold = np.zeros((k, n), dtype=np.float64)
+        self.value = np.zeros((k, n), dtype=np.float64)
+        for i, t in enumerate(trees):
+            c = t.node_count
+            self.left[i, :c], self.right[i, :c] = t.children_left, t.children_right
+            self.feature[i, :c] = np.maximum(t.feature, 0)
+            self.threshold[i, :c] = t.threshold
+            self.value[i, :c] = t.value[:, 0, 0]
+        self.rows = np.arange(k)
+        self.depth = max(t.max_depth for t in trees)
+
+    def predict_one(self, x: np.ndarray) -> float:
+        x = np.asarray(x, dtype=np.float32).reshape(-1).astype(np.float64)
+        node = np.zeros(len(self.rows), dtype=np.int64)
+        rows = self.rows
+        for _ in range(self.depth):
+            left = self.left[rows, node]
+            leaf = left < 0
+            if leaf.all():
+                break
+            go_left = x[self.feature[rows, node]] <= self.threshold[rows, node]
+            node = np.where(leaf, node, np.where(go_left, left, self.right[rows, node]))
+        return float(self.value[rows, node].mean())
+
+
+class BCDriver:
+    """A Behavioral Cloning model as a driver (and a guide): observation → normalised steering → degrees."""
+
+    def __init__(self, forest, meta: dict, path: str | Path = "bc") -> None:
+        self.forest = forest
+        self.meta = meta
+        self.path = Path(path)
+        self.name = meta.get("name_override") or f"bc:{path}"
+        self.action_meta = meta["action"]
+        self._walker = ForestWalker(forest)
+
+    @classmethod
+    def load(cls, path) -> "BCDriver":
+        """Load a ``.skops`` model (extension optional) and its metadata; only tree types are trusted."""
+        import skops.io as sio
+
+        stem = model_stem(path)
+        file = stem.with_suffix(".skops")
+        if not file.is_file():
+            raise ModelFileError(f"{path}: no such BC model file ({file})")
+        meta = read_metadata(file)
+        untrusted = [t for t in sio.get_untrusted_types(file=str(file)) if t not in SKOPS_TRUSTED]
+        if untrusted:
+            raise ModelFileError(f"{file}: refusing to load types not expected in a Random Forest: {untrusted}")
+        forest = sio.load(str(file), trusted=SKOPS_TRUSTED)
+        return cls(forest, meta, file)
+
+    def reset(self) -> None:
+        pass
+
+    def predict_normalised(self, observation) -> float:
+        return self._walker.predict_one(observation)
+
+    def act(self, observation, info) -> float:
+        return to_degrees(self.action_meta, self.predict_normalised(observation))
+
+
+@dataclass
+class BCResult:
+    model_path: Path
+    pairs: int
+    train_pairs: int
+    test_pairs: int
+    mse_test: float  # held-out mean squared error, normalised action units
+    mse_train: float
+    mse_zero: float  # the held-out MSE of always predicting 0 (how much there is to learn)
+    mse_test_deg: float
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["model_path"] = str(self.model_path)
+        return d
+
+
+def train_bc(demos, out="models/bc", n_estimators: int = 50, min_samples_leaf: int = 2, max_depth: int | None = None,
+             test_fraction: float = 0.2, seed: int = 0, n_jobs: int = 1, command: str | None = None) -> BCResult:
+    """Fit the Random Forest on demonstrations (a path or a :func:`collect_demos` dict) and save it.
+
+    The pairs are split at random: ``test_fraction`` held out for the MSE.
+    ``out`` without extension: writes ``out.skops`` and ``out.json``.
+    """
+    import skops.io as sio
+    from sklearn.ensemble import RandomForestRegressor
+
+    source = str(demos) if not isinstance(demos, dict) else "(in memory)"
+    data = load_demos(demos) if not isinstance(demos, dict) else demos
+    X = np.asarray(data["observations"], dtype=np.float32)
+    y = np.asarray(data["actions"], dtype=np.float64)
+    if len(X) < 10:
+        raise ValueError(f"{source}: only {len(X)} demonstration pairs; need at least 10")
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(X))
+    n_test = max(1, int(round(test_fraction * len(X)))) if test_fraction > 0 else 0
+    test, train = order[:n_test], order[n_test:]
+    forest = RandomForestRegressor(n_estimators=n_estimators, min_samples_leaf=min_samples_leaf, max_depth=max_depth,
+                                   random_state=seed, n_jobs=n_jobs)
+    forest.fit(X[train], y[train])
+    mse_train = float(np.mean((forest.predict(X[train]) - y[train]) ** 2))
+    if n_test:
+        mse_test = float(np.mean((forest.predict(X[test]) - y[test]) ** 2))
+        mse_zero = float(np.mean(y[test] ** 2))
+    else:
+        mse_test = mse_zero = float("nan")
+    forest.n_jobs = 1
+    max_steer = float(data["meta"].get("max_steer_deg", 80.0))
+    stem = model_stem(out)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    file = stem.with_suffix(".skops")
+    fd, tmp = tempfile.mkstemp(dir=stem.parent, prefix=f".{stem.name}.", suffix=".tmp.skops")
+    os.close(fd)
+    try:
+        sio.dump(forest, tmp)
+        os.replace(tmp, file)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    from coil_lab.env.wrappers import ObservationLayout
+
+    write_metadata(file, {
+        "name": stem.name, "method": "bc", "algorithm": "RandomForest",
+        "observation": ObservationLayout(X.shape[1], ()).to_dict(), "action": box_action(-max_steer, max_steer),
+        "hyperparameters": {"n_estimators": n_estimators, "min_samples_leaf": min_samples_leaf,
+                            "max_depth": max_depth, "test_fraction": test_fraction},
+        "seed": int(seed), "demos": {"file": source, "guide": data["meta"].get("guide"),
+                                     "tracks": data["meta"].get("tracks"), "laps": data["meta"].get("laps"),
+                                     "pairs": int(len(X))},
+        "metrics": {"mse_test": mse_test, "mse_train": mse_train, "mse_zero": mse_zero,
+                    "mse_test_deg": mse_test * max_steer ** 2, "train_pairs": int(len(train)),
+                    "test_pairs": int(n_test)},
+        "env": {"tracks": data["meta"].get("tracks"), "config": data["meta"].get("env_config")},
+        "versions": library_versions(), "command": command,
+    })
+    return BCResult(file, int(len(X)), int(len(train)), int(n_test), mse_test, mse_train, mse_zero,
+                    mse_test * max_steer ** 2)

@@ -1,0 +1,98 @@
+"""Drivers backed by trained SB3 models (PPO, COIL, and the other algorithms), loaded from a model file.
+
+A :class:`ModelDriver` is what ``load_policy("models/coil.zip")`` returns. It
+computes its guides' suggestions itself from ``info["perception"]`` and builds
+the observation its model was trained with, so a client (the app, the robot
+link, the evaluator) calls ``act(obs20, info)`` on any driver alike.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.agents.modelfile import ModelFileError, find_model, layout_of, read_metadata, to_degrees
+from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment_observation, check_layout, env_layout
+
+ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DQN")
+
+
+def algorithm_class(name: str):
+    import stable_baselines3 as sb3
+
+    if name.upper() not in ALGORITHMS:
+        raise ModelFileError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
+    return getattr(sb3, name.upper())
+
+
+def resolve_guide_spec(spec: str, model_path: Path) -> str:
+    """A ``bc:PATH`` guide spec with a relative path is tried relative to the model file too."""
+    if spec.startswith("bc:"):
+        p = Path(spec[3:])
+        if not p.is_absolute() and not p.exists() and (model_path.parent / p).exists():
+            return "bc:" + str(model_path.parent / p)
+    return spec
+
+
+class ModelDriver:
+    """An SB3 model as a driver: ``act(obs20, info)`` → degrees.
+
+    ``deterministic`` (default True) uses the policy's mean action, as
+    evaluation does; False samples from it.
+    """
+
+    def __init__(self, model, meta: dict, path: str | Path, deterministic: bool = True) -> None:
+        from coil_lab.guides import guide_from_spec
+
+        self.model = model
+        self.meta = meta
+        self.path = Path(path)
+        self.deterministic = deterministic
+        self.layout: ObservationLayout = layout_of(meta)
+        self.action_meta = meta["action"]
+        self.max_steer_deg = float(max(abs(self.action_meta.get("low_deg", -80.0)),
+                                       abs(self.action_meta.get("high_deg", 80.0)),
+                                       *[abs(v) for v in self.action_meta.get("values_deg", [0.0])]))
+        self.guides = [guide_from_spec(resolve_guide_spec(s, self.path)) for s in self.layout.guides]
+        self.name = meta.get("name") or f"{meta['method']}:{self.path.stem}"
+        shape = getattr(model.observation_space, "shape", None)
+        if shape is not None and tuple(shape) != (self.layout.size,):
+            raise ModelFileError(f"{self.path}: the network takes {shape[0]} inputs but its metadata says "
+                                 f"{self.layout.describe()}")
+
+    @classmethod
+    def load(cls, path, deterministic: bool = True, env=None) -> "ModelDriver":
+        """Load ``path`` (``.zip``, extension optional); with ``env``, check its observation layout first."""
+        file = find_model(path)
+        meta = read_metadata(file)
+        if env is not None:
+            check_layout(layout_of(meta), env_layout(env), what=f"model {file}")
+        model = algorithm_class(meta["algorithm"]).load(str(file), device="cpu")
+        return cls(model, meta, file, deterministic)
+
+    def reset(self) -> None:
+        for g in self.guides:
+            g.reset()
+
+    def seed(self, seed: int | None) -> None:
+        for i, g in enumerate(self.guides):
+            if hasattr(g, "seed"):
+                g.seed(None if seed is None else seed * 1009 + i)
+
+    def model_input(self, observation, info) -> np.ndarray:
+        """The observation the network sees: the 20 samples plus this model's guides' suggestions."""
+        obs = np.asarray(observation, dtype=np.float32).reshape(-1)
+        if obs.size != self.layout.base_size:
+            got = ObservationLayout(obs.size, ())
+            raise LayoutMismatch(
+                f"observation layout mismatch: model {self.path} was trained with {self.layout.describe()} "
+                f"and computes its own guide suggestions from the {self.layout.base_size} boundary samples, "
+                f"but it was given {got.describe().split(' = ')[1]} (pass the plain environment observation)")
+        if not self.guides:
+            return obs
+        return augment_observation(obs, info, self.guides, self.max_steer_deg)
+
+    def act(self, observation, info) -> float:
+        action, _ = self.model.predict(self.model_input(observation, info), deterministic=self.deterministic)
+        return to_degrees(self.action_meta, action)

@@ -1,0 +1,55 @@
+"""``python main.py eval``: seeded trials of a driver on tracks; the paper's Table 2 figures, ± std."""
+
+from __future__ import annotations
+
+import json
+
+from coil_lab.cli import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("eval", help="evaluate a driver: completion, crashes, lap time, smoothness, reward")
+    p.add_argument("--policy", required=True, help="guide:NAME, bc:PATH or a model file (models/coil.zip)")
+    p.add_argument("--tracks", default="test", help="track set, names or files (default: the 3 test tracks)")
+    p.add_argument("--trials", type=int, default=10)
+    p.add_argument("--laps", type=int, default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--stochastic", action="store_true", help="sample a model's actions instead of its mean")
+    p.add_argument("--json", metavar="OUT.json", help="also write the full result (every trial) as JSON")
+    p.set_defaults(func=cmd_eval)
+
+
+def _pm(stat, fmt="{:.2f}") -> str:
+    if stat["mean"] is None:
+        return "-"
+    return f"{fmt.format(stat['mean'])} ± {fmt.format(stat['std'])}"
+
+
+def format_table(result: dict) -> str:
+    head = f"{'track':10s} {'complete':>8s} {'crash':>6s} {'lap time (s)':>16s} {'smoothness':>16s} {'reward':>18s}"
+    lines = [f"{result['policy']}: {result['trials']} trials x {result['laps']} laps, seed {result['seed']}", head]
+    rows = list(result["per_track"].items()) + [("overall", result["overall"])]
+    for name, s in rows:
+        lines.append(f"{name:10s} {s['completion_rate']:8.0%} {s['crash_rate']:6.0%} {_pm(s['lap_time']):>16s} "
+                     f"{_pm(s['smoothness'], '{:.3f}'):>16s} {_pm(s['reward'], '{:.1f}'):>18s}")
+    return "\n".join(lines)
+
+
+def cmd_eval(args) -> int:
+    from coil_lab.agents.evaluate import evaluate
+    from coil_lab.agents.modelfile import ModelFileError
+    from coil_lab.tracks import TrackError
+
+    try:
+        result = evaluate(args.policy, args.tracks, trials=args.trials, laps=args.laps, seed=args.seed,
+                          workers=args.workers, deterministic=not args.stochastic)
+    except (ValueError, TrackError, ModelFileError) as exc:
+        raise UserError(str(exc)) from None
+    print(format_table(result))
+    if args.json:
+        from coil_lab.tracks.io import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(result, indent=1) + "\n")
+        print(f"-> {args.json}")
+    return 0

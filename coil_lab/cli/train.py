@@ -1,0 +1,106 @@
+"""``python main.py train``: Behavioral Cloning (``--method bc``), PPO (``ppo``) or COIL (``coil``)."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+from coil_lab.cli import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train a driver: bc (Random Forest), ppo (RL) or coil (PPO with guides)")
+    p.add_argument("--method", required=True, choices=["bc", "ppo", "coil"])
+    p.add_argument("-o", "--output", required=True,
+                   help="model path without extension: models/coil -> models/coil.zip + .json (+ models/coil.run/)")
+    g = p.add_argument_group("bc")
+    g.add_argument("--demos", help="demonstrations .npz from `demos` (bc)")
+    g.add_argument("--trees", type=int, default=30, help="Random Forest trees (default 30)")
+    g.add_argument("--min-samples-leaf", type=int, default=5)
+    g.add_argument("--test-fraction", type=float, default=0.2, help="pairs held out for the MSE (default 0.2)")
+    g = p.add_argument_group("ppo / coil")
+    g.add_argument("--guides", default=None, help="comma-separated guide specs for coil (default centre)")
+    g.add_argument("--steps", type=int, default=200_000)
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--n-envs", type=int, default=2)
+    g.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    g.add_argument("--algo", default="ppo", choices=["ppo", "a2c", "sac", "td3", "dqn"],
+                   help="SB3 algorithm (default ppo; dqn gets 9 discrete steering angles)")
+    g.add_argument("--tracks", default="train", help="training tracks (default the 7 training tracks)")
+    g.add_argument("--eval-tracks", default="test",
+                   help="tracks each new best checkpoint is driven on (default test; 'none' to skip)")
+    g.add_argument("--checkpoint-every", type=int, default=10_000)
+    g.add_argument("--best-window", type=int, default=10,
+                   help="best checkpoint = highest mean reward of the last N training episodes (default 10)")
+    g.add_argument("--stop-when-solved", action="store_true",
+                   help="stop once the best checkpoint completes the laps of every eval track")
+    g.add_argument("--resume", action="store_true", help="continue the run in OUTPUT.run/ from its last checkpoint")
+    g.add_argument("--vec", default="auto", choices=["auto", "dummy", "subproc"])
+    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one hyperparameter, e.g. --set learning_rate=1e-4 --set log_std_init=-1")
+    g.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_train)
+
+
+def _parse_overrides(items) -> dict:
+    import json
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"--set {item!r}: expected KEY=VALUE")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def cmd_train(args) -> int:
+    command = "python main.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    if args.method == "bc":
+        return _train_bc(args, command)
+    from coil_lab.agents.modelfile import ModelFileError
+    from coil_lab.agents.training import train_ppo
+    from coil_lab.tracks import TrackError
+
+    if args.demos:
+        raise UserError("--demos is for --method bc")
+    guides = args.guides if args.guides is not None else ("centre" if args.method == "coil" else "")
+    try:
+        result = train_ppo(
+            args.method, guides, steps=args.steps, seed=args.seed, n_envs=args.n_envs, preset=args.preset,
+            out=args.output, resume=args.resume, algo=args.algo, tracks=args.tracks,
+            eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
+            checkpoint_every=args.checkpoint_every, best_window=args.best_window,
+            stop_when_solved=args.stop_when_solved, overrides=_parse_overrides(args.set), vec=args.vec,
+            progress=not args.no_progress, command=command)
+    except (ValueError, FileNotFoundError, FileExistsError, TrackError, ModelFileError) as exc:
+        raise UserError(str(exc)) from None
+    if result.solved:
+        print(f"solved: the best checkpoint completed every eval track at step {result.solved['step']} "
+              f"({result.solved['wall_s'] / 60:.1f} min)")
+    elif args.eval_tracks not in ("none", ""):
+        print("not solved: no best checkpoint completed every eval track")
+    if result.interrupted:
+        return 130 if result.interrupted == "SIGINT" else 143
+    return 0
+
+
+def _train_bc(args, command) -> int:
+    from coil_lab.agents.bc import train_bc
+    from coil_lab.agents.modelfile import ModelFileError
+
+    if not args.demos:
+        raise UserError("--method bc needs --demos FILE.npz (record one with `python main.py demos`)")
+    try:
+        r = train_bc(args.demos, args.output, n_estimators=args.trees, min_samples_leaf=args.min_samples_leaf,
+                     test_fraction=args.test_fraction, seed=args.seed, command=command)
+    except (ValueError, ModelFileError) as exc:
+        raise UserError(str(exc)) from None
+    print(f"Random Forest ({args.trees} trees) on {r.pairs} pairs ({r.train_pairs} train / {r.test_pairs} held out)")
+    print(f"held-out MSE {r.mse_test:.6f} (normalised action units; {r.mse_test_deg:.3f} deg²), "
+          f"train MSE {r.mse_train:.6f}, predicting 0 would give {r.mse_zero:.6f}")
+    print(f"model {r.model_path}")
+    return 0
