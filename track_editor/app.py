@@ -799,14 +799,22 @@ class EditorApp:
             self.selected_control = None
 
     def undo(self) -> None:
+        counts = (len(self.doc.state.left), len(self.doc.state.right), len(self.doc.state.control_points))
         label = self.doc.undo()
-        self.clear_selection()
+        self._keep_selection_if_same_shape(counts)
         self.set_status(f"undid: {label}" if label else "nothing to undo")
 
     def redo(self) -> None:
+        counts = (len(self.doc.state.left), len(self.doc.state.right), len(self.doc.state.control_points))
         label = self.doc.redo()
-        self.clear_selection()
+        self._keep_selection_if_same_shape(counts)
         self.set_status(f"redid: {label}" if label else "nothing to redo")
+
+    def _keep_selection_if_same_shape(self, counts) -> None:
+        """After undo/redo the selection stays when every index still names the same cone."""
+        s = self.doc.state
+        if counts != (len(s.left), len(s.right), len(s.control_points)):
+            self.clear_selection()
 
     def reverse(self) -> None:
         if self.doc.state.cone_count == 0 and not self.doc.state.has_centre_line:
