@@ -312,3 +312,11 @@ def test_screenshot(app, tmp_path):
     image = pygame.image.load(str(out))
     assert image.get_size() == (1200, 800)
     _ = (RIGHT,)
+
+
+def test_cli_editor_screenshot(tmp_path, tracks_copy):
+    from coil_lab.cli import main
+
+    out = tmp_path / "oval.png"
+    assert main(["editor", "oval", "--screenshot", str(out), "--size", "1000x700"]) == 0
+    assert pygame.image.load(str(out)).get_size() == (1000, 700)

@@ -1266,7 +1266,8 @@ class EditorApp:
 
     def _draw_problems(self) -> None:
         problems = self.doc.problems()
-        if not problems:
+        s = self.doc.state
+        if not problems or (not s.cone_count and not s.has_centre_line):  # an empty canvas: nothing to point at
             return
         scr = self.screen
         font, bold = self.fonts["small"], self.fonts["bold"]
