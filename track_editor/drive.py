@@ -50,12 +50,15 @@ class DriveResult:
         return f"{self.driver} timed out after {self.time:.1f} s ({self.progress * 100:.0f}% of a lap)"
 
 
-def make_driver(spec: str):
-    """A driver from a spec (``guide:centre`` or a model file); raises ValueError with a clear message."""
+def make_driver(spec: str, env=None):
+    """A driver from a spec (``guide:centre`` or a model file); raises ValueError with a clear message.
+
+    ``env`` lets a model check that its observation layout matches the environment's.
+    """
     from coil_lab.agents import load_policy
 
     try:
-        return load_policy(spec)
+        return load_policy(spec, env=env) if env is not None else load_policy(spec)
     except (ValueError, OSError, KeyError, ImportError) as exc:
         raise ValueError(f"cannot load driver {spec!r}: {exc}") from None
 
@@ -76,8 +79,10 @@ class TestDrive:
         self.done = False
         self.env = None
         try:
-            self.driver = make_driver(driver_spec)
             self.env = gym.make("CoilLab/ConeTrack-v0", tracks=[track], laps=int(laps))
+            # No layout check against this bare environment: a COIL model adds its own guide inputs
+            # from info["perception"], so act(obs20, info) suits every driver.
+            self.driver = make_driver(driver_spec)
             if hasattr(self.driver, "reset"):
                 self.driver.reset()
             self.obs, self.info = self.env.reset(seed=0)
