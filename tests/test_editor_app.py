@@ -227,6 +227,16 @@ def test_start_line_and_reverse_direction(app, tracks_copy):
     click(app, target)
     assert np.hypot(*(app.doc.state.start_position - target)) < 2.0
     assert app.doc.valid, app.doc.problems()
+    # Dragging the start line's arrow against the driving direction turns the track round.
+    direction = app.doc.state.to_track().direction
+    start = app.doc.state.start_position.copy()
+    h = app.doc.state.start_heading
+    drag(app, start, start - 4.0 * np.array([math.cos(h), math.sin(h)]))
+    assert app.doc.valid, app.doc.problems()
+    assert app.doc.state.to_track().direction != direction
+    assert math.cos(app.doc.state.start_heading - h) < -0.9
+    key(app, pygame.K_z, ctrl=True)  # one undo step for the whole drag
+    assert app.doc.state.to_track().direction == direction
 
 
 def test_open_save_round_trip_and_shipped_tracks_need_confirmation(app, tracks_copy):

@@ -735,7 +735,8 @@ class EditorApp:
         elif d.kind == "start":
             v = world - d.grab
             if np.hypot(*v) * self.camera.scale > 12:
-                self.doc.set_start(d.grab, math.atan2(v[1], v[0]), merge=("start", d.gesture))
+                self.doc.set_start_direction(d.grab, math.atan2(v[1], v[0]), merge=("start", d.gesture))
+                self.set_status(f"start line: driving {self._direction()}")
 
     def _delete_at(self, world) -> None:
         if self.driving:

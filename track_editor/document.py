@@ -303,15 +303,22 @@ class Document:
 
     def reverse_direction(self) -> None:
         """Drive the other way round: sides swap, each side's order reverses, the heading turns round."""
-        s = self.state
-        if s.has_centre_line:
-            ctrl = np.vstack([s.control_points[:1], s.control_points[1:][::-1]])
-            state = build_from_centre_line(s.replace(control_points=ctrl))
+        self.apply(reversed_state(self.state), "reverse driving direction")
+
+    def set_start_direction(self, position, heading: float, merge: object = None) -> None:
+        """Start line at ``position`` facing ``heading``; pointing against the track turns the track round."""
+        position = np.asarray(position, dtype=float)
+        _point, along = self._along_track(position)
+        state = self.state
+        label = "set start direction"
+        if math.cos(heading - along) < 0 and (state.cone_count or state.has_centre_line):
+            state = reversed_state(state)
+            label = "reverse driving direction"
+        if state.has_centre_line and not state.build_error:
+            state = build_from_centre_line(state.replace(start_position=position, start_manual=True))
         else:
-            left = np.vstack([s.right[:1], s.right[1:][::-1]]) if len(s.right) else s.right
-            right = np.vstack([s.left[:1], s.left[1:][::-1]]) if len(s.left) else s.left
-            state = s.replace(left=left, right=right, start_heading=_wrap(s.start_heading + math.pi))
-        self.apply(state, "reverse driving direction")
+            state = state.replace(start_position=position, start_heading=_wrap(heading), start_manual=True)
+        self.apply(state, label, merge)
 
     def set_start(self, position, heading: float | None = None, merge: object = None) -> None:
         """Put the start/finish line at ``position``; ``heading`` None = along the track there."""
@@ -436,6 +443,16 @@ class Document:
             for p in points[side]:
                 new_sel[other].append(int(np.argmin(np.hypot(*(arr - p).T))))
         return new_sel
+
+
+def reversed_state(s: EditorState) -> EditorState:
+    """``s`` driven the other way round: sides swapped, each side's order reversed, heading turned round."""
+    if s.has_centre_line:
+        ctrl = np.vstack([s.control_points[:1], s.control_points[1:][::-1]])
+        return build_from_centre_line(s.replace(control_points=ctrl))
+    left = np.vstack([s.right[:1], s.right[1:][::-1]]) if len(s.right) else s.right
+    right = np.vstack([s.left[:1], s.left[1:][::-1]]) if len(s.left) else s.left
+    return s.replace(left=left, right=right, start_heading=_wrap(s.start_heading + math.pi))
 
 
 def _wrap(angle: float) -> float:
