@@ -165,3 +165,18 @@ def test_info_carries_what_a_guide_needs():
     assert len(p.left.cones) >= 2 and len(p.right.cones) >= 2
     assert p.left.curve.shape[1] == 2 and p.samples_world.shape == (10, 2)
     np.testing.assert_array_equal(p.observation, obs)
+
+
+def test_start_noise_is_seeded_and_small():
+    env = make_env(tracks="oval", config={"start_noise_m": 0.3, "start_noise_deg": 5.0})
+    starts = []
+    for seed in (1, 1, 2):
+        env.reset(seed=seed)
+        starts.append(env.unwrapped.world.pose)
+    assert starts[0] == starts[1] and starts[0] != starts[2]
+    track = env.unwrapped.track
+    for x, y, h in starts:
+        assert math.hypot(x - track.start_position[0], y - track.start_position[1]) <= 0.3 + 1e-9
+        assert abs(math.degrees(h - track.start_heading)) <= 5.0 + 1e-9
+    obs, r, te, tr, info = env.step([0.0])
+    assert abs(info["distance"]) < 1.0  # progress measured from the actual start

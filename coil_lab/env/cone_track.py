@@ -26,6 +26,10 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     laps: int = 3
     time_limit_factor: float = 2.5  # truncate after this many times the time 'laps' take at cruise speed
+    # Random start pose (seeded by reset): uniform lateral offset (m) and heading offset (deg), each ±.
+    # 0 = the paper's fixed start; evaluation trials use a little so that trials differ.
+    start_noise_m: float = 0.0
+    start_noise_deg: float = 0.0
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -93,7 +97,9 @@ class ConeTrackEnv(gym.Env):
 
     ## Starting State
     At the start/finish line of a track drawn at random from ``tracks`` (or
-    ``options={"track": name}``), facing the driving direction.
+    ``options={"track": name}``), facing the driving direction; with
+    ``start_noise_m`` / ``start_noise_deg`` set, shifted across the track and
+    turned by seeded uniform offsets.
 
     ## Episode End
     Terminates on a crash or when ``laps`` laps are complete (``info["is_success"]``);
@@ -186,8 +192,18 @@ class ConeTrackEnv(gym.Env):
             state = self._states[index] = _TrackState(self.tracks[index], self.config)
         self._state = state
         world = state.world
-        world.reset()
-        state.progress.reset(world.track.start_position)
+        cfg = self.config
+        if cfg.start_noise_m > 0 or cfg.start_noise_deg > 0:
+            track = state.track
+            h = track.start_heading
+            offset = float(self.np_random.uniform(-cfg.start_noise_m, cfg.start_noise_m))
+            turn = math.radians(float(self.np_random.uniform(-cfg.start_noise_deg, cfg.start_noise_deg)))
+            start = track.start_position + offset * np.array([-math.sin(h), math.cos(h)])
+            world.reset(position=start, heading=h + turn)
+            state.progress.reset(start, remember=False)
+        else:
+            world.reset()
+            state.progress.reset(world.track.start_position)
         self._steps = 0
         self._laps = 0
         self._lap_start = 0.0

@@ -36,8 +36,8 @@ class Progress:
         self.total = 0.0  # signed distance driven since reset
         self.lateral2 = 0.0  # squared distance from the centre line
 
-    def reset(self, position) -> None:
-        """Start counting from ``position`` (a global search over the whole centre line, memoised)."""
+    def reset(self, position, remember: bool = True) -> None:
+        """Start counting from ``position`` (a global search over the whole centre line, memoised if ``remember``)."""
         key = (float(position[0]), float(position[1]))
         found = self._resets.get(key)
         if found is None:
@@ -45,7 +45,9 @@ class Progress:
             index, t, lateral2 = project_onto_polyline(np.asarray(key), self.points, self.seg, self.seg_len2, idx)
             along = self.cum[index] + t * self.seg_len[index]
             total = along - self.length if along > self.length / 2 else along  # just behind the start line
-            found = self._resets[key] = (index, lateral2, along % self.length, total)
+            found = (index, lateral2, along % self.length, total)
+            if remember:
+                self._resets[key] = found
         self.index, self.lateral2, self.along, self.total = found
 
     def update(self, position) -> float:
