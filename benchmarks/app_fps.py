@@ -1,0 +1,82 @@
+"""Frame time of the desktop app with every overlay on and 4 ghost cars (SDL's dummy video driver).
+
+    python benchmarks/app_fps.py [--frames 900] [--speed 1] [--cars 4] [--mode compare] [--size 1280x720]
+
+Runs the app frame by frame with a fixed 1/60 s frame (so the simulation owes
+the same steps as at 60 fps) and measures the wall time of each whole frame:
+events, simulation, drawing, widgets and the display flip. Prints
+percentiles of frame time and the frame rate they allow, then the split
+between simulating and drawing. The 60 fps bar means p50 (and ideally p95)
+under 16.7 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from coil_lab.app.app import App, AppOptions  # noqa: E402
+
+DRIVERS = ["coil", "guide:racing", "ppo", "bc", "guide:straights", "guide:centre"]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=900)
+    ap.add_argument("--warmup", type=int, default=60)
+    ap.add_argument("--speed", type=float, default=1.0)
+    ap.add_argument("--cars", type=int, default=4)
+    ap.add_argument("--mode", default="compare", choices=["compare", "watch", "drive"])
+    ap.add_argument("--track", default="monza")
+    ap.add_argument("--size", default="1280x720")
+    args = ap.parse_args(argv)
+    size = tuple(int(v) for v in args.size.split("x"))
+    drivers = (DRIVERS * 2)[:args.cars] if args.mode == "compare" else ["coil"]
+    app = App(AppOptions(mode=args.mode, drivers=drivers, track=args.track, speed=args.speed, size=size,
+                         fixed_dt=1.0 / 60.0))
+    assert all(app.overlays.enabled.values())
+    dt = 1.0 / 60.0
+    frame_ms, sim_ms = [], []
+    original = app.simulate
+
+    def timed(steps):
+        t = time.perf_counter()
+        original(steps)
+        sim_ms.append((time.perf_counter() - t) * 1e3)
+
+    app.simulate = timed
+    for i in range(args.warmup + args.frames):
+        t = time.perf_counter()
+        app.frame(dt)
+        if i >= args.warmup:
+            frame_ms.append((time.perf_counter() - t) * 1e3)
+    steps = app.clock.steps
+    notes = app.notes
+    app.close()
+    f = np.array(frame_ms)
+    s = np.array(sim_ms[args.warmup:])
+    print(f"app frame time, {args.mode} mode, {len(app.runs)} car(s), every overlay on, {size[0]}x{size[1]}, "
+          f"speed x{args.speed:g}, {args.frames} frames (SDL_VIDEODRIVER={os.environ['SDL_VIDEODRIVER']})")
+    for q in (50, 90, 95, 99):
+        v = np.percentile(f, q)
+        print(f"  p{q:<3d} {v:6.2f} ms   ({1000 / v:6.1f} fps)")
+    print(f"  max  {f.max():6.2f} ms   mean {f.mean():.2f} ms ({1000 / f.mean():.1f} fps)")
+    print(f"  simulation {s.mean():.2f} ms/frame, drawing + widgets + flip {f.mean() - s.mean():.2f} ms/frame; "
+          f"{steps} control steps per car in {(args.warmup + args.frames) / 60:.1f} s of app time")
+    for n in notes:
+        print(f"  note: {n}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""One car on the track: its environment, its driver, the human who may take over, and what happened.
+
+A :class:`CarRun` owns a :class:`~coil_lab.env.ConeTrackEnv` of its own, so
+ghost cars in compare mode never touch each other. Each :meth:`CarRun.step`
+is one control step (the environment's fixed 0.1 s). Every step records what
+the guides suggested and what the driver returned — the values the overlays,
+the dial and the strip chart draw, so what is shown is what was decided.
+
+After a crash the episode is over, but the world keeps coasting: the car
+slides on and knocks cones away as pymunk's contacts dictate, until the app
+resets (which puts every cone back).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from coil_lab.app.drivers import DriverChoice, guide_driver, reported_suggestions
+from coil_lab.app.human import HumanDriver
+from coil_lab.env.cone_track import ConeTrackEnv
+
+CRASH_TEXT = {"cone": "touched a cone", "off_track": "left the track"}
+
+
+@dataclass
+class StepRecord:
+    """One control step, as decided and as applied."""
+
+    t: float  # simulated time at the end of the step (s)
+    applied: float  # steering the car got (degrees, clipped to the car's limit)
+    agent: float | None  # what the agent's driver returned (None while the human drove)
+    human: float | None  # what the human steered (None while the agent drove)
+    guides: tuple  # ((name, degrees), ...) the guides' suggestions for this step's observation
+    reward: float
+    terms: dict
+
+
+class CarRun:
+    """A driver (and maybe a human) driving one car round one track, episode after episode."""
+
+    def __init__(self, track, choice: DriverChoice, colour=(255, 120, 40), *, laps: int = 3,
+                 guides: list[str] | None = None, config=None, seed: int = 0, history: int = 400) -> None:
+        self.track = track
+        self.choice = choice
+        self.colour = colour
+        self.seed = seed
+        self.env = ConeTrackEnv(tracks=[track], laps=laps, config=config)
+        self.config = self.env.config
+        sim = self.config.sim
+        self.human = HumanDriver(sim.car.max_steer_deg, control_dt=sim.control_dt)
+        self.agent = choice.driver
+        self.human_driving = choice.is_human
+        names = guides or choice.guide_names or ["centre"]
+        self.guides = [(n, guide_driver(n)) for n in names]
+        self.history: deque[StepRecord] = deque(maxlen=history)
+        self.log: list[tuple[float, str]] = []
+        self.best_lap: float | None = None
+        self.episodes = 0
+        self.total_steps = 0
+        self._log_offset = 0.0  # total simulated time of earlier episodes (log timestamps)
+        self.reset(first=True)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def name(self) -> str:
+        return self.choice.label
+
+    @property
+    def world(self):
+        return self.env.world
+
+    @property
+    def driver_label(self) -> str:
+        return "You" if self.human_driving else self.choice.label
+
+    @property
+    def running(self) -> bool:
+        return self.state == "running"
+
+    @property
+    def last(self) -> StepRecord | None:
+        return self.history[-1] if self.history else None
+
+    @property
+    def lap_times(self) -> list[float]:
+        return self.info["lap_times"]
+
+    @property
+    def lap_time_now(self) -> float:
+        return self.info["time"] - sum(self.info["lap_times"])
+
+    @property
+    def laps_target(self) -> int:
+        return self.config.laps
+
+    @property
+    def clock(self) -> float:
+        """Simulated seconds since the app started this car (across episodes), for the log."""
+        return self._log_offset + self.world.time
+
+    # ------------------------------------------------------------------ control
+    def reset(self, first: bool = False) -> None:
+        """A new episode: car at the start, every cone restored."""
+        if not first:
+            self._log_offset += self.world.time
+        self.obs, self.info = self.env.reset(seed=self.seed, options={"track": self.track.name})
+        for driver in [self.agent, self.human] + [g for _, g in self.guides]:
+            if driver is None:
+                continue
+            driver.reset()
+            if hasattr(driver, "seed"):
+                driver.seed(self.seed + self.episodes)
+        self.state = "running"
+        self.waiting = self.choice.is_human  # a human-only car waits for the first key
+        self.ended_steps = 0
+        self._laps_seen = 0
+        self.episode_return = 0.0
+        self.episode_terms = {"omega1": 0.0, "omega2": 0.0, "omega3": 0.0}
+        self.step_reward = 0.0
+        self.step_terms = dict(self.info["reward_terms"])
+        self.crash = None
+        self.pose = self.prev_pose = self.world.pose
+        self.suggestions = self._own_suggestions()
+        self.episodes += 0 if first else 1
+        self.history.clear()
+
+    def take_wheel(self) -> bool:
+        """The human drives from the next step on (starting from the wheel's current angle)."""
+        if self.human_driving:
+            return False
+        self.human_driving = True
+        self.human.steering = self.world.steering_deg
+        self.waiting = False
+        self._note("you took the wheel")
+        return True
+
+    def hand_back(self) -> bool:
+        """The driver drives again (False for a human-only car: there is nobody to hand back to)."""
+        if not self.human_driving or self.agent is None:
+            return False
+        self.human_driving = False
+        self._note(f"handed back to {self.choice.label}")
+        return True
+
+    def _note(self, text: str) -> None:
+        self.log.append((self.clock, text))
+        if len(self.log) > 200:
+            del self.log[:50]
+
+    def _own_suggestions(self) -> tuple:
+        return tuple((name, float(g.act(self.obs, self.info))) for name, g in self.guides)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> None:
+        """One control step: decide, apply, record; or coast when the episode is over."""
+        self.prev_pose = self.pose
+        if self.state != "running":
+            self.world.coast(self.config.sim.substeps)
+            self.ended_steps += 1
+            self.pose = self.world.pose
+            return
+        if self.waiting:
+            return
+        suggestions = self._own_suggestions()
+        if self.human_driving:
+            human = float(self.human.act(self.obs, self.info))
+            agent = None
+            command = human
+        else:
+            agent = float(self.agent.act(self.obs, self.info))
+            human = None
+            command = agent
+            reported = reported_suggestions(self.agent)
+            if reported:
+                suggestions = tuple(reported)
+        self.obs, reward, terminated, truncated, self.info = self.env.step([command])
+        self.total_steps += 1
+        terms = self.info["reward_terms"]
+        self.step_reward = reward
+        self.step_terms = terms
+        self.episode_return += reward
+        for k in self.episode_terms:
+            self.episode_terms[k] += terms[k]
+        self.history.append(StepRecord(self.world.time, float(self.info["steering_deg"]), agent, human,
+                                       suggestions, reward, terms))
+        self.suggestions = suggestions
+        laps = self.info["lap_times"]
+        if len(laps) > self._laps_seen:
+            self._lap_done(laps)
+        self._laps_seen = len(laps)
+        self.pose = self.world.pose
+        if terminated or truncated:
+            if self.info["crash"]:
+                self.state = "crashed"
+                self.crash = self.info["crash"]
+                self._note(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}")
+            elif self.info["is_success"]:
+                self.state = "finished"
+                self._note(f"finished {self.laps_target} laps in {self.info['time']:.1f} s")
+            else:
+                self.state = "timeout"
+                self._note("time limit")
+
+    def _lap_done(self, laps) -> None:
+        t = laps[-1]
+        best = self.best_lap is None or t < self.best_lap
+        if best:
+            self.best_lap = t
+        self._note(f"lap {len(laps)}: {t:.2f} s" + ("  best" if best else ""))
+
+    # ------------------------------------------------------------------ drawing helpers
+    def drawn_pose(self, alpha: float) -> tuple[float, float, float]:
+        """The pose between the last two steps (``alpha`` 0 = previous, 1 = current): smooth motion at any fps."""
+        x0, y0, h0 = self.prev_pose
+        x1, y1, h1 = self.pose
+        a = min(max(alpha, 0.0), 1.0)
+        return x0 + (x1 - x0) * a, y0 + (y1 - y0) * a, h0 + (h1 - h0) * a
+
+    def corners(self, pose) -> np.ndarray:
+        car = self.config.sim.car
+        x, y, h = pose
+        c, s = math.cos(h), math.sin(h)
+        hl, hw = car.length / 2, car.width / 2
+        local = np.array([(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)])
+        return np.column_stack([x + local[:, 0] * c - local[:, 1] * s, y + local[:, 0] * s + local[:, 1] * c])
+
+    def close(self) -> None:
+        self.env.close()

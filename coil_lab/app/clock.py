@@ -1,0 +1,80 @@
+"""The fixed-step simulation clock.
+
+Physics always advances in control steps of the world's fixed length
+(``SimConfig.control_dt`` = 6 × 1/60 s). Each frame the clock is given the
+frame's duration; the speed factor (×¼ … ×16) scales how much simulated time
+that frame owes, and the clock answers with a whole number of control steps
+to run. So the simulation's step rate never depends on the frame rate — a
+slow frame just runs more steps — and the step itself never changes.
+"""
+
+from __future__ import annotations
+
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+
+
+def speed_label(speed: float) -> str:
+    return {0.25: "×¼", 0.5: "×½"}.get(speed, f"×{speed:g}")
+
+
+class SimClock:
+    """Turns frame time into control steps. ``alpha`` is how far the next step is (for drawing in between)."""
+
+    def __init__(self, control_dt: float, speed: float = 1.0, max_steps_per_frame: int = 48,
+                 max_frame_dt: float = 0.1) -> None:
+        self.control_dt = float(control_dt)
+        self.speed = float(speed)
+        self.max_steps_per_frame = int(max_steps_per_frame)
+        self.max_frame_dt = float(max_frame_dt)
+        self.paused = False
+        self._owed = 0.0  # simulated time owed, in control steps
+        self._single = 0
+        self.lagging = False  # the last frame owed more steps than it could run
+        self.steps = 0
+
+    @property
+    def alpha(self) -> float:
+        return min(max(self._owed, 0.0), 1.0)
+
+    def set_speed(self, speed: float) -> None:
+        self.speed = float(speed)
+
+    def faster(self) -> float:
+        i = min(SPEEDS.index(self._nearest()) + 1, len(SPEEDS) - 1)
+        self.speed = SPEEDS[i]
+        return self.speed
+
+    def slower(self) -> float:
+        i = max(SPEEDS.index(self._nearest()) - 1, 0)
+        self.speed = SPEEDS[i]
+        return self.speed
+
+    def _nearest(self) -> float:
+        return min(SPEEDS, key=lambda s: abs(s - self.speed))
+
+    def single_step(self) -> None:
+        """Run exactly one step at the next frame (pauses the clock)."""
+        self.paused = True
+        self._single += 1
+
+    def reset(self) -> None:
+        self._owed = 0.0
+        self._single = 0
+
+    def advance(self, frame_dt: float) -> int:
+        """Control steps to run for a frame that lasted ``frame_dt`` seconds of wall time."""
+        if self.paused:
+            n, self._single = self._single, 0
+            self._owed = 0.0
+            self.steps += n
+            return n
+        dt = min(max(frame_dt, 0.0), self.max_frame_dt)
+        self._owed += dt * self.speed / self.control_dt
+        n = int(self._owed + 1e-9)
+        self._owed -= n
+        self.lagging = n > self.max_steps_per_frame
+        if self.lagging:
+            n = self.max_steps_per_frame
+            self._owed = 0.0
+        self.steps += n
+        return n

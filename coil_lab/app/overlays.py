@@ -1,0 +1,196 @@
+"""What the agent sees, drawn on the world: each layer can be switched on and off (keys 1–0).
+
+* field of view — the sensor's wedge (range, ±fov)
+* detected cones — bright with a ring; undetected cones dimmed
+* spline boundary estimates — dotted, per side (the paper's Fig. 2 draws them so)
+* samples — the 10 equidistant points the observation is made of, with (r, θ)
+* guide's centre path — the centre guide's estimate and the point it steers to
+* steering needles — on the car's front axle: each guide's suggestion (hollow
+  tip, dashed, "G") and the steering the driver returned (solid, "A" for the
+  agent, "Y" for you)
+
+The needles draw the values recorded in the car's last :class:`StepRecord`;
+``shown`` keeps exactly what was drawn so a test can compare it with what the
+policy and guide returned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from coil_lab.app import draw, text
+from coil_lab.app.theme import COLOURS, GUIDE_COLOURS
+
+
+@dataclass(frozen=True)
+class Layer:
+    key: str  # id
+    hotkey: str  # the key that toggles it
+    label: str
+
+
+LAYERS = [
+    Layer("fov", "1", "Field of view"),
+    Layer("cones", "2", "Cones seen"),
+    Layer("splines", "3", "Splines"),
+    Layer("samples", "4", "Samples r, θ"),
+    Layer("centre", "5", "Centre path"),
+    Layer("needles", "6", "Needles, dial"),
+    Layer("chart", "7", "Strip chart"),
+    Layer("hud", "8", "HUD"),
+    Layer("legend", "9", "Legend"),
+    Layer("minimap", "0", "Minimap"),
+]
+LAYER_BY_HOTKEY = {layer.hotkey: layer.key for layer in LAYERS}
+
+
+def guide_colour(i: int):
+    return GUIDE_COLOURS[i % len(GUIDE_COLOURS)]
+
+
+class OverlayRenderer:
+    """Draws the enabled layers for one car (the focused one)."""
+
+    def __init__(self) -> None:
+        self.enabled = {layer.key: True for layer in LAYERS}
+        self.shown: dict = {}
+
+    def toggle(self, key: str) -> bool:
+        self.enabled[key] = not self.enabled[key]
+        return self.enabled[key]
+
+    def on(self, key: str) -> bool:
+        return self.enabled.get(key, False)
+
+    # ------------------------------------------------------------------ layers under the cones
+    def draw_under(self, surf, cam, run, pose) -> None:
+        if self.on("fov"):
+            self._fov(surf, cam, run, pose)
+
+    def draw_over(self, surf, cam, run, pose) -> None:
+        """Layers above cones and below the car."""
+        p = run.info["perception"]
+        if self.on("splines"):
+            for est, colour in ((p.left, COLOURS["left_spline"]), (p.right, COLOURS["right_spline"])):
+                if len(est.curve) > 1:
+                    draw.dotted_polyline(surf, colour, cam.to_screen(est.curve), spacing=7.0, radius=1.8)
+        if self.on("centre"):
+            self._centre_path(surf, cam, run)
+        if self.on("samples"):
+            self._samples(surf, cam, run, pose)
+
+    def draw_car_layers(self, surf, cam, run, pose) -> None:
+        """Layers on top of the car."""
+        self.shown = {}
+        if self.on("needles"):
+            self._needles(surf, cam, run, pose)
+
+    # ------------------------------------------------------------------ pieces
+    def _fov(self, surf, cam, run, pose) -> None:
+        sensor = run.config.sensor
+        x, y, h = pose
+        fov = math.radians(sensor.fov_deg)
+        angles = np.linspace(h - fov, h + fov, 25)
+        arc = np.column_stack([x + sensor.range * np.cos(angles), y + sensor.range * np.sin(angles)])
+        pts = cam.to_screen(np.vstack([[x, y], arc]))
+        draw.translucent_polygon(surf, COLOURS["fov_fill"], 34, pts)
+        draw.polyline(surf, COLOURS["fov"], pts, closed=True)
+
+    def _centre_path(self, surf, cam, run) -> None:
+        from coil_lab.guides.centre import centre_path
+
+        p = run.info["perception"]
+        path = centre_path(p)
+        if len(path) < 2:
+            return
+        path = path[path[:, 0] > -0.5]
+        if len(path) < 2:
+            return
+        world = _car_to_world(p.pose, path)
+        colour = guide_colour(0)
+        draw.dashed_polyline(surf, colour, cam.to_screen(world), dash=7, gap=5, width=2)
+        for i, (name, guide) in enumerate(run.guides):
+            target_fn = getattr(guide, "target", None)
+            if target_fn is None:
+                continue
+            try:
+                target = target_fn(p)
+            except Exception:  # noqa: BLE001 - a guide that cannot say
+                target = None
+            if target is None:
+                continue
+            tx, ty = cam.to_screen(_car_to_world(p.pose, np.asarray(target).reshape(1, 2)))[0]
+            c = guide_colour(i)
+            draw.ring(surf, c, (tx, ty), 6, 2)
+            draw.thick_line(surf, c, (tx - 9, ty), (tx + 9, ty), 1)
+            draw.thick_line(surf, c, (tx, ty - 9), (tx, ty + 9), 1)
+
+    def _samples(self, surf, cam, run, pose) -> None:
+        p = run.info["perception"]
+        pts = cam.to_screen(p.samples_world)
+        car = cam.point(pose[0], pose[1])
+        n = len(pts) // 2
+        labels = cam.scale >= 20
+        h = pose[2]
+        # outward, on screen, for each side: the car's left normal (y flipped)
+        out = np.array([-math.sin(h), -math.cos(h)])
+        for sx, sy in pts.tolist():
+            draw.thick_line(surf, (96, 104, 122), car, (sx, sy), 1)
+        taken: list = []
+        for i, (sx, sy) in enumerate(pts.tolist()):
+            left = i < n
+            colour = COLOURS["left"] if left else COLOURS["right"]
+            draw.disc(surf, COLOURS["sample"], (sx, sy), 5.0, outline=(255, 255, 255))
+            if labels:
+                r = float(p.r[i])
+                th = math.degrees(float(p.theta[i]))
+                side = out if left else -out
+                anchor = "midleft" if side[0] >= 0 else "midright"
+                lx, ly = sx + side[0] * 10, sy + side[1] * 10
+                text.blit_free(surf, f"{r:.1f} m {th:+.0f}°", (lx, ly), taken, 11, colour, anchor=anchor)
+
+    def _needles(self, surf, cam, run, pose) -> None:
+        rec = run.last
+        car = run.config.sim.car
+        x, y, h = pose
+        ax = x + math.cos(h) * car.wheelbase / 2
+        ay = y + math.sin(h) * car.wheelbase / 2
+        start = cam.point(ax, ay)
+        length = max(44.0, 2.6 * cam.scale)
+        guides = rec.guides if rec is not None else run.suggestions
+        for i, (name, deg) in enumerate(guides):
+            angle = -(h + math.radians(_clip(deg, car.max_steer_deg)))
+            c = guide_colour(i)
+            tip = (start[0] + math.cos(angle) * length, start[1] + math.sin(angle) * length)
+            draw.dashed_polyline(surf, c, [start, tip], dash=7, gap=4, width=3)
+            draw.arrow(surf, c, (tip[0] - math.cos(angle) * 11, tip[1] - math.sin(angle) * 11), angle, 11,
+                       width=2, head=11, hollow=True)
+            text.blit(surf, "G" if len(guides) == 1 else f"G{i + 1}", (tip[0] + math.cos(angle) * 10,
+                                                                     tip[1] + math.sin(angle) * 10), 12, c,
+                      bold=True, anchor="center")
+        self.shown["guides"] = [(name, float(deg)) for name, deg in guides]
+        if rec is None:
+            return
+        if rec.human is not None:
+            value, colour, letter = rec.human, COLOURS["human"], "Y"
+        else:
+            value, colour, letter = rec.agent, COLOURS["agent"], "A"
+        angle = -(h + math.radians(_clip(value, car.max_steer_deg)))
+        tip = draw.arrow(surf, colour, start, angle, length * 0.92, width=4, head=12)
+        text.blit(surf, letter, (tip[0] + math.cos(angle) * 10, tip[1] + math.sin(angle) * 10), 12, colour,
+                  bold=True, anchor="center")
+        self.shown["driver"] = float(value)
+        self.shown["who"] = "human" if rec.human is not None else "agent"
+
+
+def _clip(v: float, limit: float) -> float:
+    return max(-limit, min(limit, float(v)))
+
+
+def _car_to_world(pose, pts: np.ndarray) -> np.ndarray:
+    x, y, h = pose
+    c, s = math.cos(h), math.sin(h)
+    return np.column_stack([x + pts[:, 0] * c - pts[:, 1] * s, y + pts[:, 0] * s + pts[:, 1] * c])

@@ -1,0 +1,106 @@
+"""``python main.py watch | drive | compare``: open the desktop app straight in a mode (or record it headless).
+
+    python main.py watch --policy coil --track monza
+    python main.py watch --policy guide:racing --track clover --speed 4
+    python main.py drive --track kidney
+    python main.py compare coil ppo bc guide:centre --track esses
+    python main.py watch --policy coil --track monza --record run.gif --seconds 20   # no display needed
+"""
+
+from __future__ import annotations
+
+import sys
+
+from coil_lab.cli import UserError
+
+POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGMA, random), human, "
+               "or a model file (models/coil.zip, bc:models/bc.skops)")
+
+
+def _common(p, record: bool = True) -> None:
+    p.add_argument("--track", default="monza", help="shipped track name or a track file (default: monza)")
+    p.add_argument("--laps", type=int, default=3, help="laps per episode (default 3, as in the paper)")
+    p.add_argument("--speed", type=float, default=1.0, choices=[0.25, 0.5, 1, 2, 4, 8, 16],
+                   help="simulation speed factor; physics always steps at its fixed 1/60 s")
+    p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
+    p.add_argument("--size", default="1280x720", help="window size WxH (default 1280x720)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-sidebar", action="store_true", help="open without the widget sidebar (F2 shows it)")
+    p.add_argument("--free-camera", action="store_true", help="start with the whole track in view")
+    p.add_argument("--frames", type=int, help="quit after this many frames (scripted runs)")
+    if record:
+        p.add_argument("--record", metavar="OUT", help="no window: record the app's view to OUT (.gif or .mp4)")
+        p.add_argument("--seconds", type=float, default=10.0, help="length of a --record run (default 10)")
+        p.add_argument("--fps", type=float, help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
+        p.add_argument("--screenshot", metavar="PNG", help="with --record: also save the last frame as a PNG")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("watch", help="open the app: watch a driver lap a track, take the wheel any time")
+    p.add_argument("--policy", default="coil", help=POLICY_HELP + " (default: coil)")
+    _common(p)
+    p.set_defaults(func=cmd_app, mode="watch")
+
+    p = sub.add_parser("drive", help="open the app: drive the track yourself, reward shown as you drive")
+    _common(p, record=False)
+    p.set_defaults(func=cmd_app, mode="drive", policy="human")
+
+    p = sub.add_parser("compare", help="open the app: several drivers on one track as ghost cars, with lap times")
+    p.add_argument("policies", nargs="*", default=["coil", "ppo", "bc", "guide:centre"],
+                   help=POLICY_HELP + " (default: coil ppo bc guide:centre)")
+    _common(p)
+    p.set_defaults(func=cmd_app, mode="compare")
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--size {text!r}: expected WIDTHxHEIGHT, for example 1280x720") from None
+    if w < 640 or h < 480:
+        raise UserError(f"--size {text!r}: the app needs at least 640x480")
+    return w, h
+
+
+def options_from_args(args):
+    from coil_lab.app.app import AppOptions
+    from coil_lab.tracks import TrackError, load_track
+
+    try:
+        track = load_track(args.track)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    if args.mode == "compare":
+        drivers = list(args.policies)
+        if not 1 <= len(drivers) <= 6:
+            raise UserError(f"compare takes 1 to 6 drivers, got {len(drivers)}")
+    else:
+        drivers = [args.policy]
+    if args.laps < 1:
+        raise UserError(f"--laps must be at least 1, got {args.laps}")
+    return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, speed=float(args.speed),
+                      size=_size(args.size), guides=[g.strip() for g in args.guides.split(",") if g.strip()]
+                      if args.guides else None, sidebar=not args.no_sidebar, follow=not args.free_camera,
+                      seed=args.seed)
+
+
+def cmd_app(args) -> int:
+    options = options_from_args(args)
+    if getattr(args, "record", None):
+        from coil_lab.app.main import record
+
+        if not str(args.record).lower().endswith((".gif", ".mp4")):
+            raise UserError(f"--record {args.record}: the file must end in .gif or .mp4")
+        try:
+            summary = record(options, args.record, frames=args.frames, seconds=args.seconds, fps=args.fps,
+                             screenshot=args.screenshot)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        for note in summary["notes"]:
+            print(f"note: {note}", file=sys.stderr)
+        print(f"wrote {summary['path']}: {summary['frames']} frames at {summary['fps']:g} fps, "
+              f"{summary['steps']} control steps, laps {summary['laps']}")
+        return 0
+    from coil_lab.app.main import run_app
+
+    return run_app(options, args.frames)
