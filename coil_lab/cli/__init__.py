@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval"]
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app"]
 
 
 def build_parser() -> argparse.ArgumentParser:
