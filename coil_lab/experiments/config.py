@@ -46,7 +46,7 @@ class SweepConfig:
     curve_steps: int = 200_000  # Figure 6 shows the first this many steps (or the whole run if shorter)
     checkpoint_every: int = 50_000
     eval_on_train: bool = True  # also evaluate on the training tracks (generalisation gap)
-    extra: dict = field(default_factory=dict)
+    ppo_overrides: dict = field(default_factory=dict)  # single PPO hyperparameters over the preset's
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -64,7 +64,8 @@ SCALES: dict[str, dict] = {
               "checkpoint_every": 10_000},
     "smoke": {"scale": "smoke", "seeds": 2, "steps": 512, "preset": "fast", "trials": 2, "laps": 1,
               "demo_laps": 1, "checkpoint_every": 256, "curve_steps": 512, "eval_on_train": False,
-              "test_tracks": "clover", "train_tracks": "oval,kidney"},
+              "test_tracks": "clover", "train_tracks": "oval,kidney",
+              "ppo_overrides": {"n_steps": 128, "batch_size": 64, "n_epochs": 2}},
 }
 
 

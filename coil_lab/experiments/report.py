@@ -101,7 +101,8 @@ def learning_curves(data: dict, window: int | None) -> dict:
     horizon = min(max(r["curve_t"]) for r in runs_all)
     if window:
         horizon = min(horizon, window)
-    grid = np.linspace(0, horizon, 50)
+    start = min(max(min(r["curve_t"]) for r in runs_all), horizon)
+    grid = np.linspace(start, horizon, 50)
     for label, runs in data["training"].items():
         ys = []
         for r in runs:

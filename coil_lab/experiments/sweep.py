@@ -39,6 +39,7 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
                 "preset": cfg.preset,
                 "tracks": cfg.train_tracks,
                 "checkpoint_every": cfg.checkpoint_every,
+                "overrides": dict(cfg.ppo_overrides),
             }, steps=cfg.steps))
             for split, tracks in eval_sets:
                 runs.append(RunSpec(f"eval-{method}-s{seed}-{split}", "eval",

@@ -1,0 +1,74 @@
+"""``python main.py reproduce`` and ``python main.py report``: the paper's results section in one command."""
+
+from __future__ import annotations
+
+import os
+
+from coil_lab.cli import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="run the paper's experiments (Tables 1-2, Figure 6) and write a report")
+    p.add_argument("--scale", choices=["smoke", "quick", "paper"], default="quick",
+                   help="smoke: seconds; quick: under 30 minutes on 2 cores; paper: the paper's 6 seeds x 2M steps")
+    p.add_argument("--out", required=True, help="results folder (re-run the same command to continue it)")
+    p.add_argument("--config", help="JSON file of sweep settings (applied over the scale's defaults)")
+    p.add_argument("--seeds", type=int, help="seeds per method")
+    p.add_argument("--steps", type=int, help="training steps per run")
+    p.add_argument("--preset", choices=["paper", "fast"], help="PPO settings")
+    p.add_argument("--guides", help="COIL guides, comma-separated (default: centre)")
+    p.add_argument("--trials", type=int, help="evaluation trials per track")
+    p.add_argument("--laps", type=int, help="laps per evaluation trial")
+    p.add_argument("--train-tracks", dest="train_tracks", help="training track set or names")
+    p.add_argument("--test-tracks", dest="test_tracks", help="test track set or names")
+    p.add_argument("--workers", type=int, help="parallel runs (default: the number of cores)")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--ray-address", dest="ray_address", help="Ray cluster address for --backend ray (e.g. auto)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_reproduce)
+
+    q = sub.add_parser("report", help="(re)build the report of a results folder, merging every finished run in it")
+    q.add_argument("folder")
+    q.set_defaults(func=cmd_report)
+
+
+def cmd_reproduce(args) -> int:
+    from coil_lab.experiments.backends import make_backend
+    from coil_lab.experiments.config import build_config
+    from coil_lab.experiments.manifest import FAILED
+    from coil_lab.experiments.report import build_report
+    from coil_lab.experiments.sweep import run_sweep
+
+    overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "guides", "trials", "laps",
+                                               "train_tracks", "test_tracks")}
+    try:
+        cfg = build_config(args.scale, overrides, args.config)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    try:
+        backend = make_backend(args.backend, args.workers or os.cpu_count(), args.ray_address)
+    except RuntimeError as exc:
+        raise UserError(str(exc)) from None
+    print(f"reproduce: scale {cfg.scale}, {cfg.seeds} seeds x {cfg.steps:,} steps, preset {cfg.preset}, "
+          f"{backend.workers} {backend.name} workers -> {args.out}")
+    try:
+        manifest = run_sweep(cfg, args.out, backend, progress=not args.quiet)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    report = build_report(args.out)
+    failed = {k: v for k, v in manifest.state.items() if v["state"] == FAILED}
+    for run_id, entry in failed.items():
+        print(f"run {run_id} failed: {entry.get('error')}")
+    print(f"report: {report}")
+    return 1 if failed else 0
+
+
+def cmd_report(args) -> int:
+    from pathlib import Path
+
+    from coil_lab.experiments.report import build_report
+
+    if not (Path(args.folder) / "runs").is_dir():
+        raise UserError(f"{args.folder}: not a results folder (no runs/ inside)")
+    print(f"report: {build_report(args.folder)}")
+    return 0
