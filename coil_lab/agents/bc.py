@@ -178,6 +178,10 @@ class BCDriver:
         if untrusted:
             raise ModelFileError(f"{file}: refusing to load types not expected in a Random Forest: {untrusted}")
         forest = sio.load(str(file), trusted=SKOPS_TRUSTED)
+        from sklearn.ensemble import RandomForestRegressor
+
+        if not isinstance(forest, RandomForestRegressor):
+            raise ModelFileError(f"{file}: holds a {type(forest).__name__}, not a RandomForestRegressor")
         return cls(forest, meta, file)
 
     def reset(self) -> None:

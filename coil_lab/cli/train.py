@@ -78,12 +78,17 @@ def cmd_train(args) -> int:
             progress=not args.no_progress, command=command)
     except (ValueError, FileNotFoundError, FileExistsError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None
+    if not result.interrupted and args.no_progress:
+        print(f"trained {result.steps} steps in {result.wall_s / 60:.1f} min; best average episode reward "
+              f"{result.best_reward:.1f} at step {result.best_step}; model {result.model_path}")
     if result.solved:
         print(f"solved: the best checkpoint completed every eval track at step {result.solved['step']} "
               f"({result.solved['wall_s'] / 60:.1f} min)")
     elif args.eval_tracks not in ("none", ""):
         print("not solved: no best checkpoint completed every eval track")
     if result.interrupted:
+        print(f"{result.interrupted}: stopped at step {result.steps}; checkpoint {result.run_dir}/checkpoints/last.zip "
+              "written; resume with the same command and --resume", file=sys.stderr)
         return 130 if result.interrupted == "SIGINT" else 143
     return 0
 

@@ -1,0 +1,80 @@
+import numpy as np
+import pytest
+
+from coil_lab.guides import GUIDES, CentreGuide, StraightsGuide, guide_from_spec, make_guide
+from tests.helpers import make_env, run_episode
+
+
+@pytest.mark.parametrize("spec", ["centre", "racing", "noisy:0.01:3"])
+def test_guide_laps_a_shipped_track(spec):
+    env = make_env(tracks="kidney")
+    steps, total, info, _ = run_episode(env, guide_from_spec(spec))
+    assert info["crash"] is None and info["is_success"] and info["laps"] == 3
+
+
+def test_racing_guide_drives_off_centre_and_no_slower():
+    def drive(guide):
+        env = make_env(tracks="hairpin")
+        obs, info = env.reset(seed=0)
+        off, steps = [], 0
+        while True:
+            obs, _, te, tr, info = env.step([guide.act(obs, info)])
+            off.append(env.unwrapped.progress.lateral2 ** 0.5)
+            steps += 1
+            if te or tr:
+                return info, steps, float(np.mean(off))
+
+    centre, c_steps, c_off = drive(make_guide("centre"))
+    racing, r_steps, r_off = drive(make_guide("racing"))
+    assert centre["is_success"] and racing["is_success"]
+    assert r_steps <= c_steps  # a shorter line (only slightly: the shipped tracks are tight)
+    assert r_off > c_off * 1.1  # further from the centre line: it cuts towards the inside
+
+
+def test_straights_guide_is_centre_on_straights_and_straight_ahead_in_corners():
+    env = make_env(tracks="kidney")
+    centre, straights = CentreGuide(), StraightsGuide()
+    obs, info = env.reset(seed=0)
+    kinds = set()
+    for _ in range(300):
+        c = centre.act(obs, info)
+        s = straights.act(obs, info)
+        if straights.in_corner(info["perception"]):
+            assert s == 0.0
+            kinds.add("corner")
+        else:
+            assert s == c
+            kinds.add("straight")
+        obs, _, te, tr, info = env.step([c])
+        assert not (te or tr)
+    assert kinds == {"corner", "straight"}
+    # Alone it is no expert: it leaves the track at the first real corner.
+    _, _, info, _ = run_episode(make_env(tracks="kidney"), StraightsGuide())
+    assert info["crash"] is not None
+
+
+def test_noisy_and_random_are_seeded():
+    env = make_env(tracks="oval")
+    obs, info = env.reset(seed=0)
+    a = [guide_from_spec("noisy:0.2:5").act(obs, info) for _ in range(3)]
+    b = [guide_from_spec("noisy:0.2:5").act(obs, info) for _ in range(3)]
+    assert a == b and a[0] != CentreGuide().act(obs, info)
+    g = guide_from_spec("random:1")
+    r1 = [g.act(obs, info) for _ in range(50)]
+    g.seed(1)
+    r2 = [g.act(obs, info) for _ in range(50)]
+    assert r1 == r2 and all(-80 <= x <= 80 for x in r1) and np.std(r1) > 20
+    noisy = guide_from_spec("noisy:0.2:0")
+    diffs = [noisy.act(obs, info) - CentreGuide().act(obs, info) for _ in range(400)]
+    assert np.std(diffs) == pytest.approx(16.0, rel=0.15)  # sigma 0.2 of 80 degrees
+
+
+@pytest.mark.parametrize("bad", ["noisy", "noisy:x", "random:1:2", "centre:3", "nope", "bc:"])
+def test_bad_guide_specs_name_the_spec(bad):
+    with pytest.raises(ValueError) as exc:
+        guide_from_spec(bad)
+    assert bad.split(":")[0] in str(exc.value)
+
+
+def test_registry_lists_every_guide():
+    assert set(GUIDES) == {"centre", "racing", "straights", "noisy", "random"}
