@@ -208,10 +208,10 @@ class ConeTrackEnv(gym.Env):
         self._laps = 0
         self._lap_start = 0.0
         self._lap_times: list[float] = []
-        self._seen = np.zeros(len(world.cone_positions), dtype=bool)
+        self._seen: set[int] = set()  # cones detected so far in this lap
         self._episode_return = 0.0
         perception = self._perceive()
-        self._seen[perception.detected] = True
+        self._seen = set(perception.detected_set)
         self._reward.reset(world.car.angle, 0.0)
         return perception.observation.copy(), self._info(perception, None, False, None)
 
@@ -225,7 +225,10 @@ class ConeTrackEnv(gym.Env):
     def step(self, action):
         state = self._current()
         world = state.world
-        steer = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        try:
+            steer = float(action[0])
+        except (TypeError, IndexError, ValueError):
+            steer = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         if not math.isfinite(steer):
             raise ValueError(f"steering action must be a finite number of degrees, got {action!r}")
         last = self.perception
@@ -247,14 +250,14 @@ class ConeTrackEnv(gym.Env):
 
         perception = self._perceive()
         new_cones = 0
-        if perception.detected is not last.detected:
-            det = perception.detected
-            fresh = det[~self._seen[det]]
-            new_cones = len(fresh)
-            self._seen[fresh] = True
+        detected = perception.detected_set
+        if detected is not last.detected_set:
+            fresh = detected - self._seen
+            if fresh:
+                new_cones = len(fresh)
+                self._seen |= fresh
         if completed:
-            self._seen[:] = False
-            self._seen[perception.detected] = True
+            self._seen = set(detected)
 
         terms = self._reward.step(
             heading=heading,

@@ -77,9 +77,9 @@ class SideEstimate:
 class Perception:
     """What the car perceives at one step. Arrays are world coordinates unless said otherwise."""
 
-    __slots__ = ("observation", "r", "theta", "left", "right", "pose", "detected")
+    __slots__ = ("observation", "r", "theta", "left", "right", "pose", "detected", "detected_set")
 
-    def __init__(self, observation, r, theta, left, right, pose, detected):
+    def __init__(self, observation, r, theta, left, right, pose, detected, detected_set=None):
         self.observation: np.ndarray = observation  # (20,) float32 in [-1, 1]
         self.r: np.ndarray = r  # (10,) metres to each sample, left first
         self.theta: np.ndarray = theta  # (10,) radians from the heading, positive to the left
@@ -87,6 +87,8 @@ class Perception:
         self.right: SideEstimate = right
         self.pose: tuple = pose  # (x, y, heading) the perception was taken from
         self.detected: np.ndarray = detected  # indices into the cone array that were detected
+        # The same indices as a frozenset (shared between steps that detect the same cones).
+        self.detected_set: frozenset = frozenset(detected.tolist()) if detected_set is None else detected_set
 
     @property
     def polar(self) -> np.ndarray:
@@ -263,7 +265,7 @@ class BoundaryPerception:
                     self._masks[key] = entry
             self._last_key = key
             self._last_entry = entry
-        left, right, detected, samples = entry
+        left, right, detected, samples, detected_set = entry
         zs = samples - here
         zs *= rot
         raw = np.empty(len(self._scale))  # r1, θ1, r2, θ2, ... in metres and radians
@@ -280,7 +282,7 @@ class BoundaryPerception:
         np.maximum(obs, -1.0, out=obs)
         obs = obs.astype(np.float32)
         ds, theta = raw[0::2], raw[1::2]
-        return Perception(obs, ds, theta, left, right, (x, y, h), detected)
+        return Perception(obs, ds, theta, left, right, (x, y, h), detected, detected_set)
 
     def perceive_points(self, pose, left_xy, right_xy) -> Perception:
         """Perceive unlabelled cones given per side (e.g. from a lidar), in world or car coordinates."""
@@ -312,7 +314,7 @@ class BoundaryPerception:
         return idx, self._all_cones[1][idx]
 
     def _build_entry(self, detected, positions, sides, keys, side_lengths, pose, version):
-        """Boundary estimates for one set of detected cones: (left, right, detected, samples as complex)."""
+        """Boundary estimates for one set of detected cones: (left, right, detected, samples as complex, set)."""
         left = self._side(detected[sides[detected] == 0], positions, keys, side_lengths[0], pose, version, 0)
         right = self._side(detected[sides[detected] == 1], positions, keys, side_lengths[1], pose, version, 1)
         n = self.config.samples_per_side
@@ -321,7 +323,7 @@ class BoundaryPerception:
             samples[:n] = left.samples[:, 0] + 1j * left.samples[:, 1]
         if len(right.samples):
             samples[n:] = right.samples[:, 0] + 1j * right.samples[:, 1]
-        return left, right, detected, samples
+        return left, right, detected, samples, frozenset(detected.tolist())
 
     def _side(self, idx, positions, keys, side_len, pose, version, side) -> SideEstimate:
         n = self.config.samples_per_side

@@ -62,7 +62,7 @@ class TopDownRenderer:
         centre = cam.to_screen(world.track.centre_line)
         pygame.draw.aalines(surf, PALETTE["centre_line"], True, centre.tolist())
         radius = max(2, int(round(world.config.cone_radius * cam.scale)))
-        detected = set() if perception is None else set(perception.detected.tolist())
+        detected = frozenset() if perception is None else perception.detected_set
         pts = cam.to_screen(world.cone_positions)
         for i, (p, side) in enumerate(zip(pts, world.cone_side)):
             colour = PALETTE["left"] if side == LEFT else PALETTE["right"]

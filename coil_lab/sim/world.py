@@ -30,6 +30,16 @@ from coil_lab.tracks.model import Track
 CAR, CAR_CENTRE, CONE, BOUNDARY = 1, 2, 3, 4
 LEFT, RIGHT = 0, 1
 
+# Which shapes may touch which: the car's box meets cones, its centre meets boundary lines,
+# knocked cones meet each other. Pairs outside these never reach the narrow phase.
+_CAT = {CAR: 0b0001, CAR_CENTRE: 0b0010, CONE: 0b0100, BOUNDARY: 0b1000}
+FILTERS = {
+    CAR: pymunk.ShapeFilter(categories=_CAT[CAR], mask=_CAT[CONE]),
+    CAR_CENTRE: pymunk.ShapeFilter(categories=_CAT[CAR_CENTRE], mask=_CAT[BOUNDARY]),
+    CONE: pymunk.ShapeFilter(categories=_CAT[CONE], mask=_CAT[CAR] | _CAT[CONE]),
+    BOUNDARY: pymunk.ShapeFilter(categories=_CAT[BOUNDARY], mask=_CAT[CAR_CENTRE]),
+}
+
 
 @dataclass(frozen=True)
 class CarSpec:
@@ -71,10 +81,12 @@ class World:
         self.car = pymunk.Body(car.mass, pymunk.moment_for_box(car.mass, (car.length, car.width)))
         self.car_shape = pymunk.Poly.create_box(self.car, (car.length, car.width), radius=0.0)
         self.car_shape.collision_type = CAR
+        self.car_shape.filter = FILTERS[CAR]
         self.car_shape.friction = 0.6
         self.car_centre = pymunk.Circle(self.car, 0.05)
         self.car_centre.sensor = True
         self.car_centre.collision_type = CAR_CENTRE
+        self.car_centre.filter = FILTERS[CAR_CENTRE]
         self.space.add(self.car, self.car_shape, self.car_centre)
         self._rear_offset = car.wheelbase / 2.0  # rear axle to body centre
         self._tan_max = math.tan(math.radians(car.max_steer_deg))
@@ -112,6 +124,7 @@ class World:
             shape.friction = 0.8
             shape.elasticity = 0.2
             shape.collision_type = CONE
+            shape.filter = FILTERS[CONE]
             self.space.add(body, shape)
             self._cone_bodies.append(body)
             self._shape_cone[shape] = i
@@ -138,6 +151,7 @@ class World:
                 seg = pymunk.Segment(static, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), 0.02)
                 seg.sensor = True
                 seg.collision_type = BOUNDARY
+                seg.filter = FILTERS[BOUNDARY]
                 self.space.add(seg)
 
     # ------------------------------------------------------------------ collision handlers
