@@ -60,7 +60,7 @@ class SweepConfig:
 
 SCALES: dict[str, dict] = {
     "paper": {},
-    "quick": {"scale": "quick", "seeds": 3, "steps": 60_000, "preset": "fast", "trials": 5, "laps": 3,
+    "quick": {"scale": "quick", "seeds": 3, "steps": 150_000, "preset": "fast", "trials": 5, "laps": 3,
               "checkpoint_every": 10_000},
     "smoke": {"scale": "smoke", "seeds": 2, "steps": 512, "preset": "fast", "trials": 2, "laps": 1,
               "demo_laps": 1, "checkpoint_every": 256, "curve_steps": 512, "eval_on_train": False,
