@@ -63,7 +63,7 @@ def main(argv=None) -> int:
     def takeover(app, i):  # the human steers left for a moment: the chart shades it violet
         if i == 300:
             key(pygame.K_LEFT)
-        if i == 318:
+        if i == 306:
             key(pygame.K_LEFT, down=False)
     shots.append(shoot(out, "takeover", AppOptions(mode="watch", drivers=["coil"], track="clover", **base), 330,
                        takeover))

@@ -258,3 +258,13 @@ def test_cli_subcommands_parse():
     assert o.mode == "drive"
     o = options_from_args(p.parse_args(["compare", "coil", "bc", "guide:centre", "--track", "esses"]))
     assert o.mode == "compare" and o.drivers == ["coil", "bc", "guide:centre"]
+
+
+def test_the_window_resizes_and_the_layout_follows():
+    app = make(mode="watch")
+    frames(app, 5)
+    pygame.event.post(pygame.event.Event(pygame.VIDEORESIZE, w=960, h=600, size=(960, 600)))
+    frames(app, 5)
+    assert app.screen.get_size() == (960, 600)
+    assert app.view_rect.width == 960 - 286 and app.camera.size == app.view_rect.size
+    assert app.sidebar.rect.left == app.view_rect.right

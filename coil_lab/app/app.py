@@ -36,6 +36,7 @@ from coil_lab.app.hud import draw_hud, draw_leaderboard
 from coil_lab.app.human import key_input, stick_input
 from coil_lab.app.legend import Legend
 from coil_lab.app.minimap import Minimap
+from coil_lab.app.observation import draw_observation
 from coil_lab.app.overlays import LAYER_BY_HOTKEY, LAYERS, OverlayRenderer
 from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
 from coil_lab.app.scene import SceneRenderer
@@ -183,6 +184,8 @@ class App:
 
         self.view_rect = pygame.Rect(0, 0, w - (WIDTH if side else 0), h)
         self.camera.resize(self.view_rect.size)
+        if not self.camera.follow:
+            self._fit()
         if self.manager is not None:
             self.manager.set_window_resolution((w, h))
             self.sidebar.build((w, h), self.ui_state())
@@ -191,7 +194,7 @@ class App:
         run = self.run
         return {
             "mode": self.mode,
-            "driver": self.driver_specs[0],
+            "driver": "human" if self.mode == "drive" else self.driver_specs[0],
             "driver_label": run.choice.label,
             "track": self.track.name,
             "speed": self.clock.speed,
@@ -327,8 +330,17 @@ class App:
         self._sync_ui()
 
     def _fit(self) -> None:
+        """The whole track in view, in the part of the view the panels leave free (when that is big enough)."""
         g = self.scene.geometry(self.track)
-        self.camera.fit(np.vstack([g.outer, g.inner]), margin=0.04)
+        w, h = self.view_rect.size if hasattr(self, "view_rect") else self.camera.size
+        ov = self.overlays
+        left = 324 if ov.on("hud") or ov.on("samples") or self.mode == "compare" else 0
+        right = w - (256 if ov.on("legend") or ov.on("minimap") else 0)
+        bottom = h - (154 if ov.on("chart") or ov.on("needles") else 0)
+        rect = (left, 0, right - left, bottom)
+        if rect[2] < 0.45 * w or rect[3] < 0.5 * h:
+            rect = (0, 0, w, h)
+        self.camera.fit_in(np.vstack([g.outer, g.inner]), rect)
 
     def _sync_ui(self, rebuild: bool = False) -> None:
         if self.sidebar is None:
@@ -394,10 +406,12 @@ class App:
         t = event.type
         if t == pygame.QUIT:
             self.running = False
-        elif t in (pygame.VIDEORESIZE, getattr(pygame, "WINDOWSIZECHANGED", -1)):
+        elif t == pygame.VIDEORESIZE:
+            size = (max(640, event.w), max(480, event.h))
             surf = pygame.display.get_surface()
-            if surf is not None:
-                self.screen = surf
+            if surf is None or surf.get_size() != size:
+                surf = pygame.display.set_mode(size, pygame.RESIZABLE)
+            self.screen = surf
             self._layout()
         elif t == getattr(pygame, "WINDOWFOCUSLOST", -1):
             self.held.clear()
@@ -619,14 +633,16 @@ class App:
             rect = draw_hud(view, (12, y), run, self.clock, self.mode)
             y = rect.bottom + 8
         if self.mode == "compare":
-            draw_leaderboard(view, (12, y), self.runs, self.focus)
+            y = draw_leaderboard(view, (12, y), self.runs, self.focus).bottom + 8
+        if ov.on("samples") and y + 150 < h - 12 - 130:
+            draw_observation(view, (12, y), run)
         right_y = 12
         if ov.on("minimap"):
             rect = self.minimap.draw(view, (w - 12 - self.minimap.size[0], 12), self.scene.geometry(self.track),
                                      self.runs, self.focus, self.camera)
             right_y = rect.bottom + 8
         guide_names = [name for name, _ in run.guides]
-        if ov.on("legend"):
+        if ov.on("legend") and w >= 860:  # narrower views keep the middle free for the car
             lw, lh = self.legend.size(guide_names)
             self.legend.draw(view, (w - 12 - lw, right_y), ov.enabled, guide_names,
                              {layer.key: layer.hotkey for layer in LAYERS})

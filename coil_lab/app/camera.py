@@ -60,6 +60,21 @@ class ViewCamera:
                                    self.MIN_SCALE, self.MAX_SCALE))
         self.follow = False
 
+    def fit_in(self, points, rect, margin: float = 0.04) -> None:
+        """Show all ``points`` inside the screen rectangle ``rect`` (x, y, w, h) of the view (free mode)."""
+        x, y, w, h = rect
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        span = np.maximum(hi - lo, 1e-6)
+        self.scale = float(np.clip(min(w * (1 - 2 * margin) / span[0], h * (1 - 2 * margin) / span[1]),
+                                   self.MIN_SCALE, self.MAX_SCALE))
+        mid = (lo + hi) / 2
+        # the world point at the view's centre, so that ``mid`` lands at the rectangle's centre
+        dx = (x + w / 2) - self.size[0] / 2
+        dy = (y + h / 2) - self.size[1] / 2
+        self.centre = mid - np.array([dx / self.scale, -dy / self.scale])
+        self.follow = False
+
     def start_follow(self) -> None:
         self.follow = True
         self.scale = self.follow_scale

@@ -36,7 +36,8 @@ class StripChart:
         pygame.draw.rect(out, (*COLOURS["panel"], 215), out.get_rect(), border_radius=8)
         pygame.draw.rect(out, (*COLOURS["panel_border"], 200), out.get_rect(), 1, border_radius=8)
         left, right, top, bottom = 40, w - 10, 22, h - 16
-        text.blit(out, "Steering (°) — guide suggestion vs driver, last 20 s", (10, 4), 12, COLOURS["muted"], bold=True)
+        title = "Steering (°) — guide suggestion vs driver, last 20 s" if w >= 720 else "Steering (°), last 20 s"
+        text.blit(out, title, (10, 4), 12, COLOURS["muted"], bold=True)
         pw, ph = right - left, bottom - top
         mid = top + ph / 2
 

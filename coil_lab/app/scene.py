@@ -77,14 +77,18 @@ class SceneRenderer:
         """
         g = self.geometry(track)
         cached = self._ground(g, cam.scale)
-        surf.fill(COLOURS["grass"])
-        self._grid(surf, cam)
         if cached is None:
+            surf.fill(COLOURS["grass"])
+            self._grid(surf, cam)
             self._draw_ground_on(surf, cam, g)
             return
         image, origin = cached
         sx, sy = cam.point(origin[0], origin[1])
-        surf.blit(image, (int(round(sx)), int(round(sy))))
+        rect = image.get_rect(topleft=(int(round(sx)), int(round(sy))))
+        if not rect.contains(surf.get_rect()):
+            surf.fill(COLOURS["grass"])
+            self._grid(surf, cam)
+        surf.blit(image, rect)
 
     def _ground(self, g: TrackGeometry, scale: float):
         key = (id(g), round(scale, 6))
