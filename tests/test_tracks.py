@@ -200,3 +200,14 @@ def test_generator_is_seeded_and_valid():
     features = " ".join(generate_track(s).description for s in range(12))
     for word in ("hairpin", "chicane", "clockwise", "counter-clockwise"):
         assert word in features
+
+
+def test_atomic_write_gives_the_permissions_open_would(tmp_path):
+    import os
+
+    from coil_lab.tracks.io import atomic_write_text
+
+    atomic_write_text(tmp_path / "a.txt", "x")
+    with open(tmp_path / "b.txt", "w") as fh:
+        fh.write("x")
+    assert os.stat(tmp_path / "a.txt").st_mode == os.stat(tmp_path / "b.txt").st_mode
