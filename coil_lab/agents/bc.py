@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import (ModelFileError, box_action, library_versions, model_stem, read_metadata,
-                                       to_degrees, write_metadata)
+from coil_lab.agents.modelfile import (ModelFileError, box_action, library_versions, model_stem, publish,
+                                       read_metadata, to_degrees, write_metadata)
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
 
@@ -95,7 +95,7 @@ def save_demos(path, demos: dict) -> Path:
     os.close(fd)
     try:
         np.savez_compressed(tmp, meta=np.array(json.dumps(demos["meta"], default=str)), **arrays)
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -211,7 +211,7 @@ class BCResult:
         return d
 
 
-def train_bc(demos, out="models/bc", n_estimators: int = 50, min_samples_leaf: int = 2, max_depth: int | None = None,
+def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: int = 10, max_depth: int | None = None,
              test_fraction: float = 0.2, seed: int = 0, n_jobs: int = 1, command: str | None = None) -> BCResult:
     """Fit the Random Forest on demonstrations (a path or a :func:`collect_demos` dict) and save it.
 
@@ -249,7 +249,7 @@ def train_bc(demos, out="models/bc", n_estimators: int = 50, min_samples_leaf: i
     os.close(fd)
     try:
         sio.dump(forest, tmp)
-        os.replace(tmp, file)
+        publish(tmp, file)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

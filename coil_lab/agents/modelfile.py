@@ -65,6 +65,16 @@ def find_model(path) -> Path:
     raise ModelFileError(f"{path}: no such model file (looked for {stem}.zip and {stem}.skops)")
 
 
+def publish(tmp, path) -> None:
+    """Move a finished temporary file into place with the permissions ``open()`` would have given it."""
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o666 & ~mask)
+    os.replace(tmp, path)
+
+
 def library_versions() -> dict:
     import importlib.metadata as md
 
