@@ -268,3 +268,16 @@ def test_the_window_resizes_and_the_layout_follows():
     assert app.screen.get_size() == (960, 600)
     assert app.view_rect.width == 960 - 286 and app.camera.size == app.view_rect.size
     assert app.sidebar.rect.left == app.view_rect.right
+
+
+def test_after_a_crash_the_episode_restarts_and_the_driver_has_the_wheel_again():
+    app = make(mode="watch", drivers=["guide:centre"], track="hairpin")
+    run = app.runs[0]
+    frames(app, 10)
+    key(pygame.K_LEFT)
+    for _ in range(400):
+        app.frame(DT)
+        if run.episodes == 1:
+            break
+    assert run.episodes == 1 and run.state == "running" and not run.human_driving
+    assert "drives again" in app.log_lines()[-1]

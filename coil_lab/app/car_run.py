@@ -105,9 +105,16 @@ class CarRun:
     # ------------------------------------------------------------------ control
     def reset(self, first: bool = False) -> None:
         """A new episode: car at the start, every cone restored."""
+        handed_back = False
         if not first:
             self._log_offset += self.world.time
+            if self.human_driving and self.agent is not None:
+                # a new episode goes back to the driver, so an unattended demo keeps running
+                handed_back = True
+                self.human_driving = False
         self.obs, self.info = self.env.reset(seed=self.seed, options={"track": self.track.name})
+        if handed_back:
+            self._note(f"new episode: {self.choice.label} drives again")
         for driver in [self.agent, self.human] + [g for _, g in self.guides]:
             if driver is None:
                 continue

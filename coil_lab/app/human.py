@@ -14,7 +14,7 @@ class HumanDriver:
 
     name = "you"
 
-    def __init__(self, max_steer_deg: float = 80.0, rate: float = 220.0, return_rate: float = 300.0,
+    def __init__(self, max_steer_deg: float = 80.0, rate: float = 150.0, return_rate: float = 250.0,
                  control_dt: float = 0.1) -> None:
         self.max_steer_deg = max_steer_deg
         self.rate = rate
