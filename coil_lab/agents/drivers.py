@@ -56,6 +56,7 @@ class ModelDriver:
                                        *[abs(v) for v in self.action_meta.get("values_deg", [0.0])]))
         self.guides = [guide_from_spec(resolve_guide_spec(s, self.path)) for s in self.layout.guides]
         self.name = meta.get("name") or f"{meta['method']}:{self.path.stem}"
+        self.last_suggestions_deg: list[float] = []
         shape = getattr(model.observation_space, "shape", None)
         if shape is not None and tuple(shape) != (self.layout.size,):
             raise ModelFileError(f"{self.path}: the network takes {shape[0]} inputs but its metadata says "
@@ -90,9 +91,13 @@ class ModelDriver:
                 f"and computes its own guide suggestions from the {self.layout.base_size} boundary samples, "
                 f"but it was given {got.describe().split(' = ')[1]} (pass the plain environment observation)")
         if not self.guides:
+            self.last_suggestions_deg = []
             return obs
-        return augment_observation(obs, info, self.guides, self.max_steer_deg)
+        full = augment_observation(obs, info, self.guides, self.max_steer_deg)
+        self.last_suggestions_deg = [float(v) * self.max_steer_deg for v in full[self.layout.base_size:]]
+        return full
 
     def act(self, observation, info) -> float:
+        """Steering in degrees; afterwards ``last_suggestions_deg`` holds what each guide suggested (clipped)."""
         action, _ = self.model.predict(self.model_input(observation, info), deterministic=self.deterministic)
         return to_degrees(self.action_meta, action)
