@@ -6,7 +6,8 @@ Modes:
   the wheel at any moment, ``H`` to hand it back. The log marks who drove when.
 * ``drive`` — you drive; the guide's suggestion and the reward are shown as you go.
 * ``compare`` — several drivers on the same track at once as ghost cars (each
-  in its own world, so they never collide), with a leaderboard.
+  in its own world, so they never collide), with a leaderboard. Each car
+  starts a new episode on its own after a crash or its last lap.
 
 Each frame: events → the clock says how many fixed control steps are owed
 (speed ×¼ … ×16 changes only that number) → every car steps → the camera eases
@@ -525,12 +526,9 @@ class App:
             self._restart_finished()
 
     def _restart_finished(self) -> None:
-        if self.mode == "compare":
-            if all(not r.running for r in self.runs) and all(
-                    r.ended_steps >= RESTART_AFTER.get(r.state, 20) for r in self.runs):
-                for r in self.runs:
-                    r.reset()
-            return
+        """A car whose episode is over starts a new one once it has coasted a moment (in every mode:
+        in compare mode a crashed ghost is back on track while the others go on; the leaderboard keeps
+        its best lap and counts its crashes)."""
         for r in self.runs:
             if not r.running and r.ended_steps >= RESTART_AFTER.get(r.state, 20):
                 r.reset()

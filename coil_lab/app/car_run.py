@@ -60,6 +60,8 @@ class CarRun:
         self.log: list[tuple[float, str]] = []
         self.best_lap: float | None = None
         self.episodes = 0
+        self.crashes = 0
+        self.laps_total = 0  # laps completed over every episode
         self.total_steps = 0
         self._log_offset = 0.0  # total simulated time of earlier episodes (log timestamps)
         self.reset(first=True)
@@ -203,6 +205,7 @@ class CarRun:
         if terminated or truncated:
             if self.info["crash"]:
                 self.state = "crashed"
+                self.crashes += 1
                 self.crash = self.info["crash"]
                 self._note(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}")
             elif self.info["is_success"]:
@@ -213,6 +216,7 @@ class CarRun:
                 self._note("time limit")
 
     def _lap_done(self, laps) -> None:
+        self.laps_total += len(laps) - self._laps_seen
         t = laps[-1]
         best = self.best_lap is None or t < self.best_lap
         if best:

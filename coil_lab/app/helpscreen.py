@@ -9,7 +9,7 @@ from coil_lab.app.theme import COLOURS
 
 KEYS = [
     ("Driving", [
-        ("← → / A D", "steer — takes the wheel from the driver"),
+        ("Left Right / A D", "steer — takes the wheel from the driver"),
         ("H", "take the wheel / hand it back"),
         ("gamepad stick", "steer (button A: take / hand back)"),
     ]),

@@ -69,7 +69,7 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, mode: str) -> pygame.Rect:
     elif run.state == "timeout":
         msg, c = "TIME LIMIT", COLOURS["warn"]
     elif run.waiting:
-        msg, c = "Press ← / → (or A / D) to start", COLOURS["human"]
+        msg, c = "Press Left / Right (or A / D) to start", COLOURS["human"]
     else:
         msg, c = f"steps {run.total_steps}   t {info['time']:.1f} s", COLOURS["muted"]
     text.blit(surf, msg, (x, y + 2), 14 if c != COLOURS["muted"] else 12, c, bold=c != COLOURS["muted"])
@@ -102,29 +102,29 @@ def draw_leaderboard(surf: pygame.Surface, pos, runs, focus: int) -> pygame.Rect
     """Compare mode: every car with its colour, laps, best and last lap; best lap first."""
     x0, y0 = pos
     order = sorted(range(len(runs)), key=lambda i: (runs[i].best_lap is None, runs[i].best_lap or 0.0,
-                                                    -runs[i].info["progress"]))
+                                                    -runs[i].laps_total, -runs[i].info["progress"]))
     rect = pygame.Rect(x0, y0, W, 34 + 20 * len(runs) + 6)
     draw.panel(surf, rect)
     x, y = x0 + 12, y0 + 8
     text.blit(surf, "Leaderboard", (x, y), 14, (255, 255, 255), bold=True)
-    cols = (x + 20, x + 128, x + 160, x + 226)
-    text.blit(surf, "laps", (cols[1], y + 2), 11, COLOURS["muted"])
-    text.blit(surf, "best", (cols[2] + 10, y + 2), 11, COLOURS["muted"])
-    text.blit(surf, "last", (cols[3] + 10, y + 2), 11, COLOURS["muted"])
+    cols = (x + 18, x + 118, x + 144, x + 198, x + 242)
+    for label, cx in (("laps", cols[1]), ("best", cols[2] + 8), ("last", cols[3] + 8), ("crash", cols[4])):
+        text.blit(surf, label, (cx, y + 2), 11, COLOURS["muted"])
     y += 24
     for rank, i in enumerate(order):
         run = runs[i]
         if i == focus:
             pygame.draw.rect(surf, (45, 50, 62), (x0 + 4, y - 2, W - 8, 20), border_radius=4)
         draw.disc(surf, run.colour, (x + 6, y + 8), 5)
-        name = run.choice.label if len(run.choice.label) <= 15 else run.choice.label[:14] + "…"
-        colour = COLOURS["bad"] if run.state == "crashed" else (235, 235, 240)
-        text.blit(surf, name, (cols[0], y), 13, colour, bold=i == focus)
-        text.blit(surf, f"{run.info['laps']}", (cols[1] + 6, y), 13, (235, 235, 240))
-        text.blit(surf, _fmt_time(run.best_lap), (cols[2], y), 13, COLOURS["good"] if rank == 0 and run.best_lap
-                  else (235, 235, 240))
+        name = run.choice.label if len(run.choice.label) <= 14 else run.choice.label[:13] + "…"
+        crashed = run.state == "crashed"
+        text.blit(surf, name, (cols[0], y), 13, COLOURS["bad"] if crashed else (235, 235, 240), bold=i == focus)
+        text.blit(surf, f"{run.laps_total}", (cols[1] + 8, y), 13, (235, 235, 240))
+        best_colour = COLOURS["good"] if rank == 0 and run.best_lap else (235, 235, 240)
+        text.blit(surf, _fmt_time(run.best_lap), (cols[2], y), 13, best_colour)
         last = run.lap_times[-1] if run.lap_times else None
-        status = "crash" if run.state == "crashed" else _fmt_time(last)
-        text.blit(surf, status, (cols[3], y), 13, COLOURS["bad"] if run.state == "crashed" else (235, 235, 240))
+        text.blit(surf, "CRASH" if crashed else _fmt_time(last), (cols[3], y), 13,
+                  COLOURS["bad"] if crashed else (235, 235, 240), bold=crashed)
+        text.blit(surf, f"{run.crashes}", (cols[4] + 12, y), 13, COLOURS["bad"] if run.crashes else COLOURS["muted"])
         y += 20
     return rect
