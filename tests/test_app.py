@@ -281,3 +281,48 @@ def test_after_a_crash_the_episode_restarts_and_the_driver_has_the_wheel_again()
             break
     assert run.episodes == 1 and run.state == "running" and not run.human_driving
     assert "drives again" in app.log_lines()[-1]
+
+
+def _click(app: App, element) -> None:
+    pos = element.rect.center
+    pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=pos, rel=(0, 0), buttons=(0, 0, 0)))
+    pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=pos, button=1))
+    pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONUP, pos=pos, button=1))
+
+
+def test_sidebar_widgets_drive_the_app():
+    import pygame_gui
+
+    app = make(mode="watch")
+    frames(app, 3)
+    _click(app, app.sidebar._by_id["pause"])
+    frames(app, 3)
+    assert app.clock.paused and app.sidebar._by_id["pause"].text == "Resume"
+    _click(app, app.sidebar._by_id["speed:4.0"])
+    frames(app, 3)
+    assert app.clock.speed == 4.0
+
+    def choose(option_id):
+        pygame.event.post(pygame.event.Event(pygame_gui.UI_DROP_DOWN_MENU_CHANGED, text="", ui_element=None,
+                                             selected_option_id=option_id))
+        frames(app, 2)
+
+    choose("driver:guide:racing")
+    assert app.run.choice.label == "Guide: racing" and app.mode == "watch"
+    choose("track:kidney")
+    assert app.track.name == "kidney" and app.run.track.name == "kidney"
+    choose("track:@random")
+    assert app.track.name.startswith("generated-")
+    _click(app, app.sidebar._by_id["mode:compare"])
+    frames(app, 3)
+    assert app.mode == "compare" and len(app.runs) >= 2
+    n = len(app.runs)
+    choose("add:guide:straights")
+    assert len(app.runs) == n + 1 and app.run.choice.label == "Guide: straights"
+    _click(app, app.sidebar._by_id["remove"])
+    frames(app, 3)
+    assert len(app.runs) == n
+    _click(app, app.sidebar._by_id["layer:fov"])
+    frames(app, 3)
+    assert not app.overlays.on("fov")
+    app.close()
