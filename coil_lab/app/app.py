@@ -269,8 +269,6 @@ class App:
         except TrackError as exc:
             self.toast(str(exc), COLOURS["bad"], 6.0)
             return
-        if self.sidebar is not None and self.track.name not in self.sidebar.track_names and not self.track.source:
-            pass
         self.build_runs()
         if not self.camera.follow:
             self._fit()
@@ -641,7 +639,7 @@ class App:
             right_y = rect.bottom + 8
         guide_names = [name for name, _ in run.guides]
         if ov.on("legend") and w >= 860:  # narrower views keep the middle free for the car
-            lw, lh = self.legend.size(guide_names)
+            lw, _ = self.legend.size(guide_names)
             self.legend.draw(view, (w - 12 - lw, right_y), ov.enabled, guide_names,
                              {layer.key: layer.hotkey for layer in LAYERS})
         strip_h = 130

@@ -64,10 +64,6 @@ class DriverChoice:
     is_human: bool = False
     guide_names: list = field(default_factory=list)
 
-    @property
-    def short(self) -> str:
-        return self.label
-
 
 def _resolve_path(spec: str) -> str:
     """A model path relative to the working directory, else to the project root."""

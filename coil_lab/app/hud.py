@@ -74,7 +74,7 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, mode: str) -> pygame.Rect:
         msg, c = f"steps {run.total_steps}   t {info['time']:.1f} s", COLOURS["muted"]
     text.blit(surf, msg, (x, y + 2), 14 if c != COLOURS["muted"] else 12, c, bold=c != COLOURS["muted"])
     y += line + 6
-    for i, part in enumerate(note):
+    for part in note:
         text.blit(surf, part, (x, y), 12, COLOURS["warn"])
         y += 16
     return rect

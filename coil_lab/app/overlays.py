@@ -112,7 +112,7 @@ class OverlayRenderer:
         world = _car_to_world(p.pose, path)
         colour = guide_colour(0)
         draw.dashed_polyline(surf, colour, cam.to_screen(world), dash=7, gap=5, width=2)
-        for i, (name, guide) in enumerate(run.guides):
+        for i, (_, guide) in enumerate(run.guides):
             target_fn = getattr(guide, "target", None)
             if target_fn is None:
                 continue

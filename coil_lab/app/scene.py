@@ -126,7 +126,6 @@ class SceneRenderer:
             return
         clip = surf.get_clip()
         if inside is not None:
-            lo, hi = inside.min(axis=0), inside.max(axis=0)
             mask = pygame.Surface((w, h), pygame.SRCALPHA)
             self._grid(mask, cam, None, spacing)
             hole = pygame.Surface((w, h), pygame.SRCALPHA)

@@ -153,7 +153,7 @@ class Sidebar:
 
     # ------------------------------------------------------------------ state -> widgets
     def sync(self, state: dict) -> None:
-        for label, mode in MODES:
+        for _, mode in MODES:
             b = self._by_id.get(f"mode:{mode}")
             if b is not None:
                 (b.select if state["mode"] == mode else b.unselect)()
