@@ -100,18 +100,28 @@ class OverlayRenderer:
         draw.polyline(surf, COLOURS["fov"], pts, closed=True)
 
     def _centre_path(self, surf, cam, run) -> None:
+        path, targets = self._centre_geometry(run)
+        if path is not None:
+            draw.dashed_polyline(surf, guide_colour(0), cam.to_screen(path), dash=7, gap=5, width=2)
+        for i, target in targets:
+            tx, ty = cam.to_screen(target)[0]
+            c = guide_colour(i)
+            draw.ring(surf, c, (tx, ty), 6, 2)
+            draw.thick_line(surf, c, (tx - 9, ty), (tx + 9, ty), 1)
+            draw.thick_line(surf, c, (tx, ty - 9), (tx, ty + 9), 1)
+
+    def _centre_geometry(self, run):
+        """The centre guide's path and each guide's target point, in world metres; computed once per step."""
         from coil_lab.guides.centre import centre_path
 
         p = run.info["perception"]
+        key = (id(run), id(p))
+        if getattr(self, "_centre_key", None) == key:
+            return self._centre_value
         path = centre_path(p)
-        if len(path) < 2:
-            return
-        path = path[path[:, 0] > -0.5]
-        if len(path) < 2:
-            return
-        world = _car_to_world(p.pose, path)
-        colour = guide_colour(0)
-        draw.dashed_polyline(surf, colour, cam.to_screen(world), dash=7, gap=5, width=2)
+        path = path[path[:, 0] > -0.5] if len(path) else path
+        world = _car_to_world(p.pose, path) if len(path) >= 2 else None
+        targets = []
         for i, (_, guide) in enumerate(run.guides):
             target_fn = getattr(guide, "target", None)
             if target_fn is None:
@@ -120,13 +130,10 @@ class OverlayRenderer:
                 target = target_fn(p)
             except Exception:  # noqa: BLE001 - a guide that cannot say
                 target = None
-            if target is None:
-                continue
-            tx, ty = cam.to_screen(_car_to_world(p.pose, np.asarray(target).reshape(1, 2)))[0]
-            c = guide_colour(i)
-            draw.ring(surf, c, (tx, ty), 6, 2)
-            draw.thick_line(surf, c, (tx - 9, ty), (tx + 9, ty), 1)
-            draw.thick_line(surf, c, (tx, ty - 9), (tx, ty + 9), 1)
+            if target is not None:
+                targets.append((i, _car_to_world(p.pose, np.asarray(target, dtype=float).reshape(1, 2))))
+        self._centre_key, self._centre_value = key, (world, targets)
+        return self._centre_value
 
     def _samples(self, surf, cam, run, pose) -> None:
         p = run.info["perception"]
