@@ -237,14 +237,13 @@ def test_screenshot_and_recording_keys(tmp_path):
     assert app.recorder is not None and app.recorder.frames == 10
     key(pygame.K_v, unicode="v")
     frames(app, 1)
-    app.close()
-    import time
+    app.close()  # waits for the GIF being written in the background
+    from PIL import Image
 
-    for _ in range(100):
-        if list(tmp_path.glob("*.gif")):
-            break
-        time.sleep(0.05)
-    assert list(tmp_path.glob("*.png")) and list(tmp_path.glob("*.gif"))
+    gifs = list(tmp_path.glob("*.gif"))
+    assert list(tmp_path.glob("*.png")) and len(gifs) == 1
+    with Image.open(gifs[0]) as gif:
+        assert gif.n_frames == 10
 
 
 def test_cli_subcommands_parse():

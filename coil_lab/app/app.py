@@ -66,7 +66,7 @@ class AppOptions:
     guides: list | None = None  # guides whose suggestions are drawn (default: the driver's, else centre)
     sidebar: bool = True
     follow: bool = True
-    zoom: float = 26.0  # pixels per metre when following
+    zoom: float = 30.0  # pixels per metre when following
     seed: int = 0
     output_dir: str = "recordings"
     fixed_dt: float | None = None
@@ -119,6 +119,7 @@ class App:
         self.joysticks: dict = {}
         self.toasts: list[list] = []
         self.recorder: Recorder | None = None
+        self._writers: list = []  # GIFs being written in the background
         self.t = 0.0  # wall time the app has run (sum of frame dts)
         self.frames = 0
         self._dragging = False
@@ -316,7 +317,9 @@ class App:
             def done(path, frames):
                 self.toast(f"saved {path} ({frames} frames)", COLOURS["good"], 5.0)
 
-            rec.close(background=True, done=done)
+            thread = rec.close(background=True, done=done)
+            if thread is not None:
+                self._writers.append(thread)
         else:
             if kind == "mp4" and not mp4_available():
                 self.toast("MP4 needs imageio-ffmpeg (pip install -r requirements.txt); recording a GIF",
@@ -584,6 +587,9 @@ class App:
         if self.recorder is not None:
             rec, self.recorder = self.recorder, None
             rec.close()
+        for thread in self._writers:  # a GIF still being written is finished, not cut off
+            thread.join()
+        self._writers = []
         for run in self.runs:
             run.close()
         if not self.headless:
