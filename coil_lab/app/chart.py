@@ -41,14 +41,18 @@ class StripChart:
         pw, ph = right - left, bottom - top
         mid = top + ph / 2
 
-        def ypix(v):
-            return mid - np.clip(v, -self.limit, self.limit) / self.limit * (ph / 2)
+        recs = list(run.history)[-self.window_steps:]
+        # the scale zooms to the signal (±20°, ±40° or the full ±80°), so small deviations show
+        peak = max([abs(v) for r in recs for v in ([r.applied] + [g for _, g in r.guides])] or [0.0])
+        limit = next((x for x in (20.0, 40.0) if peak <= x * 0.95), self.limit)
 
-        for v in (-80, -40, 0, 40, 80):
+        def ypix(v):
+            return mid - np.clip(v, -limit, limit) / limit * (ph / 2)
+
+        for v in (-limit, -limit / 2, 0.0, limit / 2, limit):
             y = ypix(v)
             pygame.draw.line(out, (50, 56, 68) if v else (80, 88, 104), (left, y), (right, y))
-            text.blit(out, f"{v:+d}" if v else "0", (left - 5, y), 10, COLOURS["muted"], anchor="midright")
-        recs = list(run.history)[-self.window_steps:]
+            text.blit(out, f"{v:+.0f}" if v else "0", (left - 5, y), 10, COLOURS["muted"], anchor="midright")
         if len(recs) >= 2:
             n = len(recs)
             xs = right - (n - 1 - np.arange(n)) * (pw / (self.window_steps - 1))
@@ -68,16 +72,16 @@ class StripChart:
             layer = pygame.Surface(size, pygame.SRCALPHA)
             pygame.draw.polygon(layer, (*COLOURS["agent"], 55), band.tolist())
             out.blit(layer, (0, 0))
-            for i in range(len(guides)):
-                gi = np.array([r.guides[i][1] if len(r.guides) > i else 0.0 for r in recs], dtype=float)
-                draw.polyline(out, guide_colour(i), np.column_stack([xs, ypix(gi)]), width=2)
-            colour_applied = COLOURS["agent"]
+            # the driver's line first (violet where the human drove), the guides' thinner lines on top,
+            # so where they agree both stay visible
             pts = np.column_stack([xs, ya])
-            # the driver's line, violet where the human drove
-            draw.polyline(out, colour_applied, pts, width=2)
+            draw.polyline(out, COLOURS["agent"], pts, width=3)
             if human.any():
                 for a, b in zip(*_runs(human)):
-                    draw.polyline(out, COLOURS["human"], pts[a:b + 1], width=2)
+                    draw.polyline(out, COLOURS["human"], pts[a:b + 1], width=3)
+            for i in range(len(guides)):
+                gi = np.array([r.guides[i][1] if len(r.guides) > i else 0.0 for r in recs], dtype=float)
+                draw.polyline(out, guide_colour(i), np.column_stack([xs, ypix(gi)]), width=1)
         text.blit(out, "−20 s", (left, bottom + 1), 10, COLOURS["muted"])
         text.blit(out, "now", (right, bottom + 1), 10, COLOURS["muted"], anchor="topright")
         return out
