@@ -22,3 +22,7 @@ Modules, one idea each:
 * :mod:`~coil_lab.app.recorder` — PNG screenshots, GIF and MP4 recording
 * :mod:`~coil_lab.app.theme`, :mod:`~coil_lab.app.text`, :mod:`~coil_lab.app.draw` — colours, fonts, anti-aliased primitives
 """
+
+import os as _os
+
+_os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no pygame banner in a terminal the class watches

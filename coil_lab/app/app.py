@@ -558,7 +558,7 @@ class App:
                 self.recorder.add(self.screen.subsurface(self.view_rect))
             if self.recorder.full:
                 self.toggle_recording()
-            else:
+            elif not self.headless:  # a headless recording has nobody to remind
                 self._draw_rec_badge()
         if self.manager is not None and self.sidebar.visible:
             sig = (tuple(len(r.log) for r in self.runs), self.frames // 10)
