@@ -78,3 +78,20 @@ def test_bad_guide_specs_name_the_spec(bad):
 
 def test_registry_lists_every_guide():
     assert set(GUIDES) == {"centre", "racing", "straights", "noisy", "random"}
+
+
+def test_cached_centre_path_matches_a_fresh_computation_in_the_car_frame():
+    from coil_lab.guides.centre import _centre_points, centre_path
+
+    env = make_env(tracks="snake")
+    guide = CentreGuide()
+    obs, info = env.reset(seed=0)
+    for _ in range(400):
+        p = info["perception"]
+        left = p.car_frame(p.left.curve) if len(p.left.curve) else np.empty((0, 2))
+        right = p.car_frame(p.right.curve) if len(p.right.curve) else np.empty((0, 2))
+        fresh = _centre_points(left, right, 1.25)
+        fresh = fresh[np.argsort(np.hypot(fresh[:, 0], fresh[:, 1]))] if len(fresh) else fresh
+        np.testing.assert_allclose(centre_path(p), fresh, atol=1e-9)
+        obs, _, te, tr, info = env.step([guide.act(obs, info)])
+        assert not (te or tr)

@@ -156,17 +156,27 @@ def augment_observation(observation, info, guides, max_steer_deg: float = 80.0) 
     return np.concatenate([np.asarray(observation, dtype=np.float32), norm])
 
 
-class NormalizedSteering(gym.wrappers.RescaleAction):
+class NormalizedSteering(gym.ActionWrapper):
     """The steering as [-1, 1] (× the limit in degrees): what PPO trains in.
 
     PPO's Gaussian starts with a standard deviation of about 1 in action units;
-    on the raw ±80° space that explores almost nothing. Model metadata records
-    this scaling so a loaded model returns degrees.
+    on the raw ±80° space that explores almost nothing. Actions outside
+    [-1, 1] are clipped. Model metadata records this scaling so a loaded model
+    returns degrees.
     """
 
     def __init__(self, env: gym.Env) -> None:
-        one = np.ones(env.action_space.shape, dtype=np.float32)
-        super().__init__(env, min_action=-one, max_action=one)
+        super().__init__(env)
+        box = env.action_space
+        if not isinstance(box, spaces.Box) or box.shape != (1,):
+            raise ValueError(f"NormalizedSteering needs a (1,) Box action space, got {box}")
+        self._low, self._high = float(box.low[0]), float(box.high[0])
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def action(self, action):
+        a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        a = -1.0 if a < -1.0 else 1.0 if a > 1.0 else a
+        return np.array([self._low + (a + 1.0) * 0.5 * (self._high - self._low)], dtype=np.float32)
 
 
 class DiscreteSteering(gym.ActionWrapper):

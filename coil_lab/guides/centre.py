@@ -16,24 +16,54 @@ import numpy as np
 from coil_lab.perception import Perception
 
 
-def centre_path(perception: Perception, half_width: float = 1.25) -> np.ndarray:
-    """The estimated centre path in the car's frame (x forward, y left), ordered by distance ahead."""
-    left = perception.car_frame(perception.left.curve) if len(perception.left.curve) else np.empty((0, 2))
-    right = perception.car_frame(perception.right.curve) if len(perception.right.curve) else np.empty((0, 2))
+_CACHE: dict = {}
+_CACHE_SIZE = 4096
+
+
+def _centre_points(left: np.ndarray, right: np.ndarray, half_width: float) -> np.ndarray:
+    """Midpoints between two boundary curves (any frame; the pairing is invariant under rigid motions)."""
     if len(left) and len(right):
         d = left[:, None, :] - right[None, :, :]
         d2 = (d * d).sum(axis=2)
-        mids = np.vstack([(left + right[np.argmin(d2, axis=1)]) / 2, (right + left[np.argmin(d2, axis=0)]) / 2])
-    elif len(left) or len(right):
+        return np.vstack([(left + right[np.argmin(d2, axis=1)]) / 2, (right + left[np.argmin(d2, axis=0)]) / 2])
+    if len(left) or len(right):
         side, sign = (left, -1.0) if len(left) else (right, 1.0)
         if len(side) == 1:
-            mids = side + np.array([0.0, sign * half_width])
-        else:
-            t = np.gradient(side, axis=0)
-            t /= np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-9)[:, None]
-            normal = np.column_stack([-t[:, 1], t[:, 0]])  # left of the side's direction
-            mids = side - sign * -normal * half_width
+            return side + np.array([0.0, sign * half_width])
+        t = np.gradient(side, axis=0)
+        t /= np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-9)[:, None]
+        normal = np.column_stack([-t[:, 1], t[:, 0]])  # left of the side's direction
+        return side - sign * -normal * half_width
+    return np.empty((0, 2))
+
+
+def centre_path(perception: Perception, half_width: float = 1.25) -> np.ndarray:
+    """The estimated centre path in the car's frame (x forward, y left), ordered by distance ahead.
+
+    The midpoints are computed in world coordinates and cached by the pair of
+    boundary estimates (perception reuses an estimate while its set of cones
+    is unchanged, and on every later lap), so most steps only transform and
+    sort them. A side seen as a single cone is shifted in the car's frame.
+    """
+    lc, rc = perception.left.curve, perception.right.curve
+    if sorted((len(lc), len(rc))) == [0, 1]:
+        # one side, one cone: "half a width to the side" depends on the car's heading, so no caching
+        left = perception.car_frame(lc) if len(lc) else np.empty((0, 2))
+        right = perception.car_frame(rc) if len(rc) else np.empty((0, 2))
+        mids = _centre_points(left, right, half_width)
     else:
+        key = (id(lc), id(rc), half_width)
+        hit = _CACHE.get(key)
+        if hit is None or hit[0] is not lc or hit[1] is not rc:
+            if len(_CACHE) >= _CACHE_SIZE:
+                _CACHE.clear()
+            hit = (lc, rc, _centre_points(np.asarray(lc, float).reshape(-1, 2), np.asarray(rc, float).reshape(-1, 2),
+                                          half_width))
+            _CACHE[key] = hit
+        if not len(hit[2]):
+            return np.empty((0, 2))
+        mids = perception.car_frame(hit[2])
+    if not len(mids):
         return np.empty((0, 2))
     order = np.argsort(np.hypot(mids[:, 0], mids[:, 1]))
     return mids[order]
