@@ -99,6 +99,21 @@ def main() -> None:
     dt_bare, _ = run(bare, actions)
     parts = breakdown(wrapped, actions)
 
+    # The other regime: a driver that laps (the oracle's actions replayed, so only the env is timed).
+    from coil_lab.env.oracle import CentreLineOracle
+
+    lap_env = gym.make("CoilLab/ConeTrack-v0", tracks="oval")
+    oracle = CentreLineOracle(lap_env)
+    lap_env.reset(seed=0)
+    lap_actions = []
+    while True:
+        a = np.array([oracle.act()], dtype=np.float32)
+        lap_actions.append(a)
+        _, _, te, tr, _ = lap_env.step(a)
+        if te or tr:
+            break
+    lap_dt = min(run(lap_env, lap_actions)[0] for _ in range(3))
+
     tracemalloc.start()
     env = gym.make("CoilLab/ConeTrack-v0", tracks=args.track)
     env.reset(seed=0)
@@ -113,7 +128,9 @@ def main() -> None:
           f"(mean {args.steps / max(episodes, 1):.1f} steps each)")
     print(f"  gym.make env : {args.steps / dt:10,.0f} steps/s")
     print(f"  bare env     : {args.steps / dt_bare:10,.0f} steps/s")
-    print("  per step (bare, microseconds):")
+    print(f"  lapping (3 laps of oval, {len(lap_actions)} steps, gym.make env): "
+          f"{len(lap_actions) / lap_dt:10,.0f} steps/s")
+    print("  per step (bare, random actions, microseconds):")
     for k, v in parts.items():
         print(f"    {k:22s} {v:7.1f}")
     print(f"  peak Python memory of one environment (tracemalloc): {peak / 2**20:.1f} MiB")

@@ -71,6 +71,7 @@ class _TrackState:
         self.side_lengths = (len(track.left), len(track.right))
         self.max_steps = int(math.ceil(
             config.time_limit_factor * config.laps * self.progress.length / step_len))
+        self.start_perception: Perception | None = None  # what the car sees from the plain start pose
 
 
 class ConeTrackEnv(gym.Env):
@@ -210,7 +211,13 @@ class ConeTrackEnv(gym.Env):
         self._lap_times: list[float] = []
         self._seen: set[int] = set()  # cones detected so far in this lap
         self._episode_return = 0.0
-        perception = self._perceive()
+        plain_start = not (cfg.start_noise_m > 0 or cfg.start_noise_deg > 0) and world.cones_version == 0
+        if plain_start and state.start_perception is not None:
+            perception = self.perception = state.start_perception  # same pose, same cones: same perception
+        else:
+            perception = self._perceive()
+            if plain_start:
+                state.start_perception = perception
         self._seen = set(perception.detected_set)
         self._reward.reset(world.car.angle, 0.0)
         return perception.observation.copy(), self._info(perception, None, False, None)
