@@ -13,6 +13,11 @@ import signal
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
 
+# What training does not read: kept out of the per-step messages between SubprocVecEnv workers and the learner.
+TRAINING_DROPS = ("perception", "reward_terms", "lap_times", "guide_actions", "guide_names", "episode_return",
+                  "lap_progress", "progress", "distance", "steering_deg")
+
+
 def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None = None, discrete: int | None = None,
                     training: bool = False, render_mode: str | None = None):
     """One environment as a policy of this layout sees it (observation with guides, normalised steering)."""
@@ -23,7 +28,7 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     if training:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(DropInfo(env), info_keywords=("track", "laps", "crash", "is_success", "time"))
+        env = Monitor(DropInfo(env, TRAINING_DROPS), info_keywords=("track", "laps", "crash", "is_success", "time"))
     return env
 
 
