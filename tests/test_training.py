@@ -135,3 +135,16 @@ def test_fresh_run_refuses_to_overwrite_and_resume_needs_a_run(runs, tmp_path):
         tiny("ppo", tmp_path / "nothing", 256, resume=True)
     with pytest.raises(ValueError, match="without a guide"):
         tiny("ppo", tmp_path / "x", 256, guides=["centre"])
+
+
+def test_fast_preset_coil_learns_to_lap_an_unseen_track(tmp_path):
+    """The fast preset's promise, on a small budget: COIL's best checkpoint laps a test track within 12k steps."""
+    r = train_ppo("coil", ["centre"], steps=12288, seed=0, n_envs=2, out=tmp_path / "coil", vec="dummy",
+                  eval_tracks="clover", eval_laps=1, stop_when_solved=True, progress=False, tensorboard=False)
+    assert r.solved is not None, r.evals
+    assert r.solved["step"] <= 12288 and r.steps < 12288 + 2048
+    driver = load_policy(str(r.model_path))
+    from tests.helpers import make_env, run_episode
+
+    _, _, info, _ = run_episode(make_env(tracks="clover", laps=1), driver)
+    assert info["is_success"]
