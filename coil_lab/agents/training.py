@@ -291,6 +291,16 @@ def train_ppo(
 
     algo = algo.lower()
     guide_list = _guides_for(method, guides)
+    from coil_lab.guides import guide_from_spec
+    from coil_lab.tracks import resolve_tracks
+
+    for spec in guide_list:  # fail here, with the spec's message, not inside a worker process
+        guide_from_spec(spec)
+    resolve_tracks(tracks)
+    if eval_tracks:
+        resolve_tracks(eval_tracks)
+    if steps < 1 or n_envs < 1:
+        raise ValueError(f"steps and n_envs must be >= 1 (got steps={steps}, n_envs={n_envs})")
     if algo == "dqn":
         discrete = discrete or 9
     elif discrete:
