@@ -111,3 +111,24 @@ def test_cached_result_equals_a_fresh_fit():
         fresh = BoundaryPerception().perceive(pose, positions, sides, keys, (8, 7))
         np.testing.assert_array_equal(cached.observation, fresh.observation)
     assert bp.fits < 2 * 9
+
+
+def test_spline_equals_scipy_natural_cubic_spline():
+    from scipy.interpolate import CubicSpline
+
+    from coil_lab.perception.spline import natural_cubic_curve
+
+    rng = np.random.default_rng(0)
+    for n in (3, 4, 7, 12):
+        y = rng.normal(size=(n, 2))
+        t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 2.0, n - 1))])
+        ours = natural_cubic_curve(t.tolist(), y, 8)
+        at = np.append(np.concatenate([np.linspace(t[i], t[i + 1], 8, endpoint=False) for i in range(n - 1)]), t[-1])
+        np.testing.assert_allclose(ours, CubicSpline(t, y, bc_type="natural")(at), atol=1e-9)
+
+
+def test_coincident_cones_are_merged():
+    from coil_lab.perception import fit_side
+
+    curve, samples = fit_side(np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]), 5, 8)
+    np.testing.assert_allclose(samples[:, 0], np.linspace(0, 1, 5))

@@ -39,9 +39,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+
+from coil_lab.perception.spline import natural_cubic_curve
 
 OBS_SIZE = 20
 
@@ -147,23 +149,43 @@ def _order_by_walk(points: np.ndarray, heading_vec: np.ndarray) -> np.ndarray:
 
 
 def fit_side(cones: np.ndarray, n: int, resolution: int) -> tuple[np.ndarray, np.ndarray]:
-    """Spline through ordered cones; returns (dense curve, n equidistant samples). ``cones`` has k >= 1 rows."""
+    """Spline through ordered cones; returns (dense curve, n equidistant samples). ``cones`` has k >= 1 rows.
+
+    The spline is the natural cubic spline parameterised by chord length (see
+    :mod:`coil_lab.perception.spline`; equal to scipy's ``CubicSpline`` with
+    ``bc_type="natural"``); two cones give the straight segment between them.
+    """
     pts = np.asarray(cones, dtype=float)
     if len(pts) > 1:
-        step = np.hypot(*np.diff(pts, axis=0).T)
-        pts = pts[np.concatenate([[True], step > 1e-6])]
+        d = pts[1:] - pts[:-1]
+        chords = np.hypot(d[:, 0], d[:, 1])
+        if (chords <= 1e-6).any():  # coincident cones: keep one of each
+            pts = pts[np.concatenate([[True], chords > 1e-6])]
+            d = pts[1:] - pts[:-1]
+            chords = np.hypot(d[:, 0], d[:, 1])
     if len(pts) == 1:
         return pts.copy(), np.repeat(pts, n, axis=0)
-    t = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
     if len(pts) == 2:
         curve = pts
     else:
-        spline = CubicSpline(t, pts, bc_type="natural")
-        curve = spline(np.linspace(0.0, t[-1], (len(pts) - 1) * resolution + 1))
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(curve, axis=0).T))])
-    targets = np.linspace(0.0, arc[-1], n)
-    samples = np.column_stack([np.interp(targets, arc, curve[:, 0]), np.interp(targets, arc, curve[:, 1])])
+        t = [0.0]
+        for c in chords.tolist():
+            t.append(t[-1] + c)
+        curve = natural_cubic_curve(t, pts, resolution)
+    d = curve[1:] - curve[:-1]
+    arc = np.empty(len(curve))
+    arc[0] = 0.0
+    np.cumsum(np.hypot(d[:, 0], d[:, 1]), out=arc[1:])
+    targets = arc[-1] * _fractions(n)
+    samples = np.empty((n, 2))
+    samples[:, 0] = np.interp(targets, arc, curve[:, 0])
+    samples[:, 1] = np.interp(targets, arc, curve[:, 1])
     return curve, samples
+
+
+@lru_cache(maxsize=16)
+def _fractions(n: int) -> np.ndarray:
+    return np.linspace(0.0, 1.0, n)
 
 
 class BoundaryPerception:
