@@ -22,37 +22,28 @@ import math
 
 import numpy as np
 
-from coil_lab.guides.centre import centre_path, pure_pursuit
+from coil_lab.guides.centre import CentreGuide
 from coil_lab.perception import Perception
 
 
-class RacingGuide:
+class RacingGuide(CentreGuide):
     """Pure pursuit on a corner-cutting line (a second, different guide for multi-guide COIL)."""
 
     def __init__(self, lookahead: float = 2.5, cut: float = 0.6, margin: float = 0.7, wheelbase: float = 1.4,
                  max_steer_deg: float = 80.0, half_width: float = 1.25, full_cut_deg: float = 30.0,
                  name: str = "racing") -> None:
-        self.lookahead = lookahead
+        super().__init__(lookahead=lookahead, wheelbase=wheelbase, max_steer_deg=max_steer_deg,
+                         half_width=half_width, name=name)
         self.cut = cut
         self.margin = margin
-        self.wheelbase = wheelbase
-        self.max_steer_deg = max_steer_deg
-        self.half_width = half_width
         self.full_cut_deg = full_cut_deg
-        self.name = name
-
-    def reset(self) -> None:
-        pass
 
     def target(self, perception: Perception) -> np.ndarray | None:
-        """The pursuit point (car frame) or None when nothing is seen."""
-        path = centre_path(perception, self.half_width)
-        path = path[path[:, 0] > 0.2] if len(path) else path
-        if not len(path):
+        """The centre guide's pursuit point moved towards the inside of the bend (car frame), or None."""
+        centre_target = super().target(perception)
+        if centre_target is None:
             return None
-        dist = np.hypot(path[:, 0], path[:, 1])
-        beyond = np.nonzero(dist >= self.lookahead)[0]
-        point = (path[beyond[0]] if len(beyond) else path[-1]).copy()
+        point = np.array(centre_target, dtype=float)
         bend = math.atan2(point[1], point[0])  # how far the path ahead turns away from the heading
         amount = min(1.0, abs(math.degrees(bend)) / self.full_cut_deg)
         room = max(0.0, self.half_width - self.margin)
@@ -60,9 +51,3 @@ class RacingGuide:
         sight = point / max(float(np.hypot(*point)), 1e-9)
         inside = np.array([-sight[1], sight[0]]) * math.copysign(1.0, bend)
         return point + inside * self.cut * room * amount
-
-    def act(self, observation, info) -> float:
-        target = self.target(info["perception"])
-        if target is None:
-            return 0.0
-        return pure_pursuit(target, self.wheelbase, self.max_steer_deg)
