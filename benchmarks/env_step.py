@@ -94,9 +94,12 @@ def main() -> None:
     wrapped = gym.make("CoilLab/ConeTrack-v0", tracks=args.track)
     wrapped.reset(seed=0)
     run(wrapped, actions[:2000])  # warm caches
-    dt, episodes = run(wrapped, actions)
+    # Three repeats each: this machine's speed drifts from minute to minute; the median is quoted.
+    timings = [run(wrapped, actions) for _ in range(3)]
+    episodes = timings[0][1]
+    rates = sorted(args.steps / t for t, _ in timings)
     bare = wrapped.unwrapped
-    dt_bare, _ = run(bare, actions)
+    bare_rates = sorted(args.steps / run(bare, actions)[0] for _ in range(3))
     parts = breakdown(wrapped, actions)
 
     # The other regime: a driver that laps (the oracle's actions replayed, so only the env is timed).
@@ -112,7 +115,7 @@ def main() -> None:
         _, _, te, tr, _ = lap_env.step(a)
         if te or tr:
             break
-    lap_dt = min(run(lap_env, lap_actions)[0] for _ in range(3))
+    lap_rates = sorted(len(lap_actions) / run(lap_env, lap_actions)[0] for _ in range(3))
 
     tracemalloc.start()
     env = gym.make("CoilLab/ConeTrack-v0", tracks=args.track)
@@ -126,10 +129,10 @@ def main() -> None:
 
     print(f"random actions, {args.steps} steps, tracks={args.track}, {episodes} episodes "
           f"(mean {args.steps / max(episodes, 1):.1f} steps each)")
-    print(f"  gym.make env : {args.steps / dt:10,.0f} steps/s")
-    print(f"  bare env     : {args.steps / dt_bare:10,.0f} steps/s")
+    print(f"  gym.make env : {rates[1]:10,.0f} steps/s (median of 3; {rates[0]:,.0f}-{rates[2]:,.0f})")
+    print(f"  bare env     : {bare_rates[1]:10,.0f} steps/s (median of 3; {bare_rates[0]:,.0f}-{bare_rates[2]:,.0f})")
     print(f"  lapping (3 laps of oval, {len(lap_actions)} steps, gym.make env): "
-          f"{len(lap_actions) / lap_dt:10,.0f} steps/s")
+          f"{lap_rates[1]:,.0f} steps/s (median of 3; {lap_rates[0]:,.0f}-{lap_rates[2]:,.0f})")
     print("  per step (bare, random actions, microseconds):")
     for k, v in parts.items():
         print(f"    {k:22s} {v:7.1f}")
