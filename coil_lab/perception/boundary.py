@@ -278,13 +278,16 @@ class BoundaryPerception:
         if key == self._last_key:
             entry = self._last_entry
         else:
-            entry = self._masks.get(key) if cones_key is not None else None
+            detected = idx[mask]
+            # Keyed by the detected cones themselves, so a set seen from another cell is reused.
+            set_key = detected.tobytes()
+            entry = self._masks.get(set_key) if cones_key is not None else None
             if entry is None:
-                entry = self._build_entry(idx[mask], positions, sides, keys, side_lengths, pose, version)
+                entry = self._build_entry(detected, positions, sides, keys, side_lengths, pose, version)
                 if cones_key is not None:
                     if len(self._masks) >= self.cache_size:
                         self._masks.clear()
-                    self._masks[key] = entry
+                    self._masks[set_key] = entry
             self._last_key = key
             self._last_entry = entry
         left, right, detected, samples, detected_set = entry
