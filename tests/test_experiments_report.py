@@ -68,3 +68,16 @@ def test_unfinished_and_broken_results_are_ignored(tmp_path):
     (tmp_path / "runs" / "train-coil-s0" / "result.json").write_text("{ truncated")
     data = collect(tmp_path)
     assert [r["seed"] for r in data["training"]["coil"]] == [1, 2]
+
+
+def test_table2_pairs_trials_with_the_same_start():
+    from coil_lab.experiments.report import coil_vs_rl
+
+    # Track differences (100 vs 500) swamp a Welch test; pairing by start pose exposes COIL's +1 per trial.
+    rl = [{"seed": s, "track": tr, "trial_seed": k, "reward": base + k * 0.1}
+          for s in (0, 1) for tr, base in (("a", 100.0), ("b", 500.0)) for k in range(3)]
+    coil = [dict(t, reward=t["reward"] + 1.0 + 0.01 * i) for i, t in enumerate(rl)]
+    p, test = coil_vs_rl(coil, rl)
+    assert test.startswith("paired") and p < 1e-6
+    p_welch, test = coil_vs_rl([dict(t, trial_seed=None) for t in coil], rl)
+    assert test == "Welch test" and p_welch > 0.4

@@ -27,7 +27,7 @@ import numpy as np
 
 from coil_lab.experiments.config import PAPER
 from coil_lab.experiments.manifest import read_result, write_json
-from coil_lab.experiments.stats import Summary, fmt_p, summarise, welch_greater
+from coil_lab.experiments.stats import Summary, fmt_p, paired_greater, summarise, welch_greater
 from coil_lab.tracks.io import atomic_write_text
 
 DRIVERS = ("guide", "oil", "rl", "coil")
@@ -87,9 +87,27 @@ def driver_metrics(trials: list[dict]) -> dict[str, Summary]:
 def table2(data: dict, split: str = "test") -> dict:
     trials = data["eval"].get(split, {})
     rows = {d: driver_metrics(trials[d]) for d in DRIVERS if trials.get(d)}
-    rl_r = [t["reward"] for t in trials.get("rl", [])]
-    coil_r = [t["reward"] for t in trials.get("coil", [])]
-    return {"rows": rows, "p_reward": welch_greater(coil_r, rl_r), "trials": trials}
+    p, test = coil_vs_rl(trials.get("coil", []), trials.get("rl", []))
+    return {"rows": rows, "p_reward": p, "test": test, "trials": trials}
+
+
+def coil_vs_rl(coil: list[dict], rl: list[dict]) -> tuple[float, str]:
+    """One-sided test that COIL's per-trial reward is higher than RL's: (p, the test's name).
+
+    When every trial of one has a twin in the other — same model seed, track
+    and trial seed, so the same start pose — the test is paired (track
+    differences cancel); otherwise it is Welch's.
+    """
+    def key(t):
+        return (t.get("seed"), t.get("track"), t.get("trial_seed"))
+
+    rl_by_key = {key(t): t["reward"] for t in rl}
+    paired = bool(coil) and len(coil) == len(rl) and all(t.get("trial_seed") is not None for t in coil) \
+        and all(key(t) in rl_by_key for t in coil)
+    if paired:
+        return paired_greater([t["reward"] for t in coil], [rl_by_key[key(t)] for t in coil]), \
+            f"paired t-test over {len(coil)} same-start trials"
+    return welch_greater([t["reward"] for t in coil], [t["reward"] for t in rl]), "Welch test"
 
 
 def learning_curves(data: dict, window: int | None) -> dict:
@@ -235,7 +253,7 @@ def _table2_md(t2: dict, paper: bool) -> list[str]:
         lines.append(row)
     n_trials = sum(len(v) for v in t2["trials"].values())
     lines.append("")
-    lines.append(f"COIL vs RL, one-sided Welch test on the per-trial reward: p = {fmt_p(t2['p_reward'])}"
+    lines.append(f"COIL vs RL, one-sided {t2['test']} on the per-trial reward: p = {fmt_p(t2['p_reward'])}"
                  + (f" (paper: {PAPER['table2']['p_reward_coil_vs_rl']:.2e})" if paper else "")
                  + f". {n_trials} trials in all.")
     return lines

@@ -46,3 +46,15 @@ def fmt_p(p: float) -> str:
     if p is None or math.isnan(p):
         return "n/a"
     return f"{p:.3g}" if p >= 1e-3 else f"{p:.2e}"
+
+
+def paired_greater(a, b) -> float:
+    """One-sided paired t-test p-value for mean(a - b) > 0 (a[i] and b[i] measured in the same condition).
+
+    NaN with fewer than two pairs or when every difference is the same.
+    """
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    d = d[np.isfinite(d)]
+    if len(d) < 2 or d.std() == 0:
+        return math.nan
+    return float(stats.ttest_1samp(d, 0.0, alternative="greater").pvalue)

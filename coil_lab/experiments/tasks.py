@@ -133,7 +133,8 @@ def _eval(params: dict, run_dir: Path, root: Path) -> dict:
     report = evaluate(spec, tracks=params["tracks"], trials=params["trials"], laps=params["laps"],
                       seed=int(params.get("eval_seed", 1000)), workers=1, config=dict(EVAL_START_NOISE))
     write_json(run_dir / "eval.json", report)
-    trials = [{"track": r["track"], "completed": bool(r["success"]), "crashed": r["crash"] is not None,
+    trials = [{"track": r["track"], "trial_seed": r["seed"], "completed": bool(r["success"]),
+               "crashed": r["crash"] is not None,
                "lap_times": r["lap_times"], "smoothness": r["smoothness"], "reward": r["reward"]}
               for r in report["records"]]
     return {"driver": params["driver"], "split": params["split"], "seed": params.get("seed"), "policy": spec,
