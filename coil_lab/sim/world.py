@@ -89,7 +89,6 @@ class World:
         self.car_centre.filter = FILTERS[CAR_CENTRE]
         self.space.add(self.car, self.car_shape, self.car_centre)
         self._rear_offset = car.wheelbase / 2.0  # rear axle to body centre
-        self._tan_max = math.tan(math.radians(car.max_steer_deg))
 
         # Cone positions as arrays (for perception); index = LEFT cones then RIGHT cones.
         self.cone_home = np.vstack([track.left, track.right])
