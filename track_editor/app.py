@@ -28,6 +28,7 @@ from pygame_gui.elements import (
 from pygame_gui.windows import UIConfirmationDialog, UIFileDialog
 
 from coil_lab.render.palette import PALETTE
+from coil_lab.render.text import wrap_text
 from coil_lab.render.topdown import Camera
 from coil_lab.tracks import TrackError, tracks_dir
 from coil_lab.tracks import geometry as geo
@@ -130,20 +131,6 @@ def _font_path(bold: bool = False) -> str | None:
         return str(resources.files("pygame_gui.data") / name)
     except (ModuleNotFoundError, FileNotFoundError):
         return None
-
-
-def _wrap(text: str, font: pygame.font.Font, width: int) -> list[str]:
-    words, lines, line = text.split(), [], ""
-    for w in words:
-        trial = f"{line} {w}".strip()
-        if font.size(trial)[0] <= width or not line:
-            line = trial
-        else:
-            lines.append(line)
-            line = w
-    if line:
-        lines.append(line)
-    return lines
 
 
 def _nice_length(target: float) -> float:
@@ -1282,7 +1269,7 @@ class EditorApp:
             pygame.draw.circle(scr, COLOURS["problem"], c, 3)
             if k >= 4:
                 continue
-            lines = _wrap(p.message, font, 250)
+            lines = wrap_text(p.message, font, 250)
             title = bold.render(_code_title(p.code), True, COLOURS["problem"])
             w = max([title.get_width()] + [font.size(t)[0] for t in lines]) + 16
             hgt = 8 + title.get_height() + len(lines) * 15 + 6
@@ -1417,7 +1404,7 @@ class EditorApp:
         y = area.top
         self._problem_rects = []
         if not s.cone_count and not s.has_centre_line:
-            for line in _wrap("No cones yet. Click on the canvas with the centre-line tool (C) to draw a loop, "
+            for line in wrap_text("No cones yet. Click on the canvas with the centre-line tool (C) to draw a loop, "
                               "or Generate a random track to start from.", font, area.width):
                 scr.blit(font.render(line, True, COLOURS["muted"]), (area.left, y))
                 y += 16
@@ -1441,7 +1428,7 @@ class EditorApp:
                 y += 17
             if self.drive is not None and self.drive.done:
                 y += 6
-                for line in _wrap(self.drive.result.summary(), font, area.width):
+                for line in wrap_text(self.drive.result.summary(), font, area.width):
                     colour = COLOURS["ok"] if self.drive.result.finished else COLOURS["problem"]
                     scr.blit(font.render(line, True, colour), (area.left, y))
                     y += 16
@@ -1458,7 +1445,7 @@ class EditorApp:
             top = y
             scr.blit(font.render(f"{_code_title(p.code)} — {p.location}", True, COLOURS["problem"]), (area.left, y))
             y += 16
-            for line in _wrap(p.message, font, area.width - 8):
+            for line in wrap_text(p.message, font, area.width - 8):
                 scr.blit(font.render(line, True, PALETTE["text"]), (area.left + 8, y))
                 y += 15
             self._problem_rects.append((pygame.Rect(area.left, top, area.width, y - top), p.point))
@@ -1483,14 +1470,14 @@ class EditorApp:
                 y += 24
                 for key, what in rows:
                     scr.blit(bold.render(key, True, PALETTE["right"]), (x, y))
-                    lines = _wrap(what, font, col_w - 200)
+                    lines = wrap_text(what, font, col_w - 200)
                     for j, line in enumerate(lines):
                         scr.blit(font.render(line, True, PALETTE["text"]), (x + 182, y + j * 18))
                     y += 18 * max(1, len(lines)) + 4
                 y += 14
         foot = ("Cones follow the centre line: moving a control point or a slider rebuilds them. Validation is live: "
                 "each problem is ringed in red on the canvas with its reason beside it.")
-        for j, line in enumerate(_wrap(foot, font, w - 80)):
+        for j, line in enumerate(wrap_text(foot, font, w - 80)):
             scr.blit(font.render(line, True, COLOURS["muted"]), (40, h - 60 + j * 18))
 
     # ================================================================== screenshot

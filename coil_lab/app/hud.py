@@ -81,21 +81,11 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, mode: str) -> pygame.Rect:
 
 
 def wrap(message: str, width: int, size: int) -> list[str]:
-    """Split ``message`` into lines no wider than ``width`` pixels."""
+    """Split ``message`` into lines no wider than ``width`` pixels at font ``size``."""
     from coil_lab.app.theme import font
+    from coil_lab.render.text import wrap_text
 
-    f = font(size)
-    lines, current = [], ""
-    for word in message.split():
-        trial = f"{current} {word}".strip()
-        if f.size(trial)[0] <= width or not current:
-            current = trial
-        else:
-            lines.append(current)
-            current = word
-    if current:
-        lines.append(current)
-    return lines
+    return wrap_text(message, font(size), width)
 
 
 def draw_leaderboard(surf: pygame.Surface, pos, runs, focus: int) -> pygame.Rect:
