@@ -81,3 +81,16 @@ def test_table2_pairs_trials_with_the_same_start():
     assert test.startswith("paired") and p < 1e-6
     p_welch, test = coil_vs_rl([dict(t, trial_seed=None) for t in coil], rl)
     assert test == "Welch test" and p_welch > 0.4
+
+
+def test_trial_seeds_are_backfilled_from_eval_json(tmp_path):
+    make_folder(tmp_path)
+    for driver in ("rl", "coil"):
+        run = tmp_path / "runs" / f"eval-{driver}-test"
+        trials = json.loads((run / "result.json").read_text())["trials"]
+        write_json(run / "eval.json", {"records": [{"track": t["track"], "seed": 100 + i} for i, t in enumerate(trials)]})
+    data = collect(tmp_path)
+    assert [t["trial_seed"] for t in data["eval"]["test"]["coil"]] == [100, 101]
+    from coil_lab.experiments.report import table2
+
+    assert table2(data, "test")["test"].startswith("paired")

@@ -53,6 +53,7 @@ def collect(root: str | Path) -> dict:
         if kind == "train":
             out["training"].setdefault(result["label"], []).append(result)
         elif kind == "eval":
+            _backfill_trial_seeds(result, run_dir)
             split = out["eval"].setdefault(result["split"], {})
             split.setdefault(result["driver"], []).extend(
                 dict(t, seed=result.get("seed")) for t in result["trials"])
@@ -63,6 +64,20 @@ def collect(root: str | Path) -> dict:
     for runs in out["training"].values():
         runs.sort(key=lambda r: r.get("seed", 0))
     return out
+
+
+def _backfill_trial_seeds(result: dict, run_dir: Path) -> None:
+    """Results written before trials carried their seed: take it from the run's eval.json (same order)."""
+    trials = result.get("trials", [])
+    if not trials or all("trial_seed" in t for t in trials):
+        return
+    try:
+        records = json.loads((run_dir / "eval.json").read_text(encoding="utf-8"))["records"]
+    except (OSError, json.JSONDecodeError, KeyError):
+        return
+    if len(records) == len(trials) and all(r.get("track") == t.get("track") for r, t in zip(records, trials)):
+        for r, t in zip(records, trials):
+            t["trial_seed"] = r.get("seed")
 
 
 # ---------------------------------------------------------------------------- tables
