@@ -51,6 +51,9 @@ def test_only_cones_in_range_and_angle_are_detected():
     p = perceive(left=[(1, 1), (3, 1), (8, 1), (-1, 1), (1, 3)], right=[(2, -1)])
     # (8, 1) is out of range (7 m); (-1, 1) is behind; (1, 3) is at 71.6 degrees, outside ±60.
     assert sorted(p.detected.tolist()) == [0, 1, 5]
+    cones = np.array([(1, 1), (3, 1), (8, 1), (-1, 1), (1, 3), (2, -1)], float)
+    mask = BoundaryPerception().detect((0.0, 0.0, 0.0), cones)
+    assert np.flatnonzero(mask).tolist() == [0, 1, 5]
 
 
 def test_one_cone_gives_five_identical_samples():

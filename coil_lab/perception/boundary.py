@@ -195,7 +195,6 @@ class BoundaryPerception:
         self.config = config
         self.cache_size = cache_size
         self._cache: dict = {}
-        self._r2 = config.range ** 2
         self._cos_fov = math.cos(math.radians(config.fov_deg))
         self._fov = math.radians(config.fov_deg)
         self._theta_scale = math.radians(config.theta_scale_deg)
@@ -213,10 +212,6 @@ class BoundaryPerception:
             False: np.tile(np.array([config.range, -self._fov]), n),
         }
         self.fits = 0  # spline fits done (for benchmarks)
-
-    def clear_cache(self) -> None:
-        self._cache.clear()
-        self._cones_key = None
 
     def _inside(self, z: np.ndarray, dist: np.ndarray) -> np.ndarray:
         """Field-of-view test on car-frame complex positions ``z`` with magnitudes ``dist``."""
