@@ -1,7 +1,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from coil_lab.perception import BoundaryPerception, SensorConfig, observation_labels
 

@@ -1440,7 +1440,7 @@ class EditorApp:
         y += 22
         for p in problems:
             if y > area.bottom - 30:
-                scr.blit(font.render(f"… and more", True, COLOURS["muted"]), (area.left, y))
+                scr.blit(font.render("… and more", True, COLOURS["muted"]), (area.left, y))
                 break
             top = y
             scr.blit(font.render(f"{_code_title(p.code)} — {p.location}", True, COLOURS["problem"]), (area.left, y))

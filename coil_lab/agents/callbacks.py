@@ -17,7 +17,6 @@ a run is in one place:
 from __future__ import annotations
 
 import csv
-import io
 import math
 import signal
 import sys

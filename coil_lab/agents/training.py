@@ -379,7 +379,7 @@ def train_ppo(
             where = "interrupted" if interrupted else "finished"
             print(f"{where} at step {model.num_timesteps} after {wall / 60:.1f} min; best average episode "
                   f"reward {run.best_reward:.1f} at step {run.best_step}"
-                  + (f"; resume with --resume" if interrupted else f"; model {stem}.zip"), flush=True)
+                  + ("; resume with --resume" if interrupted else f"; model {stem}.zip"), flush=True)
         return TrainResult(stem.with_suffix(".zip"), run.dir, int(model.num_timesteps), round(wall, 2),
                            run.best_reward, run.best_step, run.solved, interrupted, run.evals)
     finally:

@@ -9,8 +9,6 @@ from pathlib import Path
 from coil_lab.experiments.config import SweepConfig
 from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, read_result
 
-METHOD_LABEL = {"rl": "RL (PPO)", "coil": "COIL (PPO + guide)"}
-
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
     """Every run of a sweep, with dependencies: demos -> BC; training per method and seed; evaluations."""
