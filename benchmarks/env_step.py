@@ -91,7 +91,7 @@ def main() -> None:
 
     rng = np.random.default_rng(args.seed)
     actions = rng.uniform(-80, 80, size=(args.steps, 1)).astype(np.float32)
-    wrapped = gym.make("CoilLab/ConeTrack-v0", tracks=args.track)
+    wrapped = gym.make("CoilLab/ConeTrack-v1", tracks=args.track)
     wrapped.reset(seed=0)
     run(wrapped, actions[:2000])  # warm caches
     # Three repeats each: this machine's speed drifts from minute to minute; the median is quoted.
@@ -105,7 +105,7 @@ def main() -> None:
     # The other regime: a driver that laps (the oracle's actions replayed, so only the env is timed).
     from coil_lab.env.oracle import CentreLineOracle
 
-    lap_env = gym.make("CoilLab/ConeTrack-v0", tracks="oval")
+    lap_env = gym.make("CoilLab/ConeTrack-v1", tracks="oval")
     oracle = CentreLineOracle(lap_env)
     lap_env.reset(seed=0)
     lap_actions = []
@@ -118,7 +118,7 @@ def main() -> None:
     lap_rates = sorted(len(lap_actions) / run(lap_env, lap_actions)[0] for _ in range(3))
 
     tracemalloc.start()
-    env = gym.make("CoilLab/ConeTrack-v0", tracks=args.track)
+    env = gym.make("CoilLab/ConeTrack-v1", tracks=args.track)
     env.reset(seed=0)
     for a in actions[:5000]:
         _, _, te, tr, _ = env.step(a)

@@ -1,4 +1,4 @@
-"""Training throughput: PPO steps/s on CoilLab/ConeTrack-v0 against a zero-cost environment of the same shapes.
+"""Training throughput: PPO steps/s on CoilLab/ConeTrack-v1 against a zero-cost environment of the same shapes.
 
     python benchmarks/train_throughput.py [--steps 20480] [--n-envs 2] [--vec auto] [--method coil] [--preset fast]
 
@@ -97,7 +97,7 @@ def main() -> None:
            "vec": "subproc" if use_sub else "dummy", "steps": args.steps, "cone_track_steps_per_s": round(real, 1),
            "zero_cost_steps_per_s": round(zero, 1), "ratio": round(real / zero, 3)}
     print(f"PPO ({args.preset} preset, {args.method}, {args.n_envs} env(s), {out['vec']}), {args.steps} steps each:")
-    print(f"  CoilLab/ConeTrack-v0  {real:8.0f} steps/s")
+    print(f"  CoilLab/ConeTrack-v1  {real:8.0f} steps/s")
     print(f"  zero-cost env         {zero:8.0f} steps/s")
     print(f"  ratio                 {real / zero:8.3f}   (goal >= 0.8)")
     if args.json:

@@ -12,7 +12,7 @@ from tests.helpers import make_env, run_episode
 
 
 def test_readme_example():
-    env = gym.make("CoilLab/ConeTrack-v0", tracks="train", render_mode=None)
+    env = gym.make("CoilLab/ConeTrack-v1", tracks="train", render_mode=None)
     obs, info = env.reset(seed=0)
     assert obs.shape == (20,) and obs.dtype == np.float32 and np.all(np.abs(obs) <= 1)
     obs, r, terminated, truncated, info = env.step([12.5])

@@ -1,6 +1,6 @@
 """The environment stacks that training, evaluation and loaded models share.
 
-``CoilLab/ConeTrack-v0`` → (COIL) :class:`GuideObservation` with the guides →
+``CoilLab/ConeTrack-v1`` → (COIL) :class:`GuideObservation` with the guides →
 :class:`NormalizedSteering` ([-1, 1]) or :class:`DiscreteSteering` (DQN) →
 :class:`DropInfo` (training only: no perception objects between processes) →
 SB3 ``Monitor`` (training only: episode statistics).
@@ -8,7 +8,9 @@ SB3 ``Monitor`` (training only: episode statistics).
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
@@ -32,6 +34,37 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     return env
 
 
+def exit_with_parent() -> None:
+    """Make this (worker) process die when its parent does, so a SIGKILLed trainer leaves no workers behind.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``. Elsewhere (or when prctl is
+    unavailable) a daemon thread polls the parent's pid once a second and
+    exits when it changes.
+    """
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(1, signal.SIGKILL, 0, 0, 0) == 0:  # 1 = PR_SET_PDEATHSIG
+                if os.getppid() != parent:  # the parent died before prctl took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):  # pragma: no cover - fall back to the watchdog
+            pass
+    import threading
+    import time
+
+    def watch() -> None:  # pragma: no cover - non-Linux
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 class EnvFactory:
     """A picklable ``() -> env`` for ``SubprocVecEnv``; workers ignore Ctrl-C so the trainer can checkpoint."""
 
@@ -44,6 +77,7 @@ class EnvFactory:
 
     def __call__(self):
         if self.subprocess:
+            exit_with_parent()
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
                 import torch

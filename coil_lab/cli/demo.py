@@ -22,18 +22,13 @@ def drive(track, laps: int = 3, frame: str | None = None) -> dict:
     import gymnasium as gym
 
     import coil_lab  # noqa: F401
+    from coil_lab.agents.rollout import rollout
     from coil_lab.guides.centre import CentreGuide
 
-    env = gym.make("CoilLab/ConeTrack-v0", tracks=[track], laps=laps,
+    env = gym.make("CoilLab/ConeTrack-v1", tracks=[track], laps=laps,
                    render_mode="rgb_array" if frame else None)
-    guide = CentreGuide()
-    obs, info = env.reset(seed=0)
-    ret = 0.0
-    while True:
-        obs, reward, terminated, truncated, info = env.step([guide.act(obs, info)])
-        ret += reward
-        if terminated or truncated:
-            break
+    ep = rollout(env, CentreGuide(), seed=0)
+    info, ret = ep.info, ep.reward
     if frame:
         import pygame
 

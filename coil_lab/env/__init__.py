@@ -1,6 +1,7 @@
 """The Gymnasium environment, its reward and wrappers."""
 
-from coil_lab.env.cone_track import ConeTrackEnv, EnvConfig
+from coil_lab.env.config import EnvConfig
+from coil_lab.env.cone_track import ConeTrackEnv
 from coil_lab.env.rewards import Reward, RewardConfig
 from coil_lab.env.wrappers import (
     DiscreteSteering,
@@ -12,6 +13,8 @@ from coil_lab.env.wrappers import (
     check_layout,
     env_layout,
 )
+from coil_lab.env.worlds import WORLDS, world_config, world_mismatch, world_name
 
 __all__ = ["ConeTrackEnv", "DiscreteSteering", "DropInfo", "EnvConfig", "GuideObservation", "LayoutMismatch",
-           "NormalizedSteering", "ObservationLayout", "Reward", "RewardConfig", "check_layout", "env_layout"]
+           "NormalizedSteering", "ObservationLayout", "Reward", "RewardConfig", "WORLDS", "check_layout", "env_layout",
+           "world_config", "world_mismatch", "world_name"]

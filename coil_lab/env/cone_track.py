@@ -1,62 +1,20 @@
-"""``CoilLab/ConeTrack-v0``: drive laps of a cone track with a steering angle, as in the COIL paper."""
+"""``CoilLab/ConeTrack-v1``: drive laps of a cone track with a steering angle, as in the COIL paper."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from coil_lab.env.config import EnvConfig
 from coil_lab.env.progress import Progress
-from coil_lab.env.rewards import Reward, RewardConfig
-from coil_lab.perception import OBS_SIZE, BoundaryPerception, Perception, SensorConfig
-from coil_lab.sim import SimConfig, World
+from coil_lab.env.rewards import Reward
+from coil_lab.perception import BoundaryPerception, Perception
+from coil_lab.sim import World
 from coil_lab.tracks import Track, resolve_tracks
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """Everything that defines an environment; defaults reproduce the paper."""
-
-    sim: SimConfig = field(default_factory=SimConfig)
-    sensor: SensorConfig = field(default_factory=SensorConfig)
-    reward: RewardConfig = field(default_factory=RewardConfig)
-    laps: int = 3
-    time_limit_factor: float = 2.5  # truncate after this many times the time 'laps' take at cruise speed
-    # Random start pose (seeded by reset): uniform lateral offset (m) and heading offset (deg), each ±.
-    # 0 = the paper's fixed start; evaluation trials use a little so that trials differ.
-    start_noise_m: float = 0.0
-    start_noise_deg: float = 0.0
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "EnvConfig":
-        """Inverse of :meth:`to_dict`; unknown keys raise a ``ValueError`` naming them."""
-        from coil_lab.sim import CarSpec
-
-        data = dict(data or {})
-
-        def build(klass, values, where):
-            values = dict(values or {})
-            names = {f.name for f in dataclasses.fields(klass)}
-            unknown = sorted(set(values) - names)
-            if unknown:
-                raise ValueError(f"unknown {where} setting(s): {', '.join(unknown)}")
-            return values
-
-        sim = build(SimConfig, data.pop("sim", {}), "sim")
-        if "car" in sim:
-            sim["car"] = CarSpec(**build(CarSpec, sim["car"], "sim.car"))
-        out = build(cls, data, "environment")
-        out["sim"] = SimConfig(**sim)
-        out["sensor"] = SensorConfig(**build(SensorConfig, out.pop("sensor", {}), "sensor"))
-        out["reward"] = RewardConfig(**build(RewardConfig, out.pop("reward", {}), "reward"))
-        return cls(**out)
 
 
 class _TrackState:
@@ -65,7 +23,7 @@ class _TrackState:
     def __init__(self, track: Track, config: EnvConfig) -> None:
         self.track = track
         self.world = World(track, config.sim)
-        step_len = config.sim.speed * config.sim.control_dt
+        step_len = config.sim.step_length
         self.progress = Progress(track.centre_line)
         self.perception = BoundaryPerception(config.sensor)
         self.side_lengths = (len(track.left), len(track.right))
@@ -78,23 +36,32 @@ class ConeTrackEnv(gym.Env):
     """Drive a car round a track marked by left and right cones, seeing only the cones ahead.
 
     ## Description
-    The COIL paper's simulation (§3.1) on a pymunk world: a 2 m car at a
-    constant cruise speed (5 m/s) steers round a closed track of cones.
-    Touching a cone (a pymunk contact) or leaving the track (the car's centre
-    crossing a boundary line) is a crash.
+    The COIL paper's simulation (§3.1) on a pymunk world. In the default
+    ``paper`` world (:mod:`coil_lab.env.worlds`) that is the original
+    simulator's car: 0.94 x 0.41 m, turning with R = L / sin δ (L = 2), at a
+    constant 1 m/s, a control step every 1/30 s, round a closed track of
+    cones 0.19 m across. Touching a cone (a pymunk contact with the car's
+    box) or leaving the track (the car's centre within 0.25 m of a boundary
+    line) is a crash. ``world="classic"`` is COIL Lab's first world (a 2 m car
+    at 5 m/s, 0.1 s steps).
 
     ## Action Space
-    ``Box(-80, 80, (1,), float32)``: the steering angle in degrees (positive = left).
+    ``Box(-max_steer, max_steer, (1,), float32)``: the steering angle in
+    degrees (positive = left); ±80° in both worlds.
 
     ## Observation Space
-    ``Box(-1, 1, (20,), float32)``: five equidistant samples along the spline
-    boundary estimate of each side, each as (r, θ) relative to the car, left
-    side first; see :mod:`coil_lab.perception.boundary` for the layout and
-    normalisation.
+    ``Box(-1, 1, (4·n,), float32)``, n = ``sensor.samples_per_side`` (5, so
+    20 numbers): n equidistant samples along the spline boundary estimate of
+    each side, each as (r, θ) relative to the car, left side first; see
+    :mod:`coil_lab.perception.boundary` for the layout and normalisation.
 
     ## Rewards
     The paper's equation (1), see :mod:`coil_lab.env.rewards`; each term is in
     ``info["reward_terms"]``.
+
+    ## Reset Arguments
+    ``seed`` seeds the track choice and the start noise. ``options``:
+    ``{"track": name}`` picks the track instead of drawing one.
 
     ## Starting State
     At the start/finish line of a track drawn at random from ``tracks`` (or
@@ -107,18 +74,32 @@ class ConeTrackEnv(gym.Env):
     truncates after ``time_limit_factor`` times the time the laps take at cruise speed.
 
     ## Arguments
-    ``tracks``: ``"train"`` (7 tracks), ``"test"`` (3), ``"all"``, a name, a
-    file path, a list, or Track objects. ``config``: an :class:`EnvConfig` or
-    its dict. ``laps`` and ``speed``: shortcuts for those settings.
-    ``render_mode``: ``None`` or ``"rgb_array"``.
+    ``tracks``: ``"train"`` (7 tracks), ``"test"`` (3), ``"all"``,
+    ``"classic-train"`` / ``"classic-test"`` (the classic world's), a name, a
+    file path, a list, or Track objects. ``world``: ``"paper"`` (default) or
+    ``"classic"``. ``config``: an :class:`EnvConfig` or its dict (a dict may
+    name its world; ``world`` then must agree). ``laps`` and ``speed``:
+    shortcuts for those settings. ``render_mode``: ``None`` or ``"rgb_array"``.
 
     ## Info
     ``laps``, ``lap_times``, ``lap_progress`` (0..1 of the current lap),
     ``progress`` (laps driven, fractional), ``distance`` (m along the centre
     line), ``time`` (s), ``reward_terms``, ``crash`` (None, ``"cone"`` or
     ``"off_track"``), ``track``, ``steering_deg`` (applied), ``is_success``
-    and ``perception`` (a :class:`~coil_lab.perception.Perception`: detected
-    cones, spline estimates and samples — what a guide needs).
+    ``perception`` (a :class:`~coil_lab.perception.Perception`: detected
+    cones, spline estimates and samples — what a guide needs) and ``car``
+    (the :class:`~coil_lab.sim.CarSpec`, which guides steer with).
+    ``lap_times`` are simulated seconds; ``paper_lap_times`` are the same
+    laps on the paper's clock (Table 2's seconds: half the simulated time in
+    the paper world).
+
+    ## Version History
+    * v1: the ``paper`` world is the default (the original simulator's car,
+      dynamics, cone size and sensor; tracks of its kind); the observation
+      size follows ``sensor.samples_per_side``; ``info`` gains ``car`` and
+      ``paper_lap_times``.
+    * v0: the ``classic`` world (2 m car, rear-axle steering, 5 m/s, 0.1 s
+      steps). ``gym.make("CoilLab/ConeTrack-v0")`` still builds it.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -131,10 +112,20 @@ class ConeTrackEnv(gym.Env):
         laps: int | None = None,
         speed: float | None = None,
         render_size: tuple[int, int] = (640, 480),
+        world: str | None = None,
     ) -> None:
+        from coil_lab.env.worlds import world_config
+
         if isinstance(config, dict):
+            if world is not None:
+                config = {"world": world, **config}
             config = EnvConfig.from_dict(config)
-        config = config or EnvConfig()
+        elif config is None:
+            config = world_config(world or "paper")
+        elif not isinstance(config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig or a dict, got {type(config).__name__}")
+        if world is not None and config.world != world:
+            raise ValueError(f"world={world!r} but the config is the {config.world!r} world's")
         if laps is not None:
             config = dataclasses.replace(config, laps=int(laps))
         if speed is not None:
@@ -150,7 +141,7 @@ class ConeTrackEnv(gym.Env):
         self._states: dict[int, _TrackState] = {}
         max_steer = config.sim.car.max_steer_deg
         self.action_space = spaces.Box(-max_steer, max_steer, shape=(1,), dtype=np.float32)
-        self.observation_space = spaces.Box(-1.0, 1.0, shape=(OBS_SIZE,), dtype=np.float32)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(config.sensor.observation_size,), dtype=np.float32)
         self._reward = Reward(config.reward)
         self._state: _TrackState | None = None
         self.perception: Perception | None = None
@@ -291,6 +282,7 @@ class ConeTrackEnv(gym.Env):
             "track": state.track.name,
             "laps": self._laps,
             "lap_times": list(self._lap_times),
+            "paper_lap_times": [t * self.config.sim.paper_clock for t in self._lap_times],
             "lap_progress": float((total % length) / length) if total >= 0 else 0.0,
             "progress": float(total / length),
             "distance": float(total),
@@ -302,6 +294,7 @@ class ConeTrackEnv(gym.Env):
                                       "new_cones": 0.0, "total": 0.0},
             "episode_return": self._episode_return,
             "perception": perception,
+            "car": self.config.sim.car,
         }
 
     def render(self):

@@ -5,19 +5,45 @@ point by point (each point with the nearest point of the other side), the
 midpoints form the centre path, and pure pursuit steers towards the point of
 that path ``lookahead`` metres ahead. With one side unseen, the path is the
 seen side shifted half a track width inwards; with neither, it steers straight.
+
+The steering angle that puts the car's arc through that point comes from the
+world's own steering model (:mod:`coil_lab.sim.steering`) and the car the
+environment reports in ``info["car"]``, so the guide drives whatever car it
+is in; without ``info["car"]`` it assumes the paper world's car.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from coil_lab.perception import Perception
+from coil_lab.sim import CarSpec
+from coil_lab.sim.steering import steering_for_curvature
+
+DEFAULT_CAR = CarSpec()
 
 
-_CACHE: dict = {}
-_CACHE_SIZE = 4096
+class MidpointCache:
+    """Centre-path midpoints per pair of boundary estimates, owned by whoever steers with them.
+
+    Keyed by the estimates' identities and holding the estimates themselves, so
+    a key can never be reused by another array while its entry lives.
+    """
+
+    def __init__(self, size: int = 4096) -> None:
+        self.size = size
+        self._entries: dict = {}
+
+    def get(self, lc: np.ndarray, rc: np.ndarray, half_width: float) -> np.ndarray:
+        key = (id(lc), id(rc), half_width)
+        hit = self._entries.get(key)
+        if hit is None or hit[0] is not lc or hit[1] is not rc:
+            if len(self._entries) >= self.size:
+                self._entries.clear()
+            hit = (lc, rc, _centre_points(np.asarray(lc, float).reshape(-1, 2), np.asarray(rc, float).reshape(-1, 2),
+                                          half_width))
+            self._entries[key] = hit
+        return hit[2]
 
 
 def _centre_points(left: np.ndarray, right: np.ndarray, half_width: float) -> np.ndarray:
@@ -37,13 +63,14 @@ def _centre_points(left: np.ndarray, right: np.ndarray, half_width: float) -> np
     return np.empty((0, 2))
 
 
-def centre_path(perception: Perception, half_width: float = 1.25) -> np.ndarray:
+def centre_path(perception: Perception, half_width: float = 1.2, cache: MidpointCache | None = None) -> np.ndarray:
     """The estimated centre path in the car's frame (x forward, y left), ordered by distance ahead.
 
     The midpoints are computed in world coordinates and cached by the pair of
-    boundary estimates (perception reuses an estimate while its set of cones
-    is unchanged, and on every later lap), so most steps only transform and
-    sort them. A side seen as a single cone is shifted in the car's frame.
+    boundary estimates in ``cache`` (perception reuses an estimate while its
+    set of cones is unchanged, and on every later lap), so most steps only
+    transform and sort them. A side seen as a single cone is shifted in the
+    car's frame.
     """
     lc, rc = perception.left.curve, perception.right.curve
     if sorted((len(lc), len(rc))) == [0, 1]:
@@ -52,50 +79,48 @@ def centre_path(perception: Perception, half_width: float = 1.25) -> np.ndarray:
         right = perception.car_frame(rc) if len(rc) else np.empty((0, 2))
         mids = _centre_points(left, right, half_width)
     else:
-        key = (id(lc), id(rc), half_width)
-        hit = _CACHE.get(key)
-        if hit is None or hit[0] is not lc or hit[1] is not rc:
-            if len(_CACHE) >= _CACHE_SIZE:
-                _CACHE.clear()
-            hit = (lc, rc, _centre_points(np.asarray(lc, float).reshape(-1, 2), np.asarray(rc, float).reshape(-1, 2),
-                                          half_width))
-            _CACHE[key] = hit
-        if not len(hit[2]):
+        world_mids = (cache or MidpointCache(1)).get(lc, rc, half_width)
+        if not len(world_mids):
             return np.empty((0, 2))
-        mids = perception.car_frame(hit[2])
+        mids = perception.car_frame(world_mids)
     if not len(mids):
         return np.empty((0, 2))
     order = np.argsort(np.hypot(mids[:, 0], mids[:, 1]))
     return mids[order]
 
 
-def pure_pursuit(target: np.ndarray, wheelbase: float, max_steer_deg: float) -> float:
-    """Steering (degrees) that puts a bicycle's arc through ``target`` (car frame)."""
+def pure_pursuit(target: np.ndarray, car: CarSpec = DEFAULT_CAR) -> float:
+    """Steering (degrees, within the car's limit) that puts the car's arc through ``target`` (car frame)."""
     x, y = float(target[0]), float(target[1])
     ld2 = x * x + y * y
     if ld2 < 1e-9:
         return 0.0
-    delta = math.degrees(math.atan(2.0 * wheelbase * y / ld2))
-    return max(-max_steer_deg, min(max_steer_deg, delta))
+    return steering_for_curvature(2.0 * y / ld2, car)
+
+
+def car_of(info) -> CarSpec:
+    """The car the environment reports in ``info["car"]``, else the paper world's."""
+    car = info.get("car") if isinstance(info, dict) else None
+    return car if isinstance(car, CarSpec) else DEFAULT_CAR
 
 
 class CentreGuide:
     """Follow the estimated centre path (the paper's safety policy)."""
 
-    def __init__(self, lookahead: float = 3.0, wheelbase: float = 1.4, max_steer_deg: float = 80.0,
-                 half_width: float = 1.25, name: str = "centre") -> None:
+    def __init__(self, lookahead: float = 2.0, half_width: float = 1.2, name: str = "centre") -> None:
+        if not (lookahead > 0 and half_width > 0):
+            raise ValueError("centre guide: lookahead and half_width must be positive")
         self.lookahead = lookahead
-        self.wheelbase = wheelbase
-        self.max_steer_deg = max_steer_deg
         self.half_width = half_width
         self.name = name
+        self._cache = MidpointCache()
 
     def reset(self) -> None:
         pass
 
     def target(self, perception: Perception) -> np.ndarray | None:
         """The point of the centre path it steers to (car frame), or None when nothing is seen."""
-        path = centre_path(perception, self.half_width)
+        path = centre_path(perception, self.half_width, self._cache)
         path = path[path[:, 0] > 0.2] if len(path) else path
         if not len(path):
             return None
@@ -107,4 +132,4 @@ class CentreGuide:
         target = self.target(info["perception"])
         if target is None:
             return 0.0
-        return pure_pursuit(target, self.wheelbase, self.max_steer_deg)
+        return pure_pursuit(target, car_of(info))

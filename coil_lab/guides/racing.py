@@ -29,11 +29,9 @@ from coil_lab.perception import Perception
 class RacingGuide(CentreGuide):
     """Pure pursuit on a corner-cutting line (a second, different guide for multi-guide COIL)."""
 
-    def __init__(self, lookahead: float = 2.5, cut: float = 0.6, margin: float = 0.7, wheelbase: float = 1.4,
-                 max_steer_deg: float = 80.0, half_width: float = 1.25, full_cut_deg: float = 30.0,
-                 name: str = "racing") -> None:
-        super().__init__(lookahead=lookahead, wheelbase=wheelbase, max_steer_deg=max_steer_deg,
-                         half_width=half_width, name=name)
+    def __init__(self, lookahead: float = 1.8, cut: float = 0.6, margin: float = 0.55, half_width: float = 1.2,
+                 full_cut_deg: float = 30.0, name: str = "racing") -> None:
+        super().__init__(lookahead=lookahead, half_width=half_width, name=name)
         self.cut = cut
         self.margin = margin
         self.full_cut_deg = full_cut_deg

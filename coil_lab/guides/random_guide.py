@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from coil_lab.guides.centre import car_of
+
 
 class RandomGuide:
-    """Uniform in [-max_steer, max_steer] degrees, independent of the observation."""
+    """Uniform in [-max_steer, max_steer] degrees (the car's, from ``info["car"]``), independent of the observation."""
 
-    def __init__(self, seed: int | None = None, max_steer_deg: float = 80.0, name: str = "random") -> None:
-        self.max_steer_deg = max_steer_deg
+    def __init__(self, seed: int | None = None, name: str = "random") -> None:
         self.name = name
         self.seed(seed)
 
@@ -25,4 +26,5 @@ class RandomGuide:
         pass
 
     def act(self, observation, info) -> float:
-        return float(self._rng.uniform(-self.max_steer_deg, self.max_steer_deg))
+        limit = car_of(info).max_steer_deg
+        return float(self._rng.uniform(-limit, limit))

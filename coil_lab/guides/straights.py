@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import math
 
-from coil_lab.guides.centre import CentreGuide, pure_pursuit
+from coil_lab.guides.centre import CentreGuide, car_of, pure_pursuit
 
 
 class StraightsGuide:
     """Centre-following on straights, ``corner_gain`` × that in corners."""
 
-    def __init__(self, straight_deg: float = 8.0, corner_gain: float = 0.0, lookahead: float = 3.0,
+    def __init__(self, straight_deg: float = 8.0, corner_gain: float = 0.0, lookahead: float = 2.0,
                  name: str = "straights") -> None:
         self.straight_deg = straight_deg
         self.corner_gain = corner_gain
@@ -41,7 +41,7 @@ class StraightsGuide:
         target = self._centre.target(perception)
         if target is None:
             return 0.0
-        steer = pure_pursuit(target, self._centre.wheelbase, self._centre.max_steer_deg)
+        steer = pure_pursuit(target, car_of(info))
         if abs(math.degrees(math.atan2(target[1], target[0]))) > self.straight_deg:
             return self.corner_gain * steer
         return steer

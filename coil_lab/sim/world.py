@@ -1,13 +1,15 @@
 """The pymunk world: a rigid car steered by a kinematic bicycle model among physical cones.
 
-The car is a dynamic box body. Every physics step the bicycle model (rear-axle
-reference, wheelbase L, steering angle delta, yaw rate v*tan(delta)/L) sets
-the body's velocity and angular velocity; pymunk integrates them and resolves
+The car is a dynamic box body. Every physics step the bicycle model (see
+:mod:`coil_lab.sim.steering`: the original simulator's front reference,
+yaw rate v*sin(delta)/L, or the rear-axle one, v*tan(delta)/L) sets the
+body's velocity and angular velocity; pymunk integrates them and resolves
 contacts. Cones are circle shapes on static bodies until the car touches one:
 the contact is reported by a pymunk collision handler (a crash), and the cone
 becomes a dynamic body so that the car knocks it away. The boundary lines
-between consecutive cones are sensor segments; the car's centre crossing one
-is the other crash, leaving the track.
+between consecutive cones are sensor segments, ``boundary_margin`` thick; the
+car's centre coming within that margin of one is the other crash, leaving the
+track (the original simulator's 0.25 units from a boundary sample).
 
 Time advances only by the fixed physics step; nothing reads the clock.
 """
@@ -20,11 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
-try:  # pymunk's cffi functions: setting the car's velocity through them skips Python attribute hooks
-    from pymunk._chipmunk import lib as _cp
-except ImportError:  # pragma: no cover - other pymunk builds
-    _cp = None
-
+from coil_lab.sim import fastpath
+from coil_lab.sim.steering import STEERING_MODELS, lateral_offset, yaw_rate
 from coil_lab.tracks.model import Track
 
 CAR, CAR_CENTRE, CONE, BOUNDARY = 1, 2, 3, 4
@@ -43,38 +42,81 @@ FILTERS = {
 
 @dataclass(frozen=True)
 class CarSpec:
-    """The car's body and steering; defaults are the paper's car at 1 unit = 1 m (2 m long)."""
+    """The car's body and steering; defaults are the original COIL simulator's car (1 unit = 1 m).
 
-    length: float = 2.0
-    width: float = 1.0
-    wheelbase: float = 1.4
+    That car was drawn 30 x 13 px at 32 px per unit (0.94 x 0.41) and turned
+    with R = L / sin(delta), L = 2 (``steering="front"``), so its tightest
+    circle has a radius of 2 / sin 80° = 2.03.
+    """
+
+    length: float = 0.94
+    width: float = 0.41
+    wheelbase: float = 2.0
     max_steer_deg: float = 80.0
-    mass: float = 150.0
+    steering: str = "front"  # "front": R = L / sin(delta); "rear": R = L / tan(delta) for the rear axle
+    mass: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.steering not in STEERING_MODELS:
+            raise ValueError(f"car.steering must be one of {', '.join(STEERING_MODELS)}, got {self.steering!r}")
+        for name in ("length", "width", "wheelbase", "max_steer_deg", "mass"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"car.{name} must be a positive number, got {value!r}")
+        if self.max_steer_deg >= 90:
+            raise ValueError(f"car.max_steer_deg must be below 90, got {self.max_steer_deg!r}")
 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Physics settings. The control period is ``substeps * physics_dt`` seconds."""
+    """Physics settings; defaults are the original COIL simulator's (the ``paper`` world).
+
+    The control period is ``substeps * physics_dt`` seconds: 2/60 = 1/30 s, as
+    the original advanced its simulation by frame-ms / 500 at 60 frames a
+    second. That also made its simulated time run at twice the wall clock, and
+    the paper's lap times are on that wall clock: ``paper_clock`` is the
+    paper's seconds per simulated second (0.5), used to report lap times
+    beside Table 2.
+    """
 
     car: CarSpec = field(default_factory=CarSpec)
-    speed: float = 5.0  # constant cruise speed, m/s
+    speed: float = 1.0  # constant cruise speed, m/s
     physics_dt: float = 1.0 / 60.0
-    substeps: int = 6  # physics steps per control step: 0.1 s control period
-    cone_radius: float = 0.15
-    cone_mass: float = 0.75
+    substeps: int = 2  # physics steps per control step: a 1/30 s control period
+    cone_radius: float = 0.095
+    cone_mass: float = 0.1
+    boundary_margin: float = 0.25  # the car's centre this close to a boundary line is off the track
     ground_damping: float = 0.25  # fraction of its velocity a free body keeps after one second
+    paper_clock: float = 0.5  # the paper's (wall-clock) seconds per simulated second
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "physics_dt", "cone_radius", "cone_mass", "paper_clock"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"sim.{name} must be a positive number, got {value!r}")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise ValueError(f"sim.substeps must be a whole number >= 1, got {self.substeps!r}")
+        if not (math.isfinite(self.boundary_margin) and self.boundary_margin >= 0):
+            raise ValueError(f"sim.boundary_margin must be >= 0, got {self.boundary_margin!r}")
 
     @property
     def control_dt(self) -> float:
         return self.physics_dt * self.substeps
 
+    @property
+    def step_length(self) -> float:
+        """Metres driven per control step."""
+        return self.speed * self.control_dt
+
 
 class World:
     """One car on one track in a pymunk space."""
 
-    def __init__(self, track: Track, config: SimConfig = SimConfig()) -> None:
+    def __init__(self, track: Track, config: SimConfig = SimConfig(), fast: bool = True) -> None:
         self.track = track
         self.config = config
+        # pymunk's cffi functions for the car's hot loop, or None: the public API then does the same steps
+        self._cp = fastpath.lib() if fast else None
         self.space = pymunk.Space()
         self.space.damping = config.ground_damping
         car = config.car
@@ -83,12 +125,12 @@ class World:
         self.car_shape.collision_type = CAR
         self.car_shape.filter = FILTERS[CAR]
         self.car_shape.friction = 0.6
-        self.car_centre = pymunk.Circle(self.car, 0.05)
+        self.car_centre = pymunk.Circle(self.car, 0.01)
         self.car_centre.sensor = True
         self.car_centre.collision_type = CAR_CENTRE
         self.car_centre.filter = FILTERS[CAR_CENTRE]
         self.space.add(self.car, self.car_shape, self.car_centre)
-        self._rear_offset = car.wheelbase / 2.0  # rear axle to body centre
+        self._rear_offset = lateral_offset(car)  # body centre ahead of the point moving along the heading
 
         # Cone positions as arrays (for perception); index = LEFT cones then RIGHT cones.
         self.cone_home = np.vstack([track.left, track.right])
@@ -145,9 +187,11 @@ class World:
 
     def _build_boundaries(self) -> None:
         static = self.space.static_body
+        # the centre circle (0.01) touching a segment this thick: centre within boundary_margin of the line
+        radius = max(self.config.boundary_margin - 0.01, 0.005)
         for side in (self.track.left, self.track.right):
             for a, b in zip(side, np.roll(side, -1, axis=0)):
-                seg = pymunk.Segment(static, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), 0.02)
+                seg = pymunk.Segment(static, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), radius)
                 seg.sensor = True
                 seg.collision_type = BOUNDARY
                 seg.filter = FILTERS[BOUNDARY]
@@ -190,6 +234,7 @@ class World:
         self._touched = []
         pos = self.track.start_position if position is None else np.asarray(position, dtype=float)
         car = self.car
+        _cp = self._cp
         if _cp is not None:
             body = car._body
             _cp.cpBodySetPosition(body, (float(pos[0]), float(pos[1])))
@@ -211,6 +256,7 @@ class World:
     @property
     def pose(self) -> tuple[float, float, float]:
         """(x, y, heading) of the car's centre; heading in radians, not wrapped."""
+        _cp = self._cp
         if _cp is not None:
             body = self.car._body
             p = _cp.cpBodyGetPosition(body)
@@ -234,13 +280,14 @@ class World:
             self.coast(cfg.substeps)
             return self.crash
         v = cfg.speed
-        omega = v * math.tan(math.radians(steer)) / cfg.car.wheelbase
+        omega = yaw_rate(v, steer, cfg.car)
         lateral = omega * self._rear_offset
         half = 0.5 * omega * cfg.physics_dt
         car = self.car
         space = self.space
         dt = cfg.physics_dt
         cos, sin = math.cos, math.sin
+        _cp = self._cp
         if _cp is not None:
             # The hot loop calls chipmunk directly. Bypassing Space.step's Python wrapper is
             # safe here because no callback of this world adds, removes or defers anything
