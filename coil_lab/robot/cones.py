@@ -1,0 +1,229 @@
+"""One 360° lidar scan → cone centres, left and right, in the car's frame (metres).
+
+1. **Points**: each sample with a return (distance > 0, within ``max_range_m``)
+   becomes a point in the car frame (x forward, y left). The lidar's angle is
+   clockwise seen from above; ``LidarMount`` says where the lidar sits on the
+   car (``x_m``, ``y_m``) and which way its 0° points (``yaw_deg``, CCW).
+2. **Clusters**: points in angle order split where the gap between
+   neighbours is larger than ``cluster_gap_m`` (wrapping round 360°).
+3. **Cone size**: a cluster is kept when its extent is at most a cone's
+   diameter (plus the scan's angular step and ``size_tolerance_m`` of noise);
+   walls, legs and robots are larger and are dropped.
+4. **Centre**: least-squares circle fit *with the known radius* (a few
+   Gauss–Newton steps minimising Σ(|p − c| − r)², started from the
+   cluster's mean pushed one radius away from the lidar); a lidar sees only the
+   near side of a cone, so a free-radius fit would be badly conditioned.
+5. **Left / right**: ``"side"`` — chains grown from the nearest cone on each
+   side of the car, each taking the nearest unassigned cone within
+   ``link_max_m`` of its last one (so a bend's far cones stay on their side);
+   ``"size"`` — by apparent size, nearer ``left_radius_m`` or
+   ``right_radius_m`` (two cone sizes, as the paper authors' robot told small
+   from big cones).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LidarMount:
+    """Where the lidar sits on the car: offset from the car's centre (m, x forward, y left), and its 0° (deg, CCW)."""
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    yaw_deg: float = 0.0
+    clockwise: bool = True  # RPLidar angles grow clockwise seen from above
+
+
+@dataclass(frozen=True)
+class ConeDetectorConfig:
+    """Scan → cones settings, in metres on the real track."""
+
+    cone_radius_m: float  # for the circle fit ("side" mode)
+    cluster_gap_m: float = 0.0  # 0 = automatic: 1.5 cone diameters
+    size_tolerance_m: float = 0.01
+    max_range_m: float = 12.0  # the A1's range
+    min_range_m: float = 0.02
+    classify: str = "side"  # "side" | "size"
+    left_radius_m: float = 0.0  # "size" mode: the two cone sizes
+    right_radius_m: float = 0.0
+    link_max_m: float = 0.0  # 0 = automatic: 6 cone diameters... see ``link_distance``
+    mount: LidarMount = LidarMount()
+
+    def __post_init__(self) -> None:
+        if self.classify not in ("side", "size"):
+            raise ValueError(f"cone classification must be 'side' or 'size', got {self.classify!r}")
+        if not self.cone_radius_m > 0:
+            raise ValueError(f"cone radius must be > 0 m, got {self.cone_radius_m}")
+        if self.classify == "size" and not (self.left_radius_m > 0 and self.right_radius_m > 0
+                                            and self.left_radius_m != self.right_radius_m):
+            raise ValueError("classify='size' needs two different cone radii (left_radius_m, right_radius_m)")
+
+    @property
+    def gap(self) -> float:
+        return self.cluster_gap_m if self.cluster_gap_m > 0 else 3.0 * self.largest_radius
+
+    @property
+    def largest_radius(self) -> float:
+        return max(self.cone_radius_m, self.left_radius_m, self.right_radius_m)
+
+
+@dataclass
+class Cones:
+    """The cones found in one scan, car frame, metres."""
+
+    left: np.ndarray  # (k, 2)
+    right: np.ndarray  # (m, 2)
+    points: int  # valid returns in the scan
+    clusters: int  # clusters before the size test
+    rejected: int  # clusters too large to be a cone
+
+
+def scan_to_points(scan, mount: LidarMount = LidarMount(), min_range_m: float = 0.02,
+                   max_range_m: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
+    """(points (N, 2) in the car frame, sample angles in radians in scan order) for returns in range."""
+    arr = np.asarray(scan, dtype=float).reshape(-1, 3)
+    if not len(arr):
+        return np.empty((0, 2)), np.empty(0)
+    dist = arr[:, 2] / 1000.0
+    keep = (dist >= min_range_m) & (dist <= max_range_m)
+    ang = np.radians(arr[keep, 1])
+    dist = dist[keep]
+    theta = math.radians(mount.yaw_deg) + (-ang if mount.clockwise else ang)
+    order = np.argsort(np.mod(-theta if mount.clockwise else theta, 2 * math.pi), kind="stable")
+    theta, dist = theta[order], dist[order]
+    pts = np.column_stack([mount.x_m + dist * np.cos(theta), mount.y_m + dist * np.sin(theta)])
+    return pts, theta
+
+
+def split_clusters(points: np.ndarray, gap: float) -> list[np.ndarray]:
+    """Index arrays of runs of neighbouring points closer than ``gap``; the run across the 360° seam is joined."""
+    n = len(points)
+    if n == 0:
+        return []
+    d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)  # d[i] = |p[i+1] - p[i]|, last wraps to 0
+    breaks = np.nonzero(d > gap)[0]
+    if len(breaks) == 0:
+        return [np.arange(n)]
+    out = []
+    # start after the first break so the run over the seam comes out whole
+    starts = (breaks + 1) % n
+    for k, s in enumerate(starts):
+        e = breaks[(k + 1) % len(breaks)]
+        idx = np.arange(s, e + 1) if e >= s else np.concatenate([np.arange(s, n), np.arange(0, e + 1)])
+        out.append(idx)
+    return out
+
+
+def fit_circle_known_radius(points: np.ndarray, radius: float, origin=(0.0, 0.0), iterations: int = 6) -> np.ndarray:
+    """Centre of a circle of known ``radius`` through ``points`` (seen from ``origin``): Gauss–Newton on Σ(|p−c|−r)²."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    o = np.asarray(origin, dtype=float)
+    m = p.mean(axis=0)
+    away = m - o
+    norm = math.hypot(away[0], away[1])
+    c = m + (away / norm * radius if norm > 1e-9 else 0.0)
+    if len(p) < 3:
+        return c  # one or two points: the mean pushed one radius further from the lidar
+    for _ in range(iterations):
+        diff = c - p
+        dist = np.hypot(diff[:, 0], diff[:, 1])
+        dist = np.maximum(dist, 1e-9)
+        res = dist - radius
+        jac = diff / dist[:, None]
+        jtj = jac.T @ jac
+        if abs(np.linalg.det(jtj)) < 1e-12:
+            break
+        step = np.linalg.solve(jtj, jac.T @ res)
+        c = c - step
+        if step @ step < 1e-14:
+            break
+    # a fit that ran to the near side of the points (behind them, seen from the lidar) is wrong: fall back
+    if (c - o) @ (m - o) < (m - o) @ (m - o):
+        c = m + (away / norm * radius if norm > 1e-9 else 0.0)
+    return c
+
+
+def _classify_by_side(centres: np.ndarray, link_max: float) -> np.ndarray:
+    """0 = left, 1 = right: chains grown from the nearest cone on each side of the car's heading."""
+    n = len(centres)
+    sides = np.full(n, -1)
+    if n == 0:
+        return sides
+    dist = np.hypot(centres[:, 0], centres[:, 1])
+    chains = []
+    for side, sel in ((0, centres[:, 1] > 0), (1, centres[:, 1] <= 0)):
+        cand = np.nonzero(sel & (centres[:, 0] > -link_max))[0]
+        if len(cand):
+            seed = cand[np.argmin(dist[cand])]
+            sides[seed] = side
+            chains.append([side, seed])
+    grow = True
+    while grow:
+        grow = False
+        best = None
+        for chain in chains:
+            free = np.nonzero(sides < 0)[0]
+            if not len(free):
+                break
+            d = np.hypot(*(centres[free] - centres[chain[1]]).T)
+            # only grow forwards (away from the car), so a chain does not turn back along the other side
+            ahead = dist[free] >= dist[chain[1]] - 0.5 * link_max
+            d = np.where(ahead, d, np.inf)
+            j = int(np.argmin(d))
+            if d[j] <= link_max and (best is None or d[j] < best[0]):
+                best = (d[j], chain, free[j])
+        if best is not None:
+            _, chain, j = best
+            sides[j] = chain[0]
+            chain[1] = j
+            grow = True
+    rest = sides < 0
+    sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
+    return sides
+
+
+class ConeDetector:
+    """Scan → :class:`Cones`. One instance per link; keeps nothing between scans."""
+
+    def __init__(self, config: ConeDetectorConfig) -> None:
+        self.config = config
+
+    def link_distance(self) -> float:
+        cfg = self.config
+        return cfg.link_max_m if cfg.link_max_m > 0 else 20.0 * cfg.largest_radius
+
+    def detect(self, scan) -> Cones:
+        cfg = self.config
+        pts, theta = scan_to_points(scan, cfg.mount, cfg.min_range_m, cfg.max_range_m)
+        clusters = split_clusters(pts, cfg.gap)
+        origin = np.array([cfg.mount.x_m, cfg.mount.y_m])
+        step = (2 * math.pi / max(len(scan), 1))
+        centres, sizes = [], []
+        rejected = 0
+        big = 2 * cfg.largest_radius
+        for idx in clusters:
+            c = pts[idx]
+            extent = float(np.hypot(*(c.max(axis=0) - c.min(axis=0)))) if len(c) > 1 else 0.0
+            rng = float(np.hypot(*(c.mean(axis=0) - origin)))
+            if extent > big + rng * step + cfg.size_tolerance_m:
+                rejected += 1
+                continue
+            width = extent + rng * step  # one angular step: the beam between the edge samples and the edge
+            if cfg.classify == "size":
+                side = 0 if abs(width / 2 - cfg.left_radius_m) <= abs(width / 2 - cfg.right_radius_m) else 1
+                r = cfg.left_radius_m if side == 0 else cfg.right_radius_m
+            else:
+                side, r = -1, cfg.cone_radius_m
+            centres.append(fit_circle_known_radius(c, r, origin))
+            sizes.append(side)
+        centres = np.array(centres).reshape(-1, 2)
+        if cfg.classify == "size":
+            sides = np.array(sizes, dtype=int)
+        else:
+            sides = _classify_by_side(centres, self.link_distance())
+        return Cones(centres[sides == 0], centres[sides == 1], len(pts), len(clusters), rejected)

@@ -1,0 +1,113 @@
+"""The robot link's settings: the sim-to-real scale, the robot's speed, cones, lidar mount and safety limits.
+
+The scale is explicit: ``scale`` metres on the real track per simulated unit.
+A policy trained in the simulated world sees the real track shrunk or
+stretched by it: cone positions from the lidar are divided by ``scale``
+before perception, the cone radius the circle fit uses is the world's times
+``scale``, and the car's wheelbase in the (v, ω) command is the world's
+times ``scale``. ``scale = 0`` (the default) means "speed / the world's
+cruise speed": time then runs as in training (one simulated second per real
+second), so a 1 unit/s world at the paper robot's 0.15 m/s gives 0.15 m per
+unit. Every value can be given in a JSON file (``--config robot.json``) and
+on the command line; the link prints the values it uses at start.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from coil_lab.robot.cones import LidarMount
+
+PAPER_ROBOT_SPEED = 0.15  # m/s, the paper's robot (§3.2)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Robot-side settings, in metres and seconds on the real track."""
+
+    speed: float = PAPER_ROBOT_SPEED  # m/s forward, constant (as in training)
+    scale: float = 0.0  # metres per simulated unit; 0 = speed / world speed (time runs as in training)
+    classify: str = "side"  # cones left/right: "side" (relative to the direction of travel) or "size"
+    cone_radius_m: float = 0.0  # 0 = the world's cone radius x scale
+    left_radius_m: float = 0.0  # "size" mode
+    right_radius_m: float = 0.0
+    mount: LidarMount = field(default_factory=LidarMount)
+    watchdog_s: float = 0.3  # no valid scan for this long -> stop
+    max_speed: float = 0.5  # m/s, a command is clamped to this
+    max_yaw_rate: float = 3.0  # rad/s, a command is clamped to this
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "watchdog_s", "max_speed", "max_yaw_rate"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"robot setting {name} must be > 0, got {getattr(self, name)!r}")
+        if self.scale < 0:
+            raise ValueError(f"robot setting scale must be > 0 (or 0 = automatic), got {self.scale!r}")
+        if self.classify not in ("side", "size"):
+            raise ValueError(f"robot setting classify must be 'side' or 'size', got {self.classify!r}")
+
+    def scale_for(self, env_config) -> float:
+        """Metres per simulated unit for this world."""
+        return self.scale if self.scale > 0 else self.speed / env_config.sim.speed
+
+    def resolved(self, env_config) -> "RobotConfig":
+        """The same settings with ``scale`` and ``cone_radius_m`` filled in for a world."""
+        scale = self.scale_for(env_config)
+        radius = self.cone_radius_m or env_config.sim.cone_radius * scale
+        return dataclasses.replace(self, scale=scale, cone_radius_m=radius)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def load_robot_config(path: str | None, **overrides) -> RobotConfig:
+    """Settings from a JSON file (keys of :class:`RobotConfig`; ``mount`` a dict), then ``overrides`` (None = keep)."""
+    data: dict = {}
+    if path:
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"robot config {path}: {exc}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"robot config {path}: expected a JSON object")
+    names = {f.name for f in dataclasses.fields(RobotConfig)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"robot config {path}: unknown setting(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}")
+    mount = data.pop("mount", None)
+    if isinstance(mount, dict):
+        mnames = {f.name for f in dataclasses.fields(LidarMount)}
+        bad = sorted(set(mount) - mnames)
+        if bad:
+            raise ValueError(f"robot config {path}: unknown mount setting(s) {', '.join(bad)}")
+        data["mount"] = LidarMount(**mount)
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return RobotConfig(**data)
+    except TypeError as exc:
+        raise ValueError(f"robot config: {exc}") from None
+
+
+def world_for(world: str | None = None, policy: str | None = None):
+    """The :class:`~coil_lab.env.EnvConfig` the link runs in: ``world`` by name, else the model's own
+    (from its metadata), else the default world."""
+    from coil_lab.env.worlds import world_config
+
+    if world:
+        return world_config(world)
+    if policy and not policy.startswith("guide:"):
+        try:
+            from coil_lab.agents.modelfile import find_model, read_metadata
+            from coil_lab.env.config import EnvConfig
+
+            spec = policy[3:] if policy.startswith("bc:") else policy
+            spec = spec[len("model:"):] if spec.startswith("model:") else spec
+            meta = read_metadata(find_model(spec))
+            env = (meta.get("env") or {}).get("config")
+            if env:
+                return EnvConfig.from_dict(env)
+        except Exception:  # noqa: BLE001 - load_policy reports a bad model itself, clearly
+            pass
+    return world_config()

@@ -1,0 +1,257 @@
+"""The virtual robot: the pymunk world as a robot, with an RPLidar on a TCP socket and a UDP command receiver.
+
+* **Lidar**: each rotation is raycast from the lidar's pose on the car against
+  the cones of the pymunk space (the shapes a bounding-box query of the space
+  returns within the lidar's range, at the positions pymunk has them, so a
+  knocked cone is seen where it lies): ``samples_per_scan`` rays (angular
+  resolution), ``scan_hz`` rotations a second (the A1 does 5.5–10 Hz),
+  Gaussian range noise, dropouts (no return, as the A1 reports distance 0),
+  a lidar mounted off-centre. The rotation is sent through
+  :class:`~coil_lab.robot.emulator.LidarEmulator`, the real byte protocol.
+* **Commands**: authenticated (v, ω) frames (:mod:`coil_lab.robot.command`);
+  forged, unsigned, replayed or out-of-limit frames are refused and never move
+  the car. (v, ω) are turned back into the world's steering angle with the
+  world's own steering model (κ = ω / v → δ), so the car moves as the
+  simulator's car does; v is the real speed divided by the scale.
+* **Safety**: with no valid command for ``command_timeout_s`` the car stops.
+* **Time**: ``lockstep`` — after each rotation it waits (up to
+  ``lockstep_timeout_s`` of wall time) for the link's next command, so a run
+  is as fast as the CPU allows and independent of load; otherwise it runs in
+  real time, ``time_scale`` simulated seconds per wall second.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from coil_lab.robot.command import CommandReceiver
+from coil_lab.robot.cones import LidarMount
+from coil_lab.robot.emulator import LidarEmulator
+
+
+@dataclass(frozen=True)
+class LidarSimConfig:
+    """The emulated lidar, in real metres."""
+
+    samples_per_scan: int = 360  # angular resolution: 360 / samples degrees
+    scan_hz: float = 5.5
+    noise_m: float = 0.0  # range noise, standard deviation
+    dropout: float = 0.0  # probability a sample has no return
+    max_range_m: float = 12.0
+    mount: LidarMount = LidarMount()
+    left_radius_m: float = 0.0  # 0 = the world's cone radius x scale; two sizes for "size" classification
+    right_radius_m: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 16 <= self.samples_per_scan <= 8000:
+            raise ValueError(f"lidar samples per scan must be in 16..8000, got {self.samples_per_scan}")
+        if not 0.5 <= self.scan_hz <= 50:
+            raise ValueError(f"lidar scan rate must be in 0.5..50 Hz, got {self.scan_hz}")
+        if self.noise_m < 0 or not 0 <= self.dropout < 1:
+            raise ValueError("lidar noise must be >= 0 m and dropout in [0, 1)")
+
+
+def raycast(origin, heading: float, centres: np.ndarray, radii: np.ndarray, n: int, max_range: float):
+    """Distances (n,) of rays at angles heading − 2πk/n (clockwise) from ``origin`` to the nearest circle (inf = none)."""
+    ang = heading - 2 * math.pi * np.arange(n) / n
+    d = np.column_stack([np.cos(ang), np.sin(ang)])  # (n, 2)
+    if not len(centres):
+        return np.full(n, np.inf)
+    w = centres - np.asarray(origin)  # (m, 2)
+    b = d @ w.T  # (n, m)
+    c = (w * w).sum(axis=1) - radii * radii  # (m,)
+    disc = b * b - c
+    hit = disc >= 0
+    t = np.where(hit, b - np.sqrt(np.where(hit, disc, 0.0)), np.inf)
+    t = np.where(t > 0, t, np.inf)
+    out = t.min(axis=1)
+    out[out > max_range] = np.inf
+    return out
+
+
+class VirtualRobot:
+    """A simulated car driven by UDP commands, seen through an emulated RPLidar.
+
+    ``track``: a :class:`~coil_lab.tracks.Track` (in simulated units);
+    ``env_config``: the world; ``scale``: metres per simulated unit.
+    """
+
+    def __init__(self, track, env_config, scale: float, key: bytes, lidar: LidarSimConfig = LidarSimConfig(),
+                 lidar_host: str = "127.0.0.1", lidar_port: int = 5600, cmd_url: str = "udp://127.0.0.1:5601",
+                 allow_remote: bool = False, lockstep: bool = False, lockstep_timeout_s: float = 1.0,
+                 time_scale: float = 1.0, command_timeout_s: float = 0.5, max_speed: float = 1.0,
+                 max_yaw_rate: float = 10.0) -> None:
+        from coil_lab.env.progress import Progress
+        from coil_lab.sim import World
+
+        if not scale > 0:
+            raise ValueError(f"scale must be > 0 metres per unit, got {scale}")
+        self.track = track
+        self.env_config = env_config
+        self.scale = scale
+        self.lidar = lidar
+        self.world = World(track, env_config.sim)
+        self._base_sim = env_config.sim
+        self.progress = Progress(track.centre_line)
+        self.progress.reset(track.start_position)
+        self.emulator = LidarEmulator(lidar_host, lidar_port, lidar.samples_per_scan, lidar.scan_hz)
+        self.receiver = CommandReceiver(cmd_url, key, allow_remote, max_speed, max_yaw_rate)
+        self.lockstep = lockstep
+        self.lockstep_timeout_s = lockstep_timeout_s
+        self.time_scale = time_scale
+        self.command_timeout_s = command_timeout_s
+        self.rng = np.random.default_rng(lidar.seed)
+        r = env_config.sim.cone_radius * scale
+        self._radii_m = np.where(self.world.cone_side == 0, lidar.left_radius_m or r, lidar.right_radius_m or r)
+        self.v = 0.0  # m/s, from the last accepted command
+        self.omega = 0.0
+        self.time = 0.0  # simulated seconds
+        self.moving_time = 0.0
+        self.distance = 0.0  # simulated units driven
+        self.lap_times: list[float] = []
+        self._lap_start = 0.0
+        self.crash: str | None = None
+        self.steering_log: list[float] = []  # steering angle (deg) applied at each control step while moving
+        self._last_cmd_wall = -math.inf
+        self._next_scan = 0.0
+        self.scans = 0
+
+    @property
+    def lidar_url(self) -> str:
+        return self.emulator.url
+
+    @property
+    def cmd_address(self) -> tuple[str, int]:
+        return self.receiver.address
+
+    @property
+    def laps(self) -> int:
+        return len(self.lap_times)
+
+    # ------------------------------------------------------------------ lidar
+    def scan(self) -> tuple[np.ndarray, np.ndarray]:
+        """One rotation from the current pose: (angles deg clockwise, distances mm; 0 = no return)."""
+        cfg = self.lidar
+        x, y, h = self.world.pose
+        m = cfg.mount
+        ox = x + (m.x_m * math.cos(h) - m.y_m * math.sin(h)) / self.scale
+        oy = y + (m.x_m * math.sin(h) + m.y_m * math.cos(h)) / self.scale
+        reach = cfg.max_range_m / self.scale
+        import pymunk
+
+        from coil_lab.sim import CONE
+
+        hits = self.world.space.bb_query(pymunk.BB(ox - reach, oy - reach, ox + reach, oy + reach),
+                                         pymunk.ShapeFilter())
+        idx = [self.world._shape_cone[s] for s in hits if s.collision_type == CONE and s in self.world._shape_cone]
+        centres = np.array([tuple(self.world._cone_bodies[i].position) for i in idx]).reshape(-1, 2) * self.scale
+        radii = self._radii_m[idx] if idx else np.empty(0)
+        heading = h + math.radians(m.yaw_deg)  # the lidar's 0°
+        n = cfg.samples_per_scan
+        dist = raycast((ox * self.scale, oy * self.scale), heading, centres, radii, n, cfg.max_range_m)
+        if cfg.noise_m > 0:
+            dist = dist + self.rng.normal(0.0, cfg.noise_m, n)
+        if cfg.dropout > 0:
+            dist[self.rng.random(n) < cfg.dropout] = np.inf
+        dist_mm = np.where(np.isfinite(dist) & (dist > 0), dist * 1000.0, 0.0)
+        angles = 360.0 * np.arange(n) / n
+        return angles, dist_mm
+
+    def publish_scan(self) -> bool:
+        angles, dist = self.scan()
+        quality = np.where(dist > 0, 47, 0)
+        ok = self.emulator.publish(angles, dist, quality)
+        self.scans += ok
+        return ok
+
+    # ------------------------------------------------------------------ motion
+    def _poll_commands(self) -> bool:
+        cmd = self.receiver.poll()
+        if cmd is not None:
+            self._last_cmd_wall = time.monotonic()
+            self.v, self.omega = (0.0, 0.0) if cmd.stop else (max(0.0, cmd.v), cmd.omega)
+        return cmd is not None
+
+    def _step(self) -> None:
+        """One control period of the world with the current command."""
+        from coil_lab.sim.steering import steering_for_curvature
+
+        dt = self._base_sim.control_dt
+        if time.monotonic() - self._last_cmd_wall > self.command_timeout_s and not self.lockstep:
+            self.v, self.omega = 0.0, 0.0
+        v_sim = self.v / self.scale
+        if self.crash is None and v_sim > 1e-9:
+            steer = steering_for_curvature(self.omega / v_sim, self._base_sim.car)
+            if self.world.config.speed != v_sim:
+                self.world.config = dataclasses.replace(self._base_sim, speed=v_sim)
+            if self.moving_time == 0.0:
+                self._lap_start = self.time  # lap time runs from the first move
+            before = self.world.pose
+            crash = self.world.step(steer)
+            after = self.world.pose
+            self.distance += math.hypot(after[0] - before[0], after[1] - before[1])
+            self.steering_log.append(steer)
+            self.moving_time += dt
+            if crash is not None:
+                self.crash = crash
+            total = self.progress.update(after[:2])
+            laps_now = max(0, int(total // self.progress.length))
+            while self.crash is None and laps_now > len(self.lap_times):
+                self.lap_times.append(self.time + dt - self._lap_start)
+                self._lap_start = self.time + dt
+        self.time += dt
+
+    def run(self, max_time: float = math.inf, laps: int | None = None, stop_event=None,
+            on_step=None) -> None:
+        """Drive until ``laps`` laps, a crash, ``max_time`` simulated seconds or ``stop_event`` is set."""
+        dt = self._base_sim.control_dt
+        period = 1.0 / self.lidar.scan_hz
+        wall0 = time.monotonic()
+        while self.time < max_time and not (stop_event is not None and stop_event.is_set()):
+            if laps is not None and self.laps >= laps:
+                break
+            if self.crash is not None and self.lockstep:
+                break
+            if self.lockstep and not self.emulator.wants_scan():
+                time.sleep(0.005)  # no client scanning (yet, or the lidar is silent): the world waits
+                self._next_scan = self.time
+                continue
+            if self.time + 1e-9 >= self._next_scan:
+                self._next_scan += period
+                sent = self.publish_scan()
+                if self.lockstep:
+                    deadline = time.monotonic() + self.lockstep_timeout_s
+                    got = False
+                    while sent and time.monotonic() < deadline:
+                        if self._poll_commands():
+                            got = True
+                            break
+                        time.sleep(0.0002)
+                    if not got:
+                        self.v, self.omega = 0.0, 0.0  # nobody answered: stand still
+            if not self.lockstep:
+                self._poll_commands()
+            self._step()
+            if on_step is not None:
+                on_step(self)
+            if not self.lockstep:
+                lag = wall0 + self.time / self.time_scale - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+
+    def status(self) -> dict:
+        x, y, h = self.world.pose
+        return {"time": round(self.time, 3), "laps": self.laps, "lap_times": [round(t, 3) for t in self.lap_times],
+                "crash": self.crash, "pose": [round(x, 3), round(y, 3), round(h, 4)], "scans": self.scans,
+                "commands_accepted": self.receiver.verifier.accepted,
+                "commands_refused": dict(self.receiver.verifier.refused)}
+
+    def close(self) -> None:
+        self.emulator.close()
+        self.receiver.close()
