@@ -1,11 +1,20 @@
-"""Rebuild the 10 shipped tracks (7 train, 3 test) from their centre-line definitions.
+"""Rebuild the shipped tracks: the paper world's 10 (7 train, 3 test) and the classic world's 10.
 
     python tracks/build_shipped.py
 
-Each track is a closed centre line (control points, metres) turned into cones
-2.5 m apart across (1.25 car lengths) and about 1.6 m apart along each side
-(0.8 car lengths), the paper's proportions. The script validates every track
-and writes ``tracks/NAME.json`` and ``tracks/sets.json``.
+**Paper world** (sets ``train`` and ``test``): tracks of the original
+simulator's kind, drawn by the seeded generator (:mod:`coil_lab.tracks.generator`,
+``PAPER_KIND``) from the seeds listed in ``PAPER``: 69–136 m long (the test
+tracks average 102 m, the original's about 100), widths varying along each
+track (1.6–2.8 m), corner radii down to 2.5 m, cones 1.65 m apart, both
+directions, some with a hairpin or a chicane.
+
+**Classic world** (sets ``classic-train`` and ``classic-test``): COIL Lab's
+first tracks, each a closed centre line (control points, metres) turned into
+cones 2.5 m apart across and about 1.6 m apart along each side.
+
+The script validates every track (with its world's rules) and writes
+``tracks/NAME.json`` and ``tracks/sets.json``.
 """
 
 from __future__ import annotations
@@ -16,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.tracks import save_track_json, track_from_centre_line, validate_track
+from coil_lab.env.worlds import world_config
+from coil_lab.tracks import TrackRules, save_track_json, track_from_centre_line, validate_track
+from coil_lab.tracks.generator import PAPER_KIND, generate_track
 
 HERE = Path(__file__).resolve().parent
 
@@ -102,7 +113,21 @@ def monza() -> np.ndarray:
     return np.array(pts, dtype=float)
 
 
-SHIPPED = {
+PAPER = {
+    # name: (generator seed, set, description)
+    "brook": (14, "train", "a short, narrow loop of sweeping bends"),
+    "delta": (9, "train", "a short clockwise loop with a tight corner"),
+    "fjord": (5, "train", "a long loop with a chicane on its longest straight"),
+    "heron": (20, "train", "the longest training track: clockwise, narrowing to 1.6 m, with a chicane"),
+    "quarry": (34, "train", "a hairpin pulled deep into the loop"),
+    "willow": (16, "train", "a long clockwise loop with the tightest corner of the set"),
+    "maple": (2, "train", "a long loop that narrows to 1.75 m"),
+    "lagoon": (25, "test", "the shortest track: a wide, rounded loop"),
+    "summit": (37, "test", "a clockwise loop of mixed corners, narrowing to 1.85 m"),
+    "harbour": (28, "test", "the longest track: long sweeping bends"),
+}
+
+CLASSIC = {
     # name: (centre line, set, reverse (clockwise), description)
     "oval": (lambda: stadium(36, 14), "train", False, "a stadium oval: two straights, two constant-radius turns"),
     "kidney": (lambda: polar(lambda p: 22 * (1 - 0.38 * np.exp(-((p - math.pi / 2) / 0.55) ** 2)) * (1 + 0.15 * np.cos(p))),
@@ -120,20 +145,36 @@ SHIPPED = {
 }
 
 
+def _report(track, which: str) -> None:
+    s = track.summary()
+    print(f"{track.name:10s} {which:13s} length {s['length_m']:6.1f} m  width {s['width_min_m']:.2f}-"
+          f"{s['width_mean_m']:.2f} m  cones {track.cone_count:4d}  min radius {s['min_turn_radius_m']:5.2f} m  "
+          f"{s['direction']}")
+
+
 def build() -> dict[str, list[str]]:
-    sets: dict[str, list[str]] = {"train": [], "test": []}
-    for name, (make, which, reverse, description) in SHIPPED.items():
+    sets: dict[str, list[str]] = {"train": [], "test": [], "classic-train": [], "classic-test": []}
+    paper_rules = TrackRules.for_config(world_config("paper"))
+    for name, (seed, which, description) in PAPER.items():
+        track = generate_track(seed, PAPER_KIND, name=name, rules=paper_rules)
+        track.description = description
+        track.metadata = {"set": which, "world": "paper", "built_by": "tracks/build_shipped.py",
+                          **track.metadata}
+        validate_track(track, paper_rules)
+        save_track_json(track, HERE / f"{name}.json")
+        sets[which].append(name)
+        _report(track, which)
+    classic_rules = TrackRules.for_config(world_config("classic"))
+    for name, (make, which, reverse, description) in CLASSIC.items():
         centre = np.asarray(make(), dtype=float)
         if reverse:
             centre = centre[::-1].copy()
         track = track_from_centre_line(name, centre, width=2.5, spacing=1.6, description=description)
-        track.metadata = {"set": which, "built_by": "tracks/build_shipped.py"}
-        validate_track(track)
+        track.metadata = {"set": f"classic-{which}", "world": "classic", "built_by": "tracks/build_shipped.py"}
+        validate_track(track, classic_rules)
         save_track_json(track, HERE / f"{name}.json")
-        sets[which].append(name)
-        s = track.summary()
-        print(f"{name:10s} {which:5s} length {s['length_m']:7.1f} m  cones {track.cone_count:4d}  "
-              f"min radius {s['min_turn_radius_m']:5.1f} m  {s['direction']}")
+        sets[f"classic-{which}"].append(name)
+        _report(track, f"classic-{which}")
     (HERE / "sets.json").write_text(json.dumps(sets, indent=1) + "\n", encoding="utf-8")
     return sets
 

@@ -60,10 +60,10 @@ def cmd_list(args) -> int:
 
     sets = track_sets()
     membership = {n: s for s, names in sets.items() for n in names}
-    print(f"{'name':12s} {'set':6s} {'length':>9s} {'cones':>6s}  description")
+    print(f"{'name':12s} {'set':13s} {'length':>9s} {'cones':>6s}  description")
     for name in track_names():
         track = _load(name)
-        print(f"{name:12s} {membership.get(name, '-'):6s} {track.length:8.1f}m {track.cone_count:6d}  {track.description}")
+        print(f"{name:12s} {membership.get(name, '-'):13s} {track.length:8.1f}m {track.cone_count:6d}  {track.description}")
     return 0
 
 

@@ -264,8 +264,9 @@ class ConeTrackEnv(gym.Env):
             new_cones=new_cones,
             laps_completed=completed,
             finished=finished,
-            episode_time=world.time,
-            lap_time=lap_time,
+            # T on the paper's clock (its wall-clock seconds, half the simulated time in the paper world)
+            episode_time=world.time * self.config.sim.paper_clock,
+            lap_time=None if lap_time is None else lap_time * self.config.sim.paper_clock,
         )
         reward = terms["total"]
         self._episode_return += reward

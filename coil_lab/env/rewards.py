@@ -2,7 +2,10 @@
 
 * r_Ω1 (survival) = 70·1{finishes} − 100·1{crash} + 2.5·(number of newly detected cones).
   A cone is new the first time it is detected in a lap, so weaving cannot farm it.
-* r_Ω2 (speed) = −0.8·T·1{finishes}, T the time taken in seconds.
+* r_Ω2 (speed) = −0.8·T·1{finishes}, T the time taken in seconds on the paper's
+  clock: the original simulator's wall clock, on which its simulated time ran
+  twice as fast, so T is half the simulated time in the paper world
+  (``SimConfig.paper_clock``) and the simulated time in the classic world.
 * r_Ω3 (smoothness) = −|θ − θ̄|, θ the car's heading (radians) and θ̄ an
   exponentially weighted moving average of its previous values:
   θ̄ ← α·θ + (1 − α)·θ̄ after each step.

@@ -151,3 +151,71 @@ def project_onto_polyline(point, pts: np.ndarray, seg_d: np.ndarray, seg_len2: n
     dist2 = (diff * diff).sum(axis=1)
     k = int(np.argmin(dist2))
     return int(idx[k]), float(t[k]), float(dist2[k])
+
+
+def _pair_intersections(a0, a1, b0, b1, i, j) -> np.ndarray:
+    """Which of the candidate pairs (a_i, b_j) properly intersect (same test as segment_intersections)."""
+    r = a1[i] - a0[i]
+    s = b1[j] - b0[j]
+    qp = b0[j] - a0[i]
+    rxs = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    qpxr = qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]
+    qpxs = qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = qpxs / rxs
+        u = qpxr / rxs
+    eps = 1e-9
+    return (np.abs(rxs) > 1e-12) & (t > eps) & (t < 1 - eps) & (u > eps) & (u < 1 - eps)
+
+
+def segment_intersections_near(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`segment_intersections` for long polylines: only segments near each other are compared.
+
+    Two segments can cross only if their midpoints are within the sum of their
+    half lengths, so a KD-tree of midpoints gives the candidate pairs
+    (O(N log N) for tracks whose cones are about evenly spaced).
+    """
+    from scipy.spatial import cKDTree
+
+    if not len(a0) or not len(b0):
+        return np.empty(0, int), np.empty(0, int)
+    ma, mb = (a0 + a1) / 2, (b0 + b1) / 2
+    ha = np.hypot(*(a1 - a0).T) / 2
+    hb = np.hypot(*(b1 - b0).T) / 2
+    tree = cKDTree(mb)
+    reach = float(hb.max())
+    lists = tree.query_ball_point(ma, ha + reach + 1e-9)
+    i = np.repeat(np.arange(len(ma)), [len(x) for x in lists])
+    j = np.fromiter((k for x in lists for k in x), dtype=int, count=len(i))
+    if not len(i):
+        return i, j
+    hit = _pair_intersections(a0, a1, b0, b1, i, j)
+    order = np.lexsort((j[hit], i[hit]))
+    return i[hit][order], j[hit][order]
+
+
+def distance_to_closed_polyline(points: np.ndarray, line: np.ndarray, neighbours: int = 4) -> np.ndarray:
+    """Distance from each point to a closed polyline through ``line``, via its nearest vertices.
+
+    For each point the segments touching its ``neighbours`` nearest vertices are
+    measured; that is the exact distance whenever the nearest segment has one
+    of those vertices as an end (always, for cone lines of even spacing).
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, float).reshape(-1, 2)
+    n = len(line)
+    if not len(points) or not n:
+        return np.full(len(points), np.inf)
+    k = min(neighbours, n)
+    _, idx = cKDTree(line).query(points, k=k)
+    idx = np.asarray(idx).reshape(len(points), k)
+    seg = np.concatenate([idx, (idx - 1) % n], axis=1)  # segments starting at the vertex or ending at it
+    s0 = line[seg]
+    s1 = line[(seg + 1) % n]
+    d = s1 - s0
+    dd = np.maximum((d * d).sum(axis=2), 1e-12)
+    rel = points[:, None, :] - s0
+    t = np.clip((rel * d).sum(axis=2) / dd, 0.0, 1.0)
+    diff = rel - t[..., None] * d
+    return np.hypot(diff[..., 0], diff[..., 1]).min(axis=1)

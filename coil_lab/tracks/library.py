@@ -61,7 +61,8 @@ def load_track(name_or_path: str | os.PathLike) -> Track:
 
 
 def resolve_tracks(spec) -> list[Track]:
-    """Tracks for a spec: ``"train"``, ``"test"``, ``"all"``, a name, a path, a comma list, a list, or Track objects."""
+    """Tracks for a spec: a set (``"train"``, ``"test"``, ``"classic-train"``, ...), ``"all"`` (train + test),
+    ``"classic"`` (classic-train + classic-test), a name, a path, a comma list, a list, or Track objects."""
     if isinstance(spec, Track):
         return [spec]
     if isinstance(spec, (list, tuple)):
@@ -73,8 +74,9 @@ def resolve_tracks(spec) -> list[Track]:
     if "," in text:
         return resolve_tracks([s.strip() for s in text.split(",") if s.strip()])
     sets = track_sets()
-    if text == "all":
-        return [load_track(n) for names in sets.values() for n in names]
+    if text in ("all", "classic"):
+        prefix = "" if text == "all" else "classic-"
+        return [load_track(n) for key in (f"{prefix}train", f"{prefix}test") for n in sets.get(key, [])]
     if text in sets:
         return [load_track(n) for n in sets[text]]
     return [load_track(text)]

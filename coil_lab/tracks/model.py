@@ -122,22 +122,29 @@ class Track:
 def track_from_centre_line(
     name: str,
     centre: np.ndarray,
-    width: float = 2.5,
+    width=2.5,
     spacing: float = 1.6,
     description: str = "",
 ) -> Track:
     """Build a track by placing cones either side of a closed centre line.
 
     ``centre`` are control points of a closed loop in driving order; a periodic
-    cubic spline goes through them. Left and right cones are placed ``width/2``
-    to each side, about ``spacing`` metres apart along each boundary (the inside
-    of a corner gets fewer cones, as on a real track). The start line is at the
-    first control point.
+    cubic spline goes through them. Left and right cones are placed half the
+    width to each side, about ``spacing`` metres apart along each boundary (the
+    inside of a corner gets fewer cones, as on a real track). ``width`` is a
+    number, or a function of the fraction of the lap (an array in [0, 1))
+    giving the width there: tracks of the paper's kind narrow and widen. The
+    start line is at the first control point.
     """
     dense = geo.closed_spline(np.asarray(centre, dtype=float), 0.05)
     tangents = geo.tangents_closed(dense)
     normals = geo.left_normals(tangents)
-    half = width / 2.0
+    if callable(width):
+        seg = np.hypot(*(np.roll(dense, -1, axis=0) - dense).T)
+        frac = np.concatenate([[0.0], np.cumsum(seg)[:-1]]) / seg.sum()
+        half = (np.asarray(width(frac), dtype=float) / 2.0)[:, None]
+    else:
+        half = width / 2.0
     left_line = dense + normals * half
     right_line = dense - normals * half
     left = geo.resample_closed(left_line, spacing)

@@ -3,6 +3,15 @@
 ``check_track`` returns every problem found (the editor shows them live, each
 with the spot to highlight); ``validate_track`` raises the first as a
 :class:`TrackError` naming the file and the cone.
+
+The limits follow from the car and the sensor of a world
+(:meth:`TrackRules.for_config`), not from fixed metres: the track must be
+wide enough for the car's body to pass between the cones with its centre off
+the boundary margins, every corner must be one the car's tightest circle can
+take using the track's width, and from every point of the centre line the
+sensor must see at least ``min_visible`` cones on each side (a spline needs
+two). Neighbour queries use KD-trees, so a track of thousands of cones
+validates in well under a second.
 """
 
 from __future__ import annotations
@@ -33,7 +42,7 @@ class TrackError(ValueError):
 class Problem:
     """One rule a track breaks."""
 
-    code: str  # too_few_cones | not_closed | too_sparse | crossing | too_narrow | wrong_order | wrong_side
+    code: str  # too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen | wrong_order | wrong_side
     message: str
     location: str  # e.g. "left cone 12"
     point: tuple[float, float]  # where to highlight, metres
@@ -44,19 +53,48 @@ class Problem:
 
 @dataclass(frozen=True)
 class TrackRules:
-    """Limits a track is checked against; defaults follow the paper's proportions (car 2 m long, 1 m wide)."""
+    """Limits a track is checked against; defaults are the paper world's (see :meth:`for_config`)."""
 
-    car_width: float = 1.0
-    max_cone_gap: float = 3.0  # metres between consecutive cones on one side (1.5 car lengths)
+    min_width: float = 0.8  # metres between a cone and the other boundary: the car's body and its margins
+    car_width: float = 0.41
+    max_cone_gap: float = 225.0 / 64.0  # metres between consecutive cones on one side (half the sensor's range)
     min_cones: int = MIN_CONES_PER_SIDE
+    min_turn_radius: float = 2.0 / math.sin(math.radians(80.0))  # the car's tightest circle (2.03)
+    side_clearance: float = 0.3  # the car's centre keeps this far from a boundary (half its width + a cone)
+    sensor_range: float = 225.0 / 32.0
+    fov_deg: float = 60.0
+    min_visible: int = 2  # cones each side the sensor must see from every point of the centre line
+
+    @classmethod
+    def for_config(cls, config=None) -> "TrackRules":
+        """The rules for a world's car and sensor (an :class:`~coil_lab.env.EnvConfig`; default the paper's)."""
+        from coil_lab.env.config import EnvConfig
+        from coil_lab.sim.steering import min_turn_radius
+
+        config = config or EnvConfig()
+        sim, car = config.sim, config.sim.car
+        clearance = max(car.width / 2 + sim.cone_radius, sim.boundary_margin)
+        return cls(
+            min_width=round(2 * clearance + 0.2, 6),
+            car_width=car.width,
+            max_cone_gap=config.sensor.range / 2,
+            min_turn_radius=min_turn_radius(car),
+            side_clearance=clearance,
+            sensor_range=config.sensor.range,
+            fov_deg=config.sensor.fov_deg,
+        )
+
+
+DEFAULT_RULES = TrackRules()
 
 
 def _pt(a) -> tuple[float, float]:
     return (round(float(a[0]), 3), round(float(a[1]), 3))
 
 
-def check_track(track: Track, rules: TrackRules = TrackRules()) -> list[Problem]:
-    """All problems of ``track``; an empty list means the track is valid."""
+def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
+    """All problems of ``track`` under ``rules`` (default: the paper world's); empty means valid."""
+    rules = rules or DEFAULT_RULES
     problems: list[Problem] = []
     sides = {"left": track.left, "right": track.right}
     for side, cones in sides.items():
@@ -82,41 +120,96 @@ def check_track(track: Track, rules: TrackRules = TrackRules()) -> list[Problem]
         for i in np.nonzero(gaps[:-1] > rules.max_cone_gap)[0]:
             problems.append(Problem(
                 "too_sparse",
-                f"cones too sparse for a spline: {side} cones {i} and {i + 1} are {gaps[i]:.2f} m apart "
-                f"(at most {rules.max_cone_gap:.2f} m)",
+                f"cones too far apart: {side} cones {i} and {i + 1} are {gaps[i]:.2f} m apart, and the "
+                f"boundary estimate needs them at most {rules.max_cone_gap:.2f} m apart (half the sensor's range)",
                 f"{side} cone {i}", _pt((cones[i] + cones[i + 1]) / 2)))
 
     l0, l1 = geo.closed_segments(track.left)
     r0, r1 = geo.closed_segments(track.right)
-    ii, jj = geo.segment_intersections(l0, l1, r0, r1)
+    ii, jj = geo.segment_intersections_near(l0, l1, r0, r1)
     for i, j in list(zip(ii, jj))[:5]:
         problems.append(Problem(
             "crossing",
             f"boundaries cross: the segment after left cone {i} crosses the segment after right cone {j}",
             f"left cone {i}", _pt((l0[i] + l1[i]) / 2)))
     for side, (a0, a1) in (("left", (l0, l1)), ("right", (r0, r1))):
-        si, sj = geo.segment_intersections(a0, a1, a0, a1)
+        si, sj = geo.segment_intersections_near(a0, a1, a0, a1)
         for i, j in [(i, j) for i, j in zip(si, sj) if i < j][:5]:
             problems.append(Problem(
                 "crossing",
                 f"the {side} boundary crosses itself: the segment after {side} cone {i} crosses the one after cone {j}",
                 f"{side} cone {i}", _pt((a0[i] + a1[i]) / 2)))
 
-    dist_l = geo.point_segment_distances(track.left, r0, r1).min(axis=1)
-    dist_r = geo.point_segment_distances(track.right, l0, l1).min(axis=1)
+    dist_l = geo.distance_to_closed_polyline(track.left, track.right)
+    dist_r = geo.distance_to_closed_polyline(track.right, track.left)
     for side, dist, cones in (("left", dist_l, track.left), ("right", dist_r, track.right)):
-        bad = np.nonzero(dist < rules.car_width)[0]
+        bad = np.nonzero(dist < rules.min_width)[0]
         if len(bad):
             k = bad[np.argmin(dist[bad])]
             problems.append(Problem(
                 "too_narrow",
-                f"the track is narrower than the car at {side} cone {k}: {dist[k]:.2f} m to the other side, "
-                f"the car is {rules.car_width:.2f} m wide",
+                f"too narrow for the car at {side} cone {k}: {dist[k]:.2f} m to the other side; the car "
+                f"({rules.car_width:.2f} m wide) needs at least {rules.min_width:.2f} m",
                 f"{side} cone {k}", _pt(cones[k])))
 
-    if not any(p.code == "crossing" for p in problems):
+    crossing = any(p.code == "crossing" for p in problems)
+    if not crossing:
         problems.extend(_check_orientation(track))
+    if not problems:
+        problems.extend(_check_corners(track, rules))
+        problems.extend(_check_visibility(track, rules))
     return problems
+
+
+def _check_corners(track: Track, rules: TrackRules) -> list[Problem]:
+    """Corners the car cannot take: its tightest circle does not fit between the boundaries."""
+    centre = geo.resample_closed(track.centre_line, 0.5)
+    # curvature over ~2 m (points 1 m either side), the scale of the car's turn
+    prev, nxt = np.roll(centre, 2, axis=0), np.roll(centre, -2, axis=0)
+    a, b = centre - prev, nxt - centre
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    denom = np.maximum(np.hypot(*a.T) * np.hypot(*b.T) * np.hypot(*(nxt - prev).T), 1e-12)
+    radius = 1.0 / np.maximum(np.abs(2.0 * cross / denom), 1e-9)
+    half = 0.5 * (geo.distance_to_closed_polyline(centre, track.left)
+                  + geo.distance_to_closed_polyline(centre, track.right))
+    room = radius + np.maximum(half - rules.side_clearance, 0.0)  # widest circle the car can drive there
+    bad = np.nonzero(room < rules.min_turn_radius)[0]
+    if not len(bad):
+        return []
+    k = int(bad[np.argmin(room[bad])])
+    return [Problem(
+        "too_tight",
+        f"a corner too tight for the car: near ({centre[k][0]:.1f}, {centre[k][1]:.1f}) the centre line turns "
+        f"with a radius of {radius[k]:.2f} m and the track is {2 * half[k]:.2f} m wide; the car's tightest "
+        f"circle has a radius of {rules.min_turn_radius:.2f} m — open the corner or widen the track",
+        f"centre line at {k * 0.5:.1f} m", _pt(centre[k]))]
+
+
+def _check_visibility(track: Track, rules: TrackRules) -> list[Problem]:
+    """Places where the sensor sees too few cones on a side to estimate that boundary."""
+    from scipy.spatial import cKDTree
+
+    centre = geo.resample_closed(track.centre_line, 0.5)
+    tangent = geo.tangents_closed(centre)
+    cos_fov = math.cos(math.radians(rules.fov_deg))
+    for side, cones in (("left", track.left), ("right", track.right)):
+        tree = cKDTree(cones)
+        near = tree.query_ball_point(centre, rules.sensor_range)
+        for k, idx in enumerate(near):
+            if len(idx) < rules.min_visible:
+                seen = len(idx)
+            else:
+                rel = cones[idx] - centre[k]
+                dist = np.maximum(np.hypot(*rel.T), 1e-9)
+                seen = int(((rel @ tangent[k]) / dist >= cos_fov - 1e-12).sum())
+            if seen < rules.min_visible:
+                return [Problem(
+                    "unseen",
+                    f"too few {side} cones in view near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): the sensor "
+                    f"({rules.sensor_range:.2f} m, ±{rules.fov_deg:g}°) sees {seen}, and a boundary estimate needs "
+                    f"{rules.min_visible} — add {side} cones there",
+                    f"centre line at {k * 0.5:.1f} m", _pt(centre[k]))]
+    return []
 
 
 def _check_orientation(track: Track) -> list[Problem]:
@@ -143,7 +236,7 @@ def _check_orientation(track: Track) -> list[Problem]:
     return problems
 
 
-def validate_track(track: Track, rules: TrackRules = TrackRules()) -> Track:
+def validate_track(track: Track, rules: TrackRules | None = None) -> Track:
     """Return ``track`` if valid, else raise :class:`TrackError` for its first problem."""
     problems = check_track(track, rules)
     if problems:
