@@ -34,6 +34,54 @@ from coil_lab.agents.modelfile import (ModelFileError, box_action, library_versi
                                        read_metadata, to_degrees, write_metadata)
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
+MAX_SKOPS_BYTES = 512 * 2**20
+MAX_TREES = 10_000
+
+
+def _one_line(exc: BaseException, limit: int = 160) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:limit]}" if text else type(exc).__name__
+
+
+def check_forest(forest, n_inputs: int, file) -> None:
+    """Raise :class:`ModelFileError` unless ``forest`` is a fitted single-output forest over ``n_inputs`` numbers
+    whose every tree :class:`ForestWalker` can walk (so prediction can neither index out of range nor loop)."""
+    from sklearn.tree import DecisionTreeRegressor
+    from sklearn.tree._tree import Tree
+
+    def bad(message: str) -> ModelFileError:
+        return ModelFileError(f"{file}: {message}")
+
+    trees = getattr(forest, "estimators_", None)
+    if not isinstance(trees, list) or not 1 <= len(trees) <= MAX_TREES:
+        raise bad(f"the forest must hold 1..{MAX_TREES} fitted trees")
+    n_in = getattr(forest, "n_features_in_", None)
+    if n_in != n_inputs:
+        raise bad(f"the forest takes {n_in!r} inputs, but its metadata's observation layout has {n_inputs}")
+    if getattr(forest, "n_outputs_", 1) != 1:
+        raise bad("the forest predicts more than one output; a BC model predicts the steering only")
+    for k, est in enumerate(trees):
+        if not isinstance(est, DecisionTreeRegressor) or not isinstance(getattr(est, "tree_", None), Tree):
+            raise bad(f"tree {k} is a {type(est).__name__}, not a fitted DecisionTreeRegressor")
+        t = est.tree_
+        n = int(t.node_count)
+        try:
+            left, right = np.asarray(t.children_left), np.asarray(t.children_right)
+            feature, threshold = np.asarray(t.feature), np.asarray(t.threshold)
+            value = np.asarray(t.value)
+        except Exception as exc:  # noqa: BLE001
+            raise bad(f"tree {k} cannot be read ({_one_line(exc)})") from None
+        if n < 1 or value.shape[:2] != (n, 1) or value.shape[2:] not in ((1,),) or left.shape != (n,):
+            raise bad(f"tree {k} has inconsistent node arrays")
+        internal = left >= 0
+        idx = np.arange(n)
+        if (np.any((right >= 0) != internal) or np.any(left[internal] <= idx[internal])
+                or np.any(right[internal] <= idx[internal]) or np.any(left >= n) or np.any(right >= n)):
+            raise bad(f"tree {k}'s children do not form a tree (a child before its parent or out of range)")
+        if np.any((feature[internal] < 0) | (feature[internal] >= n_inputs)):
+            raise bad(f"tree {k} splits on an input beyond the {n_inputs} the model takes")
+        if not np.all(np.isfinite(threshold[internal])) or not np.all(np.isfinite(value)):
+            raise bad(f"tree {k} holds NaN or infinite thresholds or values")
 
 
 # ---------------------------------------------------------------------- demonstrations
@@ -166,22 +214,46 @@ class BCDriver:
 
     @classmethod
     def load(cls, path) -> "BCDriver":
-        """Load a ``.skops`` model (extension optional) and its metadata; only tree types are trusted."""
+        """Load a ``.skops`` model (extension optional) and its metadata; only tree types are trusted.
+
+        skops builds only the types it is told to trust (here the forest's own:
+        ``RandomForestRegressor``, ``DecisionTreeRegressor``, their ``Tree`` and
+        numpy arrays); anything else is refused before loading. The forest is
+        then checked against its metadata: one output, as many inputs as the
+        observation layout, node arrays that form trees (children after their
+        parent, features in range, finite thresholds and values). Every failure
+        is a one-line :class:`ModelFileError`.
+        """
         import skops.io as sio
 
         stem = model_stem(path)
         file = stem.with_suffix(".skops")
         if not file.is_file():
             raise ModelFileError(f"{path}: no such BC model file ({file})")
-        meta = read_metadata(file)
-        untrusted = [t for t in sio.get_untrusted_types(file=str(file)) if t not in SKOPS_TRUSTED]
+        size = file.stat().st_size
+        if size > MAX_SKOPS_BYTES:
+            raise ModelFileError(f"{file}: {size / 2**20:.0f} MiB; a BC model file is read up to "
+                                 f"{MAX_SKOPS_BYTES // 2**20} MiB")
+        try:
+            untrusted = [t for t in sio.get_untrusted_types(file=str(file)) if t not in SKOPS_TRUSTED]
+        except Exception as exc:  # noqa: BLE001 - not a skops file at all: zip, JSON or schema errors
+            raise ModelFileError(f"{file}: not a readable skops file ({_one_line(exc)})") from None
         if untrusted:
             raise ModelFileError(f"{file}: refusing to load types not expected in a Random Forest: {untrusted}")
-        forest = sio.load(str(file), trusted=SKOPS_TRUSTED)
+        try:
+            forest = sio.load(str(file), trusted=SKOPS_TRUSTED)
+        except Exception as exc:  # noqa: BLE001 - a damaged or lying file; skops raises many kinds
+            raise ModelFileError(f"{file}: cannot load the forest ({_one_line(exc)})") from None
         from sklearn.ensemble import RandomForestRegressor
 
         if not isinstance(forest, RandomForestRegressor):
             raise ModelFileError(f"{file}: holds a {type(forest).__name__}, not a RandomForestRegressor")
+        meta = read_metadata(file)
+        if meta["algorithm"] != "RandomForest":
+            raise ModelFileError(f"{file}: its metadata says algorithm {meta['algorithm']!r}, not RandomForest")
+        from coil_lab.agents.modelfile import layout_of
+
+        check_forest(forest, layout_of(meta).size, file)
         return cls(forest, meta, file)
 
     def reset(self) -> None:

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import ModelFileError, find_model, layout_of, read_metadata, to_degrees
+from coil_lab.agents.modelfile import (ModelFileError, check_world, find_model, layout_of, read_metadata,
+                                       to_degrees)
 from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment_observation, check_layout, env_layout
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DQN")
@@ -64,13 +65,29 @@ class ModelDriver:
 
     @classmethod
     def load(cls, path, deterministic: bool = True, env=None) -> "ModelDriver":
-        """Load ``path`` (``.zip``, extension optional); with ``env``, check its observation layout first."""
+        """Load ``path`` (``.zip``, extension optional) without running anything in it.
+
+        The network is rebuilt from the metadata and only its tensors are read
+        (:mod:`coil_lab.agents.safe_load`); ``model`` is the SB3 policy. With
+        ``env``, the observation layout and the world are checked first.
+        Every failure is a one-line :class:`ModelFileError` or ``LayoutMismatch``.
+        """
+        from coil_lab.agents.safe_load import load_sb3_policy
+
         file = find_model(path)
         meta = read_metadata(file)
+        if meta["algorithm"] not in ALGORITHMS:
+            raise ModelFileError(f"{file}: its metadata says algorithm {meta['algorithm']!r}; a .zip model is one "
+                                 f"of {', '.join(ALGORITHMS)}")
         if env is not None:
             check_layout(layout_of(meta), env_layout(env), what=f"model {file}")
-        model = algorithm_class(meta["algorithm"]).load(str(file), device="cpu")
-        return cls(model, meta, file, deterministic)
+            check_world(meta, env)
+        policy = load_sb3_policy(file, meta)
+        try:
+            return cls(policy, meta, file, deterministic)
+        except (ValueError, OSError) as exc:  # a guide spec in the metadata that does not load
+            raise ModelFileError(f"{file}: a guide in its metadata does not load: {' '.join(str(exc).split())}") \
+                from None
 
     def reset(self) -> None:
         for g in self.guides:

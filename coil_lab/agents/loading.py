@@ -64,7 +64,8 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
 def _check(driver, env, what) -> None:
     if env is None:
         return
-    from coil_lab.agents.modelfile import layout_of
+    from coil_lab.agents.modelfile import check_world, layout_of
     from coil_lab.env.wrappers import check_layout, env_layout
 
     check_layout(layout_of(driver.meta), env_layout(env), what=f"model {what}")
+    check_world(driver.meta, env)

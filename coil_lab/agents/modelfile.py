@@ -30,6 +30,7 @@ needed to use the model correctly without knowing how it was trained:
 from __future__ import annotations
 
 import json
+import math
 import platform
 from pathlib import Path
 
@@ -131,25 +132,152 @@ def _jsonable(value):
     return str(value)
 
 
+MAX_METADATA_BYTES = 4 * 2**20
+METHODS = ("bc", "ppo", "coil")
+SB3_ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DQN")
+MAX_GUIDES = 16
+MAX_OBSERVATION = 4096
+MAX_DISCRETE = 1024
+MAX_STEER_DEG = 180.0
+
+
 def read_metadata(model_path) -> dict:
-    """The metadata beside a model file; errors name the file and what is wrong."""
+    """The metadata beside a model file, validated (:func:`validate_metadata`); errors name the file and what is wrong."""
     path = metadata_path(model_path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        size = path.stat().st_size
+        if size > MAX_METADATA_BYTES:
+            raise ModelFileError(f"{path}: model metadata is {size} bytes; at most {MAX_METADATA_BYTES} are read")
+        data = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ModelFileError(f"{model_path}: its metadata file {path} is missing (a COIL Lab model is the "
                              "model file plus a .json of the same name beside it)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ModelFileError(f"{path}: cannot read model metadata ({exc})") from None
+    except (OSError, ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, huge integers
+        detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else " ".join(str(exc).split())[:160]
+        raise ModelFileError(f"{path}: cannot read model metadata ({type(exc).__name__}: {detail})") from None
+    validate_metadata(data, path)
+    return data
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def validate_metadata(data, path) -> None:
+    """Raise :class:`ModelFileError` (one line) unless ``data`` is metadata a model can be used with safely.
+
+    Checks the types and ranges of everything a driver reads: ``format``,
+    ``version``, ``method`` and ``algorithm`` (and that they agree), the
+    observation layout (sizes, guide specs as strings), the action (a finite
+    range with low < high, or a list of finite steering angles), ``name``.
+    """
+    def bad(message: str) -> ModelFileError:
+        return ModelFileError(f"{path}: model metadata: {message}")
+
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ModelFileError(f"{path}: not COIL Lab model metadata (format is not {FORMAT!r})")
-    if int(data.get("version", 0)) > VERSION:
-        raise ModelFileError(f"{path}: metadata version {data.get('version')} is newer than this COIL Lab "
-                             f"reads ({VERSION})")
+    version = data.get("version", 0)
+    if not _is_int(version) or not 1 <= version:
+        raise bad(f"version {str(version)[:40]!r} is not a positive integer")
+    if version > VERSION:
+        raise ModelFileError(f"{path}: metadata version {str(version)[:40]} is newer than this COIL Lab reads "
+                             f"({VERSION})")
     for key in ("method", "algorithm", "observation", "action"):
         if key not in data:
             raise ModelFileError(f"{path}: model metadata has no {key!r}")
-    return data
+    method, algorithm = data["method"], data["algorithm"]
+    if method not in METHODS:
+        raise bad(f"method {method!r} is not one of {', '.join(METHODS)}")
+    if algorithm not in SB3_ALGORITHMS + ("RandomForest",):
+        raise bad(f"algorithm {algorithm!r} is not one of RandomForest, {', '.join(SB3_ALGORITHMS)}")
+    if (method == "bc") != (algorithm == "RandomForest"):
+        raise bad(f"method {method!r} does not go with algorithm {algorithm!r} (bc is a RandomForest; "
+                  "ppo and coil are SB3 algorithms)")
+    if "name" in data and data["name"] is not None and not isinstance(data["name"], str):
+        raise bad("name must be a string")
+    obs = data["observation"]
+    if not isinstance(obs, dict):
+        raise bad("observation must be an object {base_size, guides, size}")
+    base = obs.get("base_size", 20)
+    if not _is_int(base) or not 1 <= base <= MAX_OBSERVATION:
+        raise bad(f"observation.base_size {base!r} is not an integer 1..{MAX_OBSERVATION}")
+    guides = obs.get("guides", [])
+    if not isinstance(guides, list) or len(guides) > MAX_GUIDES:
+        raise bad(f"observation.guides must be a list of at most {MAX_GUIDES} guide specs")
+    for g in guides:
+        if not isinstance(g, str) or not g.strip() or len(g) > 1000 or not g.isprintable():
+            raise bad(f"observation.guides holds {g!r}, not a guide spec")
+    if "size" in obs and obs["size"] != base + len(guides):
+        raise bad(f"observation.size {obs['size']!r} is not base_size + guides = {base + len(guides)}")
+    if method == "coil" and not guides:
+        raise bad("a coil model needs at least one guide in observation.guides")
+    if method != "coil" and guides:
+        raise bad(f"a {method} model takes no guide suggestions, but observation.guides lists {guides}")
+    action = data["action"]
+    if not isinstance(action, dict):
+        raise bad("action must be an object")
+    kind = action.get("kind")
+    if kind == "box":
+        for key in ("low", "high", "low_deg", "high_deg"):
+            if not _is_number(action.get(key)):
+                raise bad(f"action.{key} {action.get(key)!r} is not a finite number")
+        if not action["low"] < action["high"]:
+            raise bad(f"action range low {action['low']!r} must be below high {action['high']!r}")
+        if not action["low_deg"] < action["high_deg"]:
+            raise bad(f"action range low_deg {action['low_deg']!r} must be below high_deg {action['high_deg']!r}")
+        if max(abs(action["low_deg"]), abs(action["high_deg"])) > MAX_STEER_DEG:
+            raise bad(f"steering range {action['low_deg']!r}..{action['high_deg']!r} degrees is beyond "
+                      f"±{MAX_STEER_DEG:g}")
+    elif kind == "discrete":
+        values = action.get("values_deg")
+        if not isinstance(values, list) or not 1 <= len(values) <= MAX_DISCRETE:
+            raise bad(f"action.values_deg must be a list of 1..{MAX_DISCRETE} steering angles")
+        if not all(_is_number(v) and abs(v) <= MAX_STEER_DEG for v in values):
+            raise bad(f"action.values_deg must hold finite angles within ±{MAX_STEER_DEG:g} degrees")
+        if algorithm != "DQN":
+            raise bad(f"a discrete action is for DQN models, not {algorithm}")
+    else:
+        raise bad(f"action.kind {kind!r} is not 'box' or 'discrete'")
+    if algorithm == "DQN" and kind != "discrete":
+        raise bad("a DQN model needs a discrete action (values_deg)")
+    for key in ("hyperparameters", "env"):
+        if key in data and data[key] is not None and not isinstance(data[key], dict):
+            raise bad(f"{key} must be an object")
+    env = data.get("env") or {}
+    if "config" in env and env["config"] is not None and not isinstance(env["config"], dict):
+        raise bad("env.config must be an object")
+
+
+def check_world(meta: dict, env) -> None:
+    """Refuse a model trained in another world than ``env``'s (the hook for :mod:`coil_lab.env.worlds`).
+
+    Compares the world each config names (``coil_lab.env.worlds.world_name``)
+    once that module exists; until then, and for metadata without an
+    ``env.config``, it accepts. Raises :class:`ModelFileError` naming both worlds.
+    """
+    saved = (meta.get("env") or {}).get("config")
+    config = getattr(getattr(env, "unwrapped", env), "config", None)
+    if not isinstance(saved, dict) or config is None:
+        return
+    try:
+        from coil_lab.env.worlds import world_name
+    except ImportError:
+        return
+    from coil_lab.env import EnvConfig
+
+    try:
+        trained = world_name(EnvConfig.from_dict(saved))
+    except Exception:  # noqa: BLE001 - metadata from an older or unknown world: say so, one line
+        raise ModelFileError("the model's metadata env.config is not an environment config this COIL Lab "
+                             "knows") from None
+    here = world_name(config)
+    if trained != here:
+        raise ModelFileError(f"the model was trained in the {trained!r} world, but this environment is the "
+                             f"{here!r} world")
 
 
 def layout_of(meta: dict):

@@ -1,0 +1,145 @@
+"""Loading a model file never runs code, and every bad model file is refused with one line.
+
+The crafted files come from ``benchmarks/fuzz_inputs.py`` (the same generators
+the fuzzing benchmark uses), made from a model freshly trained here.
+"""
+
+import importlib.util
+import io
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coil_lab.agents import load_policy
+from coil_lab.agents.modelfile import ModelFileError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _fuzz():
+    spec = importlib.util.spec_from_file_location("fuzz_inputs", ROOT / "benchmarks" / "fuzz_inputs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+fuzz = _fuzz()
+
+
+@pytest.fixture(scope="module")
+def crafted(tmp_path_factory):
+    base = tmp_path_factory.mktemp("models")
+    model = fuzz.tiny_model(base / "base" / "coil")
+    forest = fuzz.tiny_forest(base / "base" / "bc")
+    marker = base / "PWNED"
+    return model, forest, marker, fuzz.craft_models(model, forest, base / "crafted", marker)
+
+
+def test_a_freshly_trained_model_loads_without_sb3_and_predicts_as_sb3_does(crafted):
+    from stable_baselines3 import PPO
+
+    model, _, _, _ = crafted
+    driver = load_policy(str(model))
+    assert type(driver.model).__name__ == "ActorCriticPolicy"  # a policy, not an unpickled algorithm
+    sb3 = PPO.load(str(model), device="cpu")  # our own file, so trusted here: the reference
+    x = np.random.default_rng(0).uniform(-1, 1, (40, driver.layout.size)).astype(np.float32)
+    ours = np.array([driver.model.predict(v, deterministic=True)[0] for v in x])
+    theirs = np.array([sb3.predict(v, deterministic=True)[0] for v in x])
+    np.testing.assert_array_equal(ours, theirs)
+
+
+def test_the_payload_is_real_plain_sb3_would_run_it(crafted):
+    from stable_baselines3 import PPO
+
+    _, _, marker, cases = crafted
+    path = next(p for name, p, _ in cases if name == "payload-data-lr_schedule")
+    marker.unlink(missing_ok=True)
+    try:
+        PPO.load(str(path), device="cpu")
+    except Exception:  # noqa: BLE001 - the payload returns None in place of a schedule; it has run by then
+        pass
+    assert marker.exists(), "the crafted pickle did not run under SB3's own load: the other tests prove nothing"
+    marker.unlink()
+
+
+def test_every_crafted_model_is_refused_in_one_line_or_loads_without_running_anything(crafted):
+    _, _, marker, cases = crafted
+    assert len(cases) > 80
+    wrong = []
+    for name, path, expect in cases:
+        marker.unlink(missing_ok=True)
+        try:
+            load_policy(str(path))
+            got, message = "load", ""
+        except ValueError as exc:  # ModelFileError, LayoutMismatch: the one-line kinds
+            got, message = "refuse", str(exc)
+        if marker.exists():
+            wrong.append(f"{name}: THE PAYLOAD RAN")
+        if got != expect:
+            wrong.append(f"{name}: expected {expect}, got {got}")
+        if got == "refuse" and ("\n" in message or str(path.stem) not in message and "nonexistent" not in message):
+            wrong.append(f"{name}: message is not one line naming the file: {message!r}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_eval_and_watch_give_one_line_for_a_lying_model(crafted, tmp_path, capsys):
+    from coil_lab.cli import main
+
+    _, _, marker, cases = crafted
+    for name in ("meta-action-low-eq-high", "payload-extra-key-evil", "shape-mismatch", "bc-forest-40-inputs"):
+        path = next(p for n, p, _ in cases if n == name)
+        rc = main(["eval", "--policy", str(path), "--tracks", "kidney", "--trials", "1", "--laps", "1",
+                   "--workers", "1"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and err.startswith("error: ") and "\n" not in err, (name, err)
+    assert not marker.exists()
+
+
+def test_watch_never_stops_on_a_bad_model(crafted, tmp_path, capsys):
+    from coil_lab.cli import main
+
+    _, _, _, cases = crafted
+    path = next(p for n, p, _ in cases if n == "bc-forest-40-inputs")
+    rc = main(["watch", "--policy", str(path), "--track", "kidney", "--record", str(tmp_path / "w.gif"),
+               "--frames", "2"])
+    err = capsys.readouterr().err
+    assert rc == 0 and "centre guide drives instead" in err and "40 inputs" in err
+
+
+def test_saved_files_are_still_plain_sb3_files(crafted):
+    model, _, _, _ = crafted
+    with zipfile.ZipFile(model) as zf:
+        data = json.loads(zf.read("data"))
+        assert "policy.pth" in zf.namelist() and ":serialized:" in json.dumps(data["lr_schedule"])
+    import torch
+
+    with zipfile.ZipFile(model) as zf:
+        state = torch.load(io.BytesIO(zf.read("policy.pth")), weights_only=True)
+    assert all(isinstance(v, torch.Tensor) for v in state.values())
+
+
+@pytest.mark.parametrize("name", ["coil", "ppo", "bc"])
+def test_shipped_models_load_safely(name):
+    path = ROOT / "models" / (f"{name}.skops" if name == "bc" else f"{name}.zip")
+    if not path.exists():
+        pytest.skip(f"{path} not shipped")
+    driver = load_policy(str(path))
+    if name == "bc":
+        assert -80 <= driver.act(np.zeros(20, np.float32), {}) <= 80
+    else:
+        x = np.zeros(driver.layout.size, np.float32)
+        assert -1 <= float(driver.model.predict(x, deterministic=True)[0][0]) <= 1
+
+
+def test_refusal_is_a_model_file_error_naming_the_file(tmp_path):
+    bad = tmp_path / "x.zip"
+    bad.write_bytes(b"PK\x03\x04 not really")
+    (tmp_path / "x.json").write_text(json.dumps({"format": "coil-lab-model", "version": 1, "method": "ppo",
+                                                 "algorithm": "PPO", "observation": {"base_size": 20, "guides": []},
+                                                 "action": {"kind": "box", "low": -1, "high": 1, "low_deg": -80,
+                                                            "high_deg": 80}}))
+    with pytest.raises(ModelFileError, match=r"x\.zip: not a model zip"):
+        load_policy(str(bad))
