@@ -187,8 +187,48 @@ def _classify_by_side(centres: np.ndarray, link_max: float) -> np.ndarray:
     return sides
 
 
+def fit_circles_known_radius(points: np.ndarray, labels: np.ndarray, counts: np.ndarray, radii: np.ndarray,
+                             origin=(0.0, 0.0), iterations: int = 6) -> np.ndarray:
+    """:func:`fit_circle_known_radius` for many clusters at once (``labels`` 0..K-1, sorted), vectorised."""
+    k = len(counts)
+    o = np.asarray(origin, dtype=float)
+    sx = np.bincount(labels, points[:, 0], k) / counts
+    sy = np.bincount(labels, points[:, 1], k) / counts
+    m = np.column_stack([sx, sy])
+    away = m - o
+    norm = np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-9)
+    init = m + away / norm[:, None] * radii[:, None]
+    c = init.copy()
+    fit = counts >= 3
+    if fit.any():
+        rl = radii[labels]
+        for _ in range(iterations):
+            diff = c[labels] - points
+            dist = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), 1e-9)
+            res = dist - rl
+            jx, jy = diff[:, 0] / dist, diff[:, 1] / dist
+            a = np.bincount(labels, jx * jx, k)
+            b = np.bincount(labels, jx * jy, k)
+            d = np.bincount(labels, jy * jy, k)
+            gx = np.bincount(labels, jx * res, k)
+            gy = np.bincount(labels, jy * res, k)
+            det = a * d - b * b
+            ok = fit & (np.abs(det) > 1e-12)
+            safe = np.where(ok, det, 1.0)
+            c[:, 0] -= np.where(ok, (d * gx - b * gy) / safe, 0.0)
+            c[:, 1] -= np.where(ok, (a * gy - b * gx) / safe, 0.0)
+        # a fit that ran to the near side of the points (seen from the lidar) is wrong: fall back
+        behind = ((c - o) * away).sum(axis=1) < (away * away).sum(axis=1)
+        c[behind] = init[behind]
+    return c
+
+
 class ConeDetector:
-    """Scan → :class:`Cones`. One instance per link; keeps nothing between scans."""
+    """Scan → :class:`Cones`. One instance per link; keeps nothing between scans.
+
+    ``max_range_m`` of the config limits the work to the returns that can matter
+    (the link sets it to a little more than the perception's range).
+    """
 
     def __init__(self, config: ConeDetectorConfig) -> None:
         self.config = config
@@ -200,30 +240,43 @@ class ConeDetector:
     def detect(self, scan) -> Cones:
         cfg = self.config
         pts, theta = scan_to_points(scan, cfg.mount, cfg.min_range_m, cfg.max_range_m)
-        clusters = split_clusters(pts, cfg.gap)
-        origin = np.array([cfg.mount.x_m, cfg.mount.y_m])
-        step = (2 * math.pi / max(len(scan), 1))
-        centres, sizes = [], []
-        rejected = 0
-        big = 2 * cfg.largest_radius
-        for idx in clusters:
-            c = pts[idx]
-            extent = float(np.hypot(*(c.max(axis=0) - c.min(axis=0)))) if len(c) > 1 else 0.0
-            rng = float(np.hypot(*(c.mean(axis=0) - origin)))
-            if extent > big + rng * step + cfg.size_tolerance_m:
-                rejected += 1
-                continue
-            width = extent + rng * step  # one angular step: the beam between the edge samples and the edge
-            if cfg.classify == "size":
-                side = 0 if abs(width / 2 - cfg.left_radius_m) <= abs(width / 2 - cfg.right_radius_m) else 1
-                r = cfg.left_radius_m if side == 0 else cfg.right_radius_m
-            else:
-                side, r = -1, cfg.cone_radius_m
-            centres.append(fit_circle_known_radius(c, r, origin))
-            sizes.append(side)
-        centres = np.array(centres).reshape(-1, 2)
-        if cfg.classify == "size":
-            sides = np.array(sizes, dtype=int)
+        n = len(pts)
+        empty = np.empty((0, 2))
+        if n == 0:
+            return Cones(empty, empty, 0, 0, 0)
+        d = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)  # d[i] = |p[i+1] - p[i]|, the last wraps round
+        breaks = np.nonzero(d > cfg.gap)[0]
+        if len(breaks):  # rotate so that index 0 starts a cluster: every cluster is then contiguous
+            shift = (breaks[-1] + 1) % n
+            pts = np.roll(pts, -shift, axis=0)
+            breaks = np.sort((breaks - shift) % n)
+            starts = np.concatenate([[0], breaks[:-1] + 1])
         else:
-            sides = _classify_by_side(centres, self.link_distance())
-        return Cones(centres[sides == 0], centres[sides == 1], len(pts), len(clusters), rejected)
+            starts = np.array([0])
+        counts = np.diff(np.concatenate([starts, [n]]))
+        labels = np.repeat(np.arange(len(starts)), counts)
+        lo = np.minimum.reduceat(pts, starts, axis=0)
+        hi = np.maximum.reduceat(pts, starts, axis=0)
+        extent = np.hypot(*(hi - lo).T)
+        origin = np.array([cfg.mount.x_m, cfg.mount.y_m])
+        mean = np.column_stack([np.add.reduceat(pts[:, 0], starts), np.add.reduceat(pts[:, 1], starts)]) / counts[:, None]
+        rng = np.hypot(*(mean - origin).T)
+        step = 2 * math.pi / max(len(scan), 1)
+        width = extent + rng * step  # one angular step: the beam between the edge samples and the cone's edge
+        keep = extent <= 2 * cfg.largest_radius + rng * step + cfg.size_tolerance_m
+        rejected = int((~keep).sum())
+        if cfg.classify == "size":
+            sides = np.where(np.abs(width / 2 - cfg.left_radius_m) <= np.abs(width / 2 - cfg.right_radius_m), 0, 1)
+            radii = np.where(sides == 0, cfg.left_radius_m, cfg.right_radius_m)
+        else:
+            sides = None
+            radii = np.full(len(starts), cfg.cone_radius_m)
+        idx = np.nonzero(keep)[0]
+        if not len(idx):
+            return Cones(empty, empty, n, len(starts), rejected)
+        sel = keep[labels]
+        relabel = np.cumsum(keep) - 1
+        centres = fit_circles_known_radius(pts[sel], relabel[labels[sel]], counts[idx].astype(float), radii[idx],
+                                           origin)
+        sides = sides[idx] if sides is not None else _classify_by_side(centres, self.link_distance())
+        return Cones(centres[sides == 0], centres[sides == 1], n, len(starts), rejected)

@@ -130,7 +130,10 @@ class RobotLink:
         self.perception = BoundaryPerception(env_config.sensor)
         self.detector = ConeDetector(ConeDetectorConfig(
             cone_radius_m=robot.cone_radius_m, classify=robot.classify, left_radius_m=robot.left_radius_m,
-            right_radius_m=robot.right_radius_m, mount=robot.mount))
+            right_radius_m=robot.right_radius_m, mount=robot.mount,
+            # returns beyond the perception's range (plus room for the cone chains) cannot change the observation
+            max_range_m=min(12.0, 1.5 * env_config.sensor.range * self.scale
+                            + math.hypot(robot.mount.x_m, robot.mount.y_m))))
         self.guide = guide_from_spec("centre") if suggest else None
         self.stats = LinkStats()
         self.log = open(log_path, "w", buffering=1) if log_path else None

@@ -1,0 +1,378 @@
+"""``python main.py robot | virtual-robot | transfer | robot-bridge``: the robot link (see coil_lab/robot/)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import threading
+
+from coil_lab.cli import UserError
+
+
+def _mount(text):
+    if text is None:
+        return None
+    from coil_lab.robot.cones import LidarMount
+
+    try:
+        parts = [float(v) for v in text.split(",")]
+        if len(parts) != 3:
+            raise ValueError
+    except ValueError:
+        raise UserError(f"--mount {text!r}: expected X,Y,YAW (metres forward, metres left, degrees)") from None
+    return LidarMount(*parts)
+
+
+def _common(p) -> None:
+    p.add_argument("--key-file", help="shared HMAC key (hex) for the command frames "
+                                      "(default ~/.config/coil_lab/robot.key, created on first use)")
+    p.add_argument("--allow-remote", action="store_true", help="allow a non-loopback command address")
+    p.add_argument("--world", help="simulated world (default: the model's own, else the default world)")
+    p.add_argument("--speed", type=float, help="robot speed, m/s (default 0.15, the paper's robot)")
+    p.add_argument("--scale", type=float, help="metres on the real track per simulated unit "
+                                               "(default: speed / the world's speed, so time runs as in training)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("robot", help="drive a lidar robot (or the virtual robot) with any driver")
+    p.add_argument("--policy", default="guide:centre", help="guide:NAME, bc:PATH or a model file (models/coil.zip)")
+    p.add_argument("--lidar", default="socket://127.0.0.1:5600",
+                   help="lidar: any pyserial URL, /dev/ttyUSB0 or socket://HOST:PORT (default: the virtual robot)")
+    p.add_argument("--baud", type=int, default=115200)
+    p.add_argument("--cmd", default="udp://127.0.0.1:5601", help="where commands go: udp://HOST:PORT or serial:PORT")
+    p.add_argument("--config", help="robot config JSON (speed, scale, classify, cone radii, mount, limits)")
+    p.add_argument("--classify", choices=["side", "size"], help="cones left/right by side of travel or by size")
+    p.add_argument("--cone-radius", type=float, help="cone radius on the real track, m (default: the world's x scale)")
+    p.add_argument("--cone-sizes", help="LEFT,RIGHT cone radii in m, for --classify size")
+    p.add_argument("--mount", help="lidar position on the car: X,Y,YAW (m forward, m left, deg)")
+    p.add_argument("--watchdog", type=float, help="stop when no valid scan for this long, s (default 0.3)")
+    p.add_argument("--log", default="robot_log.jsonl", help="per-cycle log, JSON lines (default robot_log.jsonl)")
+    p.add_argument("--record", metavar="SCANS.bin", help="save raw scans")
+    p.add_argument("--replay", metavar="SCANS.bin", help="run a recording through the pipeline, offline")
+    p.add_argument("--duration", type=float, default=float("inf"), help="seconds to run (default: until Ctrl-C)")
+    p.add_argument("--estop", default="e", metavar="KEY", help="console key that stops the robot for good (default e)")
+    _common(p)
+    p.set_defaults(func=cmd_robot)
+
+    v = sub.add_parser("virtual-robot", help="a simulated robot: RPLidar emulator on TCP + UDP command receiver")
+    v.add_argument("--track", default="lagoon", help="track name or file (default lagoon, a test track of the paper world)")
+    v.add_argument("--lidar-port", type=int, default=5600, help="TCP port of the emulated lidar (default 5600)")
+    v.add_argument("--host", default="127.0.0.1", help="lidar listen address (non-loopback needs --allow-remote)")
+    v.add_argument("--cmd", default="udp://127.0.0.1:5601", help="UDP address to receive commands on")
+    v.add_argument("--noise", type=float, default=0.0, help="lidar range noise, m (std)")
+    v.add_argument("--dropout", type=float, default=0.0, help="probability a lidar sample has no return")
+    v.add_argument("--samples", type=int, default=360, help="samples per rotation (angular resolution)")
+    v.add_argument("--scan-hz", type=float, default=5.5, help="rotations per second (A1: 5.5-10)")
+    v.add_argument("--mount", help="lidar position on the car: X,Y,YAW (m forward, m left, deg)")
+    v.add_argument("--cone-sizes", help="LEFT,RIGHT cone radii the lidar sees, m (two sizes for --classify size)")
+    v.add_argument("--lockstep", action="store_true", help="wait for each command after each scan (as fast as the CPU)")
+    v.add_argument("--time-scale", type=float, default=1.0, help="simulated seconds per wall second (real-time mode)")
+    v.add_argument("--laps", type=int, default=0, help="stop after this many laps (default: run until Ctrl-C)")
+    v.add_argument("--duration", type=float, default=float("inf"), help="simulated seconds to run")
+    _common(v)
+    v.set_defaults(func=cmd_virtual)
+
+    t = sub.add_parser("transfer", help="Table 3: each driver drives the virtual robot; lap time and smoothness")
+    t.add_argument("--policies", default="guide,bc,ppo,coil", help="guide, bc, ppo, coil or any policy specs")
+    t.add_argument("--track", default="lagoon")
+    t.add_argument("--noise-levels", default="0", help="lidar range noise levels, m, comma-separated")
+    t.add_argument("--attempts", type=int, default=3)
+    t.add_argument("--laps", type=int, default=1)
+    t.add_argument("--scan-hz", type=float, default=5.5)
+    t.add_argument("--out", default="runs/transfer", help="folder for report.md and transfer.json")
+    _common(t)
+    t.set_defaults(func=cmd_transfer)
+
+    b = sub.add_parser("robot-bridge", help="reference bridge: authenticated UDP commands -> ROS 2 cmd_vel")
+    b.add_argument("--listen", default="udp://127.0.0.1:5601")
+    b.add_argument("--topic", default="cmd_vel")
+    b.add_argument("--key-file")
+    b.add_argument("--allow-remote", action="store_true")
+    b.add_argument("--timeout", type=float, default=0.3, help="publish zero after this long without a command, s")
+    b.set_defaults(func=cmd_bridge)
+
+
+# ---------------------------------------------------------------------- helpers
+def _key(args):
+    from coil_lab.robot.command import CommandError, load_key
+
+    try:
+        return load_key(args.key_file)
+    except CommandError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _radii(text):
+    if not text:
+        return None, None
+    try:
+        left, right = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UserError(f"--cone-sizes {text!r}: expected LEFT,RIGHT radii in metres") from None
+    return left, right
+
+
+def _robot_config(args, env):
+    from coil_lab.robot.config import load_robot_config
+
+    left, right = _radii(getattr(args, "cone_sizes", None))
+    try:
+        return load_robot_config(getattr(args, "config", None), speed=args.speed, scale=args.scale,
+                                 classify=getattr(args, "classify", None),
+                                 cone_radius_m=getattr(args, "cone_radius", None), left_radius_m=left,
+                                 right_radius_m=right, mount=_mount(getattr(args, "mount", None)),
+                                 watchdog_s=getattr(args, "watchdog", None)).resolved(env)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _world(args, policy=None):
+    from coil_lab.robot.config import world_for
+
+    try:
+        return world_for(args.world, policy)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _on_sigterm(*_):
+    raise KeyboardInterrupt
+
+
+class _Console:
+    """Reads single keys from a terminal: the e-stop key latches stop, q quits. Does nothing without a TTY."""
+
+    def __init__(self, link, key: str) -> None:
+        self.link, self.key = link, key
+        self._old = None
+        if not sys.stdin.isatty():
+            return
+        import termios
+        import tty
+
+        self._old = termios.tcgetattr(sys.stdin)
+        tty.setcbreak(sys.stdin.fileno())
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        while True:
+            ch = sys.stdin.read(1)
+            if ch == self.key:
+                self.link.estopped = True
+                print("\nE-STOP: robot stopped; restart the link to drive again", file=sys.stderr)
+            elif ch == "q":
+                self.link.quit = True
+                return
+
+    def close(self) -> None:
+        if self._old is not None:
+            import termios
+
+            termios.tcsetattr(sys.stdin, termios.TCSADRAIN, self._old)
+
+
+# ---------------------------------------------------------------------- commands
+def cmd_robot(args) -> int:
+    from coil_lab.agents.loading import load_policy
+    from coil_lab.agents.modelfile import ModelFileError
+    from coil_lab.robot.command import CommandError, CommandSender
+    from coil_lab.robot.lidar import LidarError, RPLidar
+    from coil_lab.robot.link import RobotLink
+
+    env = _world(args, args.policy)
+    robot = _robot_config(args, env)
+    try:
+        driver = load_policy(args.policy)
+    except (ValueError, ModelFileError) as exc:
+        raise UserError(str(exc)) from None
+    _check_world(args.policy, env)
+    print(f"robot link: driver {getattr(driver, 'name', args.policy)}, world {env.world}, "
+          f"scale {robot.scale:g} m/unit, speed {robot.speed:g} m/s, cone radius {robot.cone_radius_m:g} m, "
+          f"sensor {env.sensor.range * robot.scale:.3f} m at ±{env.sensor.fov_deg:g}°, classify {robot.classify}",
+          file=sys.stderr)
+    sender = None
+    if not args.replay or args.cmd != "udp://127.0.0.1:5601":
+        try:
+            sender = CommandSender(args.cmd, _key(args), args.allow_remote)
+        except CommandError as exc:
+            raise UserError(str(exc)) from None
+    link = RobotLink(driver, env, robot, sender, log_path=args.log, record_path=args.record)
+    if args.replay:
+        try:
+            summary = link.replay(args.replay)
+        except (OSError, ValueError) as exc:
+            raise UserError(f"replay {args.replay}: {exc}") from None
+        finally:
+            link.close()
+        print(json.dumps(summary))
+        return 0
+
+    def open_lidar():
+        lidar = RPLidar(args.lidar, args.baud, timeout=0.02)
+        try:
+            health = lidar.get_health()
+            if health.status == 2:
+                raise LidarError(f"lidar {args.lidar} reports health 'error' (code {health.error_code}); "
+                                 "power-cycle it")
+            lidar.motor(True)
+            lidar.start_scan()
+        except LidarError:
+            lidar.close()
+            raise
+        return lidar
+
+    try:
+        lidar = open_lidar()
+    except LidarError as exc:
+        if sender is not None:
+            sender.stop()
+        raise UserError(str(exc)) from None
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    console = _Console(link, args.estop)
+    try:
+        summary = link.run(lidar, max_time=args.duration, reopen=open_lidar)
+    except KeyboardInterrupt:
+        summary = link.stats.summary()
+        print("stopped (interrupt): stop sent", file=sys.stderr)
+    finally:
+        console.close()
+        signal.signal(signal.SIGTERM, old)
+        lidar.close()
+        link.close()
+    summary["decoder"] = lidar.decoder.stats.as_dict()
+    print(json.dumps(summary))
+    return 0
+
+
+def _check_world(policy, env) -> None:
+    """A model driven in another world than it was trained in is refused (its observation would mean nothing)."""
+    if policy.startswith("guide:"):
+        return
+    from coil_lab.robot.config import world_for
+
+    try:
+        from coil_lab.env.worlds import world_mismatch
+    except ImportError:  # pragma: no cover
+        return
+    trained = world_for(None, policy)
+    why = world_mismatch(trained, env)
+    if why:
+        raise UserError(f"policy {policy}: {why}; leave --world out to use the model's own")
+
+
+def cmd_virtual(args) -> int:
+    import dataclasses
+
+    from coil_lab.robot.command import CommandError
+    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
+    from coil_lab.tracks import TrackError, load_track
+
+    env = _world(args)
+    robot = _robot_config(args, env)
+    try:
+        track = load_track(args.track)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    left, right = _radii(args.cone_sizes)
+    try:
+        lidar = LidarSimConfig(samples_per_scan=args.samples, scan_hz=args.scan_hz, noise_m=args.noise,
+                               dropout=args.dropout, left_radius_m=left or 0.0, right_radius_m=right or 0.0)
+        if args.mount:
+            lidar = dataclasses.replace(lidar, mount=_mount(args.mount))
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    import ipaddress
+
+    try:
+        if not args.allow_remote and not ipaddress.ip_address(args.host).is_loopback:
+            raise UserError(f"--host {args.host} is not a loopback address; pass --allow-remote to listen on it")
+    except ValueError:
+        raise UserError(f"--host {args.host!r}: expected an IP address") from None
+    try:
+        vr = VirtualRobot(track, env, robot.scale, _key(args), lidar, args.host, args.lidar_port, args.cmd,
+                          args.allow_remote, lockstep=args.lockstep, time_scale=args.time_scale)
+    except (CommandError, OSError) as exc:
+        raise UserError(str(exc)) from None
+    print(f"virtual robot: track {track.name} ({track.length * robot.scale:.2f} m a lap), world {env.world}, "
+          f"scale {robot.scale:g} m/unit; lidar {vr.lidar_url}, commands udp://{vr.cmd_address[0]}:"
+          f"{vr.cmd_address[1]}{' (lockstep)' if args.lockstep else ''}", file=sys.stderr)
+    old = signal.signal(signal.SIGTERM, _on_sigterm)
+    last_laps = [0]
+
+    def report(robot_):
+        if robot_.laps > last_laps[0]:
+            last_laps[0] = robot_.laps
+            print(f"lap {robot_.laps}: {robot_.lap_times[-1]:.2f} s", file=sys.stderr)
+
+    try:
+        vr.run(max_time=args.duration, laps=args.laps or None, on_step=report)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        vr.close()
+    print(json.dumps(vr.status()))
+    return 0
+
+
+def cmd_transfer(args) -> int:
+    import dataclasses
+
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.transfer import format_report, transfer
+    from coil_lab.robot.virtual import LidarSimConfig
+    from coil_lab.tracks import TrackError, load_track
+    from coil_lab.tracks.io import atomic_write_text
+
+    try:
+        track = load_track(args.track)
+        noise = [float(v) for v in args.noise_levels.split(",") if v.strip()]
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    except ValueError:
+        raise UserError(f"--noise-levels {args.noise_levels!r}: expected numbers in metres, comma-separated") from None
+    robot = RobotConfig(**{k: v for k, v in (("speed", args.speed), ("scale", args.scale)) if v is not None})
+    lidar = dataclasses.replace(LidarSimConfig(), scan_hz=args.scan_hz)
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+
+    def show(row):
+        lt = "-" if row["lap_time"] is None else f"{row['lap_time']:.2f} s"
+        print(f"{row['policy']:8s} noise {row['noise_m']:g} m: {row['completed']}/{row['attempts']} complete, "
+              f"lap {lt}, smoothness {row['smoothness']:.3f}", file=sys.stderr)
+
+    try:
+        result = transfer(policies, track, noise, args.attempts, args.laps, robot, lidar, args.world, progress=show)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    os.makedirs(args.out, exist_ok=True)
+    atomic_write_text(os.path.join(args.out, "transfer.json"), json.dumps(result, indent=1) + "\n")
+    report = format_report(result)
+    atomic_write_text(os.path.join(args.out, "report.md"), report)
+    print(report)
+    print(f"-> {args.out}/report.md, {args.out}/transfer.json")
+    return 0
+
+
+def cmd_bridge(args) -> int:
+    from coil_lab.robot.command import CommandError, CommandReceiver
+    from coil_lab.robot.ros2_bridge import BridgeError, make_ros_publisher, run_bridge
+
+    try:
+        publish, shutdown = make_ros_publisher(args.topic)
+    except BridgeError as exc:
+        raise UserError(str(exc)) from None
+    try:
+        receiver = CommandReceiver(args.listen, _key(args), args.allow_remote)
+    except (CommandError, OSError) as exc:
+        shutdown()
+        raise UserError(str(exc)) from None
+    try:
+        print(json.dumps(run_bridge(receiver, publish, args.timeout)))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        shutdown()
+        receiver.close()
+    return 0
