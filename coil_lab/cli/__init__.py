@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce"]
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot"]
 
 
 def build_parser() -> argparse.ArgumentParser:
