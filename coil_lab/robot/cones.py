@@ -148,40 +148,47 @@ def fit_circle_known_radius(points: np.ndarray, radius: float, origin=(0.0, 0.0)
     return c
 
 
-def _classify_by_side(centres: np.ndarray, link_max: float) -> np.ndarray:
-    """0 = left, 1 = right: chains grown from the nearest cone on each side of the car's heading."""
+def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0) -> np.ndarray:
+    """0 = left, 1 = right: chains grown from the nearest cone on each side of the car's heading.
+
+    Each chain repeatedly takes the free cone nearest its last one, within
+    ``link_max`` and within ``max_turn_deg`` of the chain's direction (at first
+    the car's heading): a boundary bends gently from cone to cone, while a jump
+    across the track to the other side is a sharp turn. The shortest such step
+    of either chain is taken first. Cones no chain reaches go by the sign of y.
+    """
     n = len(centres)
     sides = np.full(n, -1)
     if n == 0:
         return sides
     dist = np.hypot(centres[:, 0], centres[:, 1])
-    chains = []
+    cos_max = math.cos(math.radians(max_turn_deg))
+    chains = []  # [side, tip index, direction]
     for side, sel in ((0, centres[:, 1] > 0), (1, centres[:, 1] <= 0)):
-        cand = np.nonzero(sel & (centres[:, 0] > -link_max))[0]
+        cand = np.nonzero(sel & (centres[:, 0] > -0.5 * link_max))[0]
         if len(cand):
             seed = cand[np.argmin(dist[cand])]
             sides[seed] = side
-            chains.append([side, seed])
-    grow = True
-    while grow:
-        grow = False
+            chains.append([side, seed, np.array([1.0, 0.0])])
+    while True:
+        free = np.nonzero(sides < 0)[0]
+        if not len(free):
+            break
         best = None
         for chain in chains:
-            free = np.nonzero(sides < 0)[0]
-            if not len(free):
-                break
-            d = np.hypot(*(centres[free] - centres[chain[1]]).T)
-            # only grow forwards (away from the car), so a chain does not turn back along the other side
-            ahead = dist[free] >= dist[chain[1]] - 0.5 * link_max
-            d = np.where(ahead, d, np.inf)
-            j = int(np.argmin(d))
-            if d[j] <= link_max and (best is None or d[j] < best[0]):
-                best = (d[j], chain, free[j])
-        if best is not None:
-            _, chain, j = best
-            sides[j] = chain[0]
-            chain[1] = j
-            grow = True
+            step = centres[free] - centres[chain[1]]
+            d = np.hypot(step[:, 0], step[:, 1])
+            ok = (d <= link_max) & (step @ chain[2] >= cos_max * d)
+            if ok.any():
+                j = int(np.argmin(np.where(ok, d, np.inf)))
+                if best is None or d[j] < best[0]:
+                    best = (d[j], chain, free[j], step[j])
+        if best is None:
+            break
+        d, chain, j, step = best
+        sides[j] = chain[0]
+        chain[1] = j
+        chain[2] = step / max(d, 1e-12)
     rest = sides < 0
     sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
     return sides

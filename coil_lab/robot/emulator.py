@@ -226,7 +226,12 @@ class LidarEmulator:
                         data = b""
                     if not data:
                         with self._lock:
-                            self._drop_client()
+                            if s is self.client:
+                                self._drop_client()
+                            else:  # an old connection, already replaced
+                                s.close()
+                        continue
+                    if s is not self.client:
                         continue
                     self._buf += data
                     self._handle()
