@@ -31,10 +31,10 @@ def tracks_copy(tmp_path, monkeypatch):
 def app(tracks_copy):
     editor = EditorApp(size=(1200, 800))
     pygame.event.clear()
-    editor.camera.scale = 12.0
+    editor.canvas.camera.scale = 12.0
     editor.step()
     yield editor
-    pygame.quit()
+    pygame.display.quit()  # not pygame.quit(): the shared text layer keeps its fonts between tests
 
 
 # ---------------------------------------------------------------------------- posting events
@@ -83,8 +83,8 @@ def press_button(app, button):
 
 def pick_file(app, path):
     """Answer the open file dialog as the user would by choosing ``path``."""
-    assert app._dialog is not None, "no file dialog is open"
-    post(pygame_gui.UI_FILE_DIALOG_PATH_PICKED, text=str(path), ui_element=app._dialog,
+    assert app.dialogs.current is not None, "no file dialog is open"
+    post(pygame_gui.UI_FILE_DIALOG_PATH_PICKED, text=str(path), ui_element=app.dialogs.current,
          ui_object_id="#file_dialog")
     app.step()
 
@@ -113,24 +113,26 @@ def test_draw_centre_line_save_validates_and_the_guide_laps(app, tracks_copy):
     for _ in range(5):
         app.step(0.2)
     key(app, pygame.K_SPACE)
-    assert app.drive.done and app.drive.result.finished, app.drive.result.summary()
+    drive = app.testdrive.drive
+    assert drive.done and drive.result.finished, drive.result.summary()
     assert "lapped" in app.status
     key(app, pygame.K_ESCAPE)
-    assert app.drive is None
+    assert app.testdrive.drive is None
 
 
 def test_snap_and_slider_rebuild_the_cones(app):
     draw_loop(app)
-    assert np.allclose(app.doc.state.control_points % 0.5, 0) or np.allclose(
-        (app.doc.state.control_points % 0.5) % 0.5, 0, atol=1e-9)
+    step = app.canvas.snap_step
+    assert np.allclose(np.round(app.doc.state.control_points / step) * step, app.doc.state.control_points)
     n = len(app.doc.state.left)
-    post(pygame_gui.UI_HORIZONTAL_SLIDER_MOVED, value=1.0, ui_element=app.widgets["spacing"],
+    width = app.doc.state.width
+    post(pygame_gui.UI_HORIZONTAL_SLIDER_MOVED, value=1.0, ui_element=app.panel.widgets["spacing"],
          ui_object_id="#spacing")
     app.step()
     assert app.doc.state.spacing == pytest.approx(1.0)
     assert len(app.doc.state.left) > n
     key(app, pygame.K_RIGHTBRACKET)
-    assert app.doc.state.width == pytest.approx(2.6)
+    assert app.doc.state.width == pytest.approx(width + 0.1)
 
 
 def test_undo_redo_restore_exact_cone_positions(app):
@@ -162,18 +164,19 @@ def test_invalid_edit_is_reported_with_its_reason(app):
     problems = app.doc.problems()
     assert [p.code for p in problems] == ["too_narrow", "too_narrow"]
     assert problems[0].location == f"left cone {i}"
-    assert "narrower than the car" in problems[0].message
+    assert "narrow" in problems[0].message and "car" in problems[0].message
     assert np.allclose(problems[0].point, app.doc.state.left[i], atol=1e-3)
     # Space refuses to test-drive an invalid track and says why.
     key(app, pygame.K_SPACE)
-    assert app.drive is None and app.status_error and "fix the track first" in app.status
-    # Clicking the problem in the panel centres the view on the spot.
+    assert app.testdrive.drive is None and app.status_error and "fix the track first" in app.status
+    # Clicking the problem in the panel centres the view on the spot and opens its details.
     app.step()
-    rect, point = app._problem_rects[0]
+    rect, problem = app.panel.problem_rects[0]
     post(pygame.MOUSEBUTTONDOWN, pos=rect.center, button=1)
     post(pygame.MOUSEBUTTONUP, pos=rect.center, button=1)
     app.step()
-    assert np.allclose(app.camera.centre, point)
+    assert np.allclose(app.canvas.camera.centre, problem.point)
+    assert app.callouts.is_open(problem)
 
 
 def test_box_select_move_flip_and_delete(app, tracks_copy):
@@ -188,9 +191,10 @@ def test_box_select_move_flip_and_delete(app, tracks_copy):
     assert len(inside) >= 3
     assert sorted(app.selection[LEFT]) == inside and sorted(app.selection[RIGHT]) == inside_right
     grab = s.left[inside[0]]
-    drag(app, grab, grab + (0.5, 0.5))  # snap is on: the grabbed cone lands on the 0.5 m grid
+    drag(app, grab, grab + (0.5, 0.5))  # snap is on: the grabbed cone lands on the snap grid
     new = app.doc.state.left[inside[0]]
-    assert np.allclose(new % 0.5, 0) and np.hypot(*(new - grab - 0.5)) < 0.5
+    step = app.canvas.snap_step
+    assert np.allclose(np.round(new / step) * step, new) and np.hypot(*(new - grab - 0.5)) < 0.5
     delta = new - grab
     assert np.allclose(app.doc.state.left[inside], s.left[inside] + delta)
     assert np.allclose(app.doc.state.right[inside_right], s.right[inside_right] + delta)
@@ -207,9 +211,9 @@ def test_box_select_move_flip_and_delete(app, tracks_copy):
     assert len(app.doc.state.right) == len(s.right)
     # Left-cone tool: a click adds a blue cone; right-click deletes it again.
     key(app, pygame.K_l)
-    app.camera.scale = 40.0  # zoomed in, a click between two cones lands on neither
+    app.canvas.camera.scale = 40.0  # zoomed in, a click between two cones lands on neither
     spot = (s.left[10] + s.left[11]) / 2 + (0.02, 0.0)
-    app.camera.centre = spot.copy()
+    app.canvas.camera.centre = spot.copy()
     click(app, spot)
     assert len(app.doc.state.left) == len(s.left)
     click(app, app.doc.state.left[10], button=3)
@@ -245,8 +249,9 @@ def test_open_save_round_trip_and_shipped_tracks_need_confirmation(app, tracks_c
     assert app.open_path(str(path))
     app.step()
     key(app, pygame.K_s, ctrl=True)  # a shipped track: asks first
-    assert path.read_bytes() == original and isinstance(app._dialog, pygame_gui.windows.UIConfirmationDialog)
-    post(pygame_gui.UI_CONFIRMATION_DIALOG_CONFIRMED, ui_element=app._dialog, ui_object_id="#confirmation_dialog")
+    assert path.read_bytes() == original and isinstance(app.dialogs.current, pygame_gui.windows.UIConfirmationDialog)
+    post(pygame_gui.UI_CONFIRMATION_DIALOG_CONFIRMED, ui_element=app.dialogs.current,
+         ui_object_id="#confirmation_dialog")
     app.step()
     assert path.read_bytes() == original  # opened then saved: unchanged, byte for byte
     # Save as elsewhere: the same bytes.
@@ -272,11 +277,11 @@ def test_import_export_through_the_editor_match_the_library(app, tracks_copy, tm
     rows += [f"{k},RIGHT,{x:.3f},{-y:.3f}" for k, (x, y) in enumerate(ref.right)]
     orig.write_text("\n".join(rows) + "\n")
     app.doc.mark_saved()
-    press_button(app, app.widgets["import_original"])
+    press_button(app, app.panel.widgets["import_original"])
     pick_file(app, orig)
-    entry, _ = app._prompt_buttons["entry"]
+    entry, _ = app.dialogs.buttons["entry"]
     entry.set_text("0.5")
-    press_button(app, app._prompt_buttons["ok"][0])
+    press_button(app, app.dialogs.buttons["ok"][0])
     from coil_lab.tracks import import_original_csv
 
     ref2 = import_original_csv(orig, 0.5)
@@ -284,7 +289,7 @@ def test_import_export_through_the_editor_match_the_library(app, tracks_copy, tm
 
 
 def test_generate_new_and_unsaved_changes_prompt_on_quit(app):
-    app.widgets["seed"].set_text("5")
+    app.panel.widgets["seed"].set_text("5")
     key(app, pygame.K_g, ctrl=True)
     assert app.doc.valid and app.doc.state.has_centre_line
     assert "seed 5" in app.status
@@ -292,36 +297,235 @@ def test_generate_new_and_unsaved_changes_prompt_on_quit(app):
     assert app.doc.dirty
     post(pygame.QUIT)
     app.step()
-    assert app.running and app._prompt is not None  # asks instead of quitting
-    press_button(app, app._prompt_buttons["cancel"][0])
-    assert app.running and app._prompt is None
+    assert app.running and app.dialogs.prompt is not None  # asks instead of quitting
+    press_button(app, app.dialogs.buttons["cancel"][0])
+    assert app.running and app.dialogs.prompt is None
     post(pygame.QUIT)
     app.step()
-    press_button(app, app._prompt_buttons["discard"][0])
+    press_button(app, app.dialogs.buttons["discard"][0])
     assert not app.running
 
 
-def test_help_overlay_lists_every_key(app):
+def type_text(app, widget, chars):
+    """Click into a text field and type ``chars`` as the keyboard would (TEXTINPUT events)."""
+    press_button(app, widget)
+    assert widget.is_focused
+    for ch in chars:
+        post(pygame.TEXTINPUT, text=ch)
+    app.step()
+
+
+def test_ctrl_s_after_typing_in_the_name_field_saves_under_the_typed_name(app, tracks_copy):
+    shutil.copy(tracks_copy / "oval.json", tracks_copy / "mine.json")
+    assert app.open_path(str(tracks_copy / "mine.json"))
+    app.step()
+    name = app.panel.widgets["name"]
+    type_text(app, name, "xyz")
+    typed = name.get_text()
+    assert name.is_focused and "xyz" in typed
+    key(app, pygame.K_s, ctrl=True)  # still typing: Ctrl-S saves all the same
+    assert not app.doc.dirty
+    assert load_track_json(tracks_copy / "mine.json").name == typed
+    # A new track: typing its name, then Ctrl-S opens "save as" on that name in your tracks.
+    app.new()
+    draw_loop(app)
+    type_text(app, app.panel.widgets["name"], "_loop")
+    key(app, pygame.K_s, ctrl=True)
+    dialog = app.dialogs.current
+    assert dialog is not None and str(dialog.current_file_path).endswith("untitled_loop.json")
+
+
+def test_callouts_stay_on_the_canvas_in_plain_words_with_the_detail_one_click_away(app):
+    draw_loop(app)
+    key(app, pygame.K_v)
+    s = app.doc.state
+    for i in (2, 8):  # two narrow spots
+        j = int(np.argmin(np.hypot(*(s.right - s.left[i]).T)))
+        drag(app, s.left[i], s.right[j] * 0.8 + s.left[i] * 0.2)
+        s = app.doc.state
+    problems = app.doc.problems()
+    assert len(problems) >= 2
+    canvas = app.canvas.rect
+    cam = app.canvas.camera
+    for p in problems[:2]:
+        # The problem's spot at the canvas's right, bottom and left edge, and far outside the view.
+        for offset_px in ((canvas.width / 2 - 4, 0), (0, -(canvas.height / 2 - 4)), (-(canvas.width / 2 - 4), 0),
+                          (3000, 2000)):
+            cam.centre = np.asarray(p.point) - np.asarray(offset_px) / cam.scale * np.array([1, -1])
+            app.step()
+            boxes = [box for box, _ in app.callouts.boxes]
+            assert boxes, "no callout drawn"
+            for box in boxes:
+                assert canvas.contains(box), (box, canvas)
+            assert not any(a.colliderect(b) for k, a in enumerate(boxes) for b in boxes[k + 1:])
+    # Plain words: no cone numbers, distances or validator jargon in the callout, all of them one click away.
+    from track_editor.callouts import detail, plain
+
+    for p in problems:
+        title, sentence = plain(p)
+        assert not any(ch.isdigit() for ch in title + sentence), (title, sentence)
+        assert "segment" not in sentence and p.message not in sentence
+    cam.centre = np.asarray(problems[0].point, dtype=float)
+    app.step()
+    box, problem = app.callouts.boxes[0]
+    before = box.height
+    post(pygame.MOUSEBUTTONDOWN, pos=box.center, button=1)
+    post(pygame.MOUSEBUTTONUP, pos=box.center, button=1)
+    app.step()
+    app.step()
+    assert app.callouts.is_open(problem)
+    opened = next(b for b, p in app.callouts.boxes if p == problem)
+    assert opened.height > before and canvas.contains(opened)
+    assert problem.message in detail(problem)
+    assert len(app.doc.state.left) == len(s.left)  # the click opened the detail; it did not edit the track
+
+
+def test_a_saved_user_track_is_labelled_as_yours(app, tracks_copy):
+    draw_loop(app)
+    assert app.panel.provenance(app).startswith("not saved yet")
+    key(app, pygame.K_s, ctrl=True)
+    pick_file(app, tracks_copy / "student.json")
+    assert app.panel.provenance(app) == "your track · student.json"
+    assert "your track" in app.status and "shipped" not in app.status
+    from coil_lab.tracks import track_sets
+
+    for set_name, names in track_sets().items():
+        assert app.open_path(str(tracks_copy / f"{names[0]}.json"))
+        assert app.panel.provenance(app) == f"shipped ({set_name} set) · {names[0]}.json"
+
+
+def test_file_dialogs_list_track_files_only(app, tracks_copy):
+    (tracks_copy / "notes.txt").write_text("not a track\n")
+    (tracks_copy / "data.csv").write_text("a,b\n1,2\n")
+    export_fs_csv(load_track_json(tracks_copy / "oval.json"), tracks_copy / "oval_fs.csv")
+    (tracks_copy / "orig.csv").write_text(",Cone_Type,Cone_X,Cone_Y\n0,LEFT,1,2\n")
+    assert (tracks_copy / "build_shipped.py").exists() and (tracks_copy / "sets.json").exists()
+    shipped = sorted(p.name for p in tracks_copy.glob("*.json") if p.name != "sets.json")
+    key(app, pygame.K_o, ctrl=True)
+    assert sorted(app.dialogs.current.listed_files()) == shipped
+    app.dialogs.current.kill()
+    app.step()
+    key(app, pygame.K_i, ctrl=True)
+    assert app.dialogs.current.listed_files() == ["oval_fs.csv"]
+    app.dialogs.current.kill()
+    app.step()
+    key(app, pygame.K_i, ctrl=True, shift=True)
+    assert app.dialogs.current.listed_files() == ["orig.csv"]
+
+
+def test_watch_in_app_saves_the_track_and_opens_the_app_beside_the_editor(app, tracks_copy):
+    draw_loop(app)
+    app.driver_spec = "guide:racing"
+    app.watch_extra_args = ["--frames", "2"]  # the app quits by itself after two frames
+    key(app, pygame.K_w)
+    process = app.app_process
+    assert process is not None, app.status
+    saved = tracks_copy / "untitled.json"
+    assert saved.exists() and not app.doc.dirty and app.doc.path == str(saved)
+    assert process.args[-6:] == ["--track", str(saved), "--policy", "guide:racing", "--frames", "2"]
+    assert app.running  # the editor goes on while the app runs
+    assert process.wait(timeout=120) == 0
+    # Another unsaved track never overwrites the first one.
+    app.new()
+    draw_loop(app, rx=20.0)
+    key(app, pygame.K_w)
+    assert app.doc.path == str(tracks_copy / "untitled_2.json")
+    app.app_process.wait(timeout=120)
+
+
+def test_test_drive_shows_what_the_driver_sees(app):
+    draw_loop(app)
+    key(app, pygame.K_SPACE)
+    for _ in range(10):
+        app.step(0.1)
+    assert app.driving
+    run = app.testdrive.run_view()
+    perception = run.info["perception"]
+    assert perception.detected_set and len(perception.left.curve) > 1
+    canvas = app.canvas.rect
+    x, y, _ = app.testdrive.drive.pose
+    cx, cy = app.to_screen([(x, y)])[0]
+    near = pygame.Rect(0, 0, 260, 260)
+    near.center = (int(cx), int(cy))
+    near = near.clip(canvas)
+
+    def pixels():
+        app.draw()
+        return pygame.surfarray.array3d(app.screen.subsurface(near)).astype(int)
+
+    shown = pixels()
+    assert app.testdrive.draw(app.canvas.surface(app.screen), app.canvas.camera)
+    key(app, pygame.K_o)  # overlays off: the picture around the car changes
+    assert not app.testdrive.overlays
+    app.testdrive.speed = 0.0  # freeze the car for the comparison
+    hidden = pixels()
+    changed = np.any(shown != hidden, axis=2).mean()
+    assert changed > 0.05, changed
+    key(app, pygame.K_o)
+    assert app.testdrive.overlays
+
+
+def test_keymap_drives_the_keys_the_buttons_and_the_help(app):
+    km = app.keymap
+    for name, tool in app.tools.items():
+        k = km[f"tool_{name}"].keys[0]
+        key(app, k.code)
+        assert app.tool is tool
+    for action in app.panel.actions.values():  # every button runs an action of the keymap
+        assert km[action].handler is not None
+    press_button(app, app.panel.widgets["grid"])
+    assert not app.canvas.grid
+    key(app, km["grid"].keys[0].code)
+    assert app.canvas.grid
     key(app, pygame.K_F1)
     assert app.show_help
-    from track_editor.app import HELP, TOOLS
+    from track_editor.help import draw_help
 
-    keys = " ".join(k for _, rows in HELP for k, _ in rows)
-    for _label, letter, _tip in TOOLS.values():
-        assert letter.upper() in keys
-    for needed in ("Ctrl-Z", "Ctrl-S", "Space", "G", "S", "F", "wheel", "right click"):
-        assert needed in keys
+    drawn = draw_help(app.screen, km)
+    rows = [(section, keys, what) for section, items in km.sections() for keys, what in items]
+    assert drawn == rows and any(section == "Mouse" for section, _, _ in rows)
     key(app, pygame.K_ESCAPE)
     assert not app.show_help
-
-
-def test_screenshot(app, tmp_path):
+    # While a test-drive runs, editing keys do nothing; Esc stops the drive.
     draw_loop(app)
+    key(app, pygame.K_SPACE)
+    assert app.driving
+    key(app, pygame.K_l)
+    assert app.tool.name == "centre"
+    key(app, pygame.K_ESCAPE)
+    assert app.testdrive.drive is None
+
+
+def test_readme_key_table_is_the_keymap():
+    from pathlib import Path
+
+    from track_editor.keys import markdown
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    assert markdown() in readme
+
+
+def test_screenshot_shows_the_cones_where_they_are(app, tmp_path):
+    draw_loop(app)
+    app.canvas.camera.scale = 30.0
+    app.canvas.camera.centre = np.array(app.doc.state.left[3])
     out = tmp_path / "editor.png"
     app.screenshot(str(out))
-    image = pygame.image.load(str(out))
-    assert image.get_size() == (1200, 800)
-    _ = (RIGHT,)
+    image = pygame.surfarray.array3d(pygame.image.load(str(out)))
+    assert np.array_equal(image, pygame.surfarray.array3d(app.screen))
+    from coil_lab.ui.palette import COLOURS
+
+    start = app.doc.state.start_position
+    checked = 0
+    for side in (LEFT, RIGHT):
+        for p in app.doc.state.side(side):
+            x, y = app.to_screen([p])[0]
+            if app.canvas.rect.inflate(-80, -80).collidepoint(x, y) and np.hypot(*(p - start)) > 3:
+                # the cone's colour a little off its centre (the centre has a white tip)
+                px_colour = image[int(round(x + 2)), int(round(y))]
+                assert np.abs(px_colour - np.array(COLOURS[side])).max() < 40, (side, px_colour)
+                checked += 1
+    assert checked >= 10
 
 
 def test_cli_editor_screenshot(tmp_path, tracks_copy):

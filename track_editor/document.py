@@ -29,11 +29,12 @@ import numpy as np
 
 from coil_lab.tracks import Problem, Track, check_track, track_from_centre_line
 from coil_lab.tracks import geometry as geo
+from coil_lab.tracks.generator import PAPER_KIND
 
 LEFT, RIGHT = "left", "right"
 SIDES = (LEFT, RIGHT)
-DEFAULT_WIDTH = 2.5  # the paper's track width at 1 unit = 1 m
-DEFAULT_SPACING = 1.6  # the paper's cone spacing
+DEFAULT_WIDTH = round(sum(PAPER_KIND.width) / 2, 2)  # a new centre line's width: the paper's tracks' middle (m)
+DEFAULT_SPACING = PAPER_KIND.cone_spacing  # the paper's cone spacing (m)
 MIN_WIDTH, MAX_WIDTH = 1.0, 8.0
 MIN_SPACING, MAX_SPACING = 0.5, 5.0
 EDITOR_META = "editor"  # key of the metadata entry that stores the centre line in saved files

@@ -1,6 +1,6 @@
 """Test-drive: a driver (the centre guide, or a chosen model) laps the track being edited (no pygame).
 
-:class:`TestDrive` steps the ``CoilLab/ConeTrack-v0`` environment one
+:class:`TestDrive` steps the ``CoilLab/ConeTrack-v1`` environment one
 control step at a time so the editor can animate it; :func:`test_drive`
 runs it to the end for tests and scripts.
 """
@@ -79,13 +79,14 @@ class TestDrive:
         self.done = False
         self.env = None
         try:
-            self.env = gym.make("CoilLab/ConeTrack-v0", tracks=[track], laps=int(laps))
+            self.env = gym.make("CoilLab/ConeTrack-v1", tracks=[track], laps=int(laps))
             # No layout check against this bare environment: a COIL model adds its own guide inputs
             # from info["perception"], so act(obs20, info) suits every driver.
             self.driver = make_driver(driver_spec)
-            if hasattr(self.driver, "reset"):
-                self.driver.reset()
-            self.obs, self.info = self.env.reset(seed=0)
+            from coil_lab.agents.rollout import Rollout  # the one rollout loop
+
+            self.rollout = Rollout(self.env, self.driver)
+            self.obs, self.info = self.rollout.reset(seed=0)
         except Exception as exc:  # noqa: BLE001 - any failure here is reported in the editor, not raised
             self.result.error = str(exc)
             self.done = True
@@ -100,19 +101,36 @@ class TestDrive:
         x, y, h = self.env.unwrapped.world.pose
         return float(x), float(y), float(h)
 
+    @property
+    def config(self):
+        """The environment's config (the world's car, cones and sensor), or the default world's."""
+        if self.env is None:
+            from coil_lab.env import EnvConfig
+
+            return EnvConfig()
+        return self.env.unwrapped.config
+
+    @property
+    def control_dt(self) -> float:
+        """Simulated seconds per :meth:`step` (the world's control period)."""
+        return float(self.config.sim.control_dt)
+
+    @property
+    def world(self):
+        return None if self.env is None else self.env.unwrapped.world
+
     def car_corners(self) -> np.ndarray:
         if self.env is None:
             return np.zeros((0, 2))
         return np.asarray(self.env.unwrapped.world.car_corners())
 
     def step(self, n: int = 1) -> bool:
-        """Advance ``n`` control steps (0.1 s each); returns :attr:`done`."""
+        """Advance ``n`` control steps (:attr:`control_dt` each); returns :attr:`done`."""
         for _ in range(n):
             if self.done:
                 break
             try:
-                action = float(self.driver.act(self.obs, self.info))
-                self.obs, _r, terminated, truncated, self.info = self.env.step([action])
+                self.obs, _r, terminated, truncated, self.info = self.rollout.step()
             except Exception as exc:  # noqa: BLE001 - a failing model is reported, not raised
                 self.result.error = f"the driver failed: {exc}"
                 self.done = True

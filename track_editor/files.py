@@ -24,7 +24,7 @@ from coil_lab.tracks import (
     track_from_centre_line,
     tracks_dir,
 )
-from coil_lab.tracks.generator import GeneratorConfig
+from coil_lab.tracks.generator import PAPER_KIND, GeneratorConfig
 from track_editor.document import Document, EditorState
 
 
@@ -43,10 +43,71 @@ def is_shipped(path: str | os.PathLike) -> bool:
     return Path(path).resolve() in shipped_track_paths()
 
 
+def track_file_kind(path: str | os.PathLike) -> str | None:
+    """``"json"``, ``"original"`` or ``"fs"`` for a track file (from its first bytes), else None.
+
+    The file dialogs list only files this recognises, so ``sets.json``,
+    ``build_shipped.py`` and other files beside the tracks stay out of the way.
+    """
+    p = Path(path)
+    try:
+        if not p.is_file() or p.stat().st_size > 20_000_000:
+            return None
+        with open(p, "rb") as fh:
+            head = fh.read(4096).decode("utf-8-sig", errors="replace")
+    except OSError:
+        return None
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
+    if suffix == ".csv":
+        first = head.splitlines()[0].strip().lower() if head.strip() else ""
+        if first.replace(" ", "").startswith("tag,x,y"):
+            return "fs"
+        if "cone_type" in first:
+            return "original"
+    return None
+
+
+def user_tracks_dir() -> Path:
+    """Where the user's own tracks go: the tracks folder, outside the shipped sets, so the app lists them."""
+    return tracks_dir()
+
+
+def provenance(path: str | os.PathLike | None) -> str:
+    """Whose a track file is, in words for the panel: "shipped (test set)", "your track" or "not saved yet"."""
+    if path is None:
+        return "not saved yet"
+    resolved = Path(path).resolve()
+    if resolved in shipped_track_paths():
+        try:
+            sets = json.loads((tracks_dir() / "sets.json").read_text(encoding="utf-8"))
+            which = next(k for k, v in sets.items() if isinstance(v, list) and resolved.stem in v)
+            return f"shipped ({which} set)"
+        except (OSError, json.JSONDecodeError, StopIteration):
+            return "shipped"
+    return "your track"
+
+
 def default_save_path(name: str) -> Path:
-    """Where "save" puts a new track: the tracks folder, so it appears in the app's track list."""
+    """Where "save" puts a new track: the user's tracks folder, under a name no shipped track has."""
     safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name.strip()) or "untitled"
-    return tracks_dir() / f"{safe}.json"
+    target = user_tracks_dir() / f"{safe}.json"
+    k = 2
+    while is_shipped(target):
+        target = user_tracks_dir() / f"{safe}_{k}.json"
+        k += 1
+    return target
+
+
+def free_user_path(name: str) -> Path:
+    """A path in the user's tracks for ``name`` that no file has yet (``name``, ``name_2`` ...)."""
+    first = default_save_path(name)
+    target, k = first, 2
+    while target.exists() or is_shipped(target):
+        target = first.with_name(f"{first.stem}_{k}.json")
+        k += 1
+    return target
 
 
 def open_json(path: str | os.PathLike) -> Document:
@@ -83,32 +144,40 @@ def export_fs(doc: Document, path: str | os.PathLike) -> Path:
     return target
 
 
-def generated_state(seed: int, config: GeneratorConfig = GeneratorConfig()) -> EditorState:
-    """The seeded generator's track, with its centre line editable when it can be recovered exactly."""
+def generated_state(seed: int, config: GeneratorConfig = PAPER_KIND) -> EditorState:
+    """The seeded generator's track (its cones exactly), with its centre line editable when it can be recovered.
+
+    Generated tracks of the paper's kind vary in width along the lap; the
+    editor's centre line has one width (their mean), so the cones are the
+    generator's until the centre line is edited, which rebuilds them at that
+    width (undo brings the generator's back).
+    """
     track = generate_track(seed, config)
-    ctrl = _generator_control_points(seed, config, track)
     state = EditorState.from_track(track)
-    if ctrl is not None:
-        state = state.replace(control_points=ctrl, width=config.width, spacing=config.cone_spacing,
+    found = _generator_centre_line(seed, config, track)
+    if found is not None:
+        ctrl, mean_width = found
+        state = state.replace(control_points=ctrl, width=float(round(mean_width, 2)), spacing=config.cone_spacing,
                               start_manual=False)
     return state
 
 
-def _generator_control_points(seed: int, config: GeneratorConfig, track: Track) -> np.ndarray | None:
-    """Replay the generator's random stream to find the control points it drew (checked, else None)."""
+def _generator_centre_line(seed: int, config: GeneratorConfig, track: Track) -> tuple[np.ndarray, float] | None:
+    """Replay the generator's random stream to find the control points and mean width it drew (checked)."""
     try:
-        from coil_lab.tracks.generator import _draft
+        from coil_lab.tracks.generator import _draft, _width_profile
 
         attempt = int(track.metadata["generator"]["attempt"])
         rng = np.random.default_rng(seed)
         for _ in range(attempt + 1):
             ctrl, _features = _draft(rng, config)
-        again = track_from_centre_line(track.name, ctrl, width=config.width, spacing=config.cone_spacing)
+            width, mean_width = _width_profile(rng, config)
+        again = track_from_centre_line(track.name, ctrl, width=width, spacing=config.cone_spacing)
     except (ImportError, KeyError, TypeError, ValueError):
         return None
     same = (again.left.shape == track.left.shape and again.right.shape == track.right.shape
             and np.allclose(again.left, track.left) and np.allclose(again.right, track.right))
-    return np.array(ctrl) if same else None
+    return (np.array(ctrl), float(mean_width)) if same else None
 
 
 def describe_error(exc: Exception) -> str:
@@ -120,5 +189,6 @@ def describe_error(exc: Exception) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-__all__ = ["default_save_path", "describe_error", "export_fs", "generated_state", "import_fs", "import_original",
-           "is_shipped", "open_json", "save_json", "shipped_track_paths"]
+__all__ = ["default_save_path", "describe_error", "free_user_path", "export_fs", "generated_state", "import_fs", "import_original",
+           "is_shipped", "open_json", "provenance", "save_json", "shipped_track_paths", "track_file_kind",
+           "user_tracks_dir"]

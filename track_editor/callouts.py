@@ -1,0 +1,191 @@
+"""Validation problems in plain words, and their callouts on the canvas.
+
+Each :class:`~coil_lab.tracks.validate.Problem` the validator returns gets a
+red ring where it is and, for the first few, a callout box beside it: a short
+title and one plain sentence saying what to do. Clicking a callout (or the
+problem in the side panel) opens its technical detail: the validator's own
+message, with the cone numbers and distances. Callouts are laid out so that
+every box lies inside the canvas and no two overlap; a problem outside the view
+gets an arrow at the canvas edge pointing at it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pygame
+
+from coil_lab.ui import text
+from coil_lab.ui.palette import COLOURS
+from coil_lab.ui.text import wrap_text
+
+RED = (255, 70, 70)
+BOX_W = 270  # widest callout, pixels (at UI scale 1)
+MAX_CALLOUTS = 4
+MARGIN = 8  # kept clear inside the canvas edge
+TOP_CLEAR = 30  # the tool hint's line at the top of the canvas
+
+
+def _side(problem) -> str:
+    words = problem.location.split()
+    return words[0] if words and words[0] in ("left", "right") else "one"
+
+
+def plain(problem) -> tuple[str, str]:
+    """(title, sentence) for a problem, in words a student understands; unknown codes use the message."""
+    side = _side(problem)
+    colour = {"left": "blue", "right": "amber"}.get(side, "")
+    edge = f"{side} ({colour})" if colour else side
+    if problem.code == "centre_line" and "control point" in problem.message:
+        return "Centre line not closed yet", "Click at least 3 points to make a loop."
+    texts = {
+        "too_few_cones": ("Not enough cones", f"The {edge} side needs more cones: add some, or draw a centre line."),
+        "not_closed": ("Gap in the edge", f"The {edge} edge does not join up. Add cones to close the gap."),
+        "too_sparse": ("Cones too far apart", f"The car cannot see the {edge} edge here. Add a cone in the gap "
+                                              "or lower the spacing."),
+        "crossing": ("Edges cross", "The two edges of the track cross here. Move the cones apart."),
+        "too_narrow": ("Too narrow for the car", "The car does not fit between the cones here. Move them apart "
+                                                 "or widen the track."),
+        "wrong_order": ("Cones out of order", f"The {edge} cones run against the driving direction here."),
+        "wrong_side": ("Sides swapped", "Blue cones must be on the driver's left. Reverse the direction (D) "
+                                        "or turn the start line round (T)."),
+        "centre_line": ("Centre line problem", "The centre line cannot be turned into cones here. Move its "
+                                               "points apart."),
+        "degenerate": ("Cannot check the track", "The cones are bunched up too much to check. Spread them out."),
+        "too_tight": ("Turn too tight", "The car cannot steer round this corner. Make the turn wider."),
+        "too_sharp": ("Turn too tight", "The car cannot steer round this corner. Make the turn wider."),
+        "too_wide": ("Too wide", "The track is much wider here than the car needs. Move the edges closer."),
+        "too_short": ("Track too short", "The lap is too short. Make the loop bigger."),
+        "too_long": ("Track too long", "The lap is too long. Make the loop smaller."),
+    }
+    if problem.code in texts:
+        return texts[problem.code]
+    first = problem.message.split(":")[0].strip()
+    return problem.code.replace("_", " ").capitalize(), (first[:1].upper() + first[1:] + ".") if first else ""
+
+
+def detail(problem) -> str:
+    """The technical detail behind a callout: where, and the validator's own words."""
+    return f"{problem.location}: {problem.message} [{problem.code}]"
+
+
+def problem_key(problem) -> tuple:
+    return (problem.code, problem.location)
+
+
+class Callouts:
+    """Lays out and draws the problem callouts; remembers which ones show their detail."""
+
+    def __init__(self) -> None:
+        self.open: set[tuple] = set()  # problem keys whose technical detail is shown
+        self.boxes: list[tuple[pygame.Rect, object]] = []  # what was drawn last frame: (rect, problem)
+
+    def toggle(self, problem) -> bool:
+        key = problem_key(problem)
+        self.open ^= {key}
+        return key in self.open
+
+    def is_open(self, problem) -> bool:
+        return problem_key(problem) in self.open
+
+    def click(self, pos) -> object | None:
+        """The problem whose callout is at ``pos`` (its detail toggled), else None."""
+        for rect, problem in self.boxes:
+            if rect.collidepoint(pos):
+                self.toggle(problem)
+                return problem
+        return None
+
+    # ------------------------------------------------------------------ layout
+    def layout(self, canvas: pygame.Rect, anchors, sizes) -> list[pygame.Rect | None]:
+        """A box for each anchor (screen point) of the given size, inside ``canvas``, none overlapping."""
+        area = pygame.Rect(canvas.left + MARGIN, canvas.top + TOP_CLEAR, canvas.width - 2 * MARGIN,
+                           canvas.height - TOP_CLEAR - MARGIN)
+        placed: list[pygame.Rect] = []
+        out: list[pygame.Rect | None] = []
+        for (ax, ay), (w, h) in zip(anchors, sizes):
+            w = min(w, area.width)
+            box = None
+            for dx, dy in ((22, -h / 2), (-22 - w, -h / 2), (-w / 2, 22), (-w / 2, -22 - h)):
+                cand = pygame.Rect(int(ax + dx), int(ay + dy), w, h)
+                cand.clamp_ip(area)
+                if not any(cand.colliderect(p.inflate(8, 8)) for p in placed):
+                    box = cand
+                    break
+            if box is None:  # crowded: stack down the canvas's right edge
+                y = max([p.bottom + 6 for p in placed if p.right >= area.right - 2] + [area.top])
+                cand = pygame.Rect(area.right - w, y, w, h)
+                if cand.bottom <= area.bottom and not any(cand.colliderect(p) for p in placed):
+                    box = cand
+            if box is not None:
+                placed.append(box)
+            out.append(box)
+        return out
+
+    # ------------------------------------------------------------------ drawing
+    def draw(self, scr: pygame.Surface, canvas: pygame.Rect, problems, to_screen, time: float) -> None:
+        self.boxes = []
+        if not problems:
+            return
+        font, bold = text.font(12), text.font(13, True)
+        pulse = 0.5 + 0.5 * math.sin(time * 5)
+        inner = canvas.inflate(-2 * MARGIN, -2 * MARGIN)
+        anchors, contents = [], []
+        for k, p in enumerate(problems):
+            c = to_screen([p.point])[0]
+            if inner.collidepoint(c):
+                pygame.draw.circle(scr, RED, c, 13 + 4 * pulse, 3)
+                pygame.draw.circle(scr, RED, c, 3)
+            else:
+                c = _edge_arrow(scr, inner, c)
+            if k < MAX_CALLOUTS:
+                anchors.append((float(c[0]), float(c[1])))
+                contents.append(self._content(p, font, bold))
+        sizes = [(w, h) for w, h, _ in contents]
+        for (ax, ay), box, (_, _, lines), p in zip(anchors, self.layout(canvas, anchors, sizes), contents, problems):
+            if box is None:
+                continue
+            panel = pygame.Surface(box.size, pygame.SRCALPHA)
+            panel.fill((25, 18, 20, 228))
+            scr.blit(panel, box.topleft)
+            pygame.draw.rect(scr, RED, box, 1, border_radius=4)
+            pygame.draw.line(scr, RED, (ax, ay), _nearest_on_rect(box, (ax, ay)), 1)
+            y = box.top + 5
+            for surf_font, words, colour in lines:
+                scr.blit(surf_font.render(words, True, colour), (box.left + 8, y))
+                y += surf_font.get_linesize()
+            self.boxes.append((box, p))
+
+    def _content(self, p, font, bold):
+        """(width, height, [(font, text, colour)]) of one callout."""
+        title, sentence = plain(p)
+        width = text.px(BOX_W) - 16
+        lines = [(bold, title, RED)] + [(font, t, COLOURS["text"]) for t in wrap_text(sentence, font, width)]
+        if self.is_open(p):
+            lines += [(font, t, (190, 170, 170)) for t in wrap_text(detail(p), font, width)]
+        else:
+            lines.append((font, "click for details", (150, 156, 170)))
+        w = max(f.size(t)[0] for f, t, _ in lines) + 16
+        h = sum(f.get_linesize() for f, _, _ in lines) + 10
+        return w, h, lines
+
+
+def _nearest_on_rect(rect: pygame.Rect, p) -> tuple[float, float]:
+    return (min(max(p[0], rect.left), rect.right - 1), min(max(p[1], rect.top), rect.bottom - 1))
+
+
+def _edge_arrow(scr, inner: pygame.Rect, c) -> tuple[float, float]:
+    """An arrow on the canvas edge pointing at an off-view point; returns where it was drawn."""
+    cx, cy = inner.center
+    dx, dy = c[0] - cx, c[1] - cy
+    t = min(abs((inner.width / 2 - 12) / dx) if dx else math.inf, abs((inner.height / 2 - 12) / dy) if dy else math.inf)
+    ex, ey = cx + dx * t, cy + dy * t
+    a = math.atan2(dy, dx)
+    tip = (ex + 10 * math.cos(a), ey + 10 * math.sin(a))
+    left = (ex + 10 * math.cos(a + 2.5), ey + 10 * math.sin(a + 2.5))
+    right = (ex + 10 * math.cos(a - 2.5), ey + 10 * math.sin(a - 2.5))
+    pygame.draw.polygon(scr, RED, [tip, left, right])
+    return (ex, ey)
+
+
+__all__ = ["Callouts", "detail", "plain", "problem_key"]
