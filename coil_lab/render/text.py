@@ -1,18 +1,5 @@
-"""Text helpers for drawing on pygame surfaces (fonts only; no display needed)."""
+"""Word wrapping: kept under this name for older imports; it lives in :mod:`coil_lab.ui.text`."""
 
-from __future__ import annotations
+from coil_lab.ui.text import wrap_text
 
-
-def wrap_text(text: str, font, width: int) -> list[str]:
-    """Split ``text`` into lines no wider than ``width`` pixels in ``font`` (a word longer than that gets a line)."""
-    lines, line = [], ""
-    for word in text.split():
-        trial = f"{line} {word}".strip()
-        if font.size(trial)[0] <= width or not line:
-            line = trial
-        else:
-            lines.append(line)
-            line = word
-    if line:
-        lines.append(line)
-    return lines
+__all__ = ["wrap_text"]
