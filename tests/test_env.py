@@ -41,9 +41,11 @@ def test_scripted_centre_line_driver_laps_every_shipped_track(name):
     assert info["laps"] == 3 and len(info["lap_times"]) == 3
     length = env.unwrapped.track.length
     assert info["distance"] == pytest.approx(3 * length, abs=1.0)
-    # Lap time ~ lap length / speed (the oracle drives near the centre line).
-    for t in info["lap_times"]:
-        assert t == pytest.approx(length / 5.0, rel=0.05)
+    # Lap time ~ lap length / speed (the oracle drives near the centre line); the paper's clock shows half.
+    sim = env.unwrapped.config.sim
+    for t, paper in zip(info["lap_times"], info["paper_lap_times"]):
+        assert t == pytest.approx(length / sim.speed, rel=0.05)
+        assert paper == pytest.approx(t * 0.5)
 
 
 def test_same_seed_same_trajectory():
@@ -71,7 +73,7 @@ def test_seeds_choose_training_tracks_at_random():
 
 
 def test_new_cones_pay_once_per_lap():
-    env = make_env(tracks="oval")
+    env = make_env(tracks="lagoon")
     oracle = CentreLineOracle(env)
     obs, info = env.reset(seed=0)
     per_lap = [0.0, 0.0, 0.0]
@@ -122,15 +124,19 @@ def test_crash_terminates_with_penalty_and_cause():
 
 
 def test_finishing_pays_the_finish_terms():
-    env = make_env(tracks="kidney", laps=1)
+    env = make_env(tracks="lagoon", laps=1)
     steps, total, info, _ = run_episode(env, CentreLineOracle(env))
     t = info["reward_terms"]
     assert t["finish"] == 70
-    assert t["omega2"] == pytest.approx(-0.8 * info["time"])
+    # T is on the paper's clock: half the simulated time in the paper world
+    assert t["omega2"] == pytest.approx(-0.8 * info["time"] * 0.5)
+    classic = make_env(tracks="kidney", laps=1, world="classic")
+    steps, total, info, _ = run_episode(classic, CentreLineOracle(classic))
+    assert info["reward_terms"]["omega2"] == pytest.approx(-0.8 * info["time"])
 
 
 def test_time_limit_truncates():
-    env = make_env(tracks="oval", config={"time_limit_factor": 0.01})
+    env = make_env(tracks="lagoon", config={"time_limit_factor": 0.01})
     env.reset(seed=0)
     oracle = CentreLineOracle(env)
     for _ in range(1000):
@@ -180,3 +186,65 @@ def test_start_noise_is_seeded_and_small():
         assert abs(math.degrees(h - track.start_heading)) <= 5.0 + 1e-9
     obs, r, te, tr, info = env.step([0.0])
     assert abs(info["distance"]) < 1.0  # progress measured from the actual start
+
+
+def test_classic_world_is_v0_and_keeps_its_numbers():
+    env = gym.make("CoilLab/ConeTrack-v0")
+    cfg = env.unwrapped.config
+    assert cfg.world == "classic" and cfg.sim.speed == 5.0 and cfg.sim.car.steering == "rear"
+    assert cfg.sim.control_dt == pytest.approx(0.1)
+    assert {t.name for t in env.unwrapped.tracks} == {"oval", "kidney", "hairpin", "snake", "triangle", "lshape",
+                                                      "chicanes"}
+    paper = gym.make("CoilLab/ConeTrack-v1").unwrapped.config
+    assert paper.world == "paper" and paper.sim.car.length == 0.94 and paper.sim.control_dt == pytest.approx(1 / 30)
+
+
+def test_world_dicts_round_trip_and_legacy_dumps_are_classic():
+    from coil_lab.env.worlds import world_config
+
+    classic = world_config("classic")
+    assert EnvConfig.from_dict(classic.to_dict()) == classic
+    legacy = classic.to_dict()
+    del legacy["world"], legacy["sim"]["car"]["steering"], legacy["sim"]["boundary_margin"]
+    del legacy["sim"]["paper_clock"]
+    assert EnvConfig.from_dict(legacy) == classic  # a model file from before worlds were named
+    assert EnvConfig.from_dict({"sensor": {"samples_per_side": 3}}).world == "paper"
+    with pytest.raises(ValueError, match="unknown world 'moon'"):
+        EnvConfig.from_dict({"world": "moon"})
+    with pytest.raises(ValueError, match="car.steering"):
+        EnvConfig.from_dict({"sim": {"car": {"steering": "sideways"}}})
+
+
+def test_world_mismatch_names_both_worlds():
+    from coil_lab.env.worlds import world_config, world_mismatch
+
+    msg = world_mismatch(world_config("classic"), world_config("paper"))
+    assert "classic world" in msg and "paper world" in msg and "sim.car.length" in msg
+    assert world_mismatch(world_config("paper"), world_config("paper", laps=1)) is None  # laps are not physics
+
+
+@pytest.mark.parametrize("n", [3, 7])
+def test_samples_per_side_sizes_the_space_and_the_guide_still_drives(n):
+    from gymnasium.utils.env_checker import check_env
+
+    from coil_lab.guides import make_guide
+
+    env = ConeTrackEnv(tracks="lagoon", config={"sensor": {"samples_per_side": n}}, laps=1)
+    assert env.observation_space.shape == (4 * n,)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (4 * n,)
+    with pytest.warns(UserWarning):
+        check_env(env, skip_render_check=True)
+    steps, total, info, _ = run_episode(env, make_guide("centre"))
+    assert info["is_success"]
+
+
+def test_the_guides_steer_the_car_of_the_world_they_are_in():
+    """One guide object, two worlds: the steering it asks for follows each car's steering model."""
+    from coil_lab.guides import make_guide
+
+    guide = make_guide("centre")
+    for world, laps_ok in (("paper", True), ("classic", True)):
+        env = make_env(tracks="lagoon" if world == "paper" else "kidney", laps=1, world=world)
+        steps, total, info, _ = run_episode(env, guide)
+        assert info["is_success"] is laps_ok, world

@@ -14,7 +14,7 @@ def test_guide_laps_a_shipped_track(spec):
 
 def test_racing_guide_drives_off_centre_and_no_slower():
     def drive(guide):
-        env = make_env(tracks="hairpin")
+        env = make_env(tracks="willow")
         obs, info = env.reset(seed=0)
         off, steps = [], 0
         while True:
@@ -27,16 +27,16 @@ def test_racing_guide_drives_off_centre_and_no_slower():
     centre, c_steps, c_off = drive(make_guide("centre"))
     racing, r_steps, r_off = drive(make_guide("racing"))
     assert centre["is_success"] and racing["is_success"]
-    assert r_steps <= c_steps  # a shorter line (only slightly: the shipped tracks are tight)
+    assert r_steps < c_steps  # a shorter line (only slightly: the car's tightest circle is close to the corners')
     assert r_off > c_off * 1.1  # further from the centre line: it cuts towards the inside
 
 
 def test_straights_guide_is_centre_on_straights_and_straight_ahead_in_corners():
-    env = make_env(tracks="kidney")
+    env = make_env(tracks="delta")
     centre, straights = CentreGuide(), StraightsGuide()
     obs, info = env.reset(seed=0)
     kinds = set()
-    for _ in range(300):
+    for _ in range(2000):
         c = centre.act(obs, info)
         s = straights.act(obs, info)
         if straights.in_corner(info["perception"]):
@@ -49,12 +49,12 @@ def test_straights_guide_is_centre_on_straights_and_straight_ahead_in_corners():
         assert not (te or tr)
     assert kinds == {"corner", "straight"}
     # Alone it is no expert: it leaves the track at the first real corner.
-    _, _, info, _ = run_episode(make_env(tracks="kidney"), StraightsGuide())
+    _, _, info, _ = run_episode(make_env(tracks="delta"), StraightsGuide())
     assert info["crash"] is not None
 
 
 def test_noisy_and_random_are_seeded():
-    env = make_env(tracks="oval")
+    env = make_env(tracks="lagoon")
     obs, info = env.reset(seed=0)
     a = [guide_from_spec("noisy:0.2:5").act(obs, info) for _ in range(3)]
     b = [guide_from_spec("noisy:0.2:5").act(obs, info) for _ in range(3)]

@@ -14,7 +14,7 @@ def perceive(left, right, pose=(0.0, 0.0, 0.0), config=SensorConfig()):
     return BoundaryPerception(config).perceive(pose, positions, sides, keys, (len(left), len(right)))
 
 
-def expected_obs(points, range_=7.0):
+def expected_obs(points, range_=SensorConfig().range):
     out = []
     for x, y in points:
         out += [2 * math.hypot(x, y) / range_ - 1, math.atan2(y, x) / (math.pi / 2)]

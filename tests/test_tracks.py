@@ -22,7 +22,7 @@ from coil_lab.tracks import (
 from coil_lab.tracks.io import track_to_dict
 
 
-def test_ten_shipped_tracks_seven_train_three_test_all_valid():
+def test_ten_shipped_paper_tracks_seven_train_three_test_of_the_originals_kind():
     sets = track_sets()
     assert len(sets["train"]) == 7 and len(sets["test"]) == 3
     assert not set(sets["train"]) & set(sets["test"])
@@ -30,8 +30,23 @@ def test_ten_shipped_tracks_seven_train_three_test_all_valid():
         track = load_track(name)
         assert check_track(track) == [], name
         s = track.summary()
-        assert 2.3 < s["width_mean_m"] < 2.7  # 1.25 car lengths
-        assert 1.4 < s["cone_spacing_mean_m"] < 1.8  # 0.8 car lengths
+        assert 65 <= s["length_m"] <= 140, name  # the original's tracks: 65-140 long
+        assert 2.05 < s["width_mean_m"] < 2.85, name  # mean width 2.1-2.8
+        assert 1.5 < s["width_min_m"] < s["width_mean_m"] - 0.1, name  # the width varies, down to 1.55-2.2
+        assert 1.5 < s["cone_spacing_mean_m"] < 1.9, name  # cones about 1.65 apart
+        assert s["min_turn_radius_m"] < 3.4 or name == "lagoon", name  # tight corners
+    test_lengths = [load_track(n).length for n in sets["test"]]
+    assert 90 < np.mean(test_lengths) < 110  # the original's test tracks average about 100
+
+
+def test_classic_tracks_are_kept_as_their_own_sets():
+    sets = track_sets()
+    assert len(sets["classic-train"]) == 7 and len(sets["classic-test"]) == 3
+    assert "oval" in sets["classic-train"] and "monza" in sets["classic-test"]
+    from coil_lab.tracks import resolve_tracks
+
+    assert [t.name for t in resolve_tracks("all")] == sets["train"] + sets["test"]
+    assert [t.name for t in resolve_tracks("classic")] == sets["classic-train"] + sets["classic-test"]
 
 
 def test_shipped_tracks_have_different_shapes_and_both_directions():
@@ -178,9 +193,56 @@ def test_validation_crossing_boundaries():
 
 
 def test_validation_narrower_than_car():
-    t = _square_track(width=0.9)
+    t = _square_track(width=0.7)
     problems = [p for p in check_track(t) if p.code == "too_narrow"]
-    assert problems and "narrower than the car" in problems[0].message
+    assert problems and "too narrow for the car" in problems[0].message and "0.80 m" in problems[0].message
+    # the classic world's 1 m wide car needs more: the rule follows the car
+    from coil_lab.env.worlds import world_config
+    from coil_lab.tracks import TrackRules
+
+    classic = TrackRules.for_config(world_config("classic"))
+    assert check_track(_square_track(width=1.2)) == []
+    assert "too_narrow" in {p.code for p in check_track(_square_track(width=1.2), classic)}
+
+
+def test_validation_corner_too_tight_for_the_cars_turning_circle():
+    from coil_lab.env.worlds import world_config
+    from coil_lab.tracks import TrackRules
+
+    # a square loop with one corner pulled into a 1 m radius kink
+    pts = [(-15, -15), (0, -15), (15, -15), (15, 0), (15, 15), (0, 15), (-15, 15), (-15, 0)]
+    round_ = track_from_centre_line("round", np.array(pts, float), width=1.6, spacing=0.8)
+    assert check_track(round_) == []
+    kink = [(-15, -15), (0, -15), (15, -15), (15, 0), (15, 15), (1.5, 15), (0.0, 13.5), (-1.5, 15), (-15, 15),
+            (-15, 0)]
+    tight = track_from_centre_line("kink", np.array(kink, float), width=1.6, spacing=0.8)
+    problems = check_track(tight)
+    assert problems[0].code == "too_tight"
+    assert "tightest circle has a radius of 2.03 m" in problems[0].message
+    # the classic car (rear axle, L = 1.4: a 0.25 m circle) takes it
+    classic = TrackRules.for_config(world_config("classic"))
+    assert "too_tight" not in {p.code for p in check_track(tight, classic)}
+
+
+def test_validation_needs_two_cones_of_each_side_in_view_everywhere():
+    t = _square_track(spacing=1.6)
+    assert check_track(t) == []
+    # thin the left side to every third cone on one stretch: gaps the sensor cannot bridge
+    keep = [i for i in range(len(t.left)) if not (20 <= i <= 34) or i % 5 == 0]
+    sparse = t.copy(left=t.left[keep])
+    codes = [p.code for p in check_track(sparse)]
+    assert "too_sparse" in codes or "unseen" in codes
+
+
+def test_validation_is_fast_on_ten_thousand_cones_a_side():
+    import time
+
+    pts = [(-20, -20), (0, -22), (20, -20), (22, 0), (20, 20), (0, 22), (-20, 20), (-22, 0)]
+    big = track_from_centre_line("big", np.array(pts, float) * 60, width=2.4, spacing=0.75)
+    assert len(big.left) > 8000
+    start = time.process_time()
+    assert check_track(big) == []
+    assert time.process_time() - start < 20  # was minutes and gigabytes with all-pairs distances
 
 
 def test_validation_wrong_side_and_error_names_file(tmp_path):
@@ -191,15 +253,20 @@ def test_validation_wrong_side_and_error_names_file(tmp_path):
         validate_track(swapped)
 
 
-def test_generator_is_seeded_and_valid():
+def test_generator_is_seeded_and_valid_and_of_the_papers_kind():
     a, b, c = generate_track(11), generate_track(11), generate_track(12)
     assert np.array_equal(a.left, b.left)
     assert not (len(a.left) == len(c.left) and np.allclose(a.left, c.left))
-    for seed in range(6):
-        assert check_track(generate_track(seed)) == []
-    features = " ".join(generate_track(s).description for s in range(12))
+    tracks = [generate_track(s) for s in range(12)]
+    for t in tracks:
+        assert check_track(t) == []
+        s = t.summary()
+        assert 65 <= s["length_m"] <= 140 and 1.5 <= s["width_min_m"] and s["width_mean_m"] <= 2.85
+    features = " ".join(t.description for t in tracks + [generate_track(s) for s in (30, 34)])
     for word in ("hairpin", "chicane", "clockwise", "counter-clockwise"):
         assert word in features
+    with pytest.raises(ValueError, match="seed"):
+        generate_track(-1)
 
 
 def test_atomic_write_gives_the_permissions_open_would(tmp_path):

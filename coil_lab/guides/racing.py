@@ -2,18 +2,19 @@
 
 From the perception only, like :class:`~coil_lab.guides.centre.CentreGuide`:
 it takes the estimated centre path, picks the point ``lookahead`` metres ahead
-(default 2.5 m against the centre guide's 3 m) and moves that pursuit target
-towards the inside of the bend — by ``cut`` times the room between the centre
-and the boundary (half the track width less ``margin``), scaled by how sharply
-the path ahead bends. Pure pursuit towards that point drives a shorter line
-round corners (a shorter lap at constant speed) and passes closer to the
-inside cones. On straights it is the centre guide with a shorter lookahead.
+and moves that pursuit target towards the inside of the bend — by ``cut``
+times the room between the centre and the boundary (half the track width less
+``margin``), scaled by how sharply the path ahead bends. Pure pursuit towards
+that point drives a shorter line round corners (a shorter lap at constant
+speed) and passes closer to the inside cones. On straights it is the centre
+guide.
 
-The shipped tracks are tight (2.5 m wide for a 1 m car), so there is little
-line to gain: with the defaults (found by a sweep over lookahead, cut and
-margin on the 10 shipped tracks) it laps all ten, about 0.2 % faster than the
-centre guide; more cut (or a longer lookahead) gains a little more time and
-crashes on some tracks — riskier, as a second opinion should be.
+With the defaults (from a sweep over lookahead, cut and margin on the 10
+shipped paper-world tracks: ``lookahead`` 1.6/2.0, ``cut`` 0.5/0.8,
+``margin`` 0.45/0.6) it laps all ten about 0.8 % faster than the centre
+guide (93,280 against 94,042 steps for 3 laps of each). The car's tightest
+circle (2.03 m) is close to the tracks' corner radii, so there is little line
+to gain at a constant speed — a riskier second opinion, as it should be.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from coil_lab.perception import Perception
 class RacingGuide(CentreGuide):
     """Pure pursuit on a corner-cutting line (a second, different guide for multi-guide COIL)."""
 
-    def __init__(self, lookahead: float = 1.8, cut: float = 0.6, margin: float = 0.55, half_width: float = 1.2,
+    def __init__(self, lookahead: float = 2.0, cut: float = 0.8, margin: float = 0.45, half_width: float = 1.2,
                  full_cut_deg: float = 30.0, name: str = "racing") -> None:
         super().__init__(lookahead=lookahead, half_width=half_width, name=name)
         self.cut = cut
