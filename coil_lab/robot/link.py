@@ -246,7 +246,8 @@ class RobotLink:
                     stopped = False
                     last_scan = now
                     self.cycle(scans[-1], now - start)
-                elif now - last_scan > self.robot.watchdog_s:
+                # one poll's blocking time early, so the stop goes out by watchdog_s, not just after it
+                elif now - last_scan >= self.robot.watchdog_s - getattr(lidar, "timeout", 0.02):
                     if not stopped:
                         self.stats.watchdog_stops += 1
                         self.stats.watchdog_delays_s.append(now - last_scan)

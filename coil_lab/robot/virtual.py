@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import select
 import time
 from dataclasses import dataclass
 
@@ -232,7 +233,8 @@ class VirtualRobot:
                         if self._poll_commands():
                             got = True
                             break
-                        time.sleep(0.0002)
+                        # sleep until a datagram arrives (no spinning: the link may share this process)
+                        select.select([self.receiver.sock], [], [], max(0.0, deadline - time.monotonic()))
                     if not got:
                         self.v, self.omega = 0.0, 0.0  # nobody answered: stand still
             if not self.lockstep:
