@@ -526,11 +526,14 @@ def track_command(name: str, path: Path) -> list[str]:
 # ============================================================================ command lines
 def cli_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     """Wrong command lines: ``(name, argv, expect)``; ``expect`` is ``"refuse"`` or ``"ok"``."""
+    tmp.mkdir(parents=True, exist_ok=True)
     ro = tmp / "readonly"
     ro.mkdir(exist_ok=True)
+    os.chmod(ro, 0o555)
+    if os.geteuid() == 0:  # root writes through a 0o555 folder; /proc takes no new files from anyone
+        ro = Path("/proc/coil-lab-readonly")
     afile = tmp / "a-file"
     afile.write_text("x")
-    os.chmod(ro, 0o555)
     quick_eval = ["eval", "--policy", "guide:centre", "--tracks", "kidney", "--trials", "1", "--laps", "1",
                   "--workers", "1"]
     watch = ["watch", "--policy", "guide:centre", "--track", "kidney"]
@@ -759,6 +762,16 @@ def main(argv=None) -> int:
     ap.add_argument("-v", "--verbose", action="store_true", help="print every case that is not clean / fine")
     args = ap.parse_args(argv)
     areas = set(args.only.split(","))
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import coil_lab.agents.loading  # noqa: F401 - imported once here, so each forked case starts warm
+    import coil_lab.cli  # noqa: F401
+    import coil_lab.env  # noqa: F401
+    import stable_baselines3  # noqa: F401
+    import torch
+
+    torch.set_num_threads(1)
     runner = Runner(args.timeout)
     tmp = Path(tempfile.mkdtemp(prefix="coil-fuzz-"))
     rows: dict[str, dict[str, int]] = {}

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_output_file, positive_float, positive_int, seed
 
 POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGMA, random), human, "
                "or a model file (models/coil.zip, bc:models/bc.skops)")
@@ -19,19 +20,20 @@ POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGM
 
 def _common(p, record: bool = True) -> None:
     p.add_argument("--track", default="monza", help="shipped track name or a track file (default: monza)")
-    p.add_argument("--laps", type=int, default=3, help="laps per episode (default 3, as in the paper)")
+    p.add_argument("--laps", type=positive_int, default=3, help="laps per episode (default 3, as in the paper)")
     p.add_argument("--speed", type=float, default=1.0, choices=[0.25, 0.5, 1, 2, 4, 8, 16],
                    help="simulation speed factor; physics always steps at its fixed 1/60 s")
     p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
     p.add_argument("--size", default="1280x720", help="window size WxH (default 1280x720)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--no-sidebar", action="store_true", help="open without the widget sidebar (F2 shows it)")
     p.add_argument("--free-camera", action="store_true", help="start with the whole track in view")
-    p.add_argument("--frames", type=int, help="quit after this many frames (scripted runs)")
+    p.add_argument("--frames", type=positive_int, help="quit after this many frames (scripted runs)")
     if record:
         p.add_argument("--record", metavar="OUT", help="no window: record the app's view to OUT (.gif or .mp4)")
-        p.add_argument("--seconds", type=float, default=10.0, help="length of a --record run (default 10)")
-        p.add_argument("--fps", type=float, help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
+        p.add_argument("--seconds", type=positive_float, default=10.0, help="length of a --record run (default 10)")
+        p.add_argument("--fps", type=positive_float,
+                       help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
         p.add_argument("--screenshot", metavar="PNG", help="with --record: also save the last frame as a PNG")
 
 
@@ -59,6 +61,8 @@ def _size(text: str) -> tuple[int, int]:
         raise UserError(f"--size {text!r}: expected WIDTHxHEIGHT, for example 1280x720") from None
     if w < 640 or h < 480:
         raise UserError(f"--size {text!r}: the app needs at least 640x480")
+    if w > 8192 or h > 8192:
+        raise UserError(f"--size {text!r}: at most 8192x8192")
     return w, h
 
 
@@ -91,6 +95,9 @@ def cmd_app(args) -> int:
 
         if not str(args.record).lower().endswith((".gif", ".mp4")):
             raise UserError(f"--record {args.record}: the file must end in .gif or .mp4")
+        check_output_file(args.record, "--record")  # before the first frame
+        if args.screenshot:
+            check_output_file(args.screenshot, "--screenshot")
         try:
             summary = record(options, args.record, frames=args.frames, seconds=args.seconds, fps=args.fps,
                              screenshot=args.screenshot)

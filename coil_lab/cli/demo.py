@@ -8,12 +8,14 @@ from __future__ import annotations
 import sys
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_output_file, positive_int, track_spec
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="headless drive: the centre guide laps a track and prints the result")
-    p.add_argument("--track", default="test", help="track name, file or set (default: the 3 test tracks)")
-    p.add_argument("--laps", type=int, default=3)
+    p.add_argument("--track", type=track_spec, default="test",
+                   help="track name, file or set (default: the 3 test tracks)")
+    p.add_argument("--laps", type=positive_int, default=3)
     p.add_argument("--frame", help="save the last frame of each drive as a PNG with this prefix")
     p.set_defaults(func=cmd_demo)
 
@@ -46,6 +48,9 @@ def cmd_demo(args) -> int:
         tracks = resolve_tracks(args.track)
     except TrackError as exc:
         raise UserError(str(exc)) from None
+    if args.frame:
+        for track in tracks:
+            check_output_file(f"{args.frame}{track.name}.png", "--frame")
     for track in tracks:
         r = drive(track, args.laps, args.frame)
         laps = ", ".join(f"{t:.1f}s" for t in r["lap_times"]) or "-"

@@ -38,6 +38,9 @@ def cmd_editor(args) -> int:
         raise UserError(f"--size must look like 1360x860, got {args.size!r}") from None
     path = resolve_track_path(args.track)
     if args.screenshot:
+        from coil_lab.cli.args import check_output_file
+
+        check_output_file(args.screenshot, "--screenshot")
         import os
 
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

@@ -5,16 +5,18 @@ from __future__ import annotations
 import json
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
 
 
 def register(sub) -> None:
     p = sub.add_parser("eval", help="evaluate a driver: completion, crashes, lap time, smoothness, reward")
     p.add_argument("--policy", required=True, help="guide:NAME, bc:PATH or a model file (models/coil.zip)")
-    p.add_argument("--tracks", default="test", help="track set, names or files (default: the 3 test tracks)")
-    p.add_argument("--trials", type=int, default=10)
-    p.add_argument("--laps", type=int, default=3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--tracks", type=track_spec, default="test",
+                   help="track set, names or files (default: the 3 test tracks)")
+    p.add_argument("--trials", type=positive_int, default=10)
+    p.add_argument("--laps", type=positive_int, default=3)
+    p.add_argument("--seed", type=seed, default=0)
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel processes (default 2)")
     p.add_argument("--stochastic", action="store_true", help="sample a model's actions instead of its mean")
     p.add_argument("--json", metavar="OUT.json", help="also write the full result (every trial) as JSON")
     p.set_defaults(func=cmd_eval)
@@ -41,6 +43,8 @@ def cmd_eval(args) -> int:
     from coil_lab.agents.modelfile import ModelFileError
     from coil_lab.tracks import TrackError
 
+    if args.json:
+        check_output_file(args.json, "--json")  # before the trials, not after
     try:
         result = evaluate(args.policy, args.tracks, trials=args.trials, laps=args.laps, seed=args.seed,
                           workers=args.workers, deterministic=not args.stochastic)
@@ -50,6 +54,9 @@ def cmd_eval(args) -> int:
     if args.json:
         from coil_lab.tracks.io import atomic_write_text
 
-        atomic_write_text(args.json, json.dumps(result, indent=1) + "\n")
+        try:
+            atomic_write_text(args.json, json.dumps(result, indent=1) + "\n")
+        except OSError as exc:
+            raise UserError(f"--json {args.json}: cannot write it ({exc.strerror or exc})") from None
         print(f"-> {args.json}")
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_output_dir, positive_int, track_spec
 
 
 def register(sub) -> None:
@@ -13,15 +14,15 @@ def register(sub) -> None:
                    help="smoke: seconds; quick: under 30 minutes on 2 cores; paper: the paper's 6 seeds x 2M steps")
     p.add_argument("--out", required=True, help="results folder (re-run the same command to continue it)")
     p.add_argument("--config", help="JSON file of sweep settings (applied over the scale's defaults)")
-    p.add_argument("--seeds", type=int, help="seeds per method")
-    p.add_argument("--steps", type=int, help="training steps per run")
+    p.add_argument("--seeds", type=positive_int, help="seeds per method")
+    p.add_argument("--steps", type=positive_int, help="training steps per run")
     p.add_argument("--preset", choices=["paper", "fast"], help="PPO settings")
     p.add_argument("--guides", help="COIL guides, comma-separated (default: centre)")
-    p.add_argument("--trials", type=int, help="evaluation trials per track")
-    p.add_argument("--laps", type=int, help="laps per evaluation trial")
-    p.add_argument("--train-tracks", dest="train_tracks", help="training track set or names")
-    p.add_argument("--test-tracks", dest="test_tracks", help="test track set or names")
-    p.add_argument("--workers", type=int, help="parallel runs (default: the number of cores)")
+    p.add_argument("--trials", type=positive_int, help="evaluation trials per track")
+    p.add_argument("--laps", type=positive_int, help="laps per evaluation trial")
+    p.add_argument("--train-tracks", dest="train_tracks", type=track_spec, help="training track set or names")
+    p.add_argument("--test-tracks", dest="test_tracks", type=track_spec, help="test track set or names")
+    p.add_argument("--workers", type=positive_int, help="parallel runs (default: the number of cores)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--ray-address", dest="ray_address", help="Ray cluster address for --backend ray (e.g. auto)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -41,10 +42,13 @@ def cmd_reproduce(args) -> int:
 
     overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "guides", "trials", "laps",
                                                "train_tracks", "test_tracks")}
+    check_output_dir(args.out, "--out")  # before any run starts
     try:
         cfg = build_config(args.scale, overrides, args.config)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"--config {args.config}: cannot read it ({exc.strerror or exc})") from None
     try:
         backend = make_backend(args.backend, args.workers or os.cpu_count(), args.ray_address)
     except RuntimeError as exc:

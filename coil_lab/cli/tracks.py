@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_output_file, positive_float, seed
 
 
 def register(sub) -> None:
@@ -22,13 +23,14 @@ def register(sub) -> None:
     q = tsub.add_parser("validate", help="check a track file against every track rule")
     q.add_argument("file")
     q.add_argument("--format", choices=["json", "original", "fs"], help="default: from the file")
-    q.add_argument("--scale", type=float, help="metres per unit (needed for --format original)")
+    q.add_argument("--scale", type=positive_float, help="metres per unit (needed for --format original)")
     q.set_defaults(func=cmd_validate)
 
     q = tsub.add_parser("import", help="convert an original-simulator or Formula Student CSV to COIL Lab JSON")
     q.add_argument("file")
     q.add_argument("--format", choices=["original", "fs"], required=True)
-    q.add_argument("--scale", type=float, help="metres per unit (required for original; default 1 for fs)")
+    q.add_argument("--scale", type=positive_float,
+                   help="metres per unit (required for original; default 1 for fs)")
     q.add_argument("--name", help="track name (default: the file name)")
     q.add_argument("-o", "--output", required=True, help="JSON file to write")
     q.set_defaults(func=cmd_import)
@@ -40,10 +42,17 @@ def register(sub) -> None:
     q.set_defaults(func=cmd_export)
 
     q = tsub.add_parser("generate", help="a random valid closed track from a seed")
-    q.add_argument("--seed", type=int, required=True)
+    q.add_argument("--seed", type=seed, required=True)
     q.add_argument("--name", help="track name (default: generated-SEED)")
     q.add_argument("-o", "--output", required=True, help="JSON file to write")
     q.set_defaults(func=cmd_generate)
+
+
+def _write(writer, track, path) -> None:
+    try:
+        writer(track, path)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write it ({exc.strerror or exc})") from None
 
 
 def _load(name: str):
@@ -100,6 +109,7 @@ def cmd_validate(args) -> int:
 def cmd_import(args) -> int:
     from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, save_track_json, validate_track
 
+    check_output_file(args.output)
     try:
         if args.format == "original":
             if args.scale is None:
@@ -111,7 +121,7 @@ def cmd_import(args) -> int:
         validate_track(track)
     except TrackError as exc:
         raise UserError(str(exc)) from None
-    save_track_json(track, args.output)
+    _write(save_track_json, track, args.output)
     print(f"wrote {args.output}: {track.name}, {track.length:.1f} m, {track.cone_count} cones")
     return 0
 
@@ -119,8 +129,9 @@ def cmd_import(args) -> int:
 def cmd_export(args) -> int:
     from coil_lab.tracks import export_fs_csv
 
+    check_output_file(args.output)
     track = _load(args.name)
-    export_fs_csv(track, args.output)
+    _write(export_fs_csv, track, args.output)
     print(f"wrote {args.output}: {len(track.left)} blue, {len(track.right)} yellow, 2 big_orange")
     return 0
 
@@ -128,8 +139,12 @@ def cmd_export(args) -> int:
 def cmd_generate(args) -> int:
     from coil_lab.tracks import generate_track, save_track_json
 
-    track = generate_track(args.seed, name=args.name or f"generated-{args.seed}")
-    save_track_json(track, args.output)
+    check_output_file(args.output)
+    try:
+        track = generate_track(args.seed, name=args.name or f"generated-{args.seed}")
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    _write(save_track_json, track, args.output)
     s = track.summary()
     print(f"wrote {args.output}: {track.description}; {s['length_m']} m, {track.cone_count} cones, "
           f"tightest turn {s['min_turn_radius_m']} m")

@@ -58,6 +58,9 @@ def _parse_overrides(items) -> dict:
 
 
 def cmd_train(args) -> int:
+    from coil_lab.cli.args import check_train_args
+
+    check_train_args(args)  # ranges, --set keys and values, writable outputs: before anything runs
     command = "python main.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if args.method == "bc":
         return _train_bc(args, command)

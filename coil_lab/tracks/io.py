@@ -13,12 +13,17 @@ JSON format, version 1 (metres, y up)::
     }
 
 Every reader raises :class:`~coil_lab.tracks.validate.TrackError` naming the
-file and the field or row at fault; none of them changes any file.
+file and the field or row at fault; none of them changes any file. Every
+reader also applies :func:`~coil_lab.tracks.sanity.check_sane` (cone limit,
+coordinate bound, no collapsed side, start between the boundaries, printable
+names) before it returns, and bounds what it reads (file size, cones) before
+any geometry is computed.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -27,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.tracks import sanity
 from coil_lab.tracks.model import Track
 from coil_lab.tracks.validate import TrackError
 
@@ -38,24 +44,36 @@ ORIGINAL_START = (7.0, 10.0)
 
 
 # ---------------------------------------------------------------------------- JSON
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def _number(value, source: str, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TrackError(f"{value!r} is not a number", source, where)
-    if not math.isfinite(value):
-        raise TrackError(f"{value!r} is not a finite number", source, where)
-    return float(value)
+        raise TrackError(f"{_short(value)} is not a number", source, where)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise TrackError(f"{_short(value)} is far too large a number", source, where) from None
+    if not math.isfinite(out):
+        raise TrackError(f"{_short(value)} is not a finite number", source, where)
+    return out
 
 
 def _points(value, source: str, field: str) -> np.ndarray:
     if not isinstance(value, list):
         raise TrackError(f"field '{field}' must be a list of [x, y] pairs", source, field)
+    sanity.check_cone_count(len(value), source, field)
     out = []
     for i, p in enumerate(value):
         where = f"{field} cone {i}"
         if not isinstance(p, (list, tuple)) or len(p) != 2:
-            raise TrackError(f"expected [x, y], got {p!r}", source, where)
+            raise TrackError(f"expected [x, y], got {_short(p)}", source, where)
         out.append((_number(p[0], source, where + " x"), _number(p[1], source, where + " y")))
-    return np.array(out, dtype=float).reshape(-1, 2)
+    points = np.array(out, dtype=float).reshape(-1, 2)
+    sanity.check_coordinates(points, source, f"{field} cone")
+    return points
 
 
 def track_from_dict(data: dict, source: str = "") -> Track:
@@ -76,18 +94,29 @@ def track_from_dict(data: dict, source: str = "") -> Track:
     if not isinstance(start, dict) or "position" not in start or "heading_deg" not in start:
         raise TrackError("field 'start' must be {\"position\": [x, y], \"heading_deg\": h}", source, "start")
     pos = _points([start["position"]], source, "start.position")[0]
-    heading = math.radians(_number(start["heading_deg"], source, "start.heading_deg"))
+    heading_deg = _number(start["heading_deg"], source, "start.heading_deg")
+    if abs(heading_deg) > 1e6:
+        raise TrackError(f"heading {heading_deg:g} degrees is not a sensible angle", source, "start.heading_deg")
     name = data.get("name") or (Path(source).stem if source else "track")
-    return Track(
-        name=str(name),
+    description = data.get("description", "")
+    metadata = data.get("metadata", {})
+    if metadata is None:
+        metadata = {}
+    if not isinstance(metadata, dict):
+        raise TrackError(f"field 'metadata' must be an object, got {type(metadata).__name__}", source, "metadata")
+    track = Track(
+        name=sanity.check_text(name, source, "name"),
         left=_points(data["left"], source, "left"),
         right=_points(data["right"], source, "right"),
         start_position=pos,
-        start_heading=heading,
-        description=str(data.get("description", "")),
+        start_heading=math.radians(heading_deg),
+        description=sanity.check_text("" if description is None else description, source, "description",
+                                      multiline=True),
         source=source,
-        metadata=dict(data.get("metadata", {})),
+        metadata=dict(metadata),
     )
+    sanity.check_sane(track, source)
+    return track
 
 
 def track_to_dict(track: Track) -> dict:
@@ -114,15 +143,38 @@ def track_to_dict(track: Track) -> dict:
 def load_track_json(path: str | os.PathLike) -> Track:
     """Read a COIL Lab JSON track file (not validated; see :func:`load_track`)."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
+    text = _decode(_read_bytes(path), source)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise TrackError(f"not valid JSON: {exc.msg}", source, f"line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise TrackError("JSON nested too deeply to be a track file", source) from None
+    except ValueError as exc:  # an integer of thousands of digits
+        raise TrackError(f"not a usable JSON document ({' '.join(str(exc).split())[:120]})", source) from None
     return track_from_dict(data, source)
+
+
+def _read_bytes(path) -> bytes:
+    """The file's bytes, at most :data:`~coil_lab.tracks.sanity.MAX_FILE_BYTES`; errors as :class:`TrackError`."""
+    source = str(path)
+    try:
+        with open(path, "rb") as fh:
+            blob = fh.read(sanity.MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise TrackError(f"cannot read the file ({exc.strerror or exc})", source) from None
+    if len(blob) > sanity.MAX_FILE_BYTES:
+        raise TrackError(f"the file is larger than {sanity.MAX_FILE_BYTES // 2**20} MiB; a track file is far "
+                         "smaller", source)
+    return blob
+
+
+def _decode(blob: bytes, source: str) -> str:
+    try:
+        text = blob.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TrackError(f"not UTF-8 text (byte 0x{blob[exc.start]:02x} at offset {exc.start})", source) from None
+    return text[1:] if text.startswith("\ufeff") else text
 
 
 def _umask() -> int:
@@ -154,14 +206,17 @@ def save_track_json(track: Track, path: str | os.PathLike) -> None:
 # ---------------------------------------------------------------------------- CSV helpers
 def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str) -> list[tuple[int, dict]]:
     source = str(path)
+    text = _decode(_read_bytes(path), source)
+    limit = 2 * sanity.MAX_CONES_PER_SIDE + 100  # a header, both sides and a few start cones
+    rows = []
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            reader = csv.reader(fh)
-            rows = list(reader)
-    except OSError as exc:
-        raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
-    except (UnicodeDecodeError, csv.Error) as exc:
-        raise TrackError(f"not a readable CSV file ({exc})", source) from None
+        for row in csv.reader(io.StringIO(text, newline="")):
+            rows.append(row)
+            if len(rows) > limit + 1:
+                raise TrackError(f"more than {limit} rows; COIL Lab reads at most {sanity.MAX_CONES_PER_SIDE} "
+                                 "cones a side", source, f"row {len(rows)}")
+    except csv.Error as exc:
+        raise TrackError(f"not a readable CSV file ({exc})", source, f"row {len(rows) + 1}") from None
     if not rows:
         raise TrackError(f"empty file; a {fmt} CSV starts with the header {','.join(expected)}", source, "row 1")
     header = [h.strip() for h in rows[0]]
@@ -214,15 +269,25 @@ def import_original_csv(path: str | os.PathLike, scale: float, name: str | None 
         else:
             raise TrackError(f"unknown Cone_Type {row['Cone_Type']!r}; expected LEFT or RIGHT", source, f"row {n}")
     start = (ORIGINAL_START[0] * scale, -ORIGINAL_START[1] * scale)
-    return Track(
-        name=name or Path(source).stem,
+    for side, points in (("left", left), ("right", right)):
+        sanity.check_cone_count(len(points), source, side)
+        sanity.check_coordinates(points, source, f"{side} cone")
+    track = Track(
+        name=sanity.check_text(name or Path(source).stem, source, "name"),
         left=np.array(left).reshape(-1, 2),
         right=np.array(right).reshape(-1, 2),
         start_position=start,
         start_heading=0.0,
-        description=f"imported from the original simulator's CSV {Path(source).name} at {scale} m/unit",
+        description=f"imported from the original simulator's CSV {_printable(Path(source).name)} at {scale} m/unit",
         source=source,
     )
+    sanity.check_sane(track, source)
+    return track
+
+
+def _printable(text: str) -> str:
+    """A file name as printable text (a name from the file system may hold anything)."""
+    return "".join(ch if ch.isprintable() else "?" for ch in text)
 
 
 # ---------------------------------------------------------------------------- Formula Student tag,x,y
@@ -230,13 +295,36 @@ FS_TAGS = {"blue": "left", "yellow": "right", "orange": "start_area", "big_orang
 
 
 def _chain(points: np.ndarray, first: int) -> np.ndarray:
-    """Order points by a nearest-neighbour walk starting at index ``first``."""
-    remaining = list(range(len(points)))
-    order = [remaining.pop(first)]
-    while remaining:
+    """Order points by a nearest-neighbour walk starting at index ``first``.
+
+    Each step goes to the nearest cone not yet visited (ties: the lowest
+    index). Neighbours come from a k-d tree (``scipy.spatial.cKDTree``),
+    asking for more of them only when every one returned is already visited,
+    so a track's walk costs O(N log N) rather than O(N²).
+    """
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    tree = cKDTree(points)
+    visited = np.zeros(n, dtype=bool)
+    order = [int(first)]
+    visited[first] = True
+    k = min(n, 8)
+    while len(order) < n:
         last = points[order[-1]]
-        d = np.hypot(*(points[remaining] - last).T)
-        order.append(remaining.pop(int(np.argmin(d))))
+        while True:
+            dist, idx = tree.query(last, k=k)
+            dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
+            free = ~visited[idx]
+            if free.any() and (k >= n or dist[free].min() < dist[-1]):
+                cand = idx[free]
+                d = np.hypot(*(points[cand] - last).T)
+                best = cand[d == d.min()].min()
+                break
+            k = min(n, 2 * k)  # all of these visited (or a tie at the edge): ask for more
+        order.append(int(best))
+        visited[best] = True
+        k = max(min(n, 8), k // 2)
     return points[order]
 
 
@@ -261,6 +349,9 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         x = _csv_number(row["x"], source, f"row {n} x") * scale
         y = _csv_number(row["y"], source, f"row {n} y") * scale
         groups[FS_TAGS[tag]].append((x, y))
+    for side, points in groups.items():
+        sanity.check_cone_count(len(points), source, {"left": "left (blue)", "right": "right (yellow)"}.get(side, side))
+        sanity.check_coordinates(points, source, f"{side} cone")
     left = np.array(groups["left"], dtype=float).reshape(-1, 2)
     right = np.array(groups["right"], dtype=float).reshape(-1, 2)
     if len(left) < 2 or len(right) < 2:
@@ -302,15 +393,17 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         heading_vec = -heading_vec
         left = np.vstack([left[:1], left[1:][::-1]])
         right = np.vstack([right[:1], right[1:][::-1]])
-    return Track(
-        name=name or Path(source).stem,
+    track = Track(
+        name=sanity.check_text(name or Path(source).stem, source, "name"),
         left=left,
         right=right,
         start_position=start,
         start_heading=math.atan2(heading_vec[1], heading_vec[0]),
-        description=f"imported from the Formula Student CSV {Path(source).name}",
+        description=f"imported from the Formula Student CSV {_printable(Path(source).name)}",
         source=source,
     )
+    sanity.check_sane(track, source)
+    return track
 
 
 def export_fs_csv(track: Track, path: str | os.PathLike, marker_offset: float = 0.5) -> None:
@@ -340,10 +433,11 @@ def read_track_file(path: str | os.PathLike, fmt: str | None = None, scale: floa
             fmt = "json"
         else:
             try:
-                with open(path, encoding="utf-8-sig") as fh:
-                    head = fh.readline().strip().lower()
+                with open(path, "rb") as fh:
+                    head = fh.read(256).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
             except OSError as exc:
-                raise TrackError(f"cannot read the file ({exc.strerror})", source) from None
+                raise TrackError(f"cannot read the file ({exc.strerror or exc})", source) from None
+            head = head[0].strip().lower() if head else ""
             fmt = "fs" if head.startswith("tag") else "original" if "cone_type" in head else "json"
     if fmt == "json":
         return load_track_json(path)

@@ -1,0 +1,276 @@
+"""Argument types and output-path checks shared by the subcommands.
+
+The ``*_int`` / ``*_float`` functions are argparse ``type=`` callables: a bad
+value becomes argparse's one-line usage error (exit code 2) before anything
+runs. :func:`check_output_file` and :func:`check_output_dir` are called by
+each command before its work starts, so a read-only or impossible output
+path is refused at once rather than after every trial or training step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+from pathlib import Path
+
+MAX_SEED = 2**32 - 1  # numpy's SeedSequence takes more, but gymnasium and SB3 seeds are 32-bit
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def _float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def seed(text: str) -> int:
+    """A seed: an integer 0 .. 2**32 - 1."""
+    value = _int(text)
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"seed {text} is not in 0..{MAX_SEED}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = _int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    value = _int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = _float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text} must be above 0")
+    return value
+
+
+def fraction(text: str) -> float:
+    """A number in [0, 1)."""
+    value = _float(text)
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 0 and below 1")
+    return value
+
+
+def track_spec(text: str) -> str:
+    """A track spec that names at least one track (``,,,`` names none)."""
+    if not [s for s in str(text).split(",") if s.strip()]:
+        raise argparse.ArgumentTypeError(f"{text!r} names no track (a set: train, test, all; names or files, "
+                                         "comma-separated)")
+    return text
+
+
+def _nearest_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _writable_dir(directory: Path) -> str | None:
+    """Why files cannot be created in ``directory`` (an existing path), or None when they can."""
+    if not directory.is_dir():
+        return f"{directory} is not a directory"
+    try:
+        fd, probe = tempfile.mkstemp(dir=directory, prefix=".coil-lab-write-test-")
+    except OSError as exc:
+        return f"cannot write in {directory} ({exc.strerror or exc})"
+    os.close(fd)
+    os.unlink(probe)
+    return None
+
+
+def output_problem(path, kind: str = "file") -> str | None:
+    """Why ``path`` cannot be written as a ``kind`` (``"file"`` or ``"dir"``), or None when it can.
+
+    Nothing is created: missing parent folders are fine when the nearest
+    existing one is a writable directory (the writers create the rest).
+    """
+    p = Path(path)
+    if p.exists():
+        if kind == "file" and p.is_dir():
+            return f"{p} is a directory, not a file"
+        if kind == "dir" and not p.is_dir():
+            return f"{p} exists and is not a directory"
+        if kind == "file":
+            if not os.access(p, os.W_OK):
+                return f"{p} is not writable"
+            return _writable_dir(p.parent if str(p.parent) else Path("."))
+        return _writable_dir(p)
+    base = _nearest_existing(p.parent if kind == "file" else p)
+    if not base.is_dir():
+        return f"{base} is not a directory, so {p} cannot be created"
+    return _writable_dir(base)
+
+
+def check_output_file(path, what: str = "output") -> None:
+    """Raise :class:`~coil_lab.cli.UserError` unless a file can be written at ``path``."""
+    from coil_lab.cli import UserError
+
+    problem = output_problem(path, "file")
+    if problem:
+        raise UserError(f"{what} {path}: {problem}")
+
+
+def check_output_dir(path, what: str = "output folder") -> None:
+    """Raise :class:`~coil_lab.cli.UserError` unless ``path`` is, or can be made, a writable directory."""
+    from coil_lab.cli import UserError
+
+    problem = output_problem(path, "dir")
+    if problem:
+        raise UserError(f"{what} {path}: {problem}")
+
+
+# ---------------------------------------------------------------------- train --set KEY=VALUE
+def _num(lo=None, hi=None, lo_open=False, integer=False, allow_none=False):
+    def check(value):
+        if value is None and allow_none:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
+            return "an integer" if integer else "a number"
+        if not math.isfinite(value):
+            return "a finite number"
+        if lo is not None and (value <= lo if lo_open else value < lo):
+            return f"{'above' if lo_open else 'at least'} {lo}"
+        if hi is not None and value > hi:
+            return f"at most {hi}"
+        return None
+    return check
+
+
+def _net_arch(value):
+    def layers(v):
+        return isinstance(v, list) and 0 < len(v) <= 16 and all(
+            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 4096 for n in v)
+
+    if layers(value) or (isinstance(value, dict) and value and set(value) <= {"pi", "vf", "qf"}
+                         and all(layers(v) for v in value.values())):
+        return None
+    return 'a list of layer sizes 1..4096 such as [64,64], or {"pi": [...], "vf": [...]}'
+
+
+def _choice(*options):
+    def check(value):
+        return None if value in options else "one of " + ", ".join(map(str, options))
+    return check
+
+
+def _bool(value):
+    return None if isinstance(value, bool) else "true or false"
+
+
+def _ent_coef(value):
+    if isinstance(value, str) and (value == "auto" or value.startswith("auto_")):
+        return None
+    return _num(0)(value)
+
+
+# key -> (check, the algorithms it applies to)
+_ON, _OFF = ("ppo", "a2c"), ("sac", "td3", "dqn")
+OVERRIDES = {
+    "learning_rate": (_num(0, lo_open=True), _ON + _OFF),
+    "n_steps": (_num(1, integer=True), _ON),
+    "batch_size": (_num(2, integer=True), ("ppo",) + _OFF),
+    "n_epochs": (_num(1, integer=True), ("ppo",)),
+    "gamma": (_num(0, 1), _ON + _OFF),
+    "gae_lambda": (_num(0, 1), _ON),
+    "clip_range": (_num(0, lo_open=True), ("ppo",)),
+    "clip_range_vf": (_num(0, lo_open=True, allow_none=True), ("ppo",)),
+    "normalize_advantage": (_bool, _ON),
+    "ent_coef": (_ent_coef, _ON + ("sac",)),
+    "vf_coef": (_num(0), _ON),
+    "max_grad_norm": (_num(0, lo_open=True), _ON + ("dqn",)),
+    "target_kl": (_num(0, lo_open=True, allow_none=True), ("ppo",)),
+    "buffer_size": (_num(1, integer=True), _OFF),
+    "learning_starts": (_num(0, integer=True), _OFF),
+    "tau": (_num(0, 1, lo_open=True), _OFF),
+    "train_freq": (_num(1, integer=True), _OFF),
+    "gradient_steps": (lambda v: None if v == -1 else _num(1, integer=True)(v), _OFF),
+    "target_update_interval": (_num(1, integer=True), ("sac", "dqn")),
+    "policy_delay": (_num(1, integer=True), ("td3",)),
+    "target_policy_noise": (_num(0), ("td3",)),
+    "target_noise_clip": (_num(0), ("td3",)),
+    "exploration_fraction": (_num(0, 1), ("dqn",)),
+    "exploration_initial_eps": (_num(0, 1), ("dqn",)),
+    "exploration_final_eps": (_num(0, 1), ("dqn",)),
+    "log_std_init": (_num(-20, 2), ("ppo", "a2c", "sac")),
+    "net_arch": (_net_arch, _ON + _OFF),
+    "activation_fn": (_choice("tanh", "relu"), _ON + _OFF),
+}
+
+
+def check_overrides(overrides: dict, algo: str) -> dict:
+    """``overrides`` (from ``--set``) if every key applies to ``algo`` and every value is in range."""
+    from coil_lab.cli import UserError
+
+    algo = algo.lower()
+    for key, value in overrides.items():
+        if key not in OVERRIDES:
+            known = sorted(k for k, (_, algos) in OVERRIDES.items() if algo in algos)
+            raise UserError(f"--set {key}: not a hyperparameter of {algo}; known: {', '.join(known)}")
+        check, algos = OVERRIDES[key]
+        if algo not in algos:
+            raise UserError(f"--set {key}: not a hyperparameter of {algo} (it is for {', '.join(algos)})")
+        problem = check(value)
+        if problem:
+            shown = value if not isinstance(value, str) else repr(value)
+            raise UserError(f"--set {key}={str(shown)[:60]}: {key} must be {problem}")
+    return overrides
+
+
+def check_train_args(args) -> None:
+    """Every ``train`` argument in range, and the outputs writable, before anything is loaded or trained."""
+    from coil_lab.cli import UserError
+
+    def need(ok: bool, message: str) -> None:
+        if not ok:
+            raise UserError(message)
+
+    need(0 <= args.seed <= MAX_SEED, f"--seed {args.seed}: a seed is an integer 0..{MAX_SEED}")
+    if args.method == "bc":
+        need(args.trees >= 1, f"--trees {args.trees}: at least 1 tree")
+        need(args.min_samples_leaf >= 1, f"--min-samples-leaf {args.min_samples_leaf}: at least 1")
+        need(math.isfinite(args.test_fraction) and 0 <= args.test_fraction < 1,
+             f"--test-fraction {args.test_fraction}: must be at least 0 and below 1")
+    else:
+        need(args.steps >= 1, f"--steps {args.steps}: at least 1")
+        need(args.n_envs >= 1, f"--n-envs {args.n_envs}: at least 1")
+        need(args.checkpoint_every >= 0, f"--checkpoint-every {args.checkpoint_every}: 0 (every rollout) or more")
+        need(args.best_window >= 1, f"--best-window {args.best_window}: at least 1")
+        from coil_lab.cli.train import _parse_overrides
+
+        check_overrides(_parse_overrides(args.set), args.algo)
+        for flag, value in (("--tracks", args.tracks), ("--eval-tracks", args.eval_tracks)):
+            if flag == "--eval-tracks" and value in ("none", ""):
+                continue
+            try:
+                track_spec(value)
+            except argparse.ArgumentTypeError as exc:
+                raise UserError(f"{flag}: {exc}") from None
+    stem = Path(args.output)
+    if stem.suffix in (".zip", ".skops", ".json"):
+        stem = stem.with_suffix("")
+    for suffix in ((".skops", ".json") if args.method == "bc" else (".zip", ".json")):
+        check_output_file(str(stem) + suffix)
+    if args.method != "bc":
+        check_output_dir(str(stem) + ".run", "run folder")
