@@ -8,18 +8,18 @@ import coil_lab  # noqa: F401
 
 
 def run_episode(env, driver, seed=0, options=None, max_steps=100_000):
-    """Drive one episode; returns (steps, total reward, last info, observations)."""
-    obs, info = env.reset(seed=seed, options=options)
-    total = 0.0
-    observations = [obs]
-    for steps in range(1, max_steps + 1):
-        obs, reward, terminated, truncated, info = env.step([driver.act(obs, info)])
-        total += reward
-        observations.append(obs)
-        if terminated or truncated:
-            return steps, total, info, observations
-    raise AssertionError("episode did not end")
+    """Drive one episode through the project's rollout loop; returns (steps, total reward, last info, observations).
+
+    ``observations``: the reset observation, then each step's.
+    """
+    from coil_lab.agents.rollout import rollout
+
+    try:
+        ep = rollout(env, driver, seed=seed, options=options, record=True, max_steps=max_steps)
+    except RuntimeError as exc:
+        raise AssertionError(f"episode did not end: {exc}") from None
+    return ep.steps, ep.reward, ep.info, ep.observations + [ep.observation]
 
 
 def make_env(**kwargs):
-    return gym.make("CoilLab/ConeTrack-v0", **kwargs)
+    return gym.make("CoilLab/ConeTrack-v1", **kwargs)

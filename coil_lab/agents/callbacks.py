@@ -3,10 +3,14 @@
 All of them are pieces of one :class:`RunCallback`, so the order of events in
 a run is in one place:
 
+* every rollout start (a rollout boundary: the policy just updated, no
+  step of the next rollout taken): the checkpoint ``checkpoints/last.zip`` +
+  ``last.resume.pt`` (every rollout, or every ``checkpoint_every`` steps).
+  Checkpoints are only ever written at boundaries, so a resume is exact.
 * every step: finished episodes → ``episodes.csv`` (step, wall time, env,
-  track, reward, length, laps, crash, success, sim time); a checkpoint
-  (``checkpoints/last.zip``) every ``checkpoint_every`` steps; stop when
-  SIGTERM or Ctrl-C arrived (the trainer then writes a last checkpoint).
+  track, reward, length, laps, crash, success, sim time); stop when SIGTERM
+  or Ctrl-C arrived (the run then resumes from the last boundary: at most
+  one rollout is redone).
 * every rollout end: the average reward of the last ``best_window`` finished
   training episodes; when it beats the best so far, ``checkpoints/best.zip``
   is written and (``eval_tracks``) the model is driven deterministically round
@@ -41,16 +45,13 @@ def append_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
 
 
 def drive_model(model, env, track: str, deterministic: bool = True) -> dict:
-    """One deterministic episode of an in-memory model on ``track`` of a policy env; its outcome."""
-    obs, info = env.reset(seed=0, options={"track": track})
-    ret = 0.0
-    while True:
-        action, _ = model.predict(obs, deterministic=deterministic)
-        obs, reward, terminated, truncated, info = env.step(action)
-        ret += reward
-        if terminated or truncated:
-            return {"track": track, "laps": int(info["laps"]), "crash": info["crash"],
-                    "success": bool(info["is_success"]), "reward": float(ret)}
+    """One episode (reset seed 0) of an in-memory model on ``track`` of a policy env; its outcome."""
+    from coil_lab.agents.rollout import ModelPolicy, rollout
+
+    ep = rollout(env, ModelPolicy(model, deterministic), seed=0, options={"track": track})
+    info = ep.info
+    return {"track": track, "laps": int(info["laps"]), "crash": info["crash"],
+            "success": bool(info["is_success"]), "reward": float(ep.reward)}
 
 
 class StopFlag:
@@ -93,6 +94,19 @@ class RunCallback(BaseCallback):
         self._pending_eval = False
         self._last_eval_step = -math.inf
         self.stopped_by: str | None = None
+        self.stopped_early = False  # learning stopped inside a rollout (a signal, or stop_when_solved)
+        self.checkpoint_steps: int | None = None  # the step of the latest checkpoints/last
+
+    def resume_state(self) -> dict:
+        """What this callback carries from one rollout to the next (saved in each checkpoint)."""
+        return {"recent": list(self.recent), "pending_eval": self._pending_eval,
+                "last_eval_step": self._last_eval_step if math.isfinite(self._last_eval_step) else None}
+
+    def load_resume_state(self, data: dict) -> None:
+        self.recent.extend(float(r) for r in data.get("recent", []))
+        self._pending_eval = bool(data.get("pending_eval", False))
+        last = data.get("last_eval_step")
+        self._last_eval_step = -math.inf if last is None else float(last)
 
     # ------------------------------------------------------------------ helpers
     def wall_s(self) -> float:
@@ -101,7 +115,8 @@ class RunCallback(BaseCallback):
     def _on_training_start(self) -> None:
         self._t0 = time.perf_counter()
         self._start_steps = self.num_timesteps
-        self._last_ckpt = self.num_timesteps
+        self._last_ckpt = self.num_timesteps if self.num_timesteps > 0 else None  # a fresh run: step 0 too
+        self.checkpoint_steps = self.num_timesteps
         if self.run.progress:
             from tqdm import tqdm
 
@@ -126,15 +141,25 @@ class RunCallback(BaseCallback):
                     })
         if len(self._rows) >= 50:
             self.flush()
-        if self.num_timesteps - self._last_ckpt >= self.run.checkpoint_every:
-            self._last_ckpt = self.num_timesteps
-            self.flush()
-            self.run.save_checkpoint("last", self.wall_s())
         self._progress()
         if self.stop is not None and self.stop.signal is not None:
             self.stopped_by = signal.Signals(self.stop.signal).name
+            self.stopped_early = True
             return False
-        return not self.run.should_stop
+        if self.run.should_stop:
+            self.stopped_early = True
+            return False
+        return True
+
+    def _on_rollout_start(self) -> None:
+        """A rollout boundary: write ``checkpoints/last`` when it is due."""
+        steps = self.num_timesteps
+        if self._last_ckpt is None or (steps > self._last_ckpt
+                                       and steps - self._last_ckpt >= self.run.checkpoint_every):
+            self._last_ckpt = steps
+            self.flush()
+            self.run.save_last(self.wall_s(), self)
+            self.checkpoint_steps = steps
 
     def _progress(self) -> None:
         done = self.num_timesteps - (self._start_steps or 0)
@@ -162,7 +187,7 @@ class RunCallback(BaseCallback):
             if mean > run.best_reward:
                 run.best_reward = mean
                 run.best_step = self.num_timesteps
-                run.save_checkpoint("best", self.wall_s())
+                run.save_best(self.wall_s())
                 self._pending_eval = True
         self.new_episodes = 0
         if (self._pending_eval and run.eval_tracks

@@ -3,7 +3,8 @@
 ``CoilLab/ConeTrack-v1`` → (COIL) :class:`GuideObservation` with the guides →
 :class:`NormalizedSteering` ([-1, 1]) or :class:`DiscreteSteering` (DQN) →
 :class:`DropInfo` (training only: no perception objects between processes) →
-SB3 ``Monitor`` (training only: episode statistics).
+SB3 ``Monitor`` (training only: episode statistics) → :class:`Resumable`
+(training only: what an exact resume needs of each environment).
 """
 
 from __future__ import annotations
@@ -11,6 +12,9 @@ from __future__ import annotations
 import os
 import signal
 import sys
+
+import gymnasium as gym
+import numpy as np
 
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
@@ -31,7 +35,94 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
         from stable_baselines3.common.monitor import Monitor
 
         env = Monitor(DropInfo(env, TRAINING_DROPS), info_keywords=("track", "laps", "crash", "is_success", "time"))
+        env = Resumable(env)
     return env
+
+
+def _generators(env) -> dict:
+    """Every ``numpy.random.Generator`` of an environment stack, by path: each wrapper's attributes and
+    (two levels down) the COIL Lab objects they hold — the env's ``np_random``, each guide's generator."""
+    found: dict = {}
+
+    def visit(obj, path, depth):
+        if isinstance(obj, np.random.Generator):
+            found[path] = obj
+        elif depth > 0 and isinstance(obj, (list, tuple)):
+            for i, x in enumerate(obj):
+                visit(x, path + (i,), depth - 1)
+        elif depth > 0 and type(obj).__module__.startswith("coil_lab") and hasattr(obj, "__dict__"):
+            for k, v in vars(obj).items():
+                if k != "env":
+                    visit(v, path + (k,), depth - 1)
+
+    layer, index = env, 0
+    while layer is not None:
+        for k, v in vars(layer).items():
+            if k != "env":
+                visit(v, (index, k), 2)
+        layer, index = getattr(layer, "env", None), index + 1
+    return found
+
+
+def _set_path(env, path, value) -> None:
+    layer = env
+    for _ in range(path[0]):
+        layer = layer.env
+    obj = layer
+    for key in path[1:-1]:
+        obj = obj[key] if isinstance(key, int) else getattr(obj, key)
+    last = path[-1]
+    if isinstance(last, int):
+        obj[last] = value
+    else:
+        setattr(obj, last, value)
+
+
+def _generator_from(state: dict) -> np.random.Generator:
+    bit = getattr(np.random, state["bit_generator"])()
+    bit.state = state
+    return np.random.Generator(bit)
+
+
+class Resumable(gym.Wrapper):
+    """Keeps what it takes to rebuild this environment's current episode exactly: the state of every random
+    generator as the episode started, the reset's arguments and the actions since.
+
+    :meth:`resume_state` (JSON-friendly) → :meth:`restore` on a fresh environment of the same settings: it
+    sets the generators, resets with the same arguments and replays the actions. The simulator is
+    deterministic, so the episode is where it was, bit for bit; the returned observation shows it.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._start: dict = {"generators": [], "reset": {}}
+        self._actions: list = []
+
+    def reset(self, **kwargs):
+        self._start = {"generators": [[list(p), g.bit_generator.state] for p, g in _generators(self.env).items()],
+                       "reset": {k: v for k, v in kwargs.items() if v is not None}}
+        self._actions = []
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        self._actions.append(np.array(action, copy=True))
+        return self.env.step(action)
+
+    def resume_state(self) -> dict:
+        actions = np.asarray(self._actions) if self._actions else np.zeros((0,))
+        return {**self._start, "actions": actions.tolist(), "action_dtype": str(actions.dtype)}
+
+    def restore(self, state: dict):
+        """Rebuild the saved episode on this (fresh) environment; returns its current observation."""
+        for path, gen_state in state["generators"]:
+            _set_path(self.env, tuple(path), _generator_from(gen_state))
+        obs, _info = self.reset(**state["reset"])
+        self._start = {"generators": state["generators"], "reset": state["reset"]}
+        for action in np.asarray(state["actions"], dtype=state["action_dtype"]):
+            obs, _r, terminated, truncated, _info = self.step(action)
+            if terminated or truncated:
+                raise RuntimeError("resume: the replayed episode ended early (the environment is not the one saved)")
+        return obs
 
 
 def exit_with_parent() -> None:

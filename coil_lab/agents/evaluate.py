@@ -1,13 +1,21 @@
 """Evaluation: ``evaluate(policy_spec, tracks, trials, laps, seed, workers)`` — the API behind ``python main.py eval``.
 
 Each trial drives one episode of ``laps`` laps on one track with a driver
-loaded by :func:`~coil_lab.agents.loading.load_policy`. Trials are seeded
-(trial k of track i gets ``seed·100003 + 1000·i + k`` for the environment and
-for any noisy guide) and run in ``workers`` processes; the result does not
-depend on ``workers``. The simulator is deterministic, so a deterministic
-driver (a guide, BC, a model's mean action) drives every trial of a track
-identically — their spread is 0; noisy guides and ``deterministic=False``
-models differ from trial to trial.
+loaded by :func:`~coil_lab.agents.loading.load_policy`, through the one
+rollout loop (:mod:`coil_lab.agents.rollout`). Trials are seeded: trial k of
+track i gets ``derive_seed(seed, "trial", i, k)`` (:mod:`coil_lab.seeding`)
+for the environment's reset (its start noise), and the driver is seeded from
+it (a noisy guide's noise; with ``deterministic=False``, a model's sampling:
+torch's generator is seeded per trial). Trials run in ``workers`` processes
+and the result does not depend on ``workers``.
+
+Start noise: the simulator is deterministic, so a deterministic driver (a
+guide, BC, a model's mean action) from a fixed start drives every trial of a
+track identically. So that trials differ as the reproduction's do, each trial
+starts from a seeded, slightly perturbed pose (:data:`EVAL_START_NOISE`)
+unless ``start_noise=False`` or the config sets its own; the result says
+which (``start_noise``), and ``identical_trials`` is True when the trials of
+a track cannot differ (a deterministic driver from a fixed start).
 
 Per track and overall (the paper's Table 2): completion rate (3 laps without
 crash or time-out), crash rate, lap time (mean ± std over completed laps),
@@ -23,26 +31,63 @@ import os
 
 import numpy as np
 
+# Evaluation trials start from slightly perturbed poses so that the paper's 10 trials per track differ.
+EVAL_START_NOISE = {"start_noise_m": 0.3, "start_noise_deg": 4.0}
+
+# Loaded drivers, one per (spec, deterministic, the files' size and mtime): a retrained model at the same
+# path is loaded afresh. Module-level so that forked worker processes inherit what the parent loaded.
 _DRIVERS: dict = {}
 
 
+def _files_of(spec: str) -> tuple:
+    """(path, size, mtime_ns) of the model file a spec names and of its metadata; () for a guide."""
+    from pathlib import Path
+
+    text = str(spec).strip()
+    if text.startswith("guide:"):
+        return ()
+    for prefix in ("bc:", "model:"):
+        if text.startswith(prefix):
+            text = text[len(prefix):]
+    try:
+        from coil_lab.agents.modelfile import find_model
+
+        file = find_model(text)
+    except Exception:  # noqa: BLE001 - load_policy reports a bad spec itself
+        return ()
+    out = []
+    for f in (Path(file), Path(file).with_suffix(".json")):
+        try:
+            st = f.stat()
+            out.append((str(f.resolve()), st.st_size, st.st_mtime_ns))
+        except OSError:
+            pass
+    return tuple(out)
+
+
 def _driver(spec: str, deterministic: bool):
-    key = (spec, deterministic)
+    key = (spec, deterministic, _files_of(spec))
     if key not in _DRIVERS:
         from coil_lab.agents.loading import load_policy
 
+        for stale in [k for k in _DRIVERS if k[:2] == key[:2]]:
+            del _DRIVERS[stale]
         _DRIVERS[key] = load_policy(spec, deterministic=deterministic)
     return _DRIVERS[key]
 
 
 def trial_seed(seed: int, track_index: int, trial: int) -> int:
-    return int(seed) * 100003 + 1000 * int(track_index) + int(trial)
+    """Trial ``trial`` of track ``track_index``'s seed (:func:`coil_lab.seeding.derive_seed`)."""
+    from coil_lab.seeding import derive_seed
+
+    return derive_seed(int(seed), "trial", int(track_index), int(trial))
 
 
 def run_trial(task: tuple) -> dict:
     """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic)`` → its record."""
     import dataclasses
 
+    from coil_lab.agents.rollout import rollout
     from coil_lab.env import ConeTrackEnv, EnvConfig
 
     spec, track, ti, trial, seed, laps, config, deterministic = task
@@ -51,22 +96,23 @@ def run_trial(task: tuple) -> dict:
     env = ConeTrackEnv(tracks=[track], config=cfg)
     driver = _driver(spec, deterministic)
     s = trial_seed(seed, ti, trial)
-    if hasattr(driver, "seed"):
-        driver.seed(s)
-    driver.reset()
-    obs, info = env.reset(seed=s, options={"track": env.tracks[0].name})
-    total, smooth, steps = 0.0, 0.0, 0
-    while True:
-        obs, reward, terminated, truncated, info = env.step([driver.act(obs, info)])
-        total += reward
-        smooth += abs(info["reward_terms"]["omega3"])
-        steps += 1
-        if terminated or truncated:
-            break
+    if not deterministic:  # a model's sampling draws from torch's global generator: seed it per trial
+        import torch
+
+        from coil_lab.seeding import derive_seed
+
+        torch.manual_seed(derive_seed(s, "sampling"))
+    smooth = [0.0]
+
+    def on_step(_obs, _action, _reward, info):
+        smooth[0] += abs(info["reward_terms"]["omega3"])
+
+    ep = rollout(env, driver, seed=s, options={"track": env.tracks[0].name}, on_step=on_step)
+    info, steps = ep.info, ep.steps
     return {"track": env.tracks[0].name, "trial": trial, "seed": s, "success": bool(info["is_success"]),
-            "crash": info["crash"], "truncated": bool(truncated), "laps": int(info["laps"]),
-            "lap_times": [round(t, 4) for t in info["lap_times"]], "reward": float(total),
-            "smoothness": smooth / max(steps, 1), "steps": steps, "time": float(info["time"])}
+            "crash": info["crash"], "truncated": bool(ep.truncated), "laps": int(info["laps"]),
+            "lap_times": [round(t, 4) for t in info["lap_times"]], "reward": float(ep.reward),
+            "smoothness": smooth[0] / max(steps, 1), "steps": steps, "time": float(info["time"])}
 
 
 def _stat(values) -> dict:
@@ -90,6 +136,9 @@ def summarise(records: list[dict]) -> dict:
 
 
 def _init_worker() -> None:
+    from coil_lab.agents.envs import exit_with_parent
+
+    exit_with_parent()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         import torch
@@ -100,24 +149,36 @@ def _init_worker() -> None:
 
 
 def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, seed: int = 0, workers: int = 1,
-             config=None, deterministic: bool = True) -> dict:
+             config=None, deterministic: bool = True, start_noise: bool = True) -> dict:
     """Drive ``trials`` seeded episodes of ``laps`` laps on each track; per-track and overall statistics.
 
     ``policy_spec``: anything :func:`~coil_lab.agents.loading.load_policy` takes.
     ``tracks``: a track spec (``"test"``, names, paths). ``workers``: processes
-    (1 = in this process). ``config``: an environment config dict.
-    Returns ``{"policy", "tracks", "trials", "laps", "seed", "per_track": {name: summary},
-    "overall": summary, "records": [...]}``. Raises ``ValueError`` for a bad spec
-    before starting any worker.
+    (1 = in this process). ``config``: an environment config (dict or
+    :class:`~coil_lab.env.EnvConfig`). ``start_noise``: with more than one
+    trial and a config without start noise of its own, trials start from
+    seeded perturbed poses (:data:`EVAL_START_NOISE`); False keeps the
+    config's start.
+    Returns ``{"policy", "tracks", "trials", "laps", "seed", "start_noise", "identical_trials",
+    "per_track": {name: summary}, "overall": summary, "records": [...]}``. Raises ``ValueError``
+    for a bad spec before starting any worker.
     """
+    from coil_lab.env import EnvConfig
     from coil_lab.tracks import resolve_tracks
 
     if trials < 1 or laps < 1:
         raise ValueError(f"trials and laps must be >= 1 (got trials={trials}, laps={laps})")
-    _driver(policy_spec, deterministic)  # fail here, clearly, on a bad spec
-    names = [t.name for t in resolve_tracks(tracks)]
+    driver = _driver(policy_spec, deterministic)  # fail here, clearly, on a bad spec
     paths = resolve_tracks(tracks)
-    cfg = config.to_dict() if hasattr(config, "to_dict") else config
+    names = [t.name for t in paths]
+    cfg = config.to_dict() if hasattr(config, "to_dict") else dict(config or {})
+    env_cfg = EnvConfig.from_dict(cfg)
+    noise = {"start_noise_m": env_cfg.start_noise_m, "start_noise_deg": env_cfg.start_noise_deg}
+    if start_noise and trials > 1 and not any(noise.values()):
+        cfg = {**cfg, **EVAL_START_NOISE}
+        noise = dict(EVAL_START_NOISE)
+    random_driver = (not deterministic) or _is_random(driver)
+    identical = trials > 1 and not any(noise.values()) and not random_driver
     tasks = [(policy_spec, paths[i], i, k, seed, laps, cfg, deterministic)
              for i in range(len(paths)) for k in range(trials)]
     if workers <= 1 or len(tasks) == 1:
@@ -128,5 +189,12 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
             records = pool.map(run_trial, tasks, chunksize=1)
     per_track = {name: summarise([r for r in records if r["track"] == name]) for name in dict.fromkeys(names)}
     return {"policy": policy_spec, "tracks": names, "trials": trials, "laps": laps, "seed": seed,
-            "deterministic": deterministic, "per_track": per_track, "overall": summarise(records),
-            "records": records}
+            "deterministic": deterministic, "start_noise": noise, "identical_trials": identical,
+            "per_track": per_track, "overall": summarise(records), "records": records}
+
+
+def _is_random(driver) -> bool:
+    """Whether a driver draws random numbers (it has a ``seed`` method: noisy and random guides, models' guides)."""
+    if hasattr(driver, "guides"):
+        return any(_is_random(g) for g in driver.guides)
+    return hasattr(driver, "seed") and not hasattr(driver, "model")

@@ -51,6 +51,7 @@ class Episode:
     info: dict = field(default_factory=dict)
     terminated: bool = False
     truncated: bool = False
+    observation: Any = None  # the latest observation (after the last step)
     observations: list = field(default_factory=list)  # what the driver saw before each action
     actions: list = field(default_factory=list)
     infos: list = field(default_factory=list)  # each step's info (after the action)
@@ -96,7 +97,7 @@ class Rollout:
         if reset_driver:
             seed_driver(self.driver, seed)
         self.observation, self.info = self.env.reset(seed=seed, options=options)
-        self.episode = Episode(info=self.info)
+        self.episode = Episode(info=self.info, observation=self.observation)
         return self.observation, self.info
 
     def step(self):
@@ -110,7 +111,8 @@ class Rollout:
         ep = self.episode
         ep.steps += 1
         ep.reward += float(reward)
-        ep.info, ep.terminated, ep.truncated = self.info, bool(terminated), bool(truncated)
+        ep.info, ep.observation = self.info, self.observation
+        ep.terminated, ep.truncated = bool(terminated), bool(truncated)
         if self.record:
             ep.observations.append(obs)
             ep.actions.append(action)

@@ -43,22 +43,40 @@ from pathlib import Path
 
 from coil_lab.agents.modelfile import box_action, library_versions, model_stem, write_metadata
 from coil_lab.env import EnvConfig, ObservationLayout, check_layout
+from coil_lab.tracks.io import atomic_write_text
 
 METHODS = ("ppo", "coil")
+ALGOS = ("ppo", "a2c", "sac", "td3", "dqn")
 
-PRESETS: dict[str, dict] = {
-    "paper": {
-        "learning_rate": 1e-5, "n_steps": 2048, "batch_size": 64, "n_epochs": 10, "gamma": 0.99,
-        "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": "tanh",
-                          "log_std_init": 0.0},
-    },
-    "fast": {
-        "learning_rate": 3e-4, "n_steps": 1024, "batch_size": 256, "n_epochs": 10, "gamma": 0.99,
-        "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": "tanh",
-                          "log_std_init": -1.6},
-    },
+
+@dataclass(frozen=True)
+class Preset:
+    """PPO's hyperparameters (the network: actor and critic MLPs of ``net_arch``, ``activation_fn``)."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 2048
+    batch_size: int = 64
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    net_arch: tuple[int, ...] = (64, 64)
+    activation_fn: str = "tanh"
+    log_std_init: float = 0.0
+
+    def hyperparameters(self) -> dict:
+        """SB3's keyword arguments, JSON-friendly (the activation as a name)."""
+        d = dataclasses.asdict(self)
+        arch = [int(n) for n in d.pop("net_arch")]
+        policy = {"net_arch": {"pi": arch, "vf": list(arch)}, "activation_fn": d.pop("activation_fn"),
+                  "log_std_init": d.pop("log_std_init")}
+        return {**d, "policy_kwargs": policy}
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset(learning_rate=1e-5),  # paper §3.1; SB3's PPO defaults for the rest
+    "fast": Preset(learning_rate=3e-4, n_steps=1024, batch_size=256, log_std_init=-1.6),
 }
 
 # Other SB3 algorithms: the same network, SB3's defaults otherwise (learning rate from the preset).
@@ -69,6 +87,41 @@ OTHER_ALGOS = {
     "td3": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
     "dqn": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
 }
+_POLICY_KEYS = ("log_std_init", "net_arch", "activation_fn")
+_POSITIVE_INTS = ("n_steps", "batch_size", "n_epochs", "learning_starts")
+
+
+def _check_override(key: str, value):
+    """One ``--set KEY=VALUE``: a known hyperparameter with a value of its type (one-line ``ValueError``)."""
+    fields = {f.name: f for f in dataclasses.fields(Preset)}
+    known = sorted(set(fields) | {"learning_starts", "vf_coef", "max_grad_norm", "target_kl", "normalize_advantage"})
+    if key not in known:
+        raise ValueError(f"unknown hyperparameter {key!r}; known: {', '.join(known)}")
+    if key == "activation_fn":
+        if value not in ("tanh", "relu"):
+            raise ValueError(f"activation_fn must be tanh or relu, got {value!r}")
+        return value
+    if key == "net_arch":
+        if not (isinstance(value, list) and value and all(isinstance(n, int) and 0 < n <= 4096 for n in value)):
+            raise ValueError(f"net_arch must be a list of layer sizes like [64, 64], got {value!r}")
+        return value
+    if key == "normalize_advantage":
+        if not isinstance(value, bool):
+            raise ValueError(f"normalize_advantage must be true or false, got {value!r}")
+        return value
+    if key == "target_kl" and value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{key} must be a finite number, got {value!r}")
+    if key in _POSITIVE_INTS:
+        if int(value) != value or value < (0 if key == "learning_starts" else 1):
+            raise ValueError(f"{key} must be a whole number >= {0 if key == 'learning_starts' else 1}, got {value!r}")
+        return int(value)
+    if key in ("learning_rate", "clip_range") and not value > 0:
+        raise ValueError(f"{key} must be > 0, got {value!r}")
+    if key in ("gamma", "gae_lambda") and not 0 <= value <= 1:
+        raise ValueError(f"{key} must be in [0, 1], got {value!r}")
+    return float(value)
 
 
 def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> dict:
@@ -77,18 +130,84 @@ def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> di
         raise ValueError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
     algo = algo.lower()
     if algo == "ppo":
-        hp = copy.deepcopy(PRESETS[preset])
+        hp = PRESETS[preset].hyperparameters()
     elif algo in OTHER_ALGOS:
         hp = copy.deepcopy(OTHER_ALGOS[algo])
-        hp["learning_rate"] = PRESETS[preset]["learning_rate"]
+        hp["learning_rate"] = PRESETS[preset].learning_rate
     else:
-        raise ValueError(f"unknown algorithm {algo!r}; known: ppo, {', '.join(OTHER_ALGOS)}")
+        raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
     for k, v in (overrides or {}).items():
-        if k in ("log_std_init", "net_arch", "activation_fn"):
+        v = _check_override(k, v)
+        if k in _POLICY_KEYS:
+            if k == "net_arch" and isinstance(hp.get("policy_kwargs", {}).get("net_arch"), dict):
+                v = {"pi": list(v), "vf": list(v)}
             hp.setdefault("policy_kwargs", {})[k] = v
         else:
             hp[k] = v
     return hp
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a PPO / COIL training run: the CLI's flags, the API's arguments and the run
+    folder's ``config.json`` are this one dataclass (``python main.py train`` takes its defaults from here).
+
+    ``checkpoint_every``: 0 (default) writes ``checkpoints/last`` at every rollout boundary; N > 0 at
+    the first boundary at least N steps after the previous one. ``eval_laps``: ``None`` = the
+    environment config's laps.
+    """
+
+    method: str = "coil"
+    guides: tuple[str, ...] = ("centre",)
+    steps: int = 200_000
+    seed: int = 0
+    n_envs: int = 2
+    preset: str = "fast"
+    algo: str = "ppo"
+    tracks: str | tuple = "train"
+    eval_tracks: str | None = "test"
+    eval_laps: int | None = None
+    eval_gap: int = 0
+    checkpoint_every: int = 0
+    best_window: int = 10
+    best_min_episodes: int = 1
+    stop_when_solved: bool = False
+    overrides: dict = field(default_factory=dict)
+    discrete: int | None = None
+    vec: str = "auto"
+    threads: int = 1
+    env_config: dict = field(default_factory=dict)  # an EnvConfig dict (EnvConfig.to_dict()); {} = the default
+
+    # Settings that may differ on --resume (they change neither the numbers nor what is logged).
+    RESUMABLE = ("steps", "checkpoint_every", "vec", "threads")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["guides"] = list(self.guides)
+        if isinstance(self.tracks, tuple):
+            d["tracks"] = list(self.tracks)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrainConfig":
+        """A config from ``config.json`` (older files: missing keys take today's defaults, extra keys are ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        kw = {k: v for k, v in data.items() if k in names}
+        if "guides" in kw:
+            kw["guides"] = tuple(kw["guides"] or ())
+        if isinstance(kw.get("tracks"), list):
+            kw["tracks"] = tuple(kw["tracks"])
+        if "overrides" not in kw and isinstance(data.get("hyperparameters"), dict):
+            kw["overrides"] = {}
+        return cls(**kw)
+
+    def differences(self, other: "TrainConfig") -> list[str]:
+        """``key: mine -> other's`` for each setting that must match on resume."""
+        a, b = self.to_dict(), other.to_dict()
+        return [f"{k}: {a[k]!r} -> {b[k]!r}" for k in a if k not in self.RESUMABLE and a[k] != b[k]]
+
+
+DEFAULTS = TrainConfig()
 
 
 def _sb3_kwargs(hp: dict) -> dict:
@@ -124,23 +243,27 @@ class TrainResult:
 class Run:
     """One training run's files and state (used by :class:`~coil_lab.agents.callbacks.RunCallback`)."""
 
-    def __init__(self, out, config: dict, target_steps: int) -> None:
+    def __init__(self, out, config: TrainConfig, derived: dict, progress: bool = True,
+                 command: str | None = None) -> None:
         self.stem = model_stem(out)
         self.dir = Path(str(self.stem) + ".run")
         self.ckpt_dir = self.dir / "checkpoints"
         self.config = config
-        self.target_steps = target_steps
-        self.checkpoint_every = int(config["checkpoint_every"])
-        self.best_window = int(config["best_window"])
-        self.best_min_episodes = int(config.get("best_min_episodes", 1))
-        self.eval_tracks = config.get("eval_tracks")
-        self.eval_laps = int(config["eval_laps"])
-        self.eval_gap = int(config.get("eval_gap", 0))
-        self.stop_when_solved = bool(config.get("stop_when_solved"))
-        self.progress = bool(config.get("progress", True))
-        self.print_every_s = float(config.get("print_every_s", 30.0))
+        self.derived = derived  # hyperparameters, action, env config, observation size: what config implies
+        self.command = command
+        self.target_steps = int(config.steps)
+        self.checkpoint_every = int(config.checkpoint_every)
+        self.best_window = int(config.best_window)
+        self.best_min_episodes = int(config.best_min_episodes)
+        self.eval_tracks = config.eval_tracks
+        self.eval_laps = int(derived["eval_laps"])
+        self.eval_gap = int(config.eval_gap)
+        self.stop_when_solved = bool(config.stop_when_solved)
+        self.progress = bool(progress)
+        self.print_every_s = 30.0
         self.best_reward = -math.inf
         self.best_step: int | None = None
+        self.best_policy: dict | None = None  # the best checkpoint's weights (to check it on the eval tracks)
         self.solved: dict | None = None
         self.wall_offset = 0.0
         self.should_stop = False
@@ -148,46 +271,59 @@ class Run:
         self.evals: list[dict] = []
         self._eval_env = None
 
+    def file_config(self) -> dict:
+        """``config.json``: the TrainConfig, and what it implies (hyperparameters, action, name)."""
+        implied = {k: v for k, v in self.derived.items() if k not in ("eval_laps", "env_config")}
+        return {"name": self.stem.name, **self.config.to_dict(), **implied, "command": self.command}
+
     # ------------------------------------------------------------------ state
     def state(self, steps: int, wall_s: float) -> dict:
         return {"steps": steps, "wall_s": round(wall_s, 2), "best_reward": self.best_reward
                 if math.isfinite(self.best_reward) else None, "best_step": self.best_step, "solved": self.solved}
 
-    def load_state(self) -> dict:
-        data = json.loads((self.dir / "state.json").read_text(encoding="utf-8"))
-        self.best_reward = data["best_reward"] if data.get("best_reward") is not None else -math.inf
-        self.best_step = data.get("best_step")
-        self.solved = data.get("solved")
-        self.wall_offset = float(data.get("wall_s", 0.0))
-        return data
-
     def write_state(self, steps: int, wall_s: float) -> None:
-        from coil_lab.tracks.io import atomic_write_text
-
         atomic_write_text(self.dir / "state.json", json.dumps(self.state(steps, wall_s), indent=1) + "\n")
 
     def metadata(self, steps: int, checkpoint: str, wall_s: float) -> dict:
-        c = self.config
+        c, d = self.config, self.derived
         return {
-            "name": c["name"], "method": c["method"], "algorithm": c["algo"].upper(),
-            "observation": ObservationLayout(20, tuple(c["guides"])).to_dict(),
-            "action": c["action"], "preset": c["preset"], "hyperparameters": c["hyperparameters"],
-            "seed": c["seed"], "steps": steps, "checkpoint": checkpoint, "wall_s": round(wall_s, 2),
+            "name": self.stem.name, "method": c.method, "algorithm": c.algo.upper(),
+            "observation": ObservationLayout(d["observation_size"], tuple(c.guides)).to_dict(),
+            "action": d["action"], "preset": c.preset, "hyperparameters": d["hyperparameters"],
+            "seed": c.seed, "steps": steps, "checkpoint": checkpoint, "wall_s": round(wall_s, 2),
             "best_reward": self.best_reward if math.isfinite(self.best_reward) else None,
-            "best_step": self.best_step, "n_envs": c["n_envs"],
-            "env": {"tracks": c["tracks"], "config": c["env_config"]},
-            "versions": library_versions(), "command": c.get("command"),
+            "best_step": self.best_step, "n_envs": c.n_envs,
+            "env": {"tracks": list(c.tracks) if isinstance(c.tracks, tuple) else c.tracks,
+                    "config": d["env_config"]},
+            "versions": library_versions(), "command": self.command,
         }
 
-    def save_checkpoint(self, which: str, wall_s: float) -> Path:
-        """``checkpoints/{which}.zip`` + metadata + state, each written atomically."""
+    def save_model(self, which: str, wall_s: float) -> Path:
+        """``checkpoints/{which}.zip`` (SB3's format, for ``eval`` / ``watch``) + its metadata, atomically."""
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         path = self.ckpt_dir / f"{which}.zip"
         tmp = self.ckpt_dir / f".{which}.tmp.zip"
-        self.model.save(str(tmp))
-        os.replace(tmp, path)
+        try:
+            self.model.save(str(tmp))
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        write_metadata(path, self.metadata(int(self.model.num_timesteps), which, wall_s))
+        return path
+
+    def save_best(self, wall_s: float) -> Path:
+        self.best_policy = {k: v.detach().clone() for k, v in self.model.policy.state_dict().items()}
+        return self.save_model("best", wall_s)
+
+    def save_last(self, wall_s: float, callback) -> Path:
+        """At a rollout boundary: ``checkpoints/last.zip`` and ``last.resume.pt`` (everything an exact
+        resume needs), then ``state.json`` — the resume file is complete on its own, written atomically."""
+        path = self.save_model("last", wall_s)
         steps = int(self.model.num_timesteps)
-        write_metadata(path, self.metadata(steps, which, wall_s))
+        save_resume_state(self.ckpt_dir / "last.resume.pt", self.model, {
+            "steps": steps, "wall_s": wall_s, "run": self.state(steps, wall_s), "callback": callback.resume_state(),
+        }, self.best_policy)
         self.write_state(steps, wall_s)
         return path
 
@@ -198,24 +334,27 @@ class Run:
         from coil_lab.agents.envs import make_policy_env
         from coil_lab.tracks import resolve_tracks
 
-        c = self.config
+        c, d = self.config, self.derived
         if self._eval_env is None:
-            cfg = dict(c["env_config"], laps=self.eval_laps)
-            self._eval_env = make_policy_env(self.eval_tracks, c["guides"], cfg, c.get("discrete"))
-        if self.best_step != step:  # the in-memory weights moved on since the best was saved
-            from coil_lab.agents.drivers import algorithm_class
-
-            model = algorithm_class(c["algo"]).load(str(self.ckpt_dir / "best.zip"), device="cpu")
-        t0 = time.perf_counter()
-        outcomes = [drive_model(model, self._eval_env, t.name) for t in resolve_tracks(self.eval_tracks)]
+            cfg = dict(d["env_config"], laps=self.eval_laps)
+            self._eval_env = make_policy_env(self.eval_tracks, c.guides, cfg, c.discrete)
+        swap = self.best_step != step and self.best_policy is not None
+        if swap:  # the in-memory weights moved on since the best was saved: drive the best's weights
+            current = {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+            model.policy.load_state_dict(self.best_policy)
+        try:
+            t0 = time.perf_counter()
+            outcomes = [drive_model(model, self._eval_env, t.name) for t in resolve_tracks(self.eval_tracks)]
+        finally:
+            if swap:
+                model.policy.load_state_dict(current)
         row = {"step": step, "wall_s": round(wall_s, 2), "best_step": self.best_step,
                "best_reward": round(self.best_reward, 3), "eval_s": round(time.perf_counter() - t0, 2),
                "all_complete": int(all(o["success"] for o in outcomes))}
         for o in outcomes:
             row[f"{o['track']}_laps"] = o["laps"]
             row[f"{o['track']}_reward"] = round(o["reward"], 1)
-        fields = list(row)
-        append_csv(self.dir / "evals.csv", fields, [row])
+        append_csv(self.dir / "evals.csv", list(row), [row])
         self.evals.append(row)
         if row["all_complete"] and self.solved is None:
             self.solved = {"step": step, "wall_s": round(wall_s, 2), "best_step": self.best_step}
@@ -225,6 +364,124 @@ class Run:
         return row
 
 
+# ---------------------------------------------------------------------- exact resume
+def _tensor(a):
+    import numpy as np
+    import torch
+
+    return torch.from_numpy(np.ascontiguousarray(a))
+
+
+def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) -> None:
+    """Everything an exact resume needs, as one file (tensors and JSON text only: it loads weights-only).
+
+    The policy and optimizer state, the model's counters and last observations, the episode-info buffer,
+    the random generators of torch, numpy and Python, and each environment's current episode
+    (:class:`~coil_lab.agents.envs.Resumable`); ``extra`` (steps, wall time, the run's and the callback's
+    state) and the best checkpoint's weights.
+    """
+    import random
+
+    import numpy as np
+    import torch
+
+    mt = np.random.get_state()
+    data = {
+        "format": "coil-lab-resume", "version": 1,
+        "policy": model.policy.state_dict(),
+        "optimizer": model.policy.optimizer.state_dict(),
+        "best_policy": best_policy or {},
+        "torch_rng": torch.get_rng_state(),
+        "numpy_rng_keys": _tensor(np.asarray(mt[1], dtype=np.uint32).view(np.int32)),
+        "last_obs": _tensor(np.asarray(model._last_obs)),
+        "last_episode_starts": _tensor(np.asarray(model._last_episode_starts, dtype=np.bool_)),
+        "json": json.dumps({
+            "num_timesteps": int(model.num_timesteps), "n_updates": int(getattr(model, "_n_updates", 0)),
+            "episode_num": int(getattr(model, "_episode_num", 0)),
+            "progress_remaining": float(model._current_progress_remaining),
+            "numpy_rng": [mt[0], int(mt[2]), int(mt[3]), float(mt[4])],
+            "python_rng": random.getstate(),
+            "ep_info_buffer": [dict(e) for e in (model.ep_info_buffer or [])],
+            "ep_success_buffer": [bool(e) for e in (model.ep_success_buffer or [])],
+            "envs": model.get_env().env_method("resume_state"),
+            **extra,
+        }, default=_json_default),
+    }
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        torch.save(data, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def load_resume_state(path: Path) -> dict:
+    import torch
+
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - a damaged file is reported in one line
+        raise ValueError(f"--resume: cannot read {path} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict) or data.get("format") != "coil-lab-resume":
+        raise ValueError(f"--resume: {path} is not a COIL Lab resume file")
+    data["meta"] = json.loads(data.pop("json"))
+    return data
+
+
+def restore_resume_state(model, data: dict) -> bool:
+    """Put a fresh model (built with the run's settings on fresh environments) where the checkpoint was.
+
+    Returns True when every environment's episode was rebuilt exactly (its replayed observation equals
+    the saved one); False when one was not, and then the environments start new episodes instead.
+    """
+    import random
+    from collections import deque
+
+    import numpy as np
+    import torch
+
+    meta = data["meta"]
+    model.policy.load_state_dict(data["policy"])
+    model.policy.optimizer.load_state_dict(data["optimizer"])
+    model.num_timesteps = int(meta["num_timesteps"])
+    model._n_updates = int(meta["n_updates"])
+    model._episode_num = int(meta["episode_num"])
+    model._current_progress_remaining = float(meta["progress_remaining"])
+    model.ep_info_buffer = deque(meta["ep_info_buffer"], maxlen=model._stats_window_size)
+    model.ep_success_buffer = deque(meta["ep_success_buffer"], maxlen=model._stats_window_size)
+    last_obs = data["last_obs"].numpy()
+    vec = model.get_env()
+    exact = True
+    try:
+        obs = [vec.env_method("restore", state, indices=[i])[0] for i, state in enumerate(meta["envs"])]
+        exact = len(obs) == vec.num_envs and np.array_equal(np.stack(obs).reshape(last_obs.shape), last_obs)
+    except RuntimeError:
+        exact = False
+    if exact:
+        model._last_obs = last_obs
+        model._last_episode_starts = data["last_episode_starts"].numpy()
+    else:
+        model._last_obs = None  # SB3 resets the environments when learning starts
+    torch.set_rng_state(data["torch_rng"])
+    name, pos, has_gauss, cached = meta["numpy_rng"]
+    np.random.set_state((name, data["numpy_rng_keys"].numpy().view(np.uint32), pos, has_gauss, cached))
+    version, internal, gauss = meta["python_rng"]
+    random.setstate((version, tuple(internal), gauss))
+    return exact
+
+
+# ---------------------------------------------------------------------- the trainer
 def _guides_for(method: str, guides) -> list[str]:
     guides = [g.strip() for g in (guides.split(",") if isinstance(guides, str) else (guides or [])) if g.strip()]
     if method not in METHODS:
@@ -237,33 +494,27 @@ def _guides_for(method: str, guides) -> list[str]:
 
 
 def train_ppo(
-    method: str = "coil",
-    guides=("centre",),
-    steps: int = 200_000,
-    seed: int = 0,
-    n_envs: int = 1,
-    preset: str = "fast",
+    method: str = DEFAULTS.method,
+    guides=DEFAULTS.guides,
+    steps: int = DEFAULTS.steps,
+    seed: int = DEFAULTS.seed,
+    n_envs: int = DEFAULTS.n_envs,
+    preset: str = DEFAULTS.preset,
     out="runs/coil",
     resume: bool = False,
     *,
-    algo: str = "ppo",
-    tracks="train",
-    eval_tracks: str | None = "test",
-    eval_laps: int = 3,
-    eval_gap: int = 0,
-    checkpoint_every: int = 10_000,
-    best_window: int = 10,
-    stop_when_solved: bool = False,
     env_config: EnvConfig | dict | None = None,
     overrides: dict | None = None,
-    discrete: int | None = None,
-    vec: str = "auto",
-    threads: int = 1,
     progress: bool = True,
     tensorboard: bool = True,
     command: str | None = None,
+    **settings,
 ) -> TrainResult:
     """Train PPO without a guide (``method="ppo"``, the paper's RL) or with guides (``"coil"``).
+
+    The keyword form of :func:`train`: every :class:`TrainConfig` field may be given (``algo``,
+    ``tracks``, ``eval_tracks``, ``eval_laps``, ``eval_gap``, ``checkpoint_every``, ``best_window``,
+    ``stop_when_solved``, ``discrete``, ``vec``, ``threads`` …), with the same defaults as the CLI.
 
     ``guides``: guide specs (a list or comma string; COIL's default ``centre``),
     appended to the observation in that order. ``steps``: total environment
@@ -272,7 +523,7 @@ def train_ppo(
     ``"paper"`` (``PRESETS``); ``overrides`` replace single hyperparameters.
     ``out``: the model path without extension (``models/coil`` →
     ``models/coil.zip``, ``.json``, ``models/coil.run/``). ``resume``: continue
-    ``out``'s run from its last checkpoint (its settings must match).
+    ``out``'s run from its last checkpoint, exactly (its settings must match).
     ``algo``: ``ppo`` (default), ``a2c``, ``sac``, ``td3`` or ``dqn``
     (``discrete`` steering choices, default 9). ``eval_tracks``: where each new
     best checkpoint is checked (``None``: never); ``stop_when_solved`` stops
@@ -280,8 +531,133 @@ def train_ppo(
     ``best_window``: the best checkpoint is judged by the mean reward of the
     last this-many finished training episodes.
 
-    Returns a :class:`TrainResult`. Raises ``ValueError`` (bad settings) and
-    :class:`~coil_lab.env.LayoutMismatch` (resume with other guides).
+    Returns a :class:`TrainResult`. Raises ``ValueError`` (bad settings, or resume with other
+    settings), :class:`~coil_lab.env.LayoutMismatch` (resume with other guides).
+    """
+    names = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(settings) - names)
+    if unknown:
+        raise TypeError(f"train_ppo() got unknown setting(s): {', '.join(unknown)}")
+    if isinstance(env_config, EnvConfig):
+        env_config = env_config.to_dict()
+    if isinstance(guides, str):
+        guides = [g for g in guides.split(",")]
+    config = TrainConfig(method=method, guides=tuple(guides or ()), steps=int(steps), seed=int(seed),
+                         n_envs=int(n_envs), preset=preset, overrides=dict(overrides or {}),
+                         env_config=dict(env_config or {}), **settings)
+    return train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command)
+
+
+def normalise(config: TrainConfig) -> tuple[TrainConfig, dict]:
+    """Check a config (one-line ``ValueError`` s) and resolve its defaults; returns it and what it implies."""
+    from coil_lab.guides import guide_from_spec
+    from coil_lab.tracks import resolve_tracks
+
+    algo = config.algo.lower()
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {config.algo!r}; known: {', '.join(ALGOS)}")
+    guide_list = _guides_for(config.method, list(config.guides))
+    for spec in guide_list:  # fail here, with the spec's message, not inside a worker process
+        guide_from_spec(spec)
+    if isinstance(config.tracks, str) and not config.tracks.replace(",", "").strip():
+        raise ValueError(f"no training tracks in {config.tracks!r}")
+    resolve_tracks(config.tracks)
+    eval_tracks = None if config.eval_tracks in (None, "", "none") else config.eval_tracks
+    if eval_tracks:
+        resolve_tracks(eval_tracks)
+    for key in ("steps", "n_envs", "best_window", "threads"):
+        value = getattr(config, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{key} must be a whole number >= 1, got {value!r}")
+    for key in ("checkpoint_every", "eval_gap", "best_min_episodes"):
+        value = getattr(config, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"{key} must be a whole number >= 0, got {value!r}")
+    if not isinstance(config.seed, int) or config.seed < 0:
+        raise ValueError(f"seed must be a whole number >= 0, got {config.seed!r}")
+    if config.vec not in ("auto", "dummy", "subproc"):
+        raise ValueError(f"vec must be auto, dummy or subproc, got {config.vec!r}")
+    discrete = config.discrete
+    if algo == "dqn":
+        discrete = discrete or 9
+    elif discrete:
+        raise ValueError("discrete steering is for --algo dqn only")
+    hp = hyperparameters(algo, config.preset, config.overrides)
+    env_cfg = EnvConfig.from_dict(config.env_config) if config.env_config else EnvConfig()
+    if config.eval_laps is not None and (not isinstance(config.eval_laps, int) or config.eval_laps < 1):
+        raise ValueError(f"eval_laps must be a whole number >= 1, got {config.eval_laps!r}")
+    max_steer = env_cfg.sim.car.max_steer_deg
+    if discrete:
+        import numpy as np
+
+        action = {"kind": "discrete", "values_deg": np.linspace(-max_steer, max_steer, discrete).tolist()}
+    else:
+        action = box_action(-max_steer, max_steer)
+    config = dataclasses.replace(config, algo=algo, guides=tuple(guide_list), eval_tracks=eval_tracks,
+                                 discrete=discrete, env_config=env_cfg.to_dict())
+    derived = {"hyperparameters": hp, "action": action, "eval_laps": config.eval_laps or env_cfg.laps,
+               "observation_size": int(env_cfg.observation_size), "env_config": env_cfg.to_dict()}
+    return config, derived
+
+
+def _check_resume(run: Run, config: TrainConfig) -> dict:
+    """The resume file of ``run``, after checking that ``config`` is the run's own (one error listing every difference)."""
+    resume_file = run.ckpt_dir / "last.resume.pt"
+    if not resume_file.exists():
+        what = "checkpoints/last.resume.pt" + (" (it was written by an older COIL Lab, which could not resume "
+                                               "exactly)" if (run.ckpt_dir / "last.zip").exists() else "")
+        raise FileNotFoundError(f"--resume: {run.dir} has no checkpoint ({what}) to resume from")
+    try:
+        saved_dict = json.loads((run.dir / "config.json").read_text(encoding="utf-8"))
+        saved = TrainConfig.from_dict(saved_dict)
+    except (OSError, ValueError, TypeError) as exc:
+        raise ValueError(f"--resume: cannot read {run.dir / 'config.json'} ({exc})") from None
+    check_layout(ObservationLayout(20, tuple(saved.guides)), ObservationLayout(20, tuple(config.guides)),
+                 what=f"the run in {run.dir}")
+    changed = saved.differences(config)
+    if changed:
+        raise ValueError(f"--resume: the run in {run.dir} was started with different settings "
+                         f"({', '.join(changed)}); resume it with its own settings, or choose another output")
+    return load_resume_state(resume_file)
+
+
+def _truncate_csv(path: Path, max_step: int) -> None:
+    """Drop the rows of a log written after step ``max_step`` (by an attempt that was killed), atomically."""
+    if not path.exists():
+        return
+    import csv
+    import io
+
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        rows = list(reader)
+    if not rows:
+        return
+    header, body = rows[0], rows[1:]
+    kept = [r for r in body if r and _step_of(r[0]) <= max_step]
+    if len(kept) == len(body):
+        return
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(kept)
+    atomic_write_text(path, buf.getvalue())
+
+
+def _step_of(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.inf
+
+
+def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
+          tensorboard: bool = True, command: str | None = None) -> TrainResult:
+    """Train as ``config`` says, into ``out`` (see :func:`train_ppo` for what the settings mean).
+
+    Resume is exact: checkpoints are written at rollout boundaries with the random generators and each
+    environment's episode, so an interrupted and resumed run gives the numbers of an uninterrupted one
+    (the README's "Guarantees" says what differs: wall-clock times and TensorBoard's event files).
     """
     import torch
 
@@ -289,101 +665,83 @@ def train_ppo(
     from coil_lab.agents.drivers import algorithm_class
     from coil_lab.agents.envs import make_vec_env
 
-    algo = algo.lower()
-    guide_list = _guides_for(method, guides)
-    from coil_lab.guides import guide_from_spec
-    from coil_lab.tracks import resolve_tracks
-
-    for spec in guide_list:  # fail here, with the spec's message, not inside a worker process
-        guide_from_spec(spec)
-    resolve_tracks(tracks)
-    if eval_tracks:
-        resolve_tracks(eval_tracks)
-    if steps < 1 or n_envs < 1:
-        raise ValueError(f"steps and n_envs must be >= 1 (got steps={steps}, n_envs={n_envs})")
-    if algo == "dqn":
-        discrete = discrete or 9
-    elif discrete:
-        raise ValueError("discrete steering is for --algo dqn only")
-    hp = hyperparameters(algo, preset, overrides)
-    if isinstance(env_config, dict):
-        env_config = EnvConfig.from_dict(env_config)
-    env_config = env_config or EnvConfig()
-    max_steer = env_config.sim.car.max_steer_deg
-    if discrete:
-        import numpy as np
-
-        action = {"kind": "discrete", "values_deg": np.linspace(-max_steer, max_steer, discrete).tolist()}
-    else:
-        action = box_action(-max_steer, max_steer)
+    config, derived = normalise(config)
     stem = model_stem(out)
-    config = {
-        "name": stem.name, "method": method, "algo": algo, "guides": guide_list, "preset": preset,
-        "hyperparameters": hp, "seed": int(seed), "n_envs": int(n_envs), "tracks": tracks,
-        "eval_tracks": eval_tracks, "eval_laps": int(eval_laps), "eval_gap": int(eval_gap),
-        "checkpoint_every": int(checkpoint_every), "best_window": int(best_window),
-        "stop_when_solved": bool(stop_when_solved), "env_config": env_config.to_dict(), "discrete": discrete,
-        "action": action, "command": command or " ".join(sys.argv), "progress": progress,
-    }
-    run = Run(stem, config, int(steps))
-    last = run.ckpt_dir / "last.zip"
+    run = Run(stem, config, derived, progress=progress, command=command or " ".join(sys.argv))
+    state = None
     if resume:
-        if not last.exists():
-            raise FileNotFoundError(f"--resume: {run.dir} has no checkpoint (checkpoints/last.zip) to resume from")
-        saved = json.loads((run.dir / "config.json").read_text(encoding="utf-8"))
-        check_layout(ObservationLayout(20, tuple(saved["guides"])), ObservationLayout(20, tuple(guide_list)),
-                     what=f"the run in {run.dir}")
-        for key in ("method", "algo", "preset", "hyperparameters", "discrete"):
-            if saved.get(key) != config[key]:
-                raise ValueError(f"--resume: the run in {run.dir} has {key} {saved.get(key)!r}, "
-                                 f"this command asks for {config[key]!r}")
-        run.load_state()
-    elif run.dir.exists() and last.exists():
+        state = _check_resume(run, config)
+    elif run.dir.exists() and ((run.ckpt_dir / "last.zip").exists() or (run.ckpt_dir / "last.resume.pt").exists()):
         raise FileExistsError(f"{run.dir} already holds a run; pass resume=True (--resume) to continue it "
                               "or choose another output")
     run.dir.mkdir(parents=True, exist_ok=True)
-    if not resume:
+    if state is not None:
+        resumed_at = int(state["meta"]["steps"])
+        for log in ("episodes.csv", "evals.csv"):  # rows of the killed attempt after the checkpoint go
+            _truncate_csv(run.dir / log, resumed_at)
+        rs = state["meta"]["run"]
+        run.best_reward = rs["best_reward"] if rs.get("best_reward") is not None else -math.inf
+        run.best_step, run.solved = rs.get("best_step"), rs.get("solved")
+        run.wall_offset = float(state["meta"]["wall_s"])
+        run.best_policy = state["best_policy"] or None
+        run.evals = _read_csv(run.dir / "evals.csv")
+    else:
         for stale in ("episodes.csv", "evals.csv", "state.json"):
             (run.dir / stale).unlink(missing_ok=True)
-    from coil_lab.tracks.io import atomic_write_text
+    atomic_write_text(run.dir / "config.json", json.dumps(run.file_config(), indent=1, default=str) + "\n")
 
-    atomic_write_text(run.dir / "config.json", json.dumps(config, indent=1, default=str) + "\n")
-
-    torch.set_num_threads(max(1, int(threads)))
-    vec_env = make_vec_env(n_envs, tracks, guide_list, env_config, discrete, vec)
-    cls = algorithm_class(algo)
+    torch.set_num_threads(max(1, int(config.threads)))
+    vec_env = make_vec_env(config.n_envs, config.tracks, config.guides, EnvConfig.from_dict(config.env_config),
+                           config.discrete, config.vec)
+    cls = algorithm_class(config.algo)
     tb = str(run.dir / "tb") if tensorboard else None
     try:
-        if resume:
-            model = cls.load(str(last), env=vec_env, device="cpu", tensorboard_log=tb)
-            model.set_random_seed(int(seed) + int(model.num_timesteps))
-        else:
-            model = cls("MlpPolicy", vec_env, seed=int(seed), device="cpu", tensorboard_log=tb, verbose=0,
-                        **_sb3_kwargs(hp))
+        model = cls("MlpPolicy", vec_env, seed=int(config.seed), device="cpu", tensorboard_log=tb, verbose=0,
+                    **_sb3_kwargs(derived["hyperparameters"]))
         run.model = model
         stop = StopFlag()
         callback = RunCallback(run, stop)
-        remaining = int(steps) - int(model.num_timesteps)
+        if state is not None:
+            callback.load_resume_state(state["meta"]["callback"])
+            if not restore_resume_state(model, state):
+                print(f"warning: {run.dir}: an environment's episode could not be rebuilt exactly; the "
+                      "environments start new episodes (the resumed run is not bit-identical)", file=sys.stderr)
+        start = int(model.num_timesteps)
+        remaining = int(config.steps) - start
         try:
             if remaining > 0:
-                model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=not resume,
-                            tb_log_name=method, progress_bar=False)
+                model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=state is None,
+                            tb_log_name=config.method, progress_bar=False)
         finally:
             stop.restore()
         wall = callback.wall_s() if remaining > 0 else run.wall_offset
-        run.save_checkpoint("last", wall)
         interrupted = callback.stopped_by if remaining > 0 else None
+        if not callback.stopped_early or remaining <= 0:
+            run.save_last(wall, callback)  # a rollout boundary: the end of the run
+        steps = int(model.num_timesteps)
+        if remaining > 0 and callback.stopped_early:  # the run is where its last checkpoint is
+            steps = int(callback.checkpoint_steps)
         if interrupted is None:
             _export(run, stem)
         if progress:
             where = "interrupted" if interrupted else "finished"
             print(f"{where} at step {model.num_timesteps} after {wall / 60:.1f} min; best average episode "
                   f"reward {run.best_reward:.1f} at step {run.best_step}"
-                  + ("; resume with --resume" if interrupted else f"; model {stem}.zip"), flush=True)
-        return TrainResult(stem.with_suffix(".zip"), run.dir, int(model.num_timesteps), round(wall, 2),
+                  + (f"; --resume continues from the checkpoint at step {steps}" if interrupted
+                     else f"; model {stem}.zip"), flush=True)
+        return TrainResult(stem.with_suffix(".zip"), run.dir, steps, round(wall, 2),
                            run.best_reward, run.best_step, run.solved, interrupted, run.evals)
     finally:
         vec_env.close()
+
+
+def _read_csv(path: Path) -> list[dict]:
+    import csv
+
+    if not path.exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
 
 
 def _export(run: Run, stem: Path) -> None:

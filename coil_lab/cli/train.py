@@ -18,24 +18,29 @@ def register(sub) -> None:
     g.add_argument("--trees", type=int, default=25, help="Random Forest trees (default 25)")
     g.add_argument("--min-samples-leaf", type=int, default=10, help="(default 10: a model of about 1.5 MB)")
     g.add_argument("--test-fraction", type=float, default=0.2, help="pairs held out for the MSE (default 0.2)")
+    from coil_lab.agents.training import ALGOS, DEFAULTS, PRESETS
+
+    d = DEFAULTS  # one set of defaults: TrainConfig's, shared with the Python API and the run folder
     g = p.add_argument_group("ppo / coil")
     g.add_argument("--guides", default=None, help="comma-separated guide specs for coil (default centre)")
-    g.add_argument("--steps", type=int, default=200_000)
-    g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--n-envs", type=int, default=2)
-    g.add_argument("--preset", default="fast", choices=["fast", "paper"])
-    g.add_argument("--algo", default="ppo", choices=["ppo", "a2c", "sac", "td3", "dqn"],
+    g.add_argument("--steps", type=int, default=d.steps, help=f"(default {d.steps})")
+    g.add_argument("--seed", type=int, default=d.seed)
+    g.add_argument("--n-envs", type=int, default=d.n_envs, help=f"parallel environments (default {d.n_envs})")
+    g.add_argument("--preset", default=d.preset, choices=list(PRESETS))
+    g.add_argument("--algo", default=d.algo, choices=list(ALGOS),
                    help="SB3 algorithm (default ppo; dqn gets 9 discrete steering angles)")
-    g.add_argument("--tracks", default="train", help="training tracks (default the 7 training tracks)")
-    g.add_argument("--eval-tracks", default="test",
+    g.add_argument("--tracks", default=d.tracks, help="training tracks (default the training tracks)")
+    g.add_argument("--eval-tracks", default=d.eval_tracks,
                    help="tracks each new best checkpoint is driven on (default test; 'none' to skip)")
-    g.add_argument("--checkpoint-every", type=int, default=10_000)
-    g.add_argument("--best-window", type=int, default=10,
-                   help="best checkpoint = highest mean reward of the last N training episodes (default 10)")
+    g.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every,
+                   help="steps between resumable checkpoints, at rollout boundaries (default 0: every rollout)")
+    g.add_argument("--best-window", type=int, default=d.best_window,
+                   help=f"best checkpoint = highest mean reward of the last N training episodes (default {d.best_window})")
     g.add_argument("--stop-when-solved", action="store_true",
                    help="stop once the best checkpoint completes the laps of every eval track")
-    g.add_argument("--resume", action="store_true", help="continue the run in OUTPUT.run/ from its last checkpoint")
-    g.add_argument("--vec", default="auto", choices=["auto", "dummy", "subproc"])
+    g.add_argument("--resume", action="store_true",
+                   help="continue the run in OUTPUT.run/ from its last checkpoint, exactly (same settings)")
+    g.add_argument("--vec", default=d.vec, choices=["auto", "dummy", "subproc"])
     g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one hyperparameter, e.g. --set learning_rate=1e-4 --set log_std_init=-1")
     g.add_argument("--no-progress", action="store_true")
@@ -57,6 +62,17 @@ def _parse_overrides(items) -> dict:
     return out
 
 
+def disk_error(exc: OSError, output) -> str:
+    """One line for an OS error while a run writes its files (a full disk above all)."""
+    import errno
+
+    where = f" writing {exc.filename}" if getattr(exc, "filename", None) else ""
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return (f"no space left on the device{where}; the run's files up to its last checkpoint are intact: "
+                f"free some space and continue with --resume")
+    return f"cannot write the run {output}{where}: {exc.strerror or exc}"
+
+
 def cmd_train(args) -> int:
     from coil_lab.cli.args import check_train_args
 
@@ -65,22 +81,24 @@ def cmd_train(args) -> int:
     if args.method == "bc":
         return _train_bc(args, command)
     from coil_lab.agents.modelfile import ModelFileError
-    from coil_lab.agents.training import train_ppo
+    from coil_lab.agents.training import TrainConfig, train
     from coil_lab.tracks import TrackError
 
     if args.demos:
         raise UserError("--demos is for --method bc")
     guides = args.guides if args.guides is not None else ("centre" if args.method == "coil" else "")
     try:
-        result = train_ppo(
-            args.method, guides, steps=args.steps, seed=args.seed, n_envs=args.n_envs, preset=args.preset,
-            out=args.output, resume=args.resume, algo=args.algo, tracks=args.tracks,
+        config = TrainConfig(
+            method=args.method, guides=tuple(g for g in guides.split(",")), steps=args.steps, seed=args.seed,
+            n_envs=args.n_envs, preset=args.preset, algo=args.algo, tracks=args.tracks,
             eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
             checkpoint_every=args.checkpoint_every, best_window=args.best_window,
-            stop_when_solved=args.stop_when_solved, overrides=_parse_overrides(args.set), vec=args.vec,
-            progress=not args.no_progress, command=command)
+            stop_when_solved=args.stop_when_solved, overrides=_parse_overrides(args.set), vec=args.vec)
+        result = train(config, args.output, args.resume, progress=not args.no_progress, command=command)
     except (ValueError, FileNotFoundError, FileExistsError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(disk_error(exc, args.output)) from None
     if not result.interrupted and args.no_progress:
         print(f"trained {result.steps} steps in {result.wall_s / 60:.1f} min; best average episode reward "
               f"{result.best_reward:.1f} at step {result.best_step}; model {result.model_path}")
@@ -90,8 +108,9 @@ def cmd_train(args) -> int:
     elif args.eval_tracks not in ("none", ""):
         print("not solved: no best checkpoint completed every eval track")
     if result.interrupted:
-        print(f"{result.interrupted}: stopped at step {result.steps}; checkpoint {result.run_dir}/checkpoints/last.zip "
-              "written; resume with the same command and --resume", file=sys.stderr)
+        print(f"{result.interrupted}: stopped; the checkpoint at step {result.steps} "
+              f"({result.run_dir}/checkpoints/last.zip) is kept; resume with the same command and --resume",
+              file=sys.stderr)
         return 130 if result.interrupted == "SIGINT" else 143
     return 0
 

@@ -2,7 +2,7 @@
 
 :class:`GuideObservation` is the paper's equation (4) and its multi-guide
 generalisation: π(s₁…s_m, π_guide₁(s), …, π_guideₙ(s), a). It works on any
-environment whose ``info`` carries ``"perception"`` (as ``CoilLab/ConeTrack-v0``
+environment whose ``info`` carries ``"perception"`` (as ``CoilLab/ConeTrack-v1``
 does), with any number of guides, and under every Stable-Baselines3 algorithm
 with a Box action space (PPO, A2C, SAC, TD3); :class:`DiscreteSteering` turns
 the steering into ``n`` choices so DQN can run too.
@@ -123,24 +123,17 @@ class GuideObservation(gym.Wrapper):
 
     def suggestions(self, observation, info) -> np.ndarray:
         """Each guide's suggestion in degrees for this step."""
-        if "perception" not in info:
-            raise ValueError("GuideObservation needs an environment whose info has 'perception' "
-                             "(CoilLab/ConeTrack-v0 does); this one's info has: " + ", ".join(sorted(info)))
-        return np.array([float(g.act(observation, info)) for g in self.guides], dtype=np.float64)
+        return suggest(self.guides, observation, info)
 
     def _augment(self, observation, info):
         raw = self.suggestions(observation, info)
         info["guide_actions"] = raw.tolist()
         info["guide_names"] = list(self.guide_specs)
-        norm = np.clip(raw / self.max_steer_deg, -1.0, 1.0).astype(np.float32)
-        return np.concatenate([np.asarray(observation, dtype=np.float32), norm]), info
+        return augment(observation, raw, self.max_steer_deg), info
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
-        for i, g in enumerate(self.guides):
-            if seed is not None and hasattr(g, "seed"):
-                g.seed(seed * 1009 + i)
-            g.reset()
+        seed_guides(self.guides, seed)
         return self._augment(obs, info)
 
     def step(self, action):
@@ -149,11 +142,38 @@ class GuideObservation(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def augment_observation(observation, info, guides, max_steer_deg: float = 80.0) -> np.ndarray:
-    """The COIL observation outside an environment: what a loaded COIL driver computes itself."""
-    raw = [float(g.act(observation, info)) for g in guides]
-    norm = np.clip(np.asarray(raw) / max_steer_deg, -1.0, 1.0).astype(np.float32)
-    return np.concatenate([np.asarray(observation, dtype=np.float32), norm])
+def suggest(guides, observation, info) -> np.ndarray:
+    """Each guide's suggested steering in degrees for this step (float64), in the order of ``guides``."""
+    if "perception" not in info:
+        raise ValueError("a guide needs an environment whose info has 'perception' "
+                         "(CoilLab/ConeTrack-v1 does); this one's info has: " + ", ".join(sorted(info)))
+    return np.array([float(g.act(observation, info)) for g in guides], dtype=np.float64)
+
+
+def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
+    """The COIL observation (paper eq. 4): the observation, then each suggestion / ``max_steer_deg`` clipped to [-1, 1].
+
+    The one place it is built: :class:`GuideObservation` (training) and a loaded
+    model's :meth:`~coil_lab.agents.drivers.ModelDriver.model_input` (inference)
+    both call it, so the network sees the same numbers in both (float32).
+    """
+    norm = np.clip(np.asarray(suggestions_deg, dtype=np.float64) / float(max_steer_deg), -1.0, 1.0)
+    return np.concatenate([np.asarray(observation, dtype=np.float32).reshape(-1), norm.astype(np.float32)])
+
+
+def seed_guides(guides, seed: int | None) -> None:
+    """Seed (when ``seed`` is given) and reset guides as an episode starts: guide i gets ``derive_seed(seed, "guide", i)``."""
+    from coil_lab.seeding import derive_seed
+
+    for i, g in enumerate(guides):
+        if seed is not None and hasattr(g, "seed"):
+            g.seed(derive_seed(seed, "guide", i))
+        g.reset()
+
+
+def augment_observation(observation, info, guides, max_steer_deg: float) -> np.ndarray:
+    """The COIL observation outside an environment: :func:`augment` of :func:`suggest`."""
+    return augment(observation, suggest(guides, observation, info), max_steer_deg)
 
 
 class NormalizedSteering(gym.ActionWrapper):

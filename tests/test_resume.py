@@ -1,0 +1,195 @@
+"""Resume is exact: an interrupted and resumed run gives the numbers of an uninterrupted one.
+
+Also: checkpoints at every rollout (a short killed run keeps its progress), the logs truncated to the
+checkpoint resumed, other settings refused, SubprocVecEnv workers that die with their trainer, and a
+full disk that ends the run with one line.
+"""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from coil_lab.agents.callbacks import RunCallback
+from coil_lab.agents.training import load_resume_state, train_ppo
+
+ROOT = Path(__file__).resolve().parents[1]
+# Two environments, a noisy guide and random starts: every random generator a run has takes part.
+SETTINGS = dict(seed=3, n_envs=2, vec="dummy", overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+                best_window=2, eval_tracks="kidney", eval_laps=1, progress=False, tensorboard=False,
+                env_config={"start_noise_m": 0.2, "start_noise_deg": 3.0})
+GUIDES = ["noisy:0.1"]
+
+
+def _rows(path, drop=("wall_s", "eval_s")):
+    with open(path, newline="") as fh:
+        return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(fh)]
+
+
+def _same_run(a: Path, b: Path):
+    ra, rb = Path(str(a) + ".run"), Path(str(b) + ".run")
+    assert _rows(ra / "episodes.csv") == _rows(rb / "episodes.csv")
+    assert _rows(ra / "evals.csv") == _rows(rb / "evals.csv")
+    sa, sb = (load_resume_state(r / "checkpoints" / "last.resume.pt") for r in (ra, rb))
+    for part in ("policy", "optimizer"):
+        flat_a, flat_b = _flatten(sa[part]), _flatten(sb[part])
+        assert flat_a.keys() == flat_b.keys()
+        for k in flat_a:
+            assert _equal(flat_a[k], flat_b[k]), (part, k)
+    assert torch.equal(sa["torch_rng"], sb["torch_rng"]) and torch.equal(sa["last_obs"], sb["last_obs"])
+    meta_a, meta_b = ({k: v for k, v in s["meta"].items() if k not in ("wall_s", "run", "ep_info_buffer")}
+                      for s in (sa, sb))
+    assert meta_a == meta_b
+    state_a, state_b = (json.loads((r / "state.json").read_text()) for r in (ra, rb))
+    assert {k: v for k, v in state_a.items() if k != "wall_s"} == {k: v for k, v in state_b.items() if k != "wall_s"}
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _equal(x, y):
+    if isinstance(x, torch.Tensor):
+        return torch.equal(x, y)
+    return x == y
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    out = tmp_path_factory.mktemp("straight") / "run"
+    result = train_ppo("coil", GUIDES, steps=768, out=out, **SETTINGS)
+    assert result.steps == 768 and result.interrupted is None
+    return out
+
+
+def test_a_run_continued_from_a_finished_shorter_run_equals_the_uninterrupted_run(straight, tmp_path):
+    out = tmp_path / "run"
+    assert train_ppo("coil", GUIDES, steps=384, out=out, **SETTINGS).steps == 384
+    assert train_ppo("coil", GUIDES, steps=768, out=out, resume=True, **SETTINGS).steps == 768
+    _same_run(straight, out)
+
+
+def test_a_run_stopped_inside_a_rollout_resumes_exactly(straight, tmp_path, monkeypatch):
+    """SIGTERM's path (the flag the signal handler sets), arriving at step 300: inside the third rollout."""
+    original = RunCallback._on_step
+
+    def on_step(self):
+        if self.num_timesteps >= 300 and self.stop is not None:
+            self.stop.signal = signal.SIGTERM
+        return original(self)
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(RunCallback, "_on_step", on_step)
+    first = train_ppo("coil", GUIDES, steps=768, out=out, **SETTINGS)
+    monkeypatch.setattr(RunCallback, "_on_step", original)
+    assert first.interrupted == "SIGTERM" and first.steps == 256  # the last rollout boundary
+    run = Path(str(out) + ".run")
+    assert json.loads((run / "state.json").read_text())["steps"] == 256
+    assert max(int(r["step"]) for r in _rows(run / "episodes.csv")) <= 300
+    second = train_ppo("coil", GUIDES, steps=768, out=out, resume=True, **SETTINGS)
+    assert second.steps == 768 and second.interrupted is None
+    _same_run(straight, out)  # episodes.csv holds no row of the stopped attempt after step 256
+
+
+def test_resume_with_other_settings_is_refused_listing_every_difference(straight, tmp_path):
+    changed = dict(SETTINGS, seed=4, n_envs=1, tracks="oval")
+    with pytest.raises(ValueError) as exc:
+        train_ppo("coil", GUIDES, steps=1024, out=straight, resume=True, **changed)
+    text = str(exc.value)
+    assert "different settings" in text and "seed: 3 -> 4" in text and "n_envs: 2 -> 1" in text
+    assert "tracks: 'train' -> 'oval'" in text and "\n" not in text
+
+
+def test_a_short_run_checkpoints_every_rollout_by_default(tmp_path):
+    steps = []
+    original = RunCallback._on_rollout_start
+
+    def spy(self):
+        original(self)
+        steps.append(self.checkpoint_steps)
+
+    RunCallback._on_rollout_start = spy
+    try:
+        train_ppo("ppo", [], steps=256, out=tmp_path / "r", **dict(SETTINGS, eval_tracks=None))
+    finally:
+        RunCallback._on_rollout_start = original
+    assert steps == [0, 128]  # every boundary (n_steps 64 x 2 envs), the first before any step
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            kids += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_subprocess_workers_exit_when_the_trainer_is_killed(tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, str(ROOT / "main.py"), "train", "--method", "ppo", "--steps", "1000000", "--n-envs", "2",
+           "--vec", "subproc", "--set", "n_steps=64", "--set", "batch_size=64", "--set", "n_epochs=1",
+           "--eval-tracks", "none", "--no-progress", "-o", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = Path(str(out) + ".run") / "checkpoints" / "last.resume.pt"
+    deadline = time.time() + 120
+    while not ckpt.exists():
+        assert proc.poll() is None and time.time() < deadline
+        time.sleep(0.2)
+    workers = _children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 10
+    while any(_alive(w) for w in workers) and time.time() < deadline:
+        time.sleep(0.1)
+    left = [w for w in workers if _alive(w)]
+    for w in left:
+        os.kill(w, signal.SIGKILL)
+    assert not left, "workers outlived their trainer"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0, reason="mounts a small tmpfs")
+def test_a_full_disk_ends_the_run_with_one_line(tmp_path):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(disk)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        cmd = [sys.executable, str(ROOT / "main.py"), "train", "--method", "coil", "--steps", "100000",
+               "--n-envs", "1", "--vec", "dummy", "--set", "n_steps=64", "--set", "batch_size=64",
+               "--set", "n_epochs=1", "--eval-tracks", "none", "--no-progress", "-o", str(disk / "run")]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 2, done.stdout + done.stderr
+        assert done.stderr.startswith("error: no space left") and len(done.stderr.splitlines()) == 1, done.stderr
+        assert "Traceback" not in done.stdout + done.stderr
+        leftovers = [p.name for p in (disk / "run.run" / "checkpoints").iterdir() if ".tmp" in p.name]
+        assert not leftovers
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
