@@ -299,9 +299,11 @@ class EditorApp(EditCommands, FileCommands):
             scr.blit(ts, (box.left + 26 + hs.get_width(), box.centery - ts.get_height() // 2))
             y = box.bottom + 6
         hint = f"{self.tool.label} — {self.tool.tip}"
-        if banner is not None and overlays:
+        if self.driving and overlays:
             hint = ("What the driver sees: the wedge is its field of view, bright cones are detected, dotted lines "
                     "its boundary estimates, the green cross the guide's target")
+        while text.width(hint, 12) > canvas.width - 24 and len(hint) > 12:
+            hint = hint[:-4] + "…"
         text.blit(scr, hint, (canvas.left + 12, y), 12, COLOURS["muted"])
 
     def screenshot(self, path: str) -> None:

@@ -27,8 +27,12 @@ TOP_CLEAR = 30  # the tool hint's line at the top of the canvas
 
 
 def _side(problem) -> str:
-    words = problem.location.split()
-    return words[0] if words and words[0] in ("left", "right") else "one"
+    """The side a problem is about: from its location ("left cone 3"), else from its message."""
+    for words in (problem.location.split(), problem.message.split()):
+        for w in words:
+            if w in ("left", "right"):
+                return w
+    return "one"
 
 
 def plain(problem) -> tuple[str, str]:
@@ -53,6 +57,8 @@ def plain(problem) -> tuple[str, str]:
                                                "points apart."),
         "degenerate": ("Cannot check the track", "The cones are bunched up too much to check. Spread them out."),
         "too_tight": ("Turn too tight", "The car cannot steer round this corner. Make the turn wider."),
+        "unseen": ("Edge out of sight", f"The car would see too few {edge} cones ahead here to find that edge. "
+                                        "Add cones there."),
         "too_sharp": ("Turn too tight", "The car cannot steer round this corner. Make the turn wider."),
         "too_wide": ("Too wide", "The track is much wider here than the car needs. Move the edges closer."),
         "too_short": ("Track too short", "The lap is too short. Make the loop bigger."),

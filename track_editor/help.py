@@ -24,16 +24,25 @@ def draw_help(scr: pygame.Surface, keymap) -> list[tuple[str, str, str]]:
     sections = keymap.sections()
     col_w = (w - 2 * x0) // 3
     key_w = min(text.px(170), col_w // 2)
-    # Balance the columns by row count.
-    total = sum(len(rows) + 2 for _, rows in sections)
-    columns: list[list] = [[], [], []]
-    count = 0
-    for section in sections:
-        columns[min(2, int(3 * count / max(1, total)))].append(section)
-        count += len(section[1]) + 2
-    drawn = []
     line = text.line_height(14)
     top = text.px(90)
+
+    def height(rows) -> int:
+        return text.line_height(15, True) + text.px(14) + sum(
+            line * max(1, len(text.wrap(what, col_w - key_w - text.px(16), 14))) + text.px(3) for _, what in rows)
+
+    # Balance the columns by drawn height, keeping the sections in order.
+    target = sum(height(rows) for _, rows in sections) / 3
+    columns: list[list] = [[]]
+    filled = 0
+    for section in sections:
+        h_section = height(section[1])
+        if columns[-1] and filled + h_section / 2 > target and len(columns) < 3:
+            columns.append([])
+            filled = 0
+        columns[-1].append(section)
+        filled += h_section
+    drawn = []
     for c, groups in enumerate(columns):
         x, y = x0 + c * col_w, top
         for title, rows in groups:

@@ -69,6 +69,11 @@ def build_keymap(ed) -> KeyMap:
     km.add("zoom_in", ["+", "="], "zoom in", h("zoom", 1.25), section=s)
     km.add("zoom_out", "-", "zoom out", h("zoom", 0.8), section=s)
     km.add("fit", ["Home", "0"], "fit the track in the view", h("fit_view"), section=s)
+    _add_drive_and_file_actions(km, h)
+    return km
+
+
+def _add_drive_and_file_actions(km: KeyMap, h) -> None:
     s = "Test-drive"
     km.add("drive", ["Space", "F5"], "test-drive with the chosen driver; again: skip to the end", h("toggle_drive"),
            section=s)
@@ -90,12 +95,14 @@ def build_keymap(ed) -> KeyMap:
     km.add("generate", "Ctrl+G", "generate a random track from the seed", h("generate"), section=s)
     km.add("help", ["F1", "H", "?"], "this help", h("toggle_help"), section=s)
     km.add("quit", "Ctrl+Q", "quit (asks about unsaved changes)", h("request_quit"), section=s)
-    return km
 
 
 def markdown() -> str:
     """The editor's key table for the README."""
-    pygame.init()
+    import os
+
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    pygame.display.init()  # pygame names keys once its display is up
     return build_keymap(None).markdown()
 
 

@@ -65,7 +65,7 @@ class SidePanel:
         m = self.manager
         w, _h = size
         x = 8
-        for action, label, width in TOOLBAR:
+        for action, label, width in self.toolbar_fitting(w - PANEL_W - 48 - 100):
             if action is not None:
                 self._button(action, (x, 7, width, 30), label)
             x += width + (6 if action else 0)
@@ -84,6 +84,16 @@ class SidePanel:
         y = self._build_drive(px, pw, y, ed)
         self.heading_y["validation"] = y
         self.validation_top = y + 24
+
+    @staticmethod
+    def toolbar_fitting(room: int) -> list:
+        """The toolbar's buttons that fit in ``room`` pixels: the import/export ones go first (their keys stay)."""
+        items = list(TOOLBAR)
+        for drop in ("export_fs", "import_fs", "import_original", "save_as"):
+            if sum(width + (6 if action else 0) for action, _, width in items) <= room:
+                break
+            items = [item for item in items if item[0] != drop]
+        return items
 
     def _build_tools(self, px, pw, y, ed) -> int:
         self.heading_y["tools"] = y

@@ -296,7 +296,7 @@ MOUSE_HELP = [
     ("drag on empty ground", "box-select (select tool)"),
     ("Shift + click", "add to / remove from the selection"),
     ("right click", "delete the control point or cone under the mouse"),
-    ("right / middle drag", "pan"),
+    ("right or middle drag", "pan"),
     ("wheel", "zoom about the mouse"),
     ("click a problem", "centre the view on it; click again for the details"),
 ]
