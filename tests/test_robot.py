@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from coil_lab.robot import protocol as P
-from coil_lab.robot.command import (CommandReceiver, CommandSender, CommandVerifier, FrameStream, decode_frame,
+from coil_lab.robot.command import (CommandSender, CommandVerifier, FrameStream, decode_frame,
                                     encode_frame, load_key, parse_address)
 from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig, LidarMount, fit_circle_known_radius
 from coil_lab.robot.emulator import LidarEmulator, encode_rotation
