@@ -266,7 +266,7 @@ class StartLineTool(Tool):
 
 
 def make_tools() -> dict[str, Tool]:
-    tools = [SelectTool(), CentreLineTool(), ConeTool(LEFT), ConeTool(RIGHT), StartLineTool()]
+    tools = [SelectTool(), CentreLineTool(), ConeTool(LEFT), ConeTool(RIGHT), StartLineTool()]  # the buttons' order
     return {t.name: t for t in tools}
 
 
@@ -302,4 +302,4 @@ MOUSE_HELP = [
 ]
 
 __all__ = ["AimStart", "BoxSelect", "ConeTool", "Gesture", "MOUSE_HELP", "MoveCones", "MoveControlPoint", "Pan",
-           "RIGHT", "Tool", "delete_at", "make_tools"]
+           "Tool", "delete_at", "make_tools"]
