@@ -415,7 +415,7 @@ def craft_tracks(outdir: Path, n_random: int = 200, seed: int = 0) -> list[tuple
     # ---------------------------------------------------------------- JSON
     add("json-plain", "load", jdoc(), "json")
     add("json-not-utf8", "refuse", jdoc().encode().replace(b'"kidney"', b'"kid\xffney"'), "json")
-    add("json-latin1", "refuse", jdoc(name="caf\u00e9").encode("latin-1"), "json")
+    add("json-latin1", "refuse", jdoc().replace('"kidney"', '"caf\u00e9"').encode("latin-1"), "json")
     add("json-deep", "refuse", "[" * 100_000 + "]" * 100_000, "json")
     add("json-deep-metadata", "refuse", jdoc()[:-1] + ', "metadata": ' + "[" * 50_000 + "]" * 50_000 + "}", "json")
     add("json-400-digit-int", "refuse", jdoc().replace(f"[{doc['left'][0][0]}", "[" + "9" * 400, 1), "json")
@@ -588,7 +588,7 @@ def cli_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("train-steps-0", ["train", "--method", "coil", "-o", str(tmp / "m"), "--steps", "0"], "refuse"),
         ("train-n-envs-0", ["train", "--method", "coil", "-o", str(tmp / "m"), "--n-envs", "0"], "refuse"),
         ("train-seed-neg", ["train", "--method", "coil", "-o", str(tmp / "m"), "--seed", "-1"], "refuse"),
-        ("train-checkpoint-0", ["train", "--method", "coil", "-o", str(tmp / "m"), "--checkpoint-every", "0"],
+        ("train-checkpoint-neg", ["train", "--method", "coil", "-o", str(tmp / "m"), "--checkpoint-every", "-1"],
          "refuse"),
         ("train-tracks-commas", ["train", "--method", "coil", "-o", str(tmp / "m"), "--tracks", ",,,"], "refuse"),
         ("train-guides-noisy-inf", ["train", "--method", "coil", "-o", str(tmp / "m"), "--guides", "noisy:inf"],
@@ -755,7 +755,7 @@ def table(rows: dict[str, dict[str, int]]) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--tracks", type=int, default=300, help="randomly damaged track files (default 300)")
+    ap.add_argument("--tracks", type=int, default=860, help="randomly damaged track files (default 860)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds before a case counts as a hang")
     ap.add_argument("--only", default="tracks,models,cli")
@@ -807,10 +807,13 @@ def main(argv=None) -> int:
                         argv = ["watch", "--policy", str(path), "--track", "kidney", "--record",
                                 str(tmp / "w.gif"), "--frames", "3"]
                     result = runner.run(argv, str(marker))
-                    outcome = classify(result, expect)
-                    if how == "watch" and outcome == "fine" and expect == "refuse":
+                    if how == "watch" and expect == "refuse":
                         # the app never stops on a bad model: it must say so and drive the centre guide instead
-                        outcome = "clean error" if "centre guide drives instead" in result["err"] else "broken"
+                        outcome = classify(result, "ok")
+                        if outcome == "fine":
+                            outcome = "clean error" if "centre guide drives instead" in result["err"] else "broken"
+                    else:
+                        outcome = classify(result, expect)
                     record("model files (eval + watch)", f"{name} ({how})", outcome, result)
         if "cli" in areas:
             for name, argv, expect in cli_cases(tmp / "cli"):
@@ -831,3 +834,18 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def write_corpus(dest: Path, n_random: int = 30, max_bytes: int = 50_000) -> int:
+    """The test corpus: the small crafted track files and ``n_random`` damaged ones, named ``EXPECT--NAME.ext``."""
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        count = 0
+        for name, path, expect in craft_tracks(tmp, n_random=n_random, seed=1):
+            if path.stat().st_size > max_bytes:
+                continue
+            shutil.copyfile(path, dest / f"{expect}--{name}{path.suffix}")
+            count += 1
+        return count
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
