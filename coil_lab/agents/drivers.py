@@ -81,7 +81,7 @@ class ModelDriver:
                                  f"of {', '.join(ALGORITHMS)}")
         if env is not None:
             check_layout(layout_of(meta), env_layout(env), what=f"model {file}")
-            check_world(meta, env)
+            check_world(meta, env, what=f"model {file}")
         policy = load_sb3_policy(file, meta)
         try:
             return cls(policy, meta, file, deterministic)

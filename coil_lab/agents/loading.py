@@ -68,4 +68,4 @@ def _check(driver, env, what) -> None:
     from coil_lab.env.wrappers import check_layout, env_layout
 
     check_layout(layout_of(driver.meta), env_layout(env), what=f"model {what}")
-    check_world(driver.meta, env)
+    check_world(driver.meta, env, what=f"model {what}")

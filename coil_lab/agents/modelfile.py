@@ -252,32 +252,32 @@ def validate_metadata(data, path) -> None:
         raise bad("env.config must be an object")
 
 
-def check_world(meta: dict, env) -> None:
-    """Refuse a model trained in another world than ``env``'s (the hook for :mod:`coil_lab.env.worlds`).
+def check_world(meta: dict, env, what: str = "the model") -> None:
+    """Refuse a model trained in another world than ``env``'s (car, dynamics or sensor differ).
 
-    Compares the world each config names (``coil_lab.env.worlds.world_name``)
-    once that module exists; until then, and for metadata without an
-    ``env.config``, it accepts. Raises :class:`ModelFileError` naming both worlds.
+    Uses :func:`coil_lab.env.worlds.world_mismatch` on the metadata's
+    ``env.config`` and the environment's config; metadata without an
+    ``env.config`` (or an environment without a config) is accepted. Raises
+    :class:`ModelFileError` naming both worlds.
     """
     saved = (meta.get("env") or {}).get("config")
     config = getattr(getattr(env, "unwrapped", env), "config", None)
     if not isinstance(saved, dict) or config is None:
         return
     try:
-        from coil_lab.env.worlds import world_name
-    except ImportError:
+        from coil_lab.env.worlds import world_mismatch
+    except ImportError:  # pragma: no cover - a COIL Lab without named worlds
         return
     from coil_lab.env import EnvConfig
 
     try:
-        trained = world_name(EnvConfig.from_dict(saved))
-    except Exception:  # noqa: BLE001 - metadata from an older or unknown world: say so, one line
-        raise ModelFileError("the model's metadata env.config is not an environment config this COIL Lab "
+        trained = EnvConfig.from_dict(saved)
+    except Exception:  # noqa: BLE001 - metadata from an unknown world: say so, one line
+        raise ModelFileError(f"{what}: its metadata's env.config is not an environment config this COIL Lab "
                              "knows") from None
-    here = world_name(config)
-    if trained != here:
-        raise ModelFileError(f"the model was trained in the {trained!r} world, but this environment is the "
-                             f"{here!r} world")
+    problem = world_mismatch(trained, config)
+    if problem:
+        raise ModelFileError(f"{what}: {problem}")
 
 
 def layout_of(meta: dict):
