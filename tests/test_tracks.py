@@ -278,3 +278,74 @@ def test_atomic_write_gives_the_permissions_open_would(tmp_path):
     with open(tmp_path / "b.txt", "w") as fh:
         fh.write("x")
     assert os.stat(tmp_path / "a.txt").st_mode == os.stat(tmp_path / "b.txt").st_mode
+
+
+def _original_csv(path):
+    """A track in the original simulator's CSV: its units, y down, the car starting at (7, 10) facing +x."""
+    pts = [(7, -10), (20, -10), (30, -14), (32, -24), (24, -32), (10, -33), (-2, -28), (-4, -17)]
+    t = track_from_centre_line("orig", np.array(pts, float), width=2.3, spacing=1.65)
+    rows = [",Cone_Type,Cone_X,Cone_Y"]
+    for i, (kind, (x, y)) in enumerate([("LEFT", p) for p in t.left] + [("RIGHT", p) for p in t.right]):
+        rows.append(f"{i},{kind},{x},{-y}")
+    path.write_text("\n".join(rows) + "\n")
+    return t
+
+
+def test_original_csv_imports_without_flags_in_the_originals_units(tmp_path):
+    import subprocess
+    import sys
+
+    made = _original_csv(tmp_path / "MAP_x.csv")
+    out = tmp_path / "x.json"
+    run = subprocess.run([sys.executable, "main.py", "tracks", "import", str(tmp_path / "MAP_x.csv"), "-o", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    track = load_track_json(out)
+    np.testing.assert_allclose(track.left, made.left, atol=1e-6)  # scale 1: the original's units are metres
+    assert tuple(track.start_position) == (7.0, -10.0) and track.start_heading == 0.0
+    from coil_lab.tracks import read_track_file
+
+    assert np.allclose(read_track_file(tmp_path / "MAP_x.csv").left, made.left)
+
+
+def _fs_csv(path, spacing=4.5, width=3.2):
+    """A Formula Student file as the common drawing tools write it: cones 4-5 m apart, 3 m+ wide, any order."""
+    pts = [(0, 0), (25, 0), (45, 5), (55, 20), (50, 35), (35, 38), (25, 30), (15, 36), (0, 40), (-15, 32), (-20, 15),
+           (-12, 4)]
+    t = track_from_centre_line("fs", np.array(pts, float), width=width, spacing=spacing)
+    h = np.array([math.cos(t.start_heading), math.sin(t.start_heading)])
+    n = np.array([-h[1], h[0]])
+    cones = [("blue", p) for p in t.left] + [("yellow", p) for p in t.right]
+    cones += [("big_orange", t.start_position + n * 2.1), ("big_orange", t.start_position - n * 2.1)]
+    rows = ["tag,x,y"] + [f"{tag},{p[0]:.3f},{p[1]:.3f}" for tag, p in
+                          (cones[i] for i in np.random.default_rng(3).permutation(len(cones)))]
+    path.write_text("\n".join(rows) + "\n")
+    return t
+
+
+def test_formula_student_file_imports_without_flags_densified_and_drives(tmp_path):
+    import subprocess
+    import sys
+
+    from coil_lab.guides import make_guide
+    from tests.helpers import make_env, run_episode
+
+    made = _fs_csv(tmp_path / "fs.csv")
+    assert made.cone_spacing().mean() > 4.0
+    out = tmp_path / "fs.json"
+    run = subprocess.run([sys.executable, "main.py", "tracks", "import", str(tmp_path / "fs.csv"), "-o", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    track = load_track_json(out)
+    assert track.cone_spacing().max() <= 1.65 + 1e-6
+    assert track.metadata["densified"]["original_left"] == len(made.left)
+    # every cone of the file is kept
+    for p in made.left:
+        assert np.hypot(*(track.left - p).T).min() < 1e-3
+    env = make_env(tracks=[track], laps=1)
+    _, _, info, _ = run_episode(env, make_guide("centre"))
+    assert info["is_success"]
+    # without densifying, the sparse file is refused in one line that says why
+    run = subprocess.run([sys.executable, "main.py", "tracks", "import", str(tmp_path / "fs.csv"), "--densify", "0",
+                          "-o", str(tmp_path / "raw.json")], capture_output=True, text=True)
+    assert run.returncode != 0 and "cones too far apart" in run.stderr and len(run.stderr.strip().splitlines()) == 1

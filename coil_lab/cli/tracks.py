@@ -23,14 +23,18 @@ def register(sub) -> None:
     q = tsub.add_parser("validate", help="check a track file against every track rule")
     q.add_argument("file")
     q.add_argument("--format", choices=["json", "original", "fs"], help="default: from the file")
-    q.add_argument("--scale", type=positive_float, help="metres per unit (needed for --format original)")
+    q.add_argument("--scale", type=positive_float, help="metres per unit (default 1: the original's units and FS "
+                                                          "metres are the paper world's metres)")
     q.set_defaults(func=cmd_validate)
 
     q = tsub.add_parser("import", help="convert an original-simulator or Formula Student CSV to COIL Lab JSON")
     q.add_argument("file")
-    q.add_argument("--format", choices=["original", "fs"], required=True)
+    q.add_argument("--format", choices=["original", "fs"],
+                   help="default: from the file's header (,Cone_Type,... is original, tag,x,y is fs)")
     q.add_argument("--scale", type=positive_float,
-                   help="metres per unit (required for original; default 1 for fs)")
+                   help="metres per unit (default 1: the original's units and FS metres are the paper world's)")
+    q.add_argument("--densify", type=float, default=None, metavar="M",
+                   help="fs: add cones so no gap exceeds M metres (default 1.65, the original's spacing; 0: none)")
     q.add_argument("--name", help="track name (default: the file name)")
     q.add_argument("-o", "--output", required=True, help="JSON file to write")
     q.set_defaults(func=cmd_import)
@@ -106,18 +110,33 @@ def cmd_validate(args) -> int:
     return 1
 
 
+def _sniff_csv(path) -> str:
+    """``original`` or ``fs`` from a CSV's header line (as :func:`~coil_lab.tracks.read_track_file` sniffs)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(256).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    head = head[0].strip().lower() if head else ""
+    if head.startswith("tag"):
+        return "fs"
+    if "cone_type" in head:
+        return "original"
+    raise UserError(f"{path}: not a track CSV I know (header {head[:40]!r}); "
+                    "expected ',Cone_Type,Cone_X,Cone_Y' (original) or 'tag,x,y' (fs), or pass --format")
+
+
 def cmd_import(args) -> int:
     from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, save_track_json, validate_track
 
     check_output_file(args.output)
     try:
-        if args.format == "original":
-            if args.scale is None:
-                raise UserError(f"{args.file}: the original simulator's units need --scale (metres per unit; "
-                                "1.0 keeps the paper's 2 m car)")
-            track = import_original_csv(args.file, args.scale, name=args.name)
+        fmt = args.format or _sniff_csv(args.file)
+        if fmt == "original":
+            track = import_original_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name)
         else:
-            track = import_fs_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name)
+            track = import_fs_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name,
+                                  densify_to=args.densify)
         validate_track(track)
     except TrackError as exc:
         raise UserError(str(exc)) from None

@@ -244,13 +244,18 @@ def _csv_number(text: str, source: str, where: str) -> float:
 
 
 # ---------------------------------------------------------------------------- the paper's original CSV
-def import_original_csv(path: str | os.PathLike, scale: float, name: str | None = None) -> Track:
+ORIGINAL_SCALE = 1.0  # metres per original unit: the paper world *is* the original's units
+
+
+def import_original_csv(path: str | os.PathLike, scale: float = ORIGINAL_SCALE, name: str | None = None) -> Track:
     """Read a track of the paper's original simulator (``,Cone_Type,Cone_X,Cone_Y``).
 
-    ``scale`` is metres per original unit (the original car is 2 units long;
-    COIL Lab's car is 2 m long, so ``scale=1.0`` keeps the paper's
-    proportions). The original's y axis grows downwards; it is flipped here.
-    The car starts where the original started it, at (7, 10) facing +x.
+    ``scale`` is metres per original unit. The default, 1, reproduces the
+    original: the paper world's car, speed and sensor are the original's in
+    its own units (a 0.94 x 0.41 car, 1 unit/s, a 7.03 unit view). Use another
+    scale only to drive the file in another world (0.5 puts it at half size).
+    The original's y axis grows downwards; it is flipped here. The car starts
+    where the original started it, at (7, 10) facing +x.
     """
     source = str(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
@@ -328,13 +333,20 @@ def _chain(points: np.ndarray, first: int) -> np.ndarray:
     return points[order]
 
 
-def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None = None) -> Track:
+def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None = None,
+                  densify_to: float | None = None) -> Track:
     """Read a Formula Student ``tag,x,y`` CSV (metres; blue = left, yellow = right, orange/big_orange = start).
 
     ``big_orange`` cones mark the ends of the start/finish line; small
     ``orange`` cones are boundary cones of the start area and join the nearer
     side. Each side is put in driving order by a nearest-neighbour walk from
     the start, and the driving direction is the one that keeps blue on the left.
+
+    The mapping to COIL Lab (see :mod:`coil_lab.tracks.densify`): metres stay
+    metres (``scale`` 1), and each side gets extra cones on a spline through
+    its own so no gap exceeds ``densify_to`` metres (default 1.65, the
+    original simulator's spacing; 0 keeps the file's cones only): FS files
+    place cones 3–5 m apart, too sparse for the paper world's 7 m sensor.
     """
     source = str(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
@@ -403,6 +415,15 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         source=source,
     )
     sanity.check_sane(track, source)
+    from coil_lab.tracks.densify import DEFAULT_SPACING, densify
+
+    spacing = DEFAULT_SPACING if densify_to is None else densify_to
+    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing >= 0):
+        raise TrackError(f"densify spacing must be a number of metres >= 0, got {spacing!r}", source, "--densify")
+    if spacing > 0:
+        track = densify(track, spacing)
+        for side in ("left", "right"):
+            sanity.check_cone_count(len(getattr(track, side)), source, f"{side} side after densifying")
     return track
 
 
@@ -442,9 +463,7 @@ def read_track_file(path: str | os.PathLike, fmt: str | None = None, scale: floa
     if fmt == "json":
         return load_track_json(path)
     if fmt == "original":
-        if scale is None:
-            raise TrackError("the original simulator's units need an explicit --scale (metres per unit)", source)
-        return import_original_csv(path, scale)
+        return import_original_csv(path, ORIGINAL_SCALE if scale is None else scale)
     if fmt == "fs":
         return import_fs_csv(path, 1.0 if scale is None else scale)
     raise TrackError(f"unknown format {fmt!r}; expected json, original or fs", source)
