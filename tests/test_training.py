@@ -74,7 +74,16 @@ def test_loaded_model_drives_in_degrees_from_plain_observations(runs, method):
         obs, _, te, tr, info = env.step([a])
         if te or tr:
             break
-    raw, _ = driver.model.predict(driver.model_input(obs, info), deterministic=True)
+    # what the trained network (SB3's own loader, on the training stack's observation) says, in degrees
+    from stable_baselines3 import PPO
+
+    from coil_lab.agents.envs import make_policy_env
+
+    trained = PPO.load(str(stem) + ".zip", device="cpu")
+    train_env = make_policy_env("kidney", ["centre"] if method == "coil" else [])
+    wrapped, _ = train_env.reset(seed=0)
+    obs, info = env.reset(seed=0)
+    raw, _ = trained.predict(wrapped, deterministic=True)
     assert driver.act(obs, info) == pytest.approx(80.0 * float(np.clip(raw[0], -1, 1)), abs=1e-4)
 
 

@@ -18,7 +18,6 @@ import numpy as np
 
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
-
 # What training does not read: kept out of the per-step messages between SubprocVecEnv workers and the learner.
 TRAINING_DROPS = ("perception", "reward_terms", "lap_times", "guide_actions", "guide_names", "episode_return",
                   "lap_progress", "progress", "distance", "steering_deg")

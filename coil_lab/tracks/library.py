@@ -19,9 +19,43 @@ from coil_lab.tracks.validate import TrackError, validate_track
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
+def data_dir(kind: str) -> Path:
+    """The one place shipped data is found: ``kind`` is ``"tracks"`` or ``"models"``.
+
+    In this order: the environment variable ``COIL_LAB_TRACKS`` / ``COIL_LAB_MODELS``; the package's own
+    data (``coil_lab/data/<kind>`` through :mod:`importlib.resources`); the checkout's ``<kind>/`` folder
+    (a clone, or an editable install); the copy an installed wheel puts in ``<prefix>/share/coil-lab/<kind>``.
+    Falls back to the checkout's path (which then does not exist: errors name it).
+    """
+    if kind not in ("tracks", "models"):
+        raise ValueError(f"unknown data kind {kind!r}")
+    override = os.environ.get(f"COIL_LAB_{kind.upper()}")
+    if override:
+        return Path(override)
+    candidates = []
+    try:
+        from importlib.resources import files
+
+        candidates.append(Path(str(files("coil_lab") / "data" / kind)))
+    except (ImportError, TypeError):  # pragma: no cover - not a plain folder (a zip import)
+        pass
+    import sys
+
+    candidates += [PROJECT_ROOT / kind, Path(sys.prefix) / "share" / "coil-lab" / kind]
+    for c in candidates:
+        if c.is_dir():
+            return c
+    return PROJECT_ROOT / kind
+
+
 def tracks_dir() -> Path:
-    """Where shipped tracks live (override with the ``COIL_LAB_TRACKS`` environment variable)."""
-    return Path(os.environ.get("COIL_LAB_TRACKS", PROJECT_ROOT / "tracks"))
+    """Where shipped tracks live (see :func:`data_dir`; override with ``COIL_LAB_TRACKS``)."""
+    return data_dir("tracks")
+
+
+def models_dir() -> Path:
+    """Where shipped models live (see :func:`data_dir`; override with ``COIL_LAB_MODELS``)."""
+    return data_dir("models")
 
 
 def track_sets() -> dict[str, list[str]]:
