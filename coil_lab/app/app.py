@@ -2,18 +2,22 @@
 
 Modes:
 
-* ``watch`` — one driver laps the track; steer (← → / A D, a gamepad) to take
-  the wheel at any moment, ``H`` to hand it back. The log marks who drove when.
+* ``watch`` — one driver laps the track; steer (Left / Right, A / D, a gamepad)
+  to take the wheel at any moment, ``H`` to hand it back. The log marks who
+  drove when; the listening map colours the path by |A − G|.
 * ``drive`` — you drive; the guide's suggestion and the reward are shown as you go.
 * ``compare`` — several drivers on the same track at once as ghost cars (each
   in its own world, so they never collide), with a leaderboard. Each car
   starts a new episode on its own after a crash or its last lap.
 
 Each frame: events → the clock says how many fixed control steps are owed
-(speed ×¼ … ×16 changes only that number) → every car steps → the camera eases
-→ the view is drawn (cars between their last two steps, so motion is smooth at
-any frame rate) → the widgets → the display. ``frame(dt)`` does one of these,
-so tests and benchmarks drive the app frame by frame with a fixed ``dt``.
+(the speed changes only that number; none while the help or a file dialog
+is open) → every car steps → the camera eases → the view is drawn
+(:mod:`coil_lab.app.view`) → the widgets → the display. ``frame(dt)`` does
+one of these, so tests and benchmarks drive the app frame by frame.
+
+Every key is an action of :mod:`coil_lab.app.commands`; the methods below
+are their handlers.
 """
 
 from __future__ import annotations
@@ -22,34 +26,25 @@ import math
 import random
 from dataclasses import dataclass, field
 
-import numpy as np
 import pygame
 
-from coil_lab.app import text
-from coil_lab.app.camera import ViewCamera
+from coil_lab.app import events
+from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
-from coil_lab.app.chart import StripChart
-from coil_lab.app.clock import SimClock, speed_label
-from coil_lab.app.dial import draw_dial
-from coil_lab.app.drivers import DriverChoice, load_driver
-from coil_lab.app.helpscreen import draw_help
-from coil_lab.app.hud import draw_hud, draw_leaderboard
+from coil_lab.app.clock import SimClock, paper_rate, speed_label
+from coil_lab.app.commands import build_keymap, value_actions
+from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.human import key_input, stick_input
-from coil_lab.app.legend import Legend
-from coil_lab.app.minimap import Minimap
-from coil_lab.app.observation import draw_observation
-from coil_lab.app.overlays import LAYER_BY_HOTKEY, LAYERS, OverlayRenderer
-from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
-from coil_lab.app.scene import SceneRenderer
-from coil_lab.app.theme import COLOURS, GHOST_COLOURS
-from coil_lab.env.cone_track import EnvConfig
+from coil_lab.app.recorder import Recorder
+from coil_lab.app.view import ViewPainter
+from coil_lab.env import EnvConfig
+from coil_lab.ui import settings, text
+from coil_lab.ui.palette import COLOURS, driver_colour
 
 MODES = ("watch", "drive", "compare")
-LEFT_KEYS = (pygame.K_LEFT, pygame.K_a)
-RIGHT_KEYS = (pygame.K_RIGHT, pygame.K_d)
-STEER_KEYS = LEFT_KEYS + RIGHT_KEYS
-RESTART_AFTER = {"crashed": 25, "finished": 15, "timeout": 10}  # control steps of coasting before a reset
+RESTART_AFTER_S = {"crashed": 2.5, "finished": 1.5, "timeout": 1.0}  # simulated seconds of coasting, then reset
 MAX_CARS = 6
+UI_STEPS = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4, 1.6, 1.8, 2.0, 2.5)
 
 
 @dataclass
@@ -58,62 +53,72 @@ class AppOptions:
 
     mode: str = "watch"
     drivers: list = field(default_factory=lambda: ["coil"])
-    track: object = "monza"  # a shipped name, a file, or a Track
+    track: object = None  # a shipped name, a file, or a Track; None: a test track of the world (monza, lagoon)
     laps: int = 3
-    speed: float = 1.0
+    speed: float | None = None  # simulated seconds per wall second; None: the paper's rate (×2 in its world)
     size: tuple = (1280, 720)
     fps: int = 60
     guides: list | None = None  # guides whose suggestions are drawn (default: the driver's, else centre)
     sidebar: bool = True
     follow: bool = True
-    zoom: float = 30.0  # pixels per metre when following
+    zoom: float | None = None  # pixels per metre when following; None: the sensor's view fills the free area
     seed: int = 0
     output_dir: str = "recordings"
     fixed_dt: float | None = None
     headless: bool = False  # no window, no widgets: draw the view on an off-screen surface (recording)
-    config: object = None  # an EnvConfig (or its dict) for every car
+    config: object = None  # an EnvConfig (or its dict) for every car; None: the first model's world, else paper
+    ui_scale: float | None = None  # × the automatic size; None: the saved setting (Ctrl +/−), else 1
+    remember: bool = True  # save the UI scale to the settings file when it changes
 
 
-class App:
+def default_track(config) -> str:
+    """A test track (unseen in training, as in the paper's Table 2) of ``config``'s world."""
+    from coil_lab.env.worlds import WORLD_TRACKS
+    from coil_lab.tracks import track_sets
+
+    if config.world == "classic":
+        return "monza"
+    names = track_sets().get(WORLD_TRACKS.get(config.world, ("train", "test"))[1]) or ["monza"]
+    return names[0]
+
+
+def auto_scale(size) -> float:
+    """The UI scale a window of ``size`` gets before the user's factor: 1 at 1280×720, 1.5 at 1920×1080."""
+    w, h = size
+    return max(0.85, min(3.0, min(w / 1280.0, h / 720.0)))
+
+
+class App(Actions):
+    """The window and its loop; the key and widget handlers are the :class:`~coil_lab.app.actions.Actions`."""
+
     def __init__(self, options: AppOptions | None = None) -> None:
         self.options = o = options or AppOptions()
         if o.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {o.mode!r}")
         self.headless = o.headless
+        saved = settings.load("app") if o.remember else {}
+        self.ui_factor = float(o.ui_scale if o.ui_scale is not None else saved.get("ui_scale", 1.0))
         pygame.font.init()
-        if self.headless:
-            self.screen = pygame.Surface(o.size)
-            self.manager = None
-        else:
-            pygame.display.init()
-            pygame.display.set_caption("COIL Lab — Contextual Online Imitation Learning")
-            self.screen = pygame.display.set_mode(o.size, pygame.RESIZABLE)
-            pygame.key.set_repeat()
-            import pygame_gui
-
-            from coil_lab.app.theme import gui_theme
-
-            self.manager = pygame_gui.UIManager(o.size, gui_theme())
-            try:
-                pygame.joystick.init()
-            except pygame.error:
-                pass
-        self.config = EnvConfig.from_dict(o.config) if isinstance(o.config, dict) else (o.config or EnvConfig())
-        self.clock = SimClock(self.config.sim.control_dt, o.speed)
-        self.camera = ViewCamera(o.size, o.zoom)
-        self.camera.follow = o.follow
-        self.scene = SceneRenderer()
-        self.overlays = OverlayRenderer()
-        self.chart = StripChart()
-        self.legend = Legend()
-        self.minimap = Minimap()
+        self._open_window(o)
         self.mode = o.mode
         self.driver_specs = list(o.drivers) or ["coil"]
         self.guides = list(o.guides) if o.guides else None
-        self.track = self._load_track(o.track)
+        self.config = self._world(o)
+        self.track = self._load_track(o.track if o.track is not None else default_track(self.config))
+        self.clock = SimClock(self.config.sim.control_dt, o.speed or paper_rate(self.config.sim.paper_clock))
+        from coil_lab.ui.camera import Camera
+
+        self.camera = Camera(o.size, o.zoom or 40.0)
+        self.camera.follow = o.follow
+        self.painter = ViewPainter()
+        self.overlays = self.painter.overlays
+        self.keymap = build_keymap(self)
+        self._values = value_actions(self)
         self.runs: list[CarRun] = []
         self.focus = 0
         self.help_visible = False
+        self.help_page = 0
+        self.obs_normalised = False
         self.running = True
         self.held: set[int] = set()
         self.joysticks: dict = {}
@@ -122,53 +127,91 @@ class App:
         self._writers: list = []  # GIFs being written in the background
         self.t = 0.0  # wall time the app has run (sum of frame dts)
         self.frames = 0
-        self._dragging = False
-        self._fps_times: list[float] = []
-        self._step_times: list[tuple[float, int]] = []
+        self.dragging = False
+        self.dial_shown: dict = {}
+        self._frame_times: list[tuple[float, int]] = []
         self._rng = random.Random(o.seed)
         self._pg_clock = pygame.time.Clock()
+        self._ui_signature = None
         self.sidebar = None
-        if self.manager is not None:
-            from coil_lab.app.sidebar import Sidebar
-            from coil_lab.tracks import track_names
-
-            self.sidebar = Sidebar(self.manager, track_names())
-            self.sidebar.visible = o.sidebar
-        self._log_signature = None
+        self._make_sidebar(o.sidebar)
         self.build_runs()
-        self._layout()
+        self.layout()
 
     # ------------------------------------------------------------------ set-up
+    def _open_window(self, o) -> None:
+        if self.headless:
+            self.screen = pygame.Surface(o.size)
+            self.manager = None
+            return
+        pygame.display.init()
+        pygame.display.set_caption("COIL Lab: Contextual Online Imitation Learning")
+        self.screen = pygame.display.set_mode(o.size, pygame.RESIZABLE)
+        pygame.key.set_repeat()
+        self.manager = None
+        try:
+            pygame.joystick.init()
+        except pygame.error:
+            pass
+
+    def _make_sidebar(self, visible: bool) -> None:
+        if self.headless:
+            return
+        import pygame_gui
+
+        from coil_lab.app.sidebar import Sidebar
+        from coil_lab.ui.theme import gui_theme
+
+        text.set_scale(self.ui_scale_for(self.screen.get_size()))
+        self._theme_scale = text.get_scale()
+        self.manager = pygame_gui.UIManager(self.screen.get_size(), gui_theme(self._theme_scale))
+        old = self.sidebar
+        self.sidebar = Sidebar(self.manager)
+        self.sidebar.visible = visible if old is None else old.visible
+
     def _load_track(self, spec):
         from coil_lab.tracks import Track, load_track
 
         return spec if isinstance(spec, Track) else load_track(str(spec))
 
+    def _world(self, o) -> EnvConfig:
+        """The environment config: the options', else the first model driver's own world, else the paper's."""
+        if o.config is not None:
+            return EnvConfig.from_dict(o.config) if isinstance(o.config, dict) else o.config
+        if self.mode != "drive":
+            for spec in self.driver_specs[:1] if self.mode == "watch" else self.driver_specs:
+                world = model_world(load_driver(spec))
+                if world is not None:
+                    return world
+        return EnvConfig()
+
+    def ui_scale_for(self, size) -> float:
+        return auto_scale(size) * self.ui_factor
+
     def build_runs(self) -> None:
         """Cars for the current mode, driver(s) and track."""
         for run in self.runs:
             run.close()
-        o = self.options
         if self.mode == "drive":
-            choices = [DriverChoice("human", "You", None, is_human=True)]
+            choices = [human_choice()]
         elif self.mode == "watch":
             choices = [load_driver(self.driver_specs[0])]
         else:
             choices = [load_driver(s) for s in self.driver_specs[:MAX_CARS]]
-        self.runs = []
-        for i, choice in enumerate(choices):
-            colour = COLOURS["human"] if choice.is_human else (
-                COLOURS["agent"] if self.mode != "compare" else GHOST_COLOURS[i % len(GHOST_COLOURS)])
-            run = CarRun(self.track, choice, colour, laps=o.laps, guides=self.guides, config=self.config,
-                         seed=o.seed)
+        self.runs, taken = [], []
+        for choice in choices:
+            run = CarRun(self.track, choice, laps=self.options.laps, guides=self.guides, config=self.config,
+                         seed=self.options.seed)
+            run.colour = driver_colour(run.choice.kind, run.choice.guide, taken)
+            taken.append(run.colour)
             self.runs.append(run)
-            if choice.note:
-                self.toast(choice.note, COLOURS["warn"], 10.0)
+            if run.choice.note:
+                self.toast(run.choice.note, COLOURS["warn"], 10.0)
         self.focus = min(self.focus, len(self.runs) - 1) if self.mode == "compare" else 0
         self.clock.reset()
-        self.camera._eased = False
+        self.camera.snap()
         if not self.camera.follow:
-            self._fit()
+            self.fit()
 
     @property
     def run(self) -> CarRun:
@@ -179,18 +222,43 @@ class App:
     def notes(self) -> list[str]:
         return [r.choice.note for r in self.runs if r.choice.note]
 
-    def _layout(self) -> None:
+    @property
+    def view_rect(self) -> pygame.Rect:
         w, h = self.screen.get_size()
         side = self.sidebar is not None and self.sidebar.visible
-        from coil_lab.app.sidebar import WIDTH
+        return pygame.Rect(0, 0, w - (self.sidebar.width if side else 0), h)
 
-        self.view_rect = pygame.Rect(0, 0, w - (WIDTH if side else 0), h)
-        self.camera.resize(self.view_rect.size)
-        if not self.camera.follow:
-            self._fit()
+    @property
+    def ui_pauses(self) -> bool:
+        """The simulation waits while the help or a file dialog is open."""
+        return self.help_visible or (self.sidebar is not None and self.sidebar.file_dialog is not None)
+
+    def layout(self) -> None:
+        """Lay the window out again (a resize, the sidebar shown or hidden, a new UI scale)."""
+        size = self.screen.get_size()
+        text.set_scale(self.ui_scale_for(size))
         if self.manager is not None:
-            self.manager.set_window_resolution((w, h))
-            self.sidebar.build((w, h), self.ui_state())
+            if abs(self._theme_scale - text.get_scale()) > 1e-6:  # widgets at the new scale
+                self.sidebar.clear()
+                self._make_sidebar(self.sidebar.visible)
+            self.manager.set_window_resolution(size)
+            self.sidebar.build(size, self.ui_state())
+        self.camera.resize(self.view_rect.size)
+        self._place_camera()
+
+    def _place_camera(self) -> None:
+        plan = self.painter.relayout(self)
+        free = plan.free
+        self.camera.anchor = (float(free.centerx), float(free.centery))
+        if self.options.zoom is None and not getattr(self, "_user_zoomed", False):
+            reach = 1.5 * self.config.sensor.range  # the car a quarter of the range behind, the arc ahead
+            scale = 0.92 * min(free.width, free.height) / reach
+            car_px = text.px(34) / self.config.sim.car.length
+            self.camera.follow_scale = max(scale, min(car_px, 2.2 * scale))
+            if self.camera.follow:
+                self.camera.scale = self.camera.follow_scale
+        if not self.camera.follow:
+            self.fit()
 
     def ui_state(self) -> dict:
         run = self.run
@@ -200,6 +268,7 @@ class App:
             "driver_label": run.choice.label,
             "track": self.track.name,
             "speed": self.clock.speed,
+            "paper_rate": paper_rate(self.config.sim.paper_clock),
             "paused": self.clock.paused,
             "human_driving": run.human_driving,
             "follow": self.camera.follow,
@@ -217,134 +286,7 @@ class App:
         entries.sort(key=lambda e: e[0])
         return [e[1] for e in entries]
 
-    # ------------------------------------------------------------------ actions
-    def toast(self, message: str, colour=(235, 235, 240), seconds: float = 3.5) -> None:
-        self.toasts = [t for t in self.toasts if t[0] != message]
-        self.toasts.append([message, colour, self.t + seconds])
-        del self.toasts[:-4]
-
-    def set_mode(self, mode: str) -> None:
-        if mode == self.mode:
-            return
-        self.mode = mode
-        if mode == "compare" and len(self.driver_specs) < 2:
-            self.driver_specs = list(dict.fromkeys(self.driver_specs + ["coil", "guide:centre", "ppo", "bc"]))[:4]
-        self.focus = 0
-        self.build_runs()
-        self._sync_ui(rebuild=True)
-
-    def set_driver(self, spec: str) -> None:
-        if self.mode == "compare":
-            self.add_car(spec)
-            return
-        if spec.lower() in ("human", "you"):
-            self.set_mode("drive")
-            return
-        self.driver_specs = [spec] + [s for s in self.driver_specs if s != spec]
-        if self.mode == "drive":
-            self.mode = "watch"
-        self.build_runs()
-        self._sync_ui(rebuild=True)
-
-    def add_car(self, spec: str) -> None:
-        if len(self.runs) >= MAX_CARS:
-            self.toast(f"at most {MAX_CARS} cars", COLOURS["warn"])
-            return
-        self.driver_specs = self.driver_specs[:len(self.runs)] + [spec]
-        self.build_runs()
-        self.focus = len(self.runs) - 1
-        self._sync_ui()
-
-    def remove_car(self) -> None:
-        if len(self.runs) <= 1:
-            return
-        del self.driver_specs[self.focus]
-        self.build_runs()
-        self._sync_ui()
-
-    def set_track(self, track) -> None:
-        from coil_lab.tracks import TrackError
-
-        try:
-            self.track = self._load_track(track)
-        except TrackError as exc:
-            self.toast(str(exc), COLOURS["bad"], 6.0)
-            return
-        self.build_runs()
-        if not self.camera.follow:
-            self._fit()
-        self._sync_ui(rebuild=True)
-
-    def random_track(self) -> None:
-        from coil_lab.tracks import generate_track
-
-        seed = self._rng.randrange(1, 100000)
-        self.set_track(generate_track(seed, name=f"generated-{seed}"))
-        self.toast(f"generated track, seed {seed}")
-
-    def reset(self) -> None:
-        for run in self.runs:
-            run.reset()
-        self.clock.reset()
-
-    def take_or_hand_back(self) -> None:
-        run = self.run
-        if run.human_driving:
-            if not run.hand_back():
-                self.toast("you are the only driver here (Drive mode)", COLOURS["muted"])
-        else:
-            run.take_wheel()
-        self._sync_ui()
-
-    def toggle_layer(self, key: str, value: bool | None = None) -> None:
-        if value is None:
-            self.overlays.toggle(key)
-        else:
-            self.overlays.enabled[key] = bool(value)
-        self._sync_ui()
-
-    def screenshot(self, path=None):
-        path = path or timestamped(self.options.output_dir, ".png")
-        save_png(self.screen, path)
-        self.toast(f"saved {path}", COLOURS["good"])
-        return path
-
-    def toggle_recording(self, kind: str = "gif") -> None:
-        if self.recorder is not None:
-            rec, self.recorder = self.recorder, None
-            self.toast(f"writing {rec.path} …", COLOURS["muted"], 30.0)
-
-            def done(path, frames):
-                self.toast(f"saved {path} ({frames} frames)", COLOURS["good"], 5.0)
-
-            thread = rec.close(background=True, done=done)
-            if thread is not None:
-                self._writers.append(thread)
-        else:
-            if kind == "mp4" and not mp4_available():
-                self.toast("MP4 needs imageio-ffmpeg (pip install -r requirements.txt); recording a GIF",
-                           COLOURS["warn"], 5.0)
-                kind = "gif"
-            self.recorder = Recorder(timestamped(self.options.output_dir, f".{kind}"),
-                                     fps=20.0 if kind == "gif" else 30.0,
-                                     max_seconds=60.0 if kind == "gif" else 0)
-            self.toast(f"recording {self.recorder.path} (V to stop)", COLOURS["bad"])
-        self._sync_ui()
-
-    def _fit(self) -> None:
-        """The whole track in view, in the part of the view the panels leave free (when that is big enough)."""
-        g = self.scene.geometry(self.track)
-        w, h = self.view_rect.size if hasattr(self, "view_rect") else self.camera.size
-        ov = self.overlays
-        left = 324 if ov.on("hud") or ov.on("samples") or self.mode == "compare" else 0
-        right = w - (256 if ov.on("legend") or ov.on("minimap") else 0)
-        bottom = h - (154 if ov.on("chart") or ov.on("needles") else 0)
-        rect = (left, 0, right - left, bottom)
-        if rect[2] < 0.45 * w or rect[3] < 0.5 * h:
-            rect = (0, 0, w, h)
-        self.camera.fit_in(np.vstack([g.outer, g.inner]), rect)
-
-    def _sync_ui(self, rebuild: bool = False) -> None:
+    def sync_ui(self, rebuild: bool = False) -> None:
         if self.sidebar is None:
             return
         if rebuild:
@@ -352,161 +294,28 @@ class App:
         else:
             self.sidebar.sync(self.ui_state())
 
-    def _do(self, action) -> None:
-        name, value = action
-        if name == "mode":
-            self.set_mode(value)
-        elif name == "driver":
-            self.set_driver(value)
-        elif name == "add_car":
-            self.add_car(value)
-        elif name == "remove":
-            self.remove_car()
-        elif name == "track":
-            self.set_track(value)
-        elif name == "track_file":
-            self.set_track(value)
-        elif name == "random_track":
-            self.random_track()
-        elif name == "reset":
-            self.reset()
-        elif name == "pause":
-            self.clock.paused = not self.clock.paused
-        elif name == "step":
-            self.clock.single_step()
-        elif name == "speed":
-            self.clock.set_speed(value)
-        elif name == "wheel":
-            self.take_or_hand_back()
-        elif name == "follow":
-            self._toggle_follow()
-        elif name == "layer":
-            self.toggle_layer(*value)
-        elif name == "shot":
-            self.screenshot()
-        elif name in ("gif", "mp4"):
-            self.toggle_recording(name)
-        elif name == "help":
-            self.help_visible = not self.help_visible
-        self._sync_ui()
-
-    def _toggle_follow(self) -> None:
-        if self.camera.follow:
-            self._fit()
+    def do(self, name: str, value=None) -> None:
+        """An action from a widget: a keymap action by name, or one that takes a value."""
+        if name in self._values:
+            self._values[name](value)
         else:
-            self.camera.start_follow()
+            self.keymap.run(name)
+        self.sync_ui()
 
-    # ------------------------------------------------------------------ events
-    def handle_event(self, event) -> None:
-        if self.manager is not None:
-            consumed = self.manager.process_events(event)
-            action = self.sidebar.handle(event)
-            if action is not None:
-                self._do(action)
-            if consumed and event.type in (pygame.MOUSEBUTTONDOWN, pygame.MOUSEWHEEL):
-                return
-        t = event.type
-        if t == pygame.QUIT:
-            self.running = False
-        elif t == pygame.VIDEORESIZE:
-            size = (max(640, event.w), max(480, event.h))
-            surf = pygame.display.get_surface()
-            if surf is None or surf.get_size() != size:
-                surf = pygame.display.set_mode(size, pygame.RESIZABLE)
-            self.screen = surf
-            self._layout()
-        elif t == getattr(pygame, "WINDOWFOCUSLOST", -1):
-            self.held.clear()
-        elif t == pygame.KEYDOWN:
-            self._key_down(event)
-        elif t == pygame.KEYUP:
-            self.held.discard(event.key)
-        elif t == pygame.MOUSEBUTTONDOWN and event.button == 1 and self.view_rect.collidepoint(event.pos):
-            self._dragging = True
-        elif t == pygame.MOUSEBUTTONUP and event.button == 1:
-            self._dragging = False
-        elif t == pygame.MOUSEMOTION and self._dragging:
-            dx, dy = event.rel
-            if dx or dy:
-                self.camera.pan_pixels(dx, dy)
-                self._sync_ui()
-        elif t == pygame.MOUSEWHEEL:
-            pos = pygame.mouse.get_pos()
-            if self.view_rect.collidepoint(pos):
-                self.camera.zoom(1.15 ** event.y, about=pos)
-        elif t == getattr(pygame, "JOYDEVICEADDED", -1):
-            try:
-                js = pygame.joystick.Joystick(event.device_index)
-                self.joysticks[js.get_instance_id()] = js
-                self.toast(f"gamepad connected: {js.get_name()}")
-            except pygame.error:
-                pass
-        elif t == getattr(pygame, "JOYDEVICEREMOVED", -1):
-            self.joysticks.pop(getattr(event, "instance_id", None), None)
-        elif t == pygame.JOYBUTTONDOWN and event.button == 0:
-            self.take_or_hand_back()
+    def set_ui_factor(self, factor: float) -> None:
+        self.ui_factor = min(UI_STEPS, key=lambda s: abs(s - factor)) if factor > 0 else 1.0
+        if self.options.remember:
+            settings.save("app", {"ui_scale": self.ui_factor})
+        self.layout()
+        self.toast(f"text size ×{self.ui_factor:g}")
 
-    def _text_entry_focused(self) -> bool:
-        if self.manager is None:
-            return False
-        focus = self.manager.get_focus_set()
-        return any(type(el).__name__.startswith("UITextEntry") for el in (focus or ()))
-
-    def _key_down(self, event) -> None:
-        if self._text_entry_focused():
-            return
-        key, mods = event.key, event.mod
-        self.held.add(key)
-        if key in STEER_KEYS:
-            run = self.run
-            if not run.human_driving:
-                run.take_wheel()
-                self._sync_ui()
-            run.waiting = False
-            return
-        if key in (pygame.K_UP, pygame.K_w, pygame.K_RETURN):
-            self.run.waiting = False
-            return
-        ch = event.unicode
-        if key == pygame.K_F1 or ch == "?":
-            self.help_visible = not self.help_visible
-        elif key in (pygame.K_ESCAPE, pygame.K_q):
-            if self.help_visible and key == pygame.K_ESCAPE:
-                self.help_visible = False
-            else:
-                self.running = False
-        elif key == pygame.K_SPACE:
-            self.clock.paused = not self.clock.paused
-        elif key == pygame.K_n:
-            self.clock.single_step()
-        elif key == pygame.K_r:
-            self.reset()
-        elif key == pygame.K_h:
-            self.take_or_hand_back()
-        elif key in (pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS, pygame.K_RIGHTBRACKET):
-            self.toast(f"speed {speed_label(self.clock.faster())}")
-        elif key in (pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_LEFTBRACKET):
-            self.toast(f"speed {speed_label(self.clock.slower())}")
-        elif key == pygame.K_c:
-            self._toggle_follow()
-        elif key == pygame.K_f:
-            self._fit()
-        elif key == pygame.K_TAB:
-            self.focus = (self.focus + 1) % len(self.runs)
-        elif key == pygame.K_p:
-            self.screenshot()
-        elif key == pygame.K_v:
-            self.toggle_recording("mp4" if mods & pygame.KMOD_SHIFT else "gif")
-        elif key == pygame.K_F2 and self.sidebar is not None:
-            self.sidebar.visible = not self.sidebar.visible
-            self._layout()
-        elif ch in LAYER_BY_HOTKEY:
-            self.toggle_layer(LAYER_BY_HOTKEY[ch])
-        self._sync_ui()
-
+    # ------------------------------------------------------------------ simulation
     def _human_input(self) -> None:
         run = self.run
-        value = key_input(_HeldKeys(self.held), LEFT_KEYS, RIGHT_KEYS)
+        held = self.held
+        left = self.keymap.codes("steer_left")
+        right = self.keymap.codes("steer_right")
+        value = key_input(_HeldKeys(held), left, right)
         analog = None
         for js in self.joysticks.values():
             analog = stick_input(js)
@@ -518,7 +327,6 @@ class App:
             run.waiting = False
         run.human.set_input(value, analog)
 
-    # ------------------------------------------------------------------ simulation
     def simulate(self, steps: int) -> None:
         """Run ``steps`` control steps of every car, resetting episodes that are over."""
         for _ in range(steps):
@@ -527,11 +335,10 @@ class App:
             self._restart_finished()
 
     def _restart_finished(self) -> None:
-        """A car whose episode is over starts a new one once it has coasted a moment (in every mode:
-        in compare mode a crashed ghost is back on track while the others go on; the leaderboard keeps
-        its best lap and counts its crashes)."""
+        """A car whose episode is over starts a new one once it has coasted a moment (in every mode)."""
         for r in self.runs:
-            if not r.running and r.ended_steps >= RESTART_AFTER.get(r.state, 20):
+            wait = RESTART_AFTER_S.get(r.state, 2.0) / r.config.sim.control_dt
+            if not r.running and r.ended_steps >= wait:
                 r.reset()
 
     # ------------------------------------------------------------------ one frame
@@ -541,34 +348,64 @@ class App:
         self.frames += 1
         if not self.headless:
             for event in pygame.event.get():
-                self.handle_event(event)
+                events.handle_event(self, event)
         self._human_input()
-        steps = self.clock.advance(dt)
+        steps = self.clock.advance(0.0 if self.ui_pauses else dt)
         self.simulate(steps)
-        self._step_times.append((self.t, steps))
-        self._fps_times.append(self.t)
-        self._fps_times = [x for x in self._fps_times if x > self.t - 1.0]
-        self._step_times = [x for x in self._step_times if x[0] > self.t - 1.0]
+        self._frame_times.append((self.t, steps))
+        self._frame_times = [x for x in self._frame_times if x[0] > self.t - 1.0]
         pose = self.run.drawn_pose(self.clock.alpha)
         lead = 0.25 * self.config.sensor.range
         self.camera.update(pose[:2], dt, lead=(math.cos(pose[2]) * lead, math.sin(pose[2]) * lead))
-        self.draw()
-        if self.recorder is not None:
-            if self.options.fixed_dt is not None or self.recorder.due(dt):
-                self.recorder.add(self.screen.subsurface(self.view_rect))
-            if self.recorder.full:
-                self.toggle_recording()
-            elif not self.headless:  # a headless recording has nobody to remind
-                self._draw_rec_badge()
-        if self.manager is not None and self.sidebar.visible:
-            sig = (tuple(len(r.log) for r in self.runs), self.frames // 10)
-            if sig != self._log_signature:
-                self._log_signature = sig
-                self.sidebar.set_log(self.log_lines())
-            self.manager.update(dt)
-            self.manager.draw_ui(self.screen)
+        self._sync_if_changed()
+        self.painter.relayout(self)
+        view = self.screen.subsurface(self.view_rect)
+        self.painter.draw(self, view)
+        self._record_frame(dt)
+        self._draw_widgets(dt)
         if not self.headless:
             pygame.display.flip()
+
+    def _sync_if_changed(self) -> None:
+        """Widgets follow state the app changed by itself (a new episode hands the wheel back)."""
+        sig = (self.run.human_driving, self.clock.paused, self.clock.speed, self.mode, self.track.name)
+        if sig != self._ui_signature:
+            self._ui_signature = sig
+            self.sync_ui()
+
+    def _record_frame(self, dt) -> None:
+        if self.recorder is None:
+            return
+        if self.options.fixed_dt is not None or self.recorder.due(dt):
+            self.recorder.add(self.screen.subsurface(self.view_rect))
+        if self.recorder.full:
+            self.toggle_recording()
+        elif not self.headless:  # a headless recording has nobody to remind
+            self._draw_rec_badge()
+
+    def _draw_widgets(self, dt) -> None:
+        if self.manager is None or not self.sidebar.visible:
+            return
+        self.screen.fill(COLOURS["panel"], self.sidebar.rect)  # no leftovers of a closed list or tooltip
+        if self.frames % 10 == 0:
+            self.sidebar.set_log(self.log_lines())
+        self.manager.update(dt)
+        self.manager.draw_ui(self.screen)
+
+    def rates_text(self) -> str:
+        """Frames and control steps per second over the last second (nominal until there is a second)."""
+        times = self._frame_times
+        span = times[-1][0] - times[0][0] if len(times) > 1 else 0.0
+        if span >= 0.5:
+            fps = (len(times) - 1) / span
+            steps = sum(n for _, n in times[1:]) / span
+        else:
+            fps = 1.0 / (self.options.fixed_dt or 1.0 / self.options.fps)
+            steps = self.clock.speed / self.clock.control_dt
+        paper = paper_rate(self.config.sim.paper_clock)
+        rate = speed_label(self.clock.speed) + (" (paper's rate)" if self.clock.speed == paper else "")
+        msg = f"{fps:.0f} fps · {steps:.0f} steps/s · {rate} · F1 help"
+        return msg + (" (simulation can't keep up)" if self.clock.lagging else "")
 
     def run_loop(self, max_frames: int | None = None) -> int:
         """The main loop; returns 0 when the window is closed (or after ``max_frames`` frames)."""
@@ -595,108 +432,14 @@ class App:
         if not self.headless:
             pygame.display.quit()
 
-    # ------------------------------------------------------------------ drawing
-    def draw(self) -> None:
-        view = self.screen.subsurface(self.view_rect)
-        cam = self.camera
-        run = self.run
-        alpha = self.clock.alpha
-        pose = run.drawn_pose(alpha)
-        ov = self.overlays
-        self.scene.draw_ground(view, cam, self.track)
-        ov.draw_under(view, cam, run, pose)
-        perception = run.info["perception"]
-        self.scene.draw_cones(view, cam, run.world, perception.detected, dim_undetected=ov.on("cones"))
-        ov.draw_over(view, cam, run, pose)
-        taken: list = []
-        for i, other in enumerate(self.runs):
-            if i == self.focus:
-                continue
-            p = other.drawn_pose(alpha)
-            self.scene.draw_car(view, cam, other, p, other.world.steering_deg, other.colour, alpha=140,
-                                label=other.choice.label if len(self.runs) > 1 else None,
-                                crashed=other.state == "crashed", taken=taken)
-        self.scene.draw_car(view, cam, run, pose, run.world.steering_deg, run.colour,
-                            label=run.choice.label if len(self.runs) > 1 else None,
-                            crashed=run.state == "crashed", taken=taken)
-        if run.state == "crashed":
-            x, y = cam.point(pose[0], pose[1])
-            r = 14 + (run.ended_steps % 10) * 3
-            pygame.draw.circle(view, COLOURS["crash"], (x, y), r, 2)
-        ov.draw_car_layers(view, cam, run, pose)
-        self._draw_panels(view)
-
-    def _draw_panels(self, view) -> None:
-        w, h = view.get_size()
-        ov = self.overlays
-        run = self.run
-        y = 12
-        if ov.on("hud"):
-            rect = draw_hud(view, (12, y), run, self.clock, self.mode)
-            y = rect.bottom + 8
-        if self.mode == "compare":
-            y = draw_leaderboard(view, (12, y), self.runs, self.focus).bottom + 8
-        if ov.on("samples") and y + 150 < h - 12 - 130:
-            draw_observation(view, (12, y), run)
-        right_y = 12
-        if ov.on("minimap"):
-            rect = self.minimap.draw(view, (w - 12 - self.minimap.size[0], 12), self.scene.geometry(self.track),
-                                     self.runs, self.focus, self.camera)
-            right_y = rect.bottom + 8
-        guide_names = [name for name, _ in run.guides]
-        if ov.on("legend") and w >= 860:  # narrower views keep the middle free for the car
-            lw, _ = self.legend.size(guide_names)
-            self.legend.draw(view, (w - 12 - lw, right_y), ov.enabled, guide_names,
-                             {layer.key: layer.hotkey for layer in LAYERS})
-        strip_h = 130
-        if ov.on("chart") or ov.on("needles"):
-            top = h - 12 - strip_h
-            dial_w = 0
-            if ov.on("needles"):
-                dial_rect = pygame.Rect(12, top, 160, strip_h)
-                self.dial_shown = draw_dial(view, dial_rect, run)
-                dial_w = dial_rect.width + 8
-            if ov.on("chart"):
-                chart_rect = pygame.Rect(12 + dial_w, top, max(200, w - 24 - dial_w), strip_h)
-                self.chart.draw(view, chart_rect, run)
-                self._draw_rates(view, chart_rect)
-        self._draw_notes(view)
-        if self.help_visible:
-            draw_help(view, view.get_rect())
-
-    def _draw_rates(self, view, rect) -> None:
-        fps = len(self._fps_times)
-        steps = sum(n for _, n in self._step_times)
-        msg = f"{fps} fps · {steps} steps/s · {speed_label(self.clock.speed)} · F1 keys"
-        if self.clock.lagging:
-            msg += " (simulation can't keep up)"
-        text.blit(view, msg, (rect.right - 10, rect.top + 5), 11, COLOURS["muted"], anchor="topright")
-
-    def _draw_notes(self, view) -> None:
-        """Passing messages (saved files, speed, notes), stacked upwards above the steering strip."""
-        from coil_lab.app import draw
-
-        w, h = view.get_size()
-        self.toasts = [t for t in self.toasts if t[2] > self.t]
-        y = h - 12 - 130 - 12
-        for message, colour, _ in reversed(self.toasts):
-            surf = text.render(message, 13, colour, bold=True)
-            rect = surf.get_rect(midbottom=(w // 2, y))
-            box = rect.inflate(24, 12)
-            draw.panel(view, box, alpha=230, border=colour)
-            view.blit(surf, rect)
-            y = box.top - 6
-
     def _draw_rec_badge(self) -> None:
         rec = self.recorder
         view = self.screen.subsurface(self.view_rect)
-        x = view.get_width() // 2
-        y = 14
-        on = int(self.t * 2) % 2 == 0
-        if on:
-            pygame.draw.circle(view, COLOURS["bad"], (x - 58, y + 9), 6)
-        text.blit(view, f"REC {rec.kind.upper()} {rec.frames / rec.fps:4.1f} s", (x - 46, y), 13, COLOURS["bad"],
-                  bold=True)
+        x, y = self.painter.plan.free.centerx, text.px(14)
+        if int(self.t * 2) % 2 == 0:
+            pygame.draw.circle(view, COLOURS["bad"], (x - text.px(58), y + text.px(9)), text.px(6))
+        text.blit(view, f"REC {rec.kind.upper()} {rec.frames / rec.fps:4.1f} s", (x - text.px(46), y), 13,
+                  COLOURS["bad"], bold=True)
 
 
 class _HeldKeys:

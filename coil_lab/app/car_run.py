@@ -2,9 +2,10 @@
 
 A :class:`CarRun` owns a :class:`~coil_lab.env.ConeTrackEnv` of its own, so
 ghost cars in compare mode never touch each other. Each :meth:`CarRun.step`
-is one control step (the environment's fixed 0.1 s). Every step records what
-the guides suggested and what the driver returned — the values the overlays,
-the dial and the strip chart draw, so what is shown is what was decided.
+is one control step (the world's fixed control period). Every step records
+what the guides suggested and what the driver returned — the values the
+overlays, the dial, the strip chart and the listening map draw, so what is
+shown is what was decided.
 
 After a crash the episode is over, but the world keeps coasting: the car
 slides on and knocks cones away as pymunk's contacts dictate, until the app
@@ -13,15 +14,14 @@ resets (which puts every cone back).
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
-import numpy as np
-
-from coil_lab.app.drivers import DriverChoice, guide_driver, reported_suggestions
+from coil_lab.agents.listening import CornerMap, ListeningMeter
+from coil_lab.app.drivers import DriverChoice, check_fits, guide_driver, reported_suggestions
 from coil_lab.app.human import HumanDriver
 from coil_lab.env.cone_track import ConeTrackEnv
+from coil_lab.seeding import derive_seed
 
 CRASH_TEXT = {"cone": "touched a cone", "off_track": "left the track"}
 
@@ -38,27 +38,34 @@ class StepRecord:
     reward: float
     terms: dict
 
+    @property
+    def driver(self) -> float:
+        return self.agent if self.agent is not None else self.human
+
 
 class CarRun:
     """A driver (and maybe a human) driving one car round one track, episode after episode."""
 
     def __init__(self, track, choice: DriverChoice, colour=(255, 120, 40), *, laps: int = 3,
-                 guides: list[str] | None = None, config=None, seed: int = 0, history: int = 400) -> None:
+                 guides: list[str] | None = None, config=None, seed: int = 0, history: int = 600) -> None:
         self.track = track
-        self.choice = choice
         self.colour = colour
         self.seed = seed
         self.env = ConeTrackEnv(tracks=[track], laps=laps, config=config)
         self.config = self.env.config
+        self.choice = check_fits(choice, self.env)
         sim = self.config.sim
         self.human = HumanDriver(sim.car.max_steer_deg, control_dt=sim.control_dt)
-        self.agent = choice.driver
-        self.human_driving = choice.is_human
-        names = guides or choice.guide_names or ["centre"]
+        self.agent = self.choice.driver
+        self.human_driving = self.choice.is_human
+        names = guides or self.choice.guide_names or ["centre"]
         self.guides = [(n, guide_driver(n)) for n in names]
+        self.corners = CornerMap(track, sim.car)
         self.history: deque[StepRecord] = deque(maxlen=history)
         self.log: list[tuple[float, str]] = []
         self.best_lap: float | None = None
+        self.last_lap: float | None = None  # the last lap completed, in any episode
+        self.lap_listening: list[dict] = []  # a listening summary per completed lap (see agents.listening)
         self.episodes = 0
         self.crashes = 0
         self.laps_total = 0  # laps completed over every episode
@@ -88,6 +95,11 @@ class CarRun:
         return self.history[-1] if self.history else None
 
     @property
+    def current_suggestions(self) -> tuple:
+        """The guides' suggestions for the observation now on screen (before the first step too)."""
+        return self.suggestions
+
+    @property
     def lap_times(self) -> list[float]:
         return self.info["lap_times"]
 
@@ -103,6 +115,11 @@ class CarRun:
     def clock(self) -> float:
         """Simulated seconds since the app started this car (across episodes), for the log."""
         return self._log_offset + self.world.time
+
+    @property
+    def paper_clock(self) -> float:
+        """The paper's seconds per simulated second (its lap times are on that clock)."""
+        return float(getattr(self.config.sim, "paper_clock", 0.5))
 
     # ------------------------------------------------------------------ control
     def reset(self, first: bool = False) -> None:
@@ -122,7 +139,7 @@ class CarRun:
                 continue
             driver.reset()
             if hasattr(driver, "seed"):
-                driver.seed(self.seed + self.episodes)
+                driver.seed(derive_seed(self.seed, "episode", self.episodes))  # coil_lab.seeding
         self.state = "running"
         self.waiting = self.choice.is_human  # a human-only car waits for the first key
         self.ended_steps = 0
@@ -136,13 +153,15 @@ class CarRun:
         self.suggestions = self._own_suggestions()
         self.episodes += 0 if first else 1
         self.history.clear()
+        self.path: list[tuple[float, float, float, int]] = []  # (x, y, |A − G| deg, nearest guide) per step
+        self.lap_meter = ListeningMeter([n for n, _ in self.guides], corners=self.corners)
 
     def take_wheel(self) -> bool:
-        """The human drives from the next step on (starting from the wheel's current angle)."""
+        """The human drives from the next step on, starting from the wheel's current angle."""
         if self.human_driving:
             return False
         self.human_driving = True
-        self.human.steering = self.world.steering_deg
+        self.human.steering = float(self.world.steering_deg)
         self.waiting = False
         self._note("you took the wheel")
         return True
@@ -174,19 +193,24 @@ class CarRun:
             return
         if self.waiting:
             return
-        suggestions = self._own_suggestions()
+        suggestions = self.suggestions
+        position = self.pose[:2]
         if self.human_driving:
-            human = float(self.human.act(self.obs, self.info))
-            agent = None
+            human, agent = float(self.human.act(self.obs, self.info)), None
             command = human
         else:
-            agent = float(self.agent.act(self.obs, self.info))
-            human = None
+            agent, human = float(self.agent.act(self.obs, self.info)), None
             command = agent
             reported = reported_suggestions(self.agent)
             if reported:
                 suggestions = tuple(reported)
         self.obs, reward, terminated, truncated, self.info = self.env.step([command])
+        self._record(suggestions, agent, human, reward, position)
+        self.suggestions = self._own_suggestions()
+        if terminated or truncated:
+            self._episode_over()
+
+    def _record(self, suggestions, agent, human, reward, position) -> None:
         self.total_steps += 1
         terms = self.info["reward_terms"]
         self.step_reward = reward
@@ -196,31 +220,37 @@ class CarRun:
             self.episode_terms[k] += terms[k]
         self.history.append(StepRecord(self.world.time, float(self.info["steering_deg"]), agent, human,
                                        suggestions, reward, terms))
-        self.suggestions = suggestions
+        steer = agent if agent is not None else human
+        diff, nearest = self.lap_meter.add(steer, [g for _, g in suggestions], position=position)
+        self.path.append((float(position[0]), float(position[1]), diff, nearest))
         laps = self.info["lap_times"]
         if len(laps) > self._laps_seen:
             self._lap_done(laps)
         self._laps_seen = len(laps)
         self.pose = self.world.pose
-        if terminated or truncated:
-            if self.info["crash"]:
-                self.state = "crashed"
-                self.crashes += 1
-                self.crash = self.info["crash"]
-                self._note(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}")
-            elif self.info["is_success"]:
-                self.state = "finished"
-                self._note(f"finished {self.laps_target} laps in {self.info['time']:.1f} s")
-            else:
-                self.state = "timeout"
-                self._note("time limit")
+
+    def _episode_over(self) -> None:
+        if self.info["crash"]:
+            self.state = "crashed"
+            self.crashes += 1
+            self.crash = self.info["crash"]
+            self._note(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}")
+        elif self.info["is_success"]:
+            self.state = "finished"
+            self._note(f"finished {self.laps_target} laps in {self.info['time']:.1f} s")
+        else:
+            self.state = "timeout"
+            self._note("time limit")
 
     def _lap_done(self, laps) -> None:
         self.laps_total += len(laps) - self._laps_seen
         t = laps[-1]
+        self.last_lap = t
         best = self.best_lap is None or t < self.best_lap
         if best:
             self.best_lap = t
+        self.lap_listening.append(self.lap_meter.summary())
+        self.lap_meter.reset()
         self._note(f"lap {len(laps)}: {t:.2f} s" + ("  best" if best else ""))
 
     # ------------------------------------------------------------------ drawing helpers
@@ -230,14 +260,6 @@ class CarRun:
         x1, y1, h1 = self.pose
         a = min(max(alpha, 0.0), 1.0)
         return x0 + (x1 - x0) * a, y0 + (y1 - y0) * a, h0 + (h1 - h0) * a
-
-    def corners(self, pose) -> np.ndarray:
-        car = self.config.sim.car
-        x, y, h = pose
-        c, s = math.cos(h), math.sin(h)
-        hl, hw = car.length / 2, car.width / 2
-        local = np.array([(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)])
-        return np.column_stack([x + local[:, 0] * c - local[:, 1] * s, y + local[:, 0] * s + local[:, 1] * c])
 
     def close(self) -> None:
         self.env.close()

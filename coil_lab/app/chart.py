@@ -1,7 +1,7 @@
-"""The steering strip chart: the guide's suggestion and the driver's steering over the last seconds.
+"""The steering strip chart: the guide's suggestion and the driver's steering over the last 20 simulated seconds.
 
-Where the two lines part, the band between them is filled: that is where
-the agent deviates from its guide (COIL's corner cutting, or a human's own
+Where the two lines part, the band between them is filled: that is where the
+agent deviates from its guide (COIL's corner cutting, or a human's own
 line). Stretches where the human drove are shaded violet. The picture is
 rebuilt only when a new control step arrives.
 """
@@ -11,37 +11,43 @@ from __future__ import annotations
 import numpy as np
 import pygame
 
-from coil_lab.app import draw, text
-from coil_lab.app.overlays import guide_colour
-from coil_lab.app.theme import COLOURS
+from coil_lab.ui import draw, text
+from coil_lab.ui.palette import COLOURS, guide_colour
+
+WINDOW_S = 20.0
 
 
 class StripChart:
-    def __init__(self, window_steps: int = 200, limit_deg: float = 80.0) -> None:
-        self.window_steps = window_steps
+    def __init__(self, limit_deg: float = 80.0) -> None:
         self.limit = limit_deg
         self._key = None
         self._surf: pygame.Surface | None = None
+        self._calls = 0
+        self._drawn_at = -10
 
     def draw(self, surf: pygame.Surface, rect: pygame.Rect, run) -> None:
-        key = (rect.size, id(run), run.total_steps, run.episodes, len(run.history))
-        if key != self._key or self._surf is None:
+        """Blit the chart; it is redrawn when a step arrived, at most every other call (30 Hz at 60 fps)."""
+        self._calls += 1
+        key = (rect.size, id(run), run.total_steps, run.episodes, len(run.history), text.get_scale())
+        stale = key != self._key
+        if self._surf is None or (stale and (self._calls - self._drawn_at >= 2 or key[:2] != self._key[:2])):
             self._surf = self._render(rect.size, run)
             self._key = key
+            self._drawn_at = self._calls
         surf.blit(self._surf, rect.topleft)
 
     def _render(self, size, run) -> pygame.Surface:
         w, h = size
+        px = text.px
         out = pygame.Surface(size, pygame.SRCALPHA)
-        pygame.draw.rect(out, (*COLOURS["panel"], 215), out.get_rect(), border_radius=8)
-        pygame.draw.rect(out, (*COLOURS["panel_border"], 200), out.get_rect(), 1, border_radius=8)
-        left, right, top, bottom = 40, w - 10, 22, h - 16
-        title = "Steering (°) — guide suggestion vs driver, last 20 s" if w >= 720 else "Steering (°), last 20 s"
-        text.blit(out, title, (10, 4), 12, COLOURS["muted"], bold=True)
-        pw, ph = right - left, bottom - top
+        draw.panel(out, out.get_rect())
+        left, right, top, bottom = px(40), w - px(10), px(22), h - px(16)
+        title = "Steering (°): guide suggestion vs driver, last 20 s" if w >= px(620) else "Steering (°), last 20 s"
+        text.blit(out, title, (px(10), px(4)), 12, COLOURS["muted"], bold=True)
+        ph = bottom - top
         mid = top + ph / 2
-
-        recs = list(run.history)[-self.window_steps:]
+        window = max(2, int(round(WINDOW_S / run.config.sim.control_dt)))
+        recs = list(run.history)[-window:]
         # the scale zooms to the signal (±20°, ±40° or the full ±80°), so small deviations show
         peak = max([abs(v) for r in recs for v in ([r.applied] + [g for _, g in r.guides])] or [0.0])
         limit = next((x for x in (20.0, 40.0) if peak <= x * 0.95), self.limit)
@@ -52,39 +58,42 @@ class StripChart:
         for v in (-limit, -limit / 2, 0.0, limit / 2, limit):
             y = ypix(v)
             pygame.draw.line(out, (50, 56, 68) if v else (80, 88, 104), (left, y), (right, y))
-            text.blit(out, f"{v:+.0f}" if v else "0", (left - 5, y), 10, COLOURS["muted"], anchor="midright")
+            text.blit(out, f"{v:+.0f}" if v else "0", (left - px(5), y), 10, COLOURS["muted"], anchor="midright")
         if len(recs) >= 2:
-            n = len(recs)
-            xs = right - (n - 1 - np.arange(n)) * (pw / (self.window_steps - 1))
-            applied = np.array([r.agent if r.agent is not None else r.human for r in recs], dtype=float)
-            human = np.array([r.human is not None for r in recs])
-            # shade the human's stretches
-            if human.any():
-                edges = np.flatnonzero(np.diff(np.concatenate([[0], human.astype(int), [0]])))
-                for a, b in zip(edges[0::2], edges[1::2]):
-                    x0, x1 = xs[a], xs[b - 1]
-                    pygame.draw.rect(out, (*COLOURS["human"], 40), (x0, top, max(2, x1 - x0), ph))
-                    text.blit(out, "you", (x0 + 3, top + 1), 10, COLOURS["human"])
-            guides = recs[-1].guides
-            g0 = np.array([r.guides[0][1] if r.guides else 0.0 for r in recs], dtype=float)
-            ya, yg = ypix(applied), ypix(g0)
-            band = np.vstack([np.column_stack([xs, ya]), np.column_stack([xs, yg])[::-1]])
-            layer = pygame.Surface(size, pygame.SRCALPHA)
-            pygame.draw.polygon(layer, (*COLOURS["agent"], 55), band.tolist())
-            out.blit(layer, (0, 0))
-            # the driver's line first (violet where the human drove), the guides' thinner lines on top,
-            # so where they agree both stay visible
-            pts = np.column_stack([xs, ya])
-            draw.polyline(out, COLOURS["agent"], pts, width=3)
-            if human.any():
-                for a, b in zip(*_runs(human)):
-                    draw.polyline(out, COLOURS["human"], pts[a:b + 1], width=3)
-            for i in range(len(guides)):
-                gi = np.array([r.guides[i][1] if len(r.guides) > i else 0.0 for r in recs], dtype=float)
-                draw.polyline(out, guide_colour(i), np.column_stack([xs, ypix(gi)]), width=1)
+            self._lines(out, size, recs, run, (left, right, top, ph), window, ypix)
         text.blit(out, "−20 s", (left, bottom + 1), 10, COLOURS["muted"])
         text.blit(out, "now", (right, bottom + 1), 10, COLOURS["muted"], anchor="topright")
         return out
+
+    @staticmethod
+    def _lines(out, size, recs, run, box, window, ypix) -> None:
+        left, right, top, ph = box
+        n = len(recs)
+        xs = right - (n - 1 - np.arange(n)) * ((right - left) / (window - 1))
+        applied = np.array([r.driver for r in recs], dtype=float)
+        human = np.array([r.human is not None for r in recs])
+        if human.any():  # shade the human's stretches
+            for a, b in zip(*_runs(human)):
+                x0, x1 = xs[a], xs[b]
+                pygame.draw.rect(out, (*COLOURS["human"], 40), (x0, top, max(2, x1 - x0), ph))
+                text.blit(out, "you", (x0 + 3, top + 1), 10, COLOURS["human"])
+        guides = recs[-1].guides
+        g0 = np.array([r.guides[0][1] if r.guides else 0.0 for r in recs], dtype=float)
+        ya, yg = ypix(applied), ypix(g0)
+        band = np.vstack([np.column_stack([xs, ya]), np.column_stack([xs, yg])[::-1]])
+        layer = pygame.Surface(size, pygame.SRCALPHA)
+        pygame.draw.polygon(layer, (*run.colour, 55), band.tolist())
+        out.blit(layer, (0, 0))
+        # the driver's line first (violet where the human drove), the guides' thinner lines on top,
+        # so where they agree both stay visible
+        pts = np.column_stack([xs, ya])
+        draw.polyline(out, run.colour, pts, width=text.px(3))
+        if human.any():
+            for a, b in zip(*_runs(human)):
+                draw.polyline(out, COLOURS["human"], pts[a:b + 1], width=text.px(3))
+        for i in range(len(guides)):
+            gi = np.array([r.guides[i][1] if len(r.guides) > i else 0.0 for r in recs], dtype=float)
+            draw.polyline(out, guide_colour(i), np.column_stack([xs, ypix(gi)]), width=max(1, text.px(1.4)))
 
 
 def _runs(mask: np.ndarray):

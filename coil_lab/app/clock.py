@@ -1,7 +1,7 @@
 """The fixed-step simulation clock.
 
 Physics always advances in control steps of the world's fixed length
-(``SimConfig.control_dt`` = 6 × 1/60 s). Each frame the clock is given the
+(``SimConfig.control_dt``: 1/30 s in the paper world). Each frame the clock is given the
 frame's duration; the speed factor (×¼ … ×16) scales how much simulated time
 that frame owes, and the clock answers with a whole number of control steps
 to run. So the simulation's step rate never depends on the frame rate — a
@@ -14,7 +14,17 @@ SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
 
 
 def speed_label(speed: float) -> str:
+    """``×2``, ``×½``: simulated seconds per wall-clock second."""
     return {0.25: "×¼", 0.5: "×½"}.get(speed, f"×{speed:g}")
+
+
+def paper_rate(paper_clock: float) -> float:
+    """The playback speed at which simulated time runs as in the paper's simulator (1 / its clock ratio).
+
+    The original simulator ran its simulation at twice the wall clock (its
+    clock ratio 0.5), so the paper world plays at ×2 by default.
+    """
+    return min(SPEEDS, key=lambda s: abs(s - 1.0 / max(paper_clock, 1e-9)))
 
 
 class SimClock:

@@ -1,21 +1,27 @@
-"""Which drivers the app offers, loading them with a clear fallback, and the guide suggestions to draw.
+"""Which drivers the app offers, their one name and one colour, loading them with a clear fallback.
 
 A driver spec is anything :func:`coil_lab.agents.load_policy` accepts, plus
 short names the app knows:
 
-========  =====================================================
-spec      driver
-========  =====================================================
-coil      the shipped COIL model (``models/coil.zip``)
-ppo, rl   the shipped PPO model without the guide (``models/ppo.zip``)
-bc, oil   the shipped Behavioral Cloning model (``models/bc.skops``)
-guide     the centre guide; ``guide:NAME`` any guide spec
-human     you, at the keyboard (or a gamepad)
-========  =====================================================
+========  ===============================================================
+spec      driver (its name everywhere in the app)
+========  ===============================================================
+coil      **COIL** — PPO with the guide's suggestion in its input (``models/coil.zip``)
+ppo, rl   **RL** — PPO without the guide (``models/ppo.zip``)
+bc, oil   **OIL** — Behavioral Cloning of the guide (``models/bc.skops``)
+guide     **Guide (centre)**; ``guide:NAME`` any guide spec, named **Guide (NAME)**
+human     **You**, at the keyboard (or a gamepad)
+========  ===============================================================
+
+A model file is named after its kind and file: **COIL · mymodel**. Each
+driver has one colour (:func:`coil_lab.ui.palette.driver_colour`): COIL
+orange, RL sky blue, OIL magenta, you violet, and the guides green — green
+is never anybody else's.
 
 When a model file is missing (nothing trained or shipped yet) or cannot be
 loaded, the centre guide drives instead and the app shows why on screen —
-it never refuses to open.
+it never refuses to open (``--record`` does refuse: a recording must show the
+driver asked for).
 """
 
 from __future__ import annotations
@@ -26,31 +32,50 @@ from pathlib import Path
 
 from coil_lab.tracks.library import PROJECT_ROOT
 
-# Short name -> (menu label, candidate specs tried in order).
+# Short name -> (kind, candidate specs tried in order).
 SHORT = {
-    "coil": ("COIL (PPO + guide)", ["models/coil.zip"]),
-    "ppo": ("PPO without guide (RL)", ["models/ppo.zip", "models/rl.zip"]),
-    "rl": ("PPO without guide (RL)", ["models/ppo.zip", "models/rl.zip"]),
-    "bc": ("Behavioral Cloning (OIL)", ["bc:models/bc.skops"]),
-    "oil": ("Behavioral Cloning (OIL)", ["bc:models/bc.skops"]),
-    "guide": ("Guide: centre", ["guide:centre"]),
+    "coil": ("coil", ["models/coil.zip"]),
+    "ppo": ("rl", ["models/ppo.zip", "models/rl.zip"]),
+    "rl": ("rl", ["models/ppo.zip", "models/rl.zip"]),
+    "bc": ("oil", ["bc:models/bc.skops"]),
+    "oil": ("oil", ["bc:models/bc.skops"]),
+    "guide": ("guide", ["guide:centre"]),
+}
+KIND_NAMES = {"coil": "COIL", "rl": "RL", "oil": "OIL", "human": "You"}
+KIND_BLURBS = {
+    "coil": "PPO with the guide's suggestion in its input",
+    "rl": "PPO without the guide",
+    "oil": "Behavioral Cloning of the guide",
+    "guide": "a hand-written guide policy",
+    "human": "you, at the keyboard or a gamepad",
+    "model": "a model file",
 }
 HUMAN = ("human", "you", "me", "keyboard")
 
-MENU = [
-    ("COIL (PPO + guide)", "coil"),
-    ("PPO, no guide (RL)", "ppo"),
-    ("Behavioral Cloning (OIL)", "bc"),
-    ("Guide: centre", "guide:centre"),
-    ("Guide: racing", "guide:racing"),
-    ("Guide: straights", "guide:straights"),
-    ("Guide: noisy (σ 0.2)", "guide:noisy:0.2:0"),
-    ("Guide: random", "guide:random:0"),
-    ("You (keyboard)", "human"),
-]
+MENU = ["coil", "ppo", "bc", "guide:centre", "guide:racing", "guide:straights", "guide:noisy:0.2:0",
+        "guide:random:0", "human"]
 
-SHORT_LABELS = {"coil": "COIL", "ppo": "RL (PPO)", "rl": "RL (PPO)", "bc": "OIL (BC)", "oil": "OIL (BC)",
-                "guide": "Guide", "human": "You"}
+
+def guide_label(spec: str) -> str:
+    """``centre`` -> "Guide (centre)"; ``noisy:0.2:0`` -> "Guide (noisy 0.2)"."""
+    parts = spec.split(":")
+    name = parts[0]
+    if name == "noisy" and len(parts) > 1:
+        name = f"noisy {parts[1]}"
+    return f"Guide ({name})"
+
+
+def menu_label(spec: str) -> str:
+    """The name a spec gets in the menus (the same name the car has once loaded)."""
+    low = spec.lower()
+    if low in HUMAN:
+        return "You"
+    if low in SHORT:
+        kind = SHORT[low][0]
+        return KIND_NAMES.get(kind) or guide_label("centre")
+    if low.startswith("guide:"):
+        return guide_label(spec.split(":", 1)[1])
+    return Path(spec.split(":", 1)[-1]).name
 
 
 @dataclass
@@ -58,17 +83,27 @@ class DriverChoice:
     """A loaded driver: ``driver`` is None for the human; ``note`` says why a fallback was used."""
 
     spec: str
-    label: str
+    label: str  # its one name
     driver: object | None
     note: str | None = None
     is_human: bool = False
     guide_names: list = field(default_factory=list)
+    kind: str = "guide"  # coil | rl | oil | guide | human | model
+    guide: str | None = None  # for a guide: its spec (colours it)
+
+    @property
+    def blurb(self) -> str:
+        return KIND_BLURBS.get(self.kind, "")
+
+
+def human_choice(spec: str = "human") -> DriverChoice:
+    return DriverChoice(spec, "You", None, is_human=True, kind="human")
 
 
 def _resolve_path(spec: str) -> str:
     """A model path relative to the working directory, else to the project root."""
     prefix, sep, rest = spec.partition(":")
-    path = rest if sep and prefix in ("bc", "ppo", "coil", "sb3") else spec
+    path = rest if sep and prefix in ("bc", "ppo", "coil", "sb3", "model") else spec
     if os.path.exists(path) or not (path.endswith((".zip", ".skops", ".pkl", ".joblib")) or "/" in path):
         return spec
     candidate = PROJECT_ROOT / path
@@ -79,22 +114,42 @@ def _resolve_path(spec: str) -> str:
 
 def _model_path(spec: str) -> str | None:
     prefix, sep, rest = spec.partition(":")
-    if sep and prefix in ("bc", "ppo", "coil", "sb3"):
+    if sep and prefix in ("bc", "ppo", "coil", "sb3", "model"):
         return rest
     if spec.endswith((".zip", ".skops")):
         return spec
     return None
 
 
+def with_subject(subject: str, message: str) -> str:
+    """``"subject: message"``, unless the message already names the subject (no "x.zip: x.zip: ...")."""
+    message = str(message).strip()
+    stem = Path(subject.split(":", 1)[-1]).name
+    if subject in message or (stem and stem in message):
+        return message
+    return f"{subject}: {message}"
+
+
 def guide_driver(spec: str):
     """A guide from a spec (``centre``, ``racing``, ``noisy:0.2:0`` ...)."""
-    try:
-        from coil_lab.guides import guide_from_spec
-    except ImportError:  # an older guides package
-        from coil_lab.guides import make_guide
+    from coil_lab.guides import guide_from_spec
 
-        return make_guide(spec)
     return guide_from_spec(spec)
+
+
+def kind_of(driver, spec: str) -> str:
+    """coil / rl / oil / guide for a loaded driver."""
+    if spec.lower().startswith("guide:") or spec.lower() == "guide":
+        return "guide"
+    meta = getattr(driver, "meta", None) or {}
+    method = str(meta.get("method", "")).lower()
+    if method == "bc" or spec.startswith("bc:") or str(spec).endswith(".skops"):
+        return "oil"
+    if method == "coil" or _guide_specs(driver):
+        return "coil"
+    if method in ("ppo", "rl") or meta:
+        return "rl"
+    return "model"
 
 
 def load_driver(spec: str) -> DriverChoice:
@@ -102,8 +157,8 @@ def load_driver(spec: str) -> DriverChoice:
     text = str(spec).strip()
     low = text.lower()
     if low in HUMAN:
-        return DriverChoice(text, "You", None, is_human=True)
-    label, candidates = SHORT.get(low, (None, [text]))
+        return human_choice(text)
+    short_kind, candidates = SHORT.get(low, (None, [text]))
     errors = []
     for cand in candidates:
         resolved = _resolve_path(cand)
@@ -114,19 +169,34 @@ def load_driver(spec: str) -> DriverChoice:
         try:
             driver = _load(resolved)
         except Exception as exc:  # noqa: BLE001 - any load failure becomes an on-screen note
-            errors.append(f"{cand}: {exc}")
+            errors.append(with_subject(cand, exc))
             continue
-        _wrap_guides(driver)
-        name = label or getattr(driver, "name", text)
-        if label is None and low.startswith("guide:"):
-            name = f"Guide: {text.split(':', 1)[1]}"
-        return DriverChoice(text, SHORT_LABELS.get(low, name) if label else name, driver,
-                            guide_names=_guide_names(driver))
-    fallback = guide_driver("centre")
+        return loaded_choice(text, driver, short_kind)
+    who = menu_label(text)
     why = "; ".join(errors) or f"cannot load {text}"
-    who = label or text
-    return DriverChoice(text, f"Centre guide (for {SHORT_LABELS.get(low, who)})", fallback,
-                        note=f"{who}: {why}. The centre guide drives instead.", guide_names=["centre"])
+    return fallback_choice(text, who, with_subject(text, why) if short_kind is None else why, short_kind)
+
+
+def loaded_choice(text: str, driver, short_kind: str | None = None) -> DriverChoice:
+    _wrap_guides(driver)
+    kind = short_kind or kind_of(driver, text)
+    if kind == "guide":
+        guide = text.split(":", 1)[1] if ":" in text else "centre"
+        return DriverChoice(text, guide_label(guide), driver, kind="guide", guide=guide,
+                            guide_names=_guide_names(driver))
+    name = KIND_NAMES.get(kind, "Model")
+    if short_kind is None:  # a model file: its kind and its file
+        name = f"{name} · {Path(text.split(':', 1)[-1]).stem}"
+    return DriverChoice(text, name, driver, kind=kind, guide_names=_guide_names(driver))
+
+
+def fallback_choice(text: str, who: str, why: str, kind: str | None = None) -> DriverChoice:
+    """The centre guide driving in place of ``who``, with a note saying ``why``."""
+    key = Path(text.split(":", 1)[-1]).name
+    if who not in why and text not in why and not (key and key in why):
+        why = f"{who}: {why}"
+    return DriverChoice(text, guide_label("centre"), guide_driver("centre"), kind="guide", guide="centre",
+                        note=f"{why}. The centre guide drives instead.", guide_names=["centre"])
 
 
 def _load(spec: str):
@@ -135,6 +205,34 @@ def _load(spec: str):
     from coil_lab.agents import load_policy
 
     return load_policy(spec)
+
+
+def model_world(choice: DriverChoice):
+    """The environment config a loaded model was trained with (None for guides, BC without one, humans)."""
+    meta = getattr(choice.driver, "meta", None) or {}
+    saved = (meta.get("env") or {}).get("config")
+    if not isinstance(saved, dict):
+        return None
+    from coil_lab.env import EnvConfig
+
+    try:
+        return EnvConfig.from_dict(saved)
+    except (ValueError, TypeError):
+        return None
+
+
+def check_fits(choice: DriverChoice, env) -> DriverChoice:
+    """``choice`` when its model may drive in ``env``'s world, else the centre-guide fallback saying why."""
+    meta = getattr(choice.driver, "meta", None)
+    if not meta:
+        return choice
+    try:
+        from coil_lab.agents.modelfile import check_world
+
+        check_world(meta, env)
+    except Exception as exc:  # noqa: BLE001 - a mismatch becomes an on-screen note
+        return fallback_choice(choice.spec, choice.label, str(exc))
+    return choice
 
 
 class RecordingGuide:
@@ -163,8 +261,7 @@ class RecordingGuide:
 
 def _guide_specs(driver) -> list[str]:
     layout = getattr(driver, "layout", None)
-    specs = list(getattr(layout, "guides", ()) or ())
-    return specs
+    return list(getattr(layout, "guides", ()) or ())
 
 
 def _wrap_guides(driver) -> None:

@@ -1,15 +1,14 @@
-"""The legend: every symbol on screen with its meaning and the key that toggles it (dimmed when off)."""
+"""The legend: every symbol on screen with its meaning and the key that toggles it (dimmed when off), and
+the drivers on the track — one name and one colour each, green for the guides only."""
 
 from __future__ import annotations
 
 import pygame
 
-from coil_lab.app import draw, text
-from coil_lab.app.overlays import guide_colour
-from coil_lab.app.theme import COLOURS
+from coil_lab.ui import draw, text
+from coil_lab.ui.palette import COLOURS, guide_colour
 
-ROW = 19
-W = 232
+W = 250
 
 
 def _entries(guide_names):
@@ -24,10 +23,14 @@ def _entries(guide_names):
         ("centre", "guide's centre path / target", "centre"),
     ]
     for i, name in enumerate(guide_names):
-        e.append((f"guide{i}", f"guide suggestion ({name})", "needles"))
-    e.append(("agent", "agent's steering", "needles"))
-    e.append(("human", "your steering", "needles"))
+        e.append((f"guide{i}", f"G{'' if len(guide_names) == 1 else i + 1}: guide {name}'s suggestion", "needles"))
+    e.append(("agent", "A: the driver's steering", "needles"))
+    e.append(("human", "Y: your steering", "needles"))
     return e
+
+
+def legend_width() -> int:
+    return text.px(W)
 
 
 class Legend:
@@ -35,69 +38,87 @@ class Legend:
         self._key = None
         self._surf = None
 
-    def size(self, guide_names) -> tuple[int, int]:
-        return W, 30 + ROW * len(_entries(guide_names))
+    def size(self, guide_names, drivers=()) -> tuple[int, int]:
+        row = text.px(19)
+        n = len(_entries(guide_names)) + (len(drivers) + 1 if drivers else 0)
+        return legend_width(), text.px(30) + row * n + (text.px(8) if drivers else 0)
 
-    def draw(self, surf, topleft, enabled: dict, guide_names, hotkeys: dict) -> pygame.Rect:
-        key = (tuple(sorted(enabled.items())), tuple(guide_names))
+    def draw(self, surf, topleft, enabled: dict, guide_names, hotkeys: dict, drivers=()) -> pygame.Rect:
+        """``drivers``: (name, colour, blurb) of each car on the track."""
+        key = (tuple(sorted(enabled.items())), tuple(guide_names), tuple(drivers), text.get_scale())
         if key != self._key:
-            self._surf = self._render(enabled, guide_names, hotkeys)
+            self._surf = self._render(enabled, guide_names, hotkeys, drivers)
             self._key = key
         rect = self._surf.get_rect(topleft=topleft)
         surf.blit(self._surf, rect)
         return rect
 
-    def _render(self, enabled, guide_names, hotkeys) -> pygame.Surface:
+    def _render(self, enabled, guide_names, hotkeys, drivers) -> pygame.Surface:
         entries = _entries(guide_names)
-        w, h = W, 30 + ROW * len(entries)
+        w, h = self.size(guide_names, drivers)
+        row = text.px(19)
         out = pygame.Surface((w, h), pygame.SRCALPHA)
         draw.panel(out, out.get_rect())
-        text.blit(out, "Legend", (12, 6), 13, (255, 255, 255), bold=True)
-        text.blit(out, "key", (w - 12, 8), 11, COLOURS["muted"], anchor="topright")
-        y = 30
+        text.blit(out, "Legend", (text.px(12), text.px(6)), 13, COLOURS["title"], bold=True)
+        text.blit(out, "key", (w - text.px(12), text.px(8)), 11, COLOURS["muted"], anchor="topright")
+        y = text.px(30)
         for sym, label, layer in entries:
             on = layer is None or enabled.get(layer, True)
-            colour = (230, 232, 238) if on else (95, 100, 112)
-            self._symbol(out, sym, (24, y + 8), on)
-            text.blit(out, label, (44, y), 12, colour)
+            colour = COLOURS["text"] if on else COLOURS["text_dim"]
+            self._symbol(out, sym, (text.px(24), y + text.px(8)), on)
+            text.blit(out, label, (text.px(44), y), 12, colour)
             if layer is not None:
-                text.blit(out, hotkeys.get(layer, ""), (w - 14, y), 12, COLOURS["muted"] if on else (95, 100, 112),
-                          bold=True, anchor="topright")
-            y += ROW
+                text.blit(out, hotkeys.get(layer, ""), (w - text.px(14), y), 12,
+                          COLOURS["muted"] if on else COLOURS["text_dim"], bold=True, anchor="topright")
+            y += row
+        if drivers:
+            y += text.px(8)
+            text.blit(out, "Drivers (green = a guide, only)", (text.px(12), y), 12, COLOURS["title"], bold=True)
+            y += row
+            for name, colour, blurb in drivers:
+                pygame.draw.rect(out, colour, (text.px(14), y + text.px(4), text.px(20), text.px(10)),
+                                 border_radius=3)
+                label = f"{name}: {blurb}" if blurb else name
+                while len(label) > 8 and text.width(label, 12) > w - text.px(52):
+                    label = label.rstrip("…")[:-1] + "…"
+                text.blit(out, label, (text.px(44), y), 12, COLOURS["text"])
+                y += row
         return out
 
     @staticmethod
     def _symbol(surf, sym, c, on) -> None:
         x, y = c
-        dim = (lambda col: col) if on else (lambda col: tuple(int(v * 0.4 + 30) for v in col))
+        s = text.px
+
+        def dim(col):
+            return col if on else tuple(int(v * 0.4 + 30) for v in col)
+
         if sym in ("cone_l", "cone_r"):
-            col = COLOURS["left" if sym == "cone_l" else "right"]
-            draw.disc(surf, dim(col), (x, y), 5)
-            draw.disc(surf, dim((255, 255, 255)), (x, y), 2)
+            draw.disc(surf, dim(COLOURS["left" if sym == "cone_l" else "right"]), (x, y), s(5))
+            draw.disc(surf, dim((255, 255, 255)), (x, y), s(2))
         elif sym == "fov":
-            pts = [(x - 10, y + 5), (x + 10, y - 6), (x + 10, y + 10)]
+            pts = [(x - s(10), y + s(5)), (x + s(10), y - s(6)), (x + s(10), y + s(10))]
             pygame.draw.polygon(surf, dim((60, 75, 100)), pts)
             pygame.draw.aalines(surf, dim(COLOURS["fov"]), True, pts)
         elif sym == "detected":
-            draw.disc(surf, dim(COLOURS["left"]), (x - 5, y), 4)
-            draw.ring(surf, dim((255, 255, 255)), (x - 5, y), 6.5, 2)
-            draw.disc(surf, dim(COLOURS["right"]), (x + 7, y), 4)
-            draw.ring(surf, dim((255, 255, 255)), (x + 7, y), 6.5, 2)
+            for dx, side in ((-5, "left"), (7, "right")):
+                draw.disc(surf, dim(COLOURS[side]), (x + s(dx), y), s(4))
+                draw.ring(surf, dim((255, 255, 255)), (x + s(dx), y), s(6.5), 2)
         elif sym == "undetected":
-            draw.disc(surf, dim(COLOURS["left_dim"]), (x - 5, y), 4)
-            draw.disc(surf, dim(COLOURS["right_dim"]), (x + 7, y), 4)
+            draw.disc(surf, dim(COLOURS["left_dim"]), (x - s(5), y), s(4))
+            draw.disc(surf, dim(COLOURS["right_dim"]), (x + s(7), y), s(4))
         elif sym == "spline":
             for i in range(5):
-                draw.disc(surf, dim(COLOURS["left_spline"]), (x - 12 + i * 6, y - 3), 1.6)
-                draw.disc(surf, dim(COLOURS["right_spline"]), (x - 12 + i * 6, y + 4), 1.6)
+                draw.disc(surf, dim(COLOURS["left_spline"]), (x - s(12) + i * s(6), y - s(3)), 1.6)
+                draw.disc(surf, dim(COLOURS["right_spline"]), (x - s(12) + i * s(6), y + s(4)), 1.6)
         elif sym == "sample":
-            draw.disc(surf, dim(COLOURS["sample"]), (x, y), 5, outline=dim((255, 255, 255)))
+            draw.disc(surf, dim(COLOURS["sample"]), (x, y), s(5), outline=dim((255, 255, 255)))
         elif sym == "centre":
-            draw.dashed_polyline(surf, dim(guide_colour(0)), [(x - 14, y), (x + 4, y)], dash=5, gap=3, width=2)
-            draw.ring(surf, dim(guide_colour(0)), (x + 9, y), 4, 2)
+            draw.dashed_polyline(surf, dim(guide_colour(0)), [(x - s(14), y), (x + s(4), y)], dash=5, gap=3, width=2)
+            draw.ring(surf, dim(guide_colour(0)), (x + s(9), y), s(4), 2)
         elif sym.startswith("guide"):
             col = dim(guide_colour(int(sym[5:])))
-            draw.dashed_polyline(surf, col, [(x - 14, y), (x + 2, y)], dash=5, gap=3, width=3)
-            draw.arrow(surf, col, (x + 2, y), 0.0, 10, width=2, head=9, hollow=True)
+            draw.dashed_polyline(surf, col, [(x - s(14), y), (x + s(2), y)], dash=5, gap=3, width=3)
+            draw.arrow(surf, col, (x + s(2), y), 0.0, s(10), width=2, head=s(9), hollow=True)
         elif sym in ("agent", "human"):
-            draw.arrow(surf, dim(COLOURS[sym]), (x - 14, y), 0.0, 26, width=4, head=10)
+            draw.arrow(surf, dim(COLOURS[sym]), (x - s(14), y), 0.0, s(26), width=s(4), head=s(10))

@@ -10,14 +10,13 @@ from __future__ import annotations
 import os
 import sys
 
-DEFAULT_TRACK = "monza"  # a test track (unseen in training), as in the paper's Table 2
 
 NO_DISPLAY = """\
 COIL Lab: no display found ({why}), so the desktop app cannot open a window.
 
 Without a display:
-  python main.py watch --policy coil --track monza --record run.gif --seconds 20
-        the app's view (overlays, HUD, chart) recorded to a GIF (.mp4 works too)
+  python main.py watch --policy coil --track monza --record run.gif
+        the app's view (overlays, HUD, chart) of one lap recorded to a GIF (.mp4 works too)
   python main.py demo --track test
         the guide drives the test tracks; lap times are printed
   python main.py --help
@@ -56,18 +55,32 @@ def run_app(options=None, max_frames: int | None = None) -> int:
 
 
 def run_default(max_frames: int | None = None) -> int:
-    """``python main.py``: the shipped COIL driver laps a test track, the guide's suggestion drawn beside its steering."""
+    """``python main.py``: the shipped COIL driver laps a test track of its world (unseen in training), the
+    guide's suggestion drawn beside its steering."""
     from coil_lab.app.app import AppOptions
 
-    return run_app(AppOptions(mode="watch", drivers=["coil"], track=DEFAULT_TRACK), max_frames)
+    return run_app(AppOptions(mode="watch", drivers=["coil"], track=None), max_frames)
+
+
+class RecordRefused(ValueError):
+    """A recording that would not show what was asked for (a driver that could not be loaded)."""
+
+
+def lap_seconds(app) -> float:
+    """Wall-clock seconds one lap takes at the app's playback speed (the car's speed is constant)."""
+    run = app.run
+    return run.track.length / run.config.sim.speed / app.clock.speed
 
 
 def record(options, path, frames: int | None = None, seconds: float | None = None, fps: float | None = None,
            screenshot: str | None = None) -> dict:
-    """Draw ``frames`` (or ``seconds`` × fps) frames of the app's view off-screen and write them to ``path``.
+    """Draw the app's view off-screen frame by frame and write it to ``path`` (.gif or .mp4); needs no display.
 
-    Needs no display. The simulation runs at the options' speed in fixed steps
-    of 1/fps seconds, so the file plays back in real time (× speed).
+    Length: ``frames``, else ``seconds`` × fps, else until the focused car has
+    driven its first lap (or its episode ended) and one second more. The
+    simulation runs at the options' speed in fixed steps of 1/fps seconds, so
+    the file plays back at that speed. Refuses (:class:`RecordRefused`) when
+    a driver could not be loaded: a recording must show the driver asked for.
     """
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     from dataclasses import replace
@@ -77,15 +90,20 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
 
     kind = str(path).lower().rsplit(".", 1)[-1]
     fps = float(fps or (20.0 if kind == "gif" else 30.0))
-    if frames is None:
-        frames = int(round((seconds if seconds is not None else 10.0) * fps))
-    options = replace(options, headless=True, sidebar=False, fixed_dt=1.0 / fps)
+    options = replace(options, headless=True, sidebar=False, fixed_dt=1.0 / fps, remember=False)
     app = App(options)
+    if app.notes:
+        app.close()
+        raise RecordRefused("; ".join(app.notes).replace(" The centre guide drives instead.", "")
+                            + " (nothing recorded)")
+    app.clock.max_frame_dt = max(app.clock.max_frame_dt, 1.0 / fps)  # a slow frame rate still plays in time
+    until_lap = frames is None and seconds is None
+    if frames is None:
+        frames = int(round((seconds if seconds is not None else 1.5 * lap_seconds(app) + 2.0) * fps))
     app.recorder = Recorder(path, fps=fps, max_width=options.size[0], max_seconds=0)
     rec = app.recorder
     try:
-        for _ in range(frames):
-            app.frame(1.0 / fps)
+        _record_frames(app, frames, fps, until_lap)
         if screenshot:
             from coil_lab.app.recorder import save_png
 
@@ -93,8 +111,37 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
         app.recorder = None
         rec.close()
         summary = {"path": str(rec.path), "frames": rec.frames, "fps": fps, "steps": app.clock.steps,
-                   "laps": [r.info["laps"] for r in app.runs], "notes": app.notes,
-                   "log": app.log_lines()}
+                   "seconds": rec.frames / fps,
+                   "laps": {r.choice.label: r.laps_total for r in app.runs},
+                   "lap_times": {r.choice.label: [round(t, 2) for t in r.lap_times] or
+                                 ([round(r.last_lap, 2)] if r.last_lap else []) for r in app.runs},
+                   "notes": app.notes, "log": app.log_lines()}
     finally:
         app.close()
     return summary
+
+
+def _record_frames(app, frames: int, fps: float, until_lap: bool) -> None:
+    after = None  # frames still to record once the first lap is done (or the episode ended)
+    for _ in range(frames):
+        app.frame(1.0 / fps)
+        if not until_lap:
+            continue
+        run = app.run
+        if after is None and (run.laps_total >= 1 or not run.running):
+            after = int(fps)
+        elif after is not None:
+            after -= 1
+            if after <= 0:
+                return
+
+
+def summary_line(summary: dict) -> str:
+    """One line for the terminal: the file, its length, and each car's laps and lap times."""
+    cars = []
+    for name, laps in summary["laps"].items():
+        times = summary["lap_times"].get(name) or []
+        cars.append(f"{name}: {laps} lap{'s' if laps != 1 else ''}"
+                    + (f" ({', '.join(f'{t:.2f} s' for t in times)})" if times else ""))
+    return (f"wrote {summary['path']}: {summary['frames']} frames at {summary['fps']:g} fps "
+            f"({summary['seconds']:.1f} s), {summary['steps']} control steps; " + "; ".join(cars))

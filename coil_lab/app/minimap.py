@@ -1,31 +1,40 @@
-"""The minimap: the whole track, small, with every car on it (and the view's frame when following)."""
+"""The minimap: the whole track, small, with every car on it (and the main view's frame)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pygame
 
-from coil_lab.app import draw
-from coil_lab.app.camera import ViewCamera
-from coil_lab.app.theme import COLOURS
+from coil_lab.ui import draw, text
+from coil_lab.ui.camera import Camera
+from coil_lab.ui.palette import COLOURS
+
+SIZE = (220, 160)
+
+
+def minimap_size() -> tuple[int, int]:
+    return text.px(SIZE[0]), text.px(SIZE[1])
 
 
 class Minimap:
-    def __init__(self, size=(220, 160)) -> None:
-        self.size = size
+    def __init__(self) -> None:
         self._key = None
         self._base = None
-        self._cam = ViewCamera(size)
+        self._cam = Camera(minimap_size())
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return minimap_size()
 
     def draw(self, surf, topleft, geometry, runs, focus: int, view_cam) -> pygame.Rect:
         key = (id(geometry), self.size)
         if key != self._key:
+            self._cam = Camera(self.size)
             self._base = self._render(geometry)
             self._key = key
         rect = self._base.get_rect(topleft=topleft)
         surf.blit(self._base, rect)
         cam = self._cam
-        # the main view's frame
         w, h = view_cam.size
         corners = [view_cam.to_world(p) for p in ((0, 0), (w, 0), (w, h), (0, h))]
         frame = cam.to_screen(np.array(corners)) + rect.topleft
@@ -35,19 +44,20 @@ class Minimap:
         for i, run in enumerate(runs):
             x, y, _ = run.pose
             p = cam.to_screen([(x, y)])[0] + rect.topleft
-            draw.disc(surf, run.colour, p, 5 if i == focus else 3.5, outline=(255, 255, 255) if i == focus else None)
+            draw.disc(surf, run.colour, p, text.px(5 if i == focus else 3.5),
+                      outline=(255, 255, 255) if i == focus else None)
         surf.set_clip(clip)
         return rect
 
     def _render(self, g) -> pygame.Surface:
         out = pygame.Surface(self.size, pygame.SRCALPHA)
         draw.panel(out, out.get_rect())
-        self._cam.fit(np.vstack([g.outer, g.inner]), margin=0.08)
+        self._cam.fit(g.outline, margin=0.08)
         cam = self._cam
         pygame.draw.polygon(out, (70, 76, 90), cam.to_screen(g.outer).tolist())
         pygame.draw.polygon(out, (*COLOURS["panel"], 230), cam.to_screen(g.inner).tolist())
         pygame.draw.aalines(out, COLOURS["left"], True, cam.to_screen(g.left_line).tolist())
         pygame.draw.aalines(out, COLOURS["right"], True, cam.to_screen(g.right_line).tolist())
         a, b = cam.to_screen(np.array(g.start))
-        pygame.draw.line(out, (240, 240, 240), a, b, 2)
+        pygame.draw.line(out, COLOURS["start"], a, b, 2)
         return out

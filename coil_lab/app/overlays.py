@@ -1,17 +1,19 @@
-"""What the agent sees, drawn on the world: each layer can be switched on and off (keys 1–0).
+"""What the agent sees, drawn on the world: each layer switched on and off with its key (see :data:`LAYERS`).
 
 * field of view — the sensor's wedge (range, ±fov)
 * detected cones — bright with a ring; undetected cones dimmed
 * spline boundary estimates — dotted, per side (the paper's Fig. 2 draws them so)
-* samples — the 10 equidistant points the observation is made of, with (r, θ)
+* samples — the equidistant points the observation is made of, with (r, θ)
 * guide's centre path — the centre guide's estimate and the point it steers to
-* steering needles — on the car's front axle: each guide's suggestion (hollow
-  tip, dashed, "G") and the steering the driver returned (solid, "A" for the
-  agent, "Y" for you)
+* steering needles — on the car's front axle: each guide's suggestion (green,
+  hollow tip, dashed, "G") and the steering the driver returned (the driver's
+  colour, solid, "A" for the agent, "Y" for you)
+* the listening map — see :mod:`coil_lab.app.listening_map`
 
-The needles draw the values recorded in the car's last :class:`StepRecord`;
-``shown`` keeps exactly what was drawn so a test can compare it with what the
-policy and guide returned.
+The needles draw the values recorded in the car's last :class:`StepRecord`
+(G and A of the same observation, so Δ = A − G means something); ``shown``
+keeps exactly what was drawn so a test can compare it with what the policy
+and guide returned.
 """
 
 from __future__ import annotations
@@ -21,34 +23,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coil_lab.app import draw, text
-from coil_lab.app.theme import COLOURS, GUIDE_COLOURS
+from coil_lab.ui import draw, text
+from coil_lab.ui.car import drawn_size, front_axle
+from coil_lab.ui.palette import COLOURS, guide_colour
 
 
 @dataclass(frozen=True)
 class Layer:
     key: str  # id
     hotkey: str  # the key that toggles it
-    label: str
+    label: str  # short (check boxes, legend)
+    help: str  # one line (help screen, README)
 
 
 LAYERS = [
-    Layer("fov", "1", "Field of view"),
-    Layer("cones", "2", "Cones seen"),
-    Layer("splines", "3", "Splines"),
-    Layer("samples", "4", "Samples r, θ"),
-    Layer("centre", "5", "Centre path"),
-    Layer("needles", "6", "Needles, dial"),
-    Layer("chart", "7", "Strip chart"),
-    Layer("hud", "8", "HUD"),
-    Layer("legend", "9", "Legend"),
-    Layer("minimap", "0", "Minimap"),
+    Layer("fov", "1", "Field of view", "field of view (the sensor's range and ±angle)"),
+    Layer("cones", "2", "Cones seen", "detected cones bright, the others dimmed"),
+    Layer("splines", "3", "Splines", "spline boundary estimates (dotted)"),
+    Layer("samples", "4", "Samples r, θ", "the samples (r, θ) and the observation panel"),
+    Layer("centre", "5", "Centre path", "the guide's centre path and target"),
+    Layer("needles", "6", "Needles, dial", "steering needles G / A on the car, and the dial"),
+    Layer("chart", "7", "Strip chart", "steering strip chart, guide vs driver"),
+    Layer("hud", "8", "HUD", "heads-up display: lap, times, reward terms"),
+    Layer("legend", "9", "Legend", "legend: every symbol and colour"),
+    Layer("minimap", "0", "Minimap", "minimap"),
+    Layer("listening", "L", "Listening map", "listening map: the path coloured by |A − G|"),
 ]
 LAYER_BY_HOTKEY = {layer.hotkey: layer.key for layer in LAYERS}
 
 
-def guide_colour(i: int):
-    return GUIDE_COLOURS[i % len(GUIDE_COLOURS)]
+def driver_colour_of(run, human: bool):
+    return COLOURS["human"] if human else run.colour
 
 
 class OverlayRenderer:
@@ -57,6 +62,8 @@ class OverlayRenderer:
     def __init__(self) -> None:
         self.enabled = {layer.key: True for layer in LAYERS}
         self.shown: dict = {}
+        self._centre_key = None
+        self._centre_value = None
 
     def toggle(self, key: str) -> bool:
         self.enabled[key] = not self.enabled[key]
@@ -65,7 +72,7 @@ class OverlayRenderer:
     def on(self, key: str) -> bool:
         return self.enabled.get(key, False)
 
-    # ------------------------------------------------------------------ layers under the cones
+    # ------------------------------------------------------------------ layers by depth
     def draw_under(self, surf, cam, run, pose) -> None:
         if self.on("fov"):
             self._fov(surf, cam, run, pose)
@@ -76,7 +83,8 @@ class OverlayRenderer:
         if self.on("splines"):
             for est, colour in ((p.left, COLOURS["left_spline"]), (p.right, COLOURS["right_spline"])):
                 if len(est.curve) > 1:
-                    draw.dotted_polyline(surf, colour, cam.to_screen(est.curve), spacing=7.0, radius=1.8)
+                    draw.dotted_polyline(surf, colour, cam.to_screen(est.curve), spacing=text.px(7),
+                                         radius=max(1.6, text.px(1.8)))
         if self.on("centre"):
             self._centre_path(surf, cam, run)
         if self.on("samples"):
@@ -102,13 +110,15 @@ class OverlayRenderer:
     def _centre_path(self, surf, cam, run) -> None:
         path, targets = self._centre_geometry(run)
         if path is not None:
-            draw.dashed_polyline(surf, guide_colour(0), cam.to_screen(path), dash=7, gap=5, width=2)
+            draw.dashed_polyline(surf, guide_colour(0), cam.to_screen(path), dash=text.px(7), gap=text.px(5),
+                                 width=text.px(2))
+        r = text.px(6)
         for i, target in targets:
             tx, ty = cam.to_screen(target)[0]
             c = guide_colour(i)
-            draw.ring(surf, c, (tx, ty), 6, 2)
-            draw.thick_line(surf, c, (tx - 9, ty), (tx + 9, ty), 1)
-            draw.thick_line(surf, c, (tx, ty - 9), (tx, ty + 9), 1)
+            draw.ring(surf, c, (tx, ty), r, 2)
+            draw.thick_line(surf, c, (tx - 1.5 * r, ty), (tx + 1.5 * r, ty), 1)
+            draw.thick_line(surf, c, (tx, ty - 1.5 * r), (tx, ty + 1.5 * r), 1)
 
     def _centre_geometry(self, run):
         """The centre guide's path and each guide's target point, in world metres; computed once per step."""
@@ -116,7 +126,7 @@ class OverlayRenderer:
 
         p = run.info["perception"]
         key = (id(run), id(p))
-        if getattr(self, "_centre_key", None) == key:
+        if self._centre_key == key:
             return self._centre_value
         path = centre_path(p)
         path = path[path[:, 0] > -0.5] if len(path) else path
@@ -140,57 +150,55 @@ class OverlayRenderer:
         pts = cam.to_screen(p.samples_world)
         car = cam.point(pose[0], pose[1])
         n = len(pts) // 2
-        labels = cam.scale >= 20
+        labels = cam.scale * run.config.sensor.range / max(1, n) >= text.px(34)
         h = pose[2]
-        # outward, on screen, for each side: the car's left normal (y flipped)
-        out = np.array([-math.sin(h), -math.cos(h)])
+        out = np.array([-math.sin(h), -math.cos(h)])  # the car's left normal on screen (y down)
         for sx, sy in pts.tolist():
             draw.thick_line(surf, (96, 104, 122), car, (sx, sy), 1)
         taken: list = []
+        r_dot = text.px(5)
         for i, (sx, sy) in enumerate(pts.tolist()):
             left = i < n
-            colour = COLOURS["left"] if left else COLOURS["right"]
-            draw.disc(surf, COLOURS["sample"], (sx, sy), 5.0, outline=(255, 255, 255))
+            draw.disc(surf, COLOURS["sample"], (sx, sy), r_dot, outline=(255, 255, 255))
             if labels:
-                r = float(p.r[i])
-                th = math.degrees(float(p.theta[i]))
                 side = out if left else -out
                 anchor = "midleft" if side[0] >= 0 else "midright"
-                lx, ly = sx + side[0] * 10, sy + side[1] * 10
-                text.blit_free(surf, f"{r:.1f} m {th:+.0f}°", (lx, ly), taken, 11, colour, anchor=anchor)
+                lx, ly = sx + side[0] * 2 * r_dot, sy + side[1] * 2 * r_dot
+                label = f"{float(p.r[i]):.1f} m {math.degrees(float(p.theta[i])):+.0f}°"
+                text.blit_free(surf, label, (lx, ly), taken, 12, COLOURS["left" if left else "right"],
+                               anchor=anchor)
 
     def _needles(self, surf, cam, run, pose) -> None:
         rec = run.last
         car = run.config.sim.car
-        x, y, h = pose
-        ax = x + math.cos(h) * car.wheelbase / 2
-        ay = y + math.sin(h) * car.wheelbase / 2
-        start = cam.point(ax, ay)
-        length = max(44.0, 2.6 * cam.scale)
-        guides = rec.guides if rec is not None else run.suggestions
+        h = pose[2]
+        start = cam.point(*front_axle(pose, car, cam))
+        length = max(text.px(48), 1.5 * drawn_size(cam, car.length, car.width, text.px(30))[0] * cam.scale)
+        guides = rec.guides if rec is not None else run.current_suggestions
+        font = 13
         for i, (name, deg) in enumerate(guides):
             angle = -(h + math.radians(_clip(deg, car.max_steer_deg)))
             c = guide_colour(i)
             tip = (start[0] + math.cos(angle) * length, start[1] + math.sin(angle) * length)
-            draw.dashed_polyline(surf, c, [start, tip], dash=7, gap=4, width=3)
-            draw.arrow(surf, c, (tip[0] - math.cos(angle) * 11, tip[1] - math.sin(angle) * 11), angle, 11,
-                       width=2, head=11, hollow=True)
-            text.blit(surf, "G" if len(guides) == 1 else f"G{i + 1}", (tip[0] + math.cos(angle) * 10,
-                                                                     tip[1] + math.sin(angle) * 10), 12, c,
+            draw.dashed_polyline(surf, c, [start, tip], dash=text.px(7), gap=text.px(4), width=text.px(3))
+            head = text.px(11)
+            draw.arrow(surf, c, (tip[0] - math.cos(angle) * head, tip[1] - math.sin(angle) * head), angle, head,
+                       width=2, head=head, hollow=True)
+            text.blit(surf, "G" if len(guides) == 1 else f"G{i + 1}", (tip[0] + math.cos(angle) * head,
+                                                                     tip[1] + math.sin(angle) * head), font, c,
                       bold=True, anchor="center")
         self.shown["guides"] = [(name, float(deg)) for name, deg in guides]
         if rec is None:
             return
-        if rec.human is not None:
-            value, colour, letter = rec.human, COLOURS["human"], "Y"
-        else:
-            value, colour, letter = rec.agent, COLOURS["agent"], "A"
+        human = rec.human is not None
+        value, letter = (rec.human, "Y") if human else (rec.agent, "A")
+        colour = driver_colour_of(run, human)
         angle = -(h + math.radians(_clip(value, car.max_steer_deg)))
-        tip = draw.arrow(surf, colour, start, angle, length * 0.92, width=4, head=12)
-        text.blit(surf, letter, (tip[0] + math.cos(angle) * 10, tip[1] + math.sin(angle) * 10), 12, colour,
-                  bold=True, anchor="center")
+        tip = draw.arrow(surf, colour, start, angle, length * 0.92, width=text.px(4), head=text.px(12))
+        text.blit(surf, letter, (tip[0] + math.cos(angle) * text.px(10), tip[1] + math.sin(angle) * text.px(10)),
+                  font, colour, bold=True, anchor="center")
         self.shown["driver"] = float(value)
-        self.shown["who"] = "human" if rec.human is not None else "agent"
+        self.shown["who"] = "human" if human else "agent"
 
 
 def _clip(v: float, limit: float) -> float:

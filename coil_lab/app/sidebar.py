@@ -1,9 +1,11 @@
 """The sidebar: pygame_gui widgets for mode, driver, track, simulation, overlays, camera and recording.
 
-Widgets only report what the user asked for, as ``(action, value)`` pairs the
-:class:`~coil_lab.app.app.App` carries out; the app's state is the truth, and
+Widgets only report what the user asked for, as ``(action, value)`` pairs
+the :class:`~coil_lab.app.app.App` carries out (the same actions as the keys,
+:mod:`coil_lab.app.commands`); the app's state is the truth and
 :meth:`Sidebar.sync` makes the widgets show it. The sidebar is rebuilt from
-that state when the window is resized.
+that state when the window or the UI scale changes; its width and rows
+follow the UI scale, and what does not fit (the event log first) is left out.
 """
 
 from __future__ import annotations
@@ -13,23 +15,33 @@ import pygame_gui
 from pygame_gui.elements import UIButton, UICheckBox, UIDropDownMenu, UILabel, UITextBox
 
 from coil_lab.app.clock import SPEEDS, speed_label
-from coil_lab.app.drivers import MENU
+from coil_lab.app.drivers import MENU, menu_label
 from coil_lab.app.overlays import LAYERS
+from coil_lab.ui import text
+from coil_lab.ui.dialogs import open_file_dialog
 
 WIDTH = 286
 MODES = [("Watch", "watch"), ("Drive", "drive"), ("Compare", "compare")]
+MODE_TIPS = {"watch": "watch a driver; steer to take over", "drive": "drive the track yourself",
+             "compare": "several drivers at once, as ghost cars"}
 
 
-def track_menu(names: list[str]) -> list[tuple[str, str]]:
-    return [(n, f"track:{n}") for n in names] + [("Random new track", "track:@random"),
-                                                 ("Open file…", "track:@file")]
+def track_menu() -> list[tuple[str, str]]:
+    """Shipped tracks by set, then the user's own tracks (labelled so), then a random one and a file."""
+    from coil_lab.tracks import track_names, track_sets
+
+    sets = track_sets()
+    shipped = {n: k for k, names in sets.items() for n in names}
+    out = []
+    for name in track_names():
+        out.append((f"{name}  ({shipped[name]})" if name in shipped else f"{name}  (your track)", f"track:{name}"))
+    return out + [("Random new track", "track:@random"), ("Open file…", "track:@file")]
 
 
 class Sidebar:
-    def __init__(self, manager: pygame_gui.UIManager, track_names: list[str]) -> None:
+    def __init__(self, manager: pygame_gui.UIManager) -> None:
         self.manager = manager
-        self.track_names = list(track_names)
-        self.rect = pygame.Rect(0, 0, WIDTH, 720)
+        self.rect = pygame.Rect(0, 0, self.width, 720)
         self.visible = True
         self.elements: list = []
         self._by_id: dict = {}
@@ -37,7 +49,10 @@ class Sidebar:
         self._log_text = None
         self.file_dialog = None
         self._file_purpose = None
-        self.note_label: UILabel | None = None
+
+    @property
+    def width(self) -> int:
+        return text.px(WIDTH)
 
     # ------------------------------------------------------------------ building
     def build(self, screen_size, state: dict) -> None:
@@ -46,103 +61,116 @@ class Sidebar:
         if not self.visible:
             return
         w, h = screen_size
-        self.rect = pygame.Rect(w - WIDTH, 0, WIDTH, h)
-        x0, pad = self.rect.left + 12, 12
-        inner = WIDTH - 2 * pad
-        y = 10
+        self.rect = pygame.Rect(w - self.width, 0, self.width, h)
+        self._x0, self._inner = self.rect.left + text.px(12), self.width - 2 * text.px(12)
+        self._y = text.px(8)
+        self._rowh = text.px(28)
+        self._add(UILabel(self._r(0, text.px(30)), "COIL Lab", self.manager, object_id="@title"))
+        self._y += text.px(30)
+        self._mode_row(state)
+        self._driver_row(state)
+        self._track_row(state)
+        self._sim_rows()
+        self._layer_rows(state)
+        self._record_rows()
+        log_h = h - self._y - text.px(8)
+        if log_h >= text.px(60):
+            self.log_box = self._add(UITextBox("", pygame.Rect(self._x0, self._y, self._inner, log_h), self.manager),
+                                     "log")
+            self._log_text = None
+        self.sync(state)
+
+    def _r(self, x, h, w=None) -> pygame.Rect:
+        return pygame.Rect(self._x0 + x, self._y, self._inner - x if w is None else w, h)
+
+    def _add(self, el, key=None):
+        self.elements.append(el)
+        if key is not None:
+            self._by_id[key] = el
+        return el
+
+    def _heading(self, label: str) -> None:
+        self._add(UILabel(self._r(-4, text.px(18)), label.upper(), self.manager, object_id="@heading"))
+        self._y += text.px(19)
+
+    def _buttons(self, items, h=None) -> None:
+        """A row of equal buttons: (label, key, tooltip)."""
+        h = h or self._rowh
+        gap = text.px(4)
+        bw = (self._inner - gap * (len(items) - 1)) // len(items)
+        for i, (label, key, tip) in enumerate(items):
+            self._add(UIButton(self._r(i * (bw + gap), h, bw), label, self.manager, tool_tip_text=tip), key)
+        self._y += h + text.px(5)
+
+    def _mode_row(self, state) -> None:
+        self._heading("Mode")
+        self._buttons([(label, f"mode:{mode}", MODE_TIPS[mode]) for label, mode in MODES])
+
+    def _driver_row(self, state) -> None:
         m = self.manager
-
-        def add(el, key=None):
-            self.elements.append(el)
-            if key is not None:
-                self._by_id[key] = el
-            return el
-
-        def heading(label):
-            nonlocal y
-            add(UILabel(pygame.Rect(x0 - 4, y, inner, 18), label.upper(), m, object_id="@heading"))
-            y += 19
-
-        add(UILabel(pygame.Rect(x0 - 4, y, inner, 30), "COIL Lab", m, object_id="@title"))
-        y += 32
-
-        heading("Mode")
-        bw = (inner - 8) // 3
-        for i, (label, mode) in enumerate(MODES):
-            add(UIButton(pygame.Rect(x0 + i * (bw + 4), y, bw, 28), label, m,
-                         tool_tip_text={"watch": "watch a driver; steer to take over",
-                                        "drive": "drive the track yourself",
-                                        "compare": "several drivers at once, as ghost cars"}[mode]),
-                f"mode:{mode}")
-        y += 34
-
-        mode = state["mode"]
-        if mode == "compare":
-            heading("Cars")
-            add(UIDropDownMenu([("Add a car…", "add:@none")] + [(t, f"add:{s}") for t, s in MENU if s != "human"],
-                               ("Add a car…", "add:@none"), pygame.Rect(x0, y, inner - 90, 28), m,
-                               expansion_height_limit=260), "add")
-            add(UIButton(pygame.Rect(x0 + inner - 86, y, 86, 28), "Remove", m,
-                         tool_tip_text="remove the focused car (Tab picks it)"), "remove")
+        if state["mode"] == "compare":
+            self._heading("Cars")
+            options = [("Add a car…", "add:@none")] + [(menu_label(s), f"add:{s}") for s in MENU if s != "human"]
+            bw = text.px(86)
+            self._add(UIDropDownMenu(options, options[0], self._r(0, self._rowh, self._inner - bw - text.px(4)), m,
+                                     expansion_height_limit=text.px(260)), "add")
+            self._add(UIButton(self._r(self._inner - bw, self._rowh, bw), "Remove", m,
+                               tool_tip_text="remove the focused car (Tab picks it)"), "remove")
         else:
-            heading("Driver")
-            options = [(t, f"driver:{s}") for t, s in MENU] + [("Model file…", "driver:@file")]
+            self._heading("Driver")
+            options = [(menu_label(s), f"driver:{s}") for s in MENU] + [("Model file…", "driver:@file")]
             current = next(((t, i) for t, i in options if i == f"driver:{state['driver']}"), None)
             if current is None:
                 options.insert(0, (state["driver_label"], f"driver:{state['driver']}"))
                 current = options[0]
-            add(UIDropDownMenu(options, current, pygame.Rect(x0, y, inner, 28), m, expansion_height_limit=300),
-                "driver")
-        y += 34
+            self._add(UIDropDownMenu(options, current, self._r(0, self._rowh), m,
+                                     expansion_height_limit=text.px(300)), "driver")
+        self._y += self._rowh + text.px(5)
 
-        heading("Track")
-        options = track_menu(self.track_names)
+    def _track_row(self, state) -> None:
+        self._heading("Track")
+        options = track_menu()
         current = next(((t, i) for t, i in options if i == f"track:{state['track']}"), None)
         if current is None:
-            options.insert(0, (state["track"], f"track:{state['track']}"))
+            options.insert(0, (f"{state['track']}  (this track)", f"track:{state['track']}"))
             current = options[0]
-        add(UIDropDownMenu(options, current, pygame.Rect(x0, y, inner, 28), m, expansion_height_limit=330), "track")
-        y += 34
+        self._add(UIDropDownMenu(options, current, self._r(0, self._rowh), self.manager,
+                                 expansion_height_limit=text.px(330)), "track")
+        self._y += self._rowh + text.px(5)
+        self._buttons([("Edit this track", "edit_track", "E: open the track editor on this track")])
 
-        heading("Simulation")
-        bw = (inner - 8) // 3
-        for i, (label, key, tip) in enumerate([("Reset", "reset", "R: car to the start, cones back"),
-                                               ("Pause", "pause", "Space"), ("Step", "step", "N: one 0.1 s step")]):
-            add(UIButton(pygame.Rect(x0 + i * (bw + 4), y, bw, 28), label, m, tool_tip_text=tip), key)
-        y += 32
-        sw = (inner - 6 * 2) // len(SPEEDS)
+    def _sim_rows(self) -> None:
+        self._heading("Simulation")
+        self._buttons([("Reset", "reset", "R: car to the start, cones back"), ("Pause", "pause", "Space"),
+                       ("Step", "step", "N: one control step")])
+        gap = text.px(2)
+        sw = (self._inner - gap * (len(SPEEDS) - 1)) // len(SPEEDS)
+        h = text.px(26)
         for i, s in enumerate(SPEEDS):
-            add(UIButton(pygame.Rect(x0 + i * (sw + 2), y, sw, 26), speed_label(s), m,
-                         tool_tip_text="simulation speed (+ / −)"), f"speed:{s}")
-        y += 32
-        bw = (inner - 4) // 2
-        add(UIButton(pygame.Rect(x0, y, bw, 28), "Take the wheel", m, tool_tip_text="H, or just steer"), "wheel")
-        add(UIButton(pygame.Rect(x0 + bw + 4, y, bw, 28), "Follow camera", m,
-                     tool_tip_text="C: follow / free;  F: fit track"), "follow")
-        y += 36
+            self._add(UIButton(self._r(i * (sw + gap), h, sw), speed_label(s), self.manager,
+                               tool_tip_text="simulated seconds per second (+ / −; Backspace: the paper's rate)"),
+                      f"speed:{s}")
+        self._y += h + text.px(5)
+        self._buttons([("Take the wheel", "wheel", "H, or just steer"),
+                       ("Follow camera", "follow", "C: follow / free;  F: fit track")])
 
-        heading("What the agent sees")
-        cw = inner // 2
+    def _layer_rows(self, state) -> None:
+        self._heading("What the agent sees")
+        cw = self._inner // 2
+        row = text.px(22)
+        box = text.px(18)
         for i, layer in enumerate(LAYERS):
-            col, row = i % 2, i // 2
-            add(UICheckBox(pygame.Rect(x0 + col * cw, y + row * 23, 18, 18), f"{layer.hotkey}  {layer.label}", m,
-                           initial_state=state["layers"][layer.key]), f"layer:{layer.key}")
-        y += 23 * ((len(LAYERS) + 1) // 2) + 6
+            col, r = i % 2, i // 2
+            rect = pygame.Rect(self._x0 + col * cw, self._y + r * row, box, box)
+            self._add(UICheckBox(rect, f"{layer.hotkey}  {layer.label}", self.manager,
+                                 initial_state=state["layers"][layer.key]), f"layer:{layer.key}")
+        self._y += row * ((len(LAYERS) + 1) // 2) + text.px(6)
 
-        heading("Record")
-        bw = (inner - 8) // 3
-        for i, (label, key, tip) in enumerate([("Screenshot", "shot", "P: save a PNG"),
-                                               ("GIF", "gif", "V: start / stop a GIF"),
-                                               ("MP4", "mp4", "Shift+V: start / stop an MP4")]):
-            add(UIButton(pygame.Rect(x0 + i * (bw + 4), y, bw, 28), label, m, tool_tip_text=tip), key)
-        y += 34
-        add(UIButton(pygame.Rect(x0, y, inner, 26), "Keys and mouse (F1)", m), "help")
-        y += 32
-        log_h = h - y - 10
-        if log_h >= 60:
-            self.log_box = add(UITextBox("", pygame.Rect(x0, y, inner, log_h), m), "log")
-            self._log_text = None
-        self.sync(state)
+    def _record_rows(self) -> None:
+        self._heading("Record")
+        self._buttons([("Screenshot", "shot", "P: save a PNG"), ("GIF", "gif", "V: start / stop a GIF"),
+                       ("MP4", "mp4", "Shift+V: start / stop an MP4")])
+        self._buttons([("Help (F1)", "help", "keys, and what is on screen")], h=text.px(26))
 
     def clear(self) -> None:
         for el in self.elements:
@@ -154,36 +182,32 @@ class Sidebar:
     # ------------------------------------------------------------------ state -> widgets
     def sync(self, state: dict) -> None:
         for _, mode in MODES:
-            b = self._by_id.get(f"mode:{mode}")
-            if b is not None:
-                (b.select if state["mode"] == mode else b.unselect)()
+            self._select(f"mode:{mode}", state["mode"] == mode)
         for s in SPEEDS:
-            b = self._by_id.get(f"speed:{s}")
-            if b is not None:
-                (b.select if abs(state["speed"] - s) < 1e-9 else b.unselect)()
-        b = self._by_id.get("pause")
-        if b is not None:
-            b.set_text("Resume" if state["paused"] else "Pause")
+            self._select(f"speed:{s}", abs(state["speed"] - s) < 1e-9)
+        self._text("pause", "Resume" if state["paused"] else "Pause")
+        self._text("wheel", "Hand back" if state["human_driving"] else "Take the wheel")
         b = self._by_id.get("wheel")
         if b is not None:
-            b.set_text("Hand back" if state["human_driving"] else "Take the wheel")
-            if state["mode"] == "drive":
-                b.disable()
-            else:
-                b.enable()
-        b = self._by_id.get("follow")
-        if b is not None:
-            b.set_text("Free camera" if state["follow"] else "Follow camera")
+            (b.disable if state["mode"] == "drive" else b.enable)()
+        self._text("follow", "Free camera" if state["follow"] else "Follow camera")
         for key in ("gif", "mp4"):
-            b = self._by_id.get(key)
-            if b is not None:
-                rec = state["recording"]
-                b.set_text("Stop" if rec == key else key.upper())
+            self._text(key, "Stop" if state["recording"] == key else key.upper())
         for layer in LAYERS:
             box = self._by_id.get(f"layer:{layer.key}")
             if box is not None and bool(box.get_state()) != state["layers"][layer.key]:
                 box.set_state(state["layers"][layer.key])
         self.set_log(state["log"])
+
+    def _select(self, key, on) -> None:
+        b = self._by_id.get(key)
+        if b is not None:
+            (b.select if on else b.unselect)()
+
+    def _text(self, key, label) -> None:
+        b = self._by_id.get(key)
+        if b is not None and b.text != label:
+            b.set_text(label)
 
     def set_log(self, lines: list[str]) -> None:
         if self.log_box is None:
@@ -195,7 +219,7 @@ class Sidebar:
 
     # ------------------------------------------------------------------ widgets -> actions
     def handle(self, event) -> tuple | None:
-        """An action for a pygame_gui event, or None."""
+        """An action ``(name, value)`` for a pygame_gui event, or None."""
         if event.type == pygame_gui.UI_BUTTON_PRESSED:
             key = self._key_of(event.ui_element)
             if key is None:
@@ -204,26 +228,9 @@ class Sidebar:
                 return ("mode", key[5:])
             if key.startswith("speed:"):
                 return ("speed", float(key[6:]))
-            return (key, None)
+            return ({"help": "help", "shot": "shot"}.get(key, key), None)
         if event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
-            option = getattr(event, "selected_option_id", None) or ""
-            if option.startswith("driver:"):
-                spec = option[7:]
-                if spec == "@file":
-                    self.open_file("model")
-                    return None
-                return ("driver", spec)
-            if option.startswith("track:"):
-                name = option[6:]
-                if name == "@file":
-                    self.open_file("track")
-                    return None
-                if name == "@random":
-                    return ("random_track", None)
-                return ("track", name)
-            if option.startswith("add:"):
-                spec = option[4:]
-                return None if spec == "@none" else ("add_car", spec)
+            return self._menu(getattr(event, "selected_option_id", None) or "")
         if event.type in (pygame_gui.UI_CHECK_BOX_CHECKED, pygame_gui.UI_CHECK_BOX_UNCHECKED):
             key = self._key_of(event.ui_element)
             if key and key.startswith("layer:"):
@@ -233,6 +240,23 @@ class Sidebar:
             return ("driver" if purpose == "model" else "track_file", str(event.text))
         if event.type == pygame_gui.UI_WINDOW_CLOSE and event.ui_element is self.file_dialog:
             self.file_dialog = None
+            return ("menus", None)
+        return None
+
+    def _menu(self, option: str) -> tuple | None:
+        kind, _, value = option.partition(":")
+        if kind == "driver":
+            if value == "@file":
+                self.open_file("model")
+                return None
+            return ("driver", value)
+        if kind == "track":
+            if value == "@file":
+                self.open_file("track")
+                return None
+            return ("random_track", None) if value == "@random" else ("track", value)
+        if kind == "add" and value != "@none":
+            return ("add_car", value)
         return None
 
     def _key_of(self, element):
@@ -242,18 +266,14 @@ class Sidebar:
         return None
 
     def open_file(self, purpose: str) -> None:
-        from pygame_gui.windows import UIFileDialog
-
+        """A file dialog listing only model files or only track files (the app waits while it is open)."""
+        from coil_lab.tracks import tracks_dir
         from coil_lab.tracks.library import PROJECT_ROOT
 
         if self.file_dialog is not None:
             self.file_dialog.kill()
-        start = PROJECT_ROOT / ("models" if purpose == "model" else "tracks")
-        w, h = self.manager.get_root_container().get_rect().size
-        rect = pygame.Rect(0, 0, min(520, w - 40), min(460, h - 40))
-        rect.center = (w // 2, h // 2)
+        start = PROJECT_ROOT / "models" if purpose == "model" else tracks_dir()
         self._file_purpose = purpose
-        self.file_dialog = UIFileDialog(rect, self.manager,
-                                        window_title="Open a model" if purpose == "model" else "Open a track",
-                                        initial_file_path=str(start if start.exists() else PROJECT_ROOT),
-                                        allow_existing_files_only=True)
+        self.file_dialog = open_file_dialog(self.manager, purpose, start if start.exists() else PROJECT_ROOT,
+                                            "Open a model" if purpose == "model" else "Open a track",
+                                            size=(text.px(560), text.px(480)))

@@ -4,12 +4,10 @@
     python main.py watch --policy guide:racing --track clover --speed 4
     python main.py drive --track kidney
     python main.py compare coil ppo bc guide:centre --track esses
-    python main.py watch --policy coil --track monza --record run.gif --seconds 20   # no display needed
+    python main.py watch --policy coil --track monza --record run.gif   # one lap, no display needed
 """
 
 from __future__ import annotations
-
-import sys
 
 from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_float, positive_int, seed
@@ -19,19 +17,25 @@ POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGM
 
 
 def _common(p, record: bool = True) -> None:
-    p.add_argument("--track", default="monza", help="shipped track name or a track file (default: monza)")
+    p.add_argument("--track", default=None,
+                   help="shipped track name or a track file (default: a test track of the driver's world)")
     p.add_argument("--laps", type=positive_int, default=3, help="laps per episode (default 3, as in the paper)")
-    p.add_argument("--speed", type=float, default=1.0, choices=[0.25, 0.5, 1, 2, 4, 8, 16],
-                   help="simulation speed factor; physics always steps at its fixed 1/60 s")
+    p.add_argument("--speed", type=float, default=None, choices=[0.25, 0.5, 1, 2, 4, 8, 16],
+                   help="simulated seconds per wall-clock second (default: the paper's rate, x2 in its world); "
+                        "the physics step never changes")
     p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
     p.add_argument("--size", default="1280x720", help="window size WxH (default 1280x720)")
     p.add_argument("--seed", type=seed, default=0)
+    p.add_argument("--ui-scale", type=float, default=None, metavar="X",
+                   help="text and panels X times their automatic size (0.6 to 2.5; default: the saved setting, "
+                        "which Ctrl +/- changes)")
     p.add_argument("--no-sidebar", action="store_true", help="open without the widget sidebar (F2 shows it)")
     p.add_argument("--free-camera", action="store_true", help="start with the whole track in view")
     p.add_argument("--frames", type=positive_int, help="quit after this many frames (scripted runs)")
     if record:
         p.add_argument("--record", metavar="OUT", help="no window: record the app's view to OUT (.gif or .mp4)")
-        p.add_argument("--seconds", type=positive_float, default=10.0, help="length of a --record run (default 10)")
+        p.add_argument("--seconds", type=positive_float, default=None,
+                       help="length of a --record run (default: until the first lap is done, and 1 s more)")
         p.add_argument("--fps", type=positive_float,
                        help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
         p.add_argument("--screenshot", metavar="PNG", help="with --record: also save the last frame as a PNG")
@@ -71,7 +75,7 @@ def options_from_args(args):
     from coil_lab.tracks import TrackError, load_track
 
     try:
-        track = load_track(args.track)
+        track = load_track(args.track) if args.track is not None else None
     except TrackError as exc:
         raise UserError(str(exc)) from None
     if args.mode == "compare":
@@ -82,16 +86,23 @@ def options_from_args(args):
         drivers = [args.policy]
     if args.laps < 1:
         raise UserError(f"--laps must be at least 1, got {args.laps}")
-    return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, speed=float(args.speed),
+    speed = None if args.speed is None else float(args.speed)
+    return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, speed=speed,
                       size=_size(args.size), guides=[g.strip() for g in args.guides.split(",") if g.strip()]
                       if args.guides else None, sidebar=not args.no_sidebar, follow=not args.free_camera,
-                      seed=args.seed)
+                      seed=args.seed, ui_scale=_ui_scale(args.ui_scale))
+
+
+def _ui_scale(value):
+    if value is not None and not 0.6 <= value <= 2.5:
+        raise UserError(f"--ui-scale {value:g}: expected a factor from 0.6 to 2.5")
+    return value
 
 
 def cmd_app(args) -> int:
     options = options_from_args(args)
     if getattr(args, "record", None):
-        from coil_lab.app.main import record
+        from coil_lab.app.main import record, summary_line
 
         if not str(args.record).lower().endswith((".gif", ".mp4")):
             raise UserError(f"--record {args.record}: the file must end in .gif or .mp4")
@@ -101,12 +112,9 @@ def cmd_app(args) -> int:
         try:
             summary = record(options, args.record, frames=args.frames, seconds=args.seconds, fps=args.fps,
                              screenshot=args.screenshot)
-        except ValueError as exc:
+        except ValueError as exc:  # a driver that could not be loaded (RecordRefused), a bad format
             raise UserError(str(exc)) from None
-        for note in summary["notes"]:
-            print(f"note: {note}", file=sys.stderr)
-        print(f"wrote {summary['path']}: {summary['frames']} frames at {summary['fps']:g} fps, "
-              f"{summary['steps']} control steps, laps {summary['laps']}")
+        print(summary_line(summary))
         return 0
     from coil_lab.app.main import run_app
 

@@ -16,20 +16,35 @@ NOT_TRACKS = {"sets.json", "package.json"}
 SUFFIXES = {"track": (".json", ".csv"), "model": (".zip", ".skops")}
 
 
-def is_track_file(path: Path) -> bool:
-    """Whether ``path`` looks like a track file: JSON with cones, or a CSV in a known cone format."""
-    path = Path(path)
-    if path.name in NOT_TRACKS or path.suffix.lower() not in SUFFIXES["track"]:
-        return False
+def track_file_kind(path) -> str | None:
+    """``"json"``, ``"original"`` or ``"fs"`` for a track file (judged by its first bytes), else None.
+
+    So ``sets.json``, ``build_shipped.py`` and other files beside the tracks
+    stay out of the file dialogs.
+    """
+    p = Path(path)
     try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            head = f.read(4096)
+        if not p.is_file() or p.stat().st_size > 20_000_000:
+            return None
+        with open(p, "rb") as fh:
+            head = fh.read(4096).decode("utf-8-sig", errors="replace")
     except OSError:
-        return False
-    if path.suffix.lower() == ".csv":
-        first = head.splitlines()[0].lower() if head else ""
-        return "cone_type" in first or first.replace(" ", "").startswith("tag,x,y")
-    return '"coil-lab-track"' in head or '"left"' in head
+        return None
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
+    if suffix == ".csv":
+        first = head.splitlines()[0].strip().lower() if head.strip() else ""
+        if first.replace(" ", "").startswith("tag,x,y"):
+            return "fs"
+        if "cone_type" in first:
+            return "original"
+    return None
+
+
+def is_track_file(path) -> bool:
+    """Whether ``path`` is a track file the lab can read (see :func:`track_file_kind`)."""
+    return Path(path).name not in NOT_TRACKS and track_file_kind(path) is not None
 
 
 def keep(path: Path, kind: str) -> bool:

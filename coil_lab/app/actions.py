@@ -1,0 +1,255 @@
+"""What the app's keys and widgets do: the handlers of :mod:`coil_lab.app.commands`, as a mixin of the App.
+
+Each method is one action, short and named as in the keymap, so "what does
+key X do" is: find X in ``commands.py``, read the method of the same name here.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from coil_lab.app.clock import paper_rate, speed_label
+from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
+from coil_lab.ui.palette import COLOURS
+
+MAX_CARS = 6
+
+
+class Actions:
+    """Handlers; ``self`` is the :class:`~coil_lab.app.app.App`."""
+
+    # ------------------------------------------------------------------ messages
+    def toast(self, message: str, colour=(235, 235, 240), seconds: float = 3.5) -> None:
+        self.toasts = [t for t in self.toasts if t[0] != message]
+        self.toasts.append([message, colour, self.t + seconds])
+        del self.toasts[:-4]
+
+    # ------------------------------------------------------------------ mode, drivers, track
+    def set_mode(self, mode: str) -> None:
+        if mode == self.mode:
+            return
+        self.mode = mode
+        if mode == "compare" and len(self.driver_specs) < 2:
+            self.driver_specs = list(dict.fromkeys(self.driver_specs + ["coil", "guide:centre", "ppo", "bc"]))[:4]
+        self.focus = 0
+        self.build_runs()
+        self.layout()
+
+    def set_driver(self, spec: str) -> None:
+        if self.mode == "compare":
+            self.add_car(spec)
+            return
+        if spec.lower() in ("human", "you"):
+            self.set_mode("drive")
+            return
+        self.driver_specs = [spec] + [s for s in self.driver_specs if s != spec]
+        if self.mode == "drive":
+            self.mode = "watch"
+        self.build_runs()
+        self.layout()
+
+    def add_car(self, spec: str) -> None:
+        if len(self.runs) >= MAX_CARS:
+            self.toast(f"at most {MAX_CARS} cars", COLOURS["warn"])
+            return
+        self.driver_specs = self.driver_specs[:len(self.runs)] + [spec]
+        self.build_runs()
+        self.focus = len(self.runs) - 1
+        self.layout()
+
+    def remove_car(self) -> None:
+        if len(self.runs) <= 1:
+            return
+        del self.driver_specs[self.focus]
+        self.build_runs()
+        self.layout()
+
+    def next_car(self) -> None:
+        self.focus = (self.focus + 1) % len(self.runs)
+
+    def set_track(self, track) -> None:
+        """Drive ``track`` (a name, a file or a Track); a bad file says why and the menu keeps the old track."""
+        from coil_lab.tracks import TrackError
+
+        try:
+            self.track = self._load_track(track)
+        except (TrackError, OSError, ValueError) as exc:
+            self.toast(str(exc), COLOURS["bad"], 8.0)
+            self.sync_ui(rebuild=True)
+            return
+        self.build_runs()
+        self.layout()
+
+    def random_track(self) -> None:
+        from coil_lab.tracks import generate_track
+
+        seed = self._rng.randrange(1, 100000)
+        self.set_track(generate_track(seed, name=f"generated-{seed}"))
+        self.toast(f"generated track, seed {seed}")
+
+    def edit_track(self) -> None:
+        """Open the track editor on this track (a generated one is saved to the tracks folder first)."""
+        path = self.track_file()
+        cmd = [sys.executable, str(Path(__file__).resolve().parents[2] / "main.py"), "editor", str(path)]
+        try:
+            self.launch(cmd)
+        except OSError as exc:
+            self.toast(f"could not start the editor: {exc}", COLOURS["bad"], 6.0)
+            return
+        self.toast(f"opening the track editor on {path.name}", COLOURS["good"])
+
+    def launch(self, cmd):
+        """Start a program beside the app (tests replace this)."""
+        return subprocess.Popen(cmd)
+
+    def track_file(self) -> Path:
+        """The file of the current track (saving a generated track to the tracks folder first)."""
+        from coil_lab.tracks import tracks_dir
+        from coil_lab.tracks.io import save_track_json
+
+        if self.track.source and Path(self.track.source).exists():
+            return Path(self.track.source)
+        candidate = tracks_dir() / f"{self.track.name}.json"
+        if candidate.exists() and not self.track.name.startswith("generated-"):
+            return candidate
+        save_track_json(self.track, candidate)
+        self.track.source = str(candidate)
+        return candidate
+
+    # ------------------------------------------------------------------ simulation
+    def reset(self) -> None:
+        for run in self.runs:
+            run.reset()
+        self.clock.reset()
+
+    def toggle_pause(self) -> None:
+        self.clock.paused = not self.clock.paused
+
+    def single_step(self) -> None:
+        self.clock.single_step()
+
+    def set_speed(self, speed: float) -> None:
+        self.clock.set_speed(speed)
+
+    def faster(self) -> None:
+        self.toast(f"speed {speed_label(self.clock.faster())}")
+
+    def slower(self) -> None:
+        self.toast(f"speed {speed_label(self.clock.slower())}")
+
+    def to_paper_rate(self) -> None:
+        self.clock.set_speed(paper_rate(self.config.sim.paper_clock))
+        self.toast(f"speed {speed_label(self.clock.speed)}: the paper's rate")
+
+    # ------------------------------------------------------------------ the wheel
+    def steer_key(self) -> None:
+        """A steering key went down: you have the wheel (it starts where the driver had it)."""
+        run = self.run
+        if not run.human_driving:
+            run.take_wheel()
+        run.waiting = False
+
+    def straighten(self) -> None:
+        self.run.human.centre()
+
+    def start_driving(self) -> None:
+        self.run.waiting = False
+
+    def take_or_hand_back(self) -> None:
+        run = self.run
+        if run.human_driving:
+            if not run.hand_back():
+                self.toast("you are the only driver here (Drive mode)", COLOURS["muted"])
+        else:
+            run.take_wheel()
+
+    # ------------------------------------------------------------------ overlays, camera, help
+    def toggle_layer(self, key: str, value: bool | None = None) -> None:
+        if value is None:
+            self.overlays.toggle(key)
+        else:
+            self.overlays.enabled[key] = bool(value)
+        self.painter.pins.discard(key if key != "samples" else "observation")
+        self._place_camera()
+
+    def toggle_obs_units(self) -> None:
+        self.obs_normalised = not self.obs_normalised
+
+    def toggle_follow(self) -> None:
+        if self.camera.follow:
+            self.fit()
+        else:
+            self.camera.start_follow()
+
+    def fit(self) -> None:
+        """The whole track in view, in the part of the view the panels leave free."""
+        g = self.painter.ground.geometry(self.track)
+        free = self.painter.plan.free
+        rect = (free.x, free.y, free.width, free.height)
+        if free.width < 0.45 * self.view_rect.width or free.height < 0.45 * self.view_rect.height:
+            rect = (0, 0) + tuple(self.view_rect.size)
+        self.camera.fit_in(g.outline, rect)
+
+    def help_next(self) -> None:
+        """F1: open the help, then its next page, then close it."""
+        if not self.help_visible:
+            self.help_visible, self.help_page = True, 0
+        elif self.help_page + 1 < 2:
+            self.help_page += 1
+        else:
+            self.help_visible = False
+
+    def help_flip(self) -> None:
+        self.help_page = 1 - self.help_page
+
+    def escape(self) -> None:
+        if self.help_visible:
+            self.help_visible = False
+        else:
+            self.running = False
+
+    def quit(self) -> None:
+        self.running = False
+
+    def toggle_sidebar(self) -> None:
+        if self.sidebar is not None:
+            self.sidebar.visible = not self.sidebar.visible
+            self.layout()
+
+    def ui_bigger(self) -> None:
+        self.set_ui_factor(self.ui_factor * 1.12)
+
+    def ui_smaller(self) -> None:
+        self.set_ui_factor(self.ui_factor / 1.12)
+
+    def ui_reset(self) -> None:
+        self.set_ui_factor(1.0)
+
+    # ------------------------------------------------------------------ pictures
+    def screenshot(self, path=None):
+        path = path or timestamped(self.options.output_dir, ".png")
+        save_png(self.screen, path)
+        self.toast(f"saved {path}", COLOURS["good"])
+        return path
+
+    def toggle_recording(self, kind: str = "gif") -> None:
+        if self.recorder is not None:
+            rec, self.recorder = self.recorder, None
+            self.toast(f"writing {rec.path} …", COLOURS["muted"], 30.0)
+
+            def done(path, frames):
+                self.toast(f"saved {path} ({frames} frames)", COLOURS["good"], 5.0)
+
+            thread = rec.close(background=True, done=done)
+            if thread is not None:
+                self._writers.append(thread)
+            return
+        if kind == "mp4" and not mp4_available():
+            self.toast("MP4 needs imageio-ffmpeg (pip install -r requirements.txt); recording a GIF",
+                       COLOURS["warn"], 5.0)
+            kind = "gif"
+        self.recorder = Recorder(timestamped(self.options.output_dir, f".{kind}"), fps=20.0 if kind == "gif" else 30.0,
+                                 max_seconds=60.0 if kind == "gif" else 0)
+        self.toast(f"recording {self.recorder.path} (V to stop)", COLOURS["bad"])

@@ -1,0 +1,209 @@
+"""Drawing one frame of the app's view: the world (ground, cones, overlays, the listening map, the cars and
+their labels) and then the panels, placed by :mod:`coil_lab.app.layout` so the car is never under them."""
+
+from __future__ import annotations
+
+import pygame
+
+from coil_lab.app import layout
+from coil_lab.app.dial import dial_width, draw_dial
+from coil_lab.app.helpscreen import draw_help
+from coil_lab.app.hud import draw_hud, draw_leaderboard, hud_height, hud_width, leaderboard_height
+from coil_lab.app.legend import Legend
+from coil_lab.app.listening_map import ListeningMap
+from coil_lab.app.minimap import Minimap
+from coil_lab.app.observation import draw_observation, observation_height, panel_width
+from coil_lab.app.overlays import LAYERS, OverlayRenderer
+from coil_lab.app.chart import StripChart
+from coil_lab.ui import draw, text
+from coil_lab.ui.car import draw_car
+from coil_lab.ui.palette import COLOURS
+from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
+from coil_lab.sim import LEFT
+
+STRIP_H = 132
+CHIPS = {"hud": "HUD (8)", "leaderboard": "Leaderboard", "observation": "Observation (4)",
+         "minimap": "Minimap (0)", "legend": "Legend (9)", "listening": "Listening (L)"}
+
+
+class ViewPainter:
+    """Everything drawn inside the view rectangle; ``shown`` keeps what was drawn (tests read it)."""
+
+    def __init__(self) -> None:
+        self.ground = GroundPainter()
+        self.overlays = OverlayRenderer()
+        self.chart = StripChart()
+        self.legend = Legend()
+        self.minimap = Minimap()
+        self.listening = ListeningMap()
+        self.plan = layout.Plan()
+        self.pins: set = set()
+        self.shown: dict = {}
+        self.labels: list = []
+
+    # ------------------------------------------------------------------ layout
+    def panels(self, app) -> tuple[list, list, int]:
+        ov, run = self.overlays, app.run
+        left, right = [], []
+        if ov.on("hud"):
+            left.append(layout.Panel("hud", (hud_width(), hud_height(run)), CHIPS["hud"], priority=9))
+        if app.mode == "compare":
+            left.append(layout.Panel("leaderboard", (hud_width(), leaderboard_height(len(app.runs))),
+                                     CHIPS["leaderboard"], priority=8))
+        if ov.on("samples"):
+            left.append(layout.Panel("observation", (panel_width(), observation_height(run)),
+                                     CHIPS["observation"], priority=3))
+        mw, mh = self.minimap.size
+        if ov.on("minimap"):
+            right.append(layout.Panel("minimap", (mw, mh), CHIPS["minimap"], priority=2))
+        if ov.on("listening") and app.mode == "watch":
+            right.append(layout.Panel("listening", (mw + text.px(40), self.listening.height(run)),
+                                      CHIPS["listening"], priority=4))
+        if ov.on("legend"):
+            right.append(layout.Panel("legend", self.legend.size(self._guide_names(app), self._drivers(app)),
+                                      CHIPS["legend"], priority=1))
+        bottom = text.px(STRIP_H) if (ov.on("chart") or ov.on("needles")) else 0
+        return left, right, min(bottom, app.view_rect.height // 4)
+
+    def relayout(self, app) -> layout.Plan:
+        left, right, bottom = self.panels(app)
+        self.plan = layout.plan(app.view_rect.size, left, right, bottom, pins=self.pins)
+        return self.plan
+
+    @staticmethod
+    def _guide_names(app) -> list[str]:
+        return [name for name, _ in app.run.guides]
+
+    @staticmethod
+    def _drivers(app) -> tuple:
+        seen, out = set(), []
+        for r in app.runs:
+            if r.choice.label not in seen:
+                seen.add(r.choice.label)
+                out.append((r.choice.label, r.colour, r.choice.blurb))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ the world
+    def draw(self, app, view: pygame.Surface) -> None:
+        cam, run, ov = app.camera, app.run, self.overlays
+        alpha = app.clock.alpha
+        pose = run.drawn_pose(alpha)
+        self.ground.draw(view, cam, app.track)
+        ov.draw_under(view, cam, run, pose)
+        if ov.on("listening") and app.mode == "watch":
+            self.listening.draw_path(view, cam, run)
+        world = run.world
+        draw_cones(view, cam.to_screen(world.cone_positions), world.cone_side == LEFT,
+                   cone_radius_px(cam, world.config.cone_radius), seen=_seen(run), dim_unseen=ov.on("cones"))
+        ov.draw_over(view, cam, run, pose)
+        self._draw_cars(app, view, pose, alpha)
+        if run.state == "crashed":
+            x, y = cam.point(pose[0], pose[1])
+            pygame.draw.circle(view, COLOURS["crash"], (x, y), text.px(14) + (run.ended_steps % 10) * text.px(3), 2)
+        ov.draw_car_layers(view, cam, run, pose)
+        self._draw_panels(app, view)
+
+    def _draw_cars(self, app, view, pose, alpha) -> None:
+        cam = app.camera
+        taken = list(self.plan.taken())
+        boxes = []
+        order = [i for i in range(len(app.runs)) if i != app.focus] + [app.focus]
+        for i in order:
+            other = app.runs[i]
+            p = pose if i == app.focus else other.drawn_pose(alpha)
+            box = draw_car(view, cam, p, other.config.sim.car, other.world.steering_deg, other.colour,
+                           alpha=255 if i == app.focus else 150, crashed=other.state == "crashed")
+            if box is not None:
+                boxes.append((i, box))
+        taken += [b for _, b in boxes]
+        self.labels = []
+        if len(app.runs) > 1:
+            for i, box in sorted(boxes, key=lambda b: b[0] != app.focus):
+                run = app.runs[i]
+                g = text.px(4)
+                cands = [((box.centerx, box.top - g), "midbottom"), ((box.centerx, box.bottom + g), "midtop"),
+                         ((box.right + g, box.centery), "midleft"), ((box.left - g, box.centery), "midright"),
+                         ((box.right + g, box.top - g), "bottomleft"), ((box.left - g, box.top - g), "bottomright"),
+                         ((box.right + g, box.bottom + g), "topleft"), ((box.left - g, box.bottom + g), "topright")]
+                rect = text.place_label(view, run.choice.label, cands, taken, 12, run.colour,
+                                        backdrop=COLOURS["panel"])
+                self.labels.append((i, rect))
+
+    # ------------------------------------------------------------------ panels
+    def _draw_panels(self, app, view) -> None:
+        plan, run, ov = self.plan, app.run, self.overlays
+        rects = plan.rects
+        self.shown = {}
+        if "hud" in rects:
+            draw_hud(view, rects["hud"].topleft, run, app.clock)
+        if "leaderboard" in rects:
+            _, self.shown["leaderboard"] = draw_leaderboard(view, rects["leaderboard"].topleft, app.runs, app.focus)
+        if "observation" in rects:
+            _, self.shown["observation"] = draw_observation(view, rects["observation"].topleft, run,
+                                                            app.obs_normalised)
+        if "minimap" in rects:
+            self.minimap.draw(view, rects["minimap"].topleft, self.ground.geometry(app.track), app.runs, app.focus,
+                              app.camera)
+        if "listening" in rects:
+            self.listening.draw_panel(view, rects["listening"].topleft, run, rects["listening"].width)
+        if "legend" in rects:
+            self.legend.draw(view, rects["legend"].topleft, ov.enabled, self._guide_names(app),
+                             {layer.key: layer.hotkey for layer in LAYERS}, self._drivers(app))
+        for name, rect in plan.chips.items():
+            draw.panel(view, rect, alpha=200)
+            text.blit(view, CHIPS[name], rect.center, 12, COLOURS["muted"], bold=True, anchor="center")
+        if plan.bottom is not None:
+            self._draw_strip(app, view, plan.bottom)
+        self._draw_notes(app, view)
+        if app.help_visible:
+            draw_help(view, view.get_rect(), app.help_page, app.keymap, run)
+
+    def _draw_strip(self, app, view, strip) -> None:
+        ov, run = self.overlays, app.run
+        x = strip.left
+        if ov.on("needles"):
+            dial = pygame.Rect(x, strip.top, dial_width(), strip.height)
+            app.dial_shown = draw_dial(view, dial, run)
+            x = dial.right + text.px(8)
+        if ov.on("chart") and strip.right - x > text.px(120):
+            chart = pygame.Rect(x, strip.top, strip.right - x, strip.height)
+            self.chart.draw(view, chart, run)
+            text.blit(view, app.rates_text(), (chart.right - text.px(10), chart.top + text.px(5)), 11,
+                      COLOURS["muted"], anchor="topright")
+
+    def _draw_notes(self, app, view) -> None:
+        """Passing messages (saved files, speed, notes), stacked upwards from the bottom of the free area."""
+        free = self.plan.free
+        app.toasts = [t for t in app.toasts if t[2] > app.t]
+        y = free.bottom - text.px(8)
+        width = max(text.px(200), free.width - text.px(24))
+        for message, colour, _ in reversed(app.toasts):
+            lines = text.wrap(message, width, 13, True)
+            surfs = [text.render(line, 13, colour, True) for line in lines]
+            h = sum(s.get_height() for s in surfs)
+            wmax = max(s.get_width() for s in surfs)
+            box = pygame.Rect(0, 0, wmax + text.px(24), h + text.px(12))
+            box.midbottom = (free.centerx, y)
+            box.clamp_ip(view.get_rect())
+            draw.panel(view, box, alpha=230, border=colour)
+            yy = box.top + text.px(6)
+            for s in surfs:
+                view.blit(s, s.get_rect(midtop=(box.centerx, yy)))
+                yy += s.get_height()
+            y = box.top - text.px(6)
+
+    def chip_at(self, pos) -> str | None:
+        for name, rect in self.plan.chips.items():
+            if rect.collidepoint(pos):
+                return name
+        return None
+
+
+def _seen(run):
+    import numpy as np
+
+    seen = np.zeros(len(run.world.cone_positions), dtype=bool)
+    detected = run.info["perception"].detected
+    if len(detected):
+        seen[detected] = True
+    return seen
