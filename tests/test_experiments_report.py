@@ -12,7 +12,7 @@ def _trial(track, reward, laps, crashed=False, smooth=0.1):
 
 def make_folder(root):
     runs = root / "runs"
-    write_json(root / "manifest.json", {"config": {"scale": "hand", "seeds": 3, "steps": 1000, "preset": "fast",
+    write_json(root / "manifest.json", {"config": {"scale": "hand", "world": "paper", "seeds": 3, "steps": 1000, "preset": "fast",
                                                    "guides": ["centre"], "trials": 2, "laps": 1,
                                                    "curve_steps": 1000, "train_tracks": "train",
                                                    "test_tracks": "test"}})
@@ -39,8 +39,10 @@ def test_report_for_a_hand_made_folder(tmp_path):
     report = build_report(tmp_path).read_text()
     assert "| COIL | 478.3 ± 7.6 | 3 | 477.6 |" in report
     assert "| RL (PPO) | 410.0 ± 10.0 | 3 | 414.2 |" in report
-    assert "| OIL (BC) | 48.80 ± 0.00 | 0.100 ± 0.000 | 257.5 ± 505.6 | 0.50 ± 0.71 | 0.50 ± 0.71 |" in report
-    assert "| COIL | 48.35 ± 0.07 | 0.100 ± 0.000 | 641.0 ± 1.4 | 0.00 ± 0.00 | 1.00 ± 0.00 |" in report
+    # lap times in simulated seconds, then on the paper's clock (half, in the paper world)
+    assert "| OIL (BC) | 48.80 ± 0.00 | 24.40 ± 0.00 | 0.100 ± 0.000 | 257.5 ± 505.6 | 0.50 ± 0.71 | 0.50 ± 0.71 |" in report
+    assert "| COIL | 48.35 ± 0.07 | 24.17 ± 0.04 | 0.100 ± 0.000 | 641.0 ± 1.4 | 0.00 ± 0.00 | 1.00 ± 0.00 |" in report
+    assert "## Steps to the first 3-lap episode" in report
     assert "0.01230 (paper: 0.01489), from 5,000 demonstration pairs" in report
     assert "![Figure 6](figure6.png)" in report
     assert (tmp_path / "figure6.png").stat().st_size > 1000

@@ -33,6 +33,7 @@ class SweepConfig:
     """Every choice of a sweep. Defaults are the paper's (scale "paper")."""
 
     scale: str = "paper"
+    world: str = "paper"  # coil_lab.env.worlds: the car, dynamics and sensor every run uses
     seeds: int = 6
     first_seed: int = 0
     steps: int = 2_000_000
@@ -64,7 +65,7 @@ SCALES: dict[str, dict] = {
               "checkpoint_every": 10_000},
     "smoke": {"scale": "smoke", "seeds": 2, "steps": 512, "preset": "fast", "trials": 2, "laps": 1,
               "demo_laps": 1, "checkpoint_every": 256, "curve_steps": 512, "eval_on_train": False,
-              "test_tracks": "clover", "train_tracks": "oval,kidney",
+              "test_tracks": "lagoon", "train_tracks": "lagoon,delta",
               "ppo_overrides": {"n_steps": 128, "batch_size": 64, "n_epochs": 2}},
 }
 
@@ -93,6 +94,10 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     elif "guides" in values:
         values["guides"] = tuple(values["guides"])
     cfg = SweepConfig(**values)
+    from coil_lab.env.worlds import WORLDS
+
+    if cfg.world not in WORLDS:
+        raise ValueError(f"unknown world {cfg.world!r}; known worlds: {', '.join(WORLDS)}")
     for name in ("seeds", "steps", "trials", "laps", "demo_laps"):
         if int(getattr(cfg, name)) < 1:
             raise ValueError(f"sweep setting {name} must be at least 1, got {getattr(cfg, name)!r}")
@@ -101,5 +106,6 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
 
 def config_from_dict(data: dict) -> SweepConfig:
     data = dict(data)
+    data.setdefault("world", "classic")  # a sweep recorded before worlds were named ran in the classic world
     data["guides"] = tuple(data.get("guides", ("centre",)))
     return SweepConfig(**data)

@@ -252,16 +252,28 @@ def _csv(rows: list[list]) -> str:
     return buf.getvalue()
 
 
-def _table2_md(t2: dict, paper: bool) -> list[str]:
-    lines = ["| driver | mean lap time (s) | mean smoothness | mean reward | crash rate | completion |"
+def paper_clock(cfg: dict) -> float:
+    """The paper's seconds per simulated second in the sweep's world (0.5 in the paper world)."""
+    from coil_lab.env.worlds import WORLDS
+
+    # a sweep recorded before worlds were named ran in the classic world
+    world = WORLDS.get(cfg.get("world", "classic")) if isinstance(cfg, dict) else None
+    return world.sim.paper_clock if world is not None else 1.0
+
+
+def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
+    lines = ["| driver | mean lap time (s, simulated) | lap time (s, paper's clock) | mean smoothness | mean reward "
+             "| crash rate | completion |"
              + (" paper lap time | paper smoothness | paper reward |" if paper else ""),
-             "| --- | --- | --- | --- | --- | --- |" + (" --- | --- | --- |" if paper else "")]
+             "| --- | --- | --- | --- | --- | --- | --- |" + (" --- | --- | --- |" if paper else "")]
     for d in DRIVERS:
         m = t2["rows"].get(d)
         if m is None:
             continue
-        row = (f"| {DRIVER_NAMES[d]} | {m['lap_time'].fmt(2)} | {m['smoothness'].fmt(3)} | {m['reward'].fmt(1)} | "
-               f"{m['crash_rate'].fmt(2)} | {m['completion'].fmt(2)} |")
+        lap = m["lap_time"]
+        on_clock = Summary(lap.mean * clock, lap.std * clock, lap.n)
+        row = (f"| {DRIVER_NAMES[d]} | {lap.fmt(2)} | {on_clock.fmt(2)} | {m['smoothness'].fmt(3)} | "
+               f"{m['reward'].fmt(1)} | {m['crash_rate'].fmt(2)} | {m['completion'].fmt(2)} |")
         if paper:
             p = PAPER["table2"][d]
             row += f" {p['lap_time']:.2f} | {p['smoothness']:.3f} | {p['reward']:.1f} |"
@@ -271,6 +283,32 @@ def _table2_md(t2: dict, paper: bool) -> list[str]:
     lines.append(f"COIL vs RL, one-sided {t2['test']} on the per-trial reward: p = {fmt_p(t2['p_reward'])}"
                  + (f" (paper: {PAPER['table2']['p_reward_coil_vs_rl']:.2e})" if paper else "")
                  + f". {n_trials} trials in all.")
+    return lines
+
+
+def first_success(data: dict) -> dict:
+    """Per method: the training step of each seed's first episode that completed every lap (None: never)."""
+    return {label: [r.get("first_success_step") for r in runs] for label, runs in data["training"].items()}
+
+
+def _first_success_md(data: dict) -> list[str]:
+    fs = first_success(data)
+    if not fs:
+        return ["No training runs yet."]
+    lines = ["| method | per seed | median | seeds that got there |", "| --- | --- | --- | --- |"]
+    for label in ("rl", "coil"):
+        steps = fs.get(label)
+        if steps is None:
+            continue
+        done = [s for s in steps if s is not None]
+        med = f"{int(np.median(done)):,}" if done else "never"
+        per = ", ".join(f"{s:,}" if s is not None else "never" for s in steps)
+        lines.append(f"| {'COIL' if label == 'coil' else 'RL (PPO)'} | {per} | {med} | {len(done)} of {len(steps)} |")
+    rl = [s for s in fs.get("rl", []) if s is not None]
+    coil = [s for s in fs.get("coil", []) if s is not None]
+    if rl and coil:
+        p = welch_greater([-s for s in coil], [-s for s in rl])
+        lines += ["", f"One-sided Welch test that COIL gets there in fewer steps (seeds that got there): p = {fmt_p(p)}."]
     return lines
 
 
@@ -290,10 +328,15 @@ def render_markdown(data: dict) -> str:
               f"| COIL | {t1['coil'].fmt()} | {t1['coil'].n} | {PAPER['table1']['coil']} |",
               f"| RL (PPO) | {t1['rl'].fmt()} | {t1['rl'].n} | {PAPER['table1']['rl']} |", "",
               f"One-sided Welch t-test, COIL > RL: p = {fmt_p(t1['p'])} (paper: p = {PAPER['table1']['p']}).", ""]
-    lines += ["## Table 2: the unseen test tracks", ""] + _table2_md(table2(data, "test"), paper=True) + [""]
+    clock = paper_clock(cfg)
+    lines += ["## Table 2: the unseen test tracks", "",
+              f"Lap times are simulated seconds and, for comparison with the paper's Table 2, seconds on the "
+              f"paper's clock (× {clock:g}: the original simulator's simulated time ran at twice its wall clock).",
+              ""] + _table2_md(table2(data, "test"), paper=True, clock=clock) + [""]
     if data["eval"].get("train"):
         lines += ["## The same on the training tracks (generalisation gap)", ""]
-        lines += _table2_md(table2(data, "train"), paper=False) + [""]
+        lines += _table2_md(table2(data, "train"), paper=False, clock=clock) + [""]
+    lines += ["## Steps to the first 3-lap episode", ""] + _first_success_md(data) + [""]
     lines += ["## Figure 6: learning curves", ""]
     if data.get("figure"):
         lines += ["![Figure 6](figure6.png)", "",
@@ -341,6 +384,8 @@ def build_report(root: str | Path) -> Path:
                    "p_coil_greater": None if math.isnan(t1["p"]) else t1["p"],
                    "rl_values": t1["rl_values"], "coil_values": t1["coil_values"], "paper": PAPER["table1"]},
         "bc": data.get("bc"),
+        "first_3_lap_episode_step": first_success(data),
+        "paper_clock": paper_clock(cfg),
         "verdicts": [{"claim": c, "verdict": v, "evidence": e} for c, v, e in verdicts(data, cfg.get("curve_steps"))],
     }
     for split in data["eval"]:

@@ -13,11 +13,12 @@ from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSp
 def plan(cfg: SweepConfig) -> list[RunSpec]:
     """Every run of a sweep, with dependencies: demos -> BC; training per method and seed; evaluations."""
     runs = [
-        RunSpec("demos", "demos", {"guide": "centre", "tracks": cfg.train_tracks, "laps": cfg.demo_laps}),
+        RunSpec("demos", "demos", {"guide": "centre", "tracks": cfg.train_tracks, "laps": cfg.demo_laps,
+                                   "world": cfg.world}),
         RunSpec("bc", "bc", {}, depends=("demos",)),
     ]
     eval_sets = [("test", cfg.test_tracks)] + ([("train", cfg.train_tracks)] if cfg.eval_on_train else [])
-    eval_params = {"trials": cfg.trials, "laps": cfg.laps}
+    eval_params = {"trials": cfg.trials, "laps": cfg.laps, "world": cfg.world}
     for split, tracks in eval_sets:
         runs.append(RunSpec(f"eval-guide-{split}", "eval",
                             {"driver": "guide", "policy": "guide:centre", "tracks": tracks, "split": split,
@@ -38,6 +39,7 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
                 "tracks": cfg.train_tracks,
                 "checkpoint_every": cfg.checkpoint_every,
                 "overrides": dict(cfg.ppo_overrides),
+                "world": cfg.world,
             }, steps=cfg.steps))
             for split, tracks in eval_sets:
                 runs.append(RunSpec(f"eval-{method}-s{seed}-{split}", "eval",

@@ -51,7 +51,8 @@ def run_task(spec: dict, root: str) -> dict:
 def _demos(params: dict, run_dir: Path) -> dict:
     from coil_lab.agents.bc import collect_demos, save_demos
 
-    demos = collect_demos(guide=params["guide"], tracks=params["tracks"], laps=params["laps"])
+    demos = collect_demos(guide=params["guide"], tracks=params["tracks"], laps=params["laps"],
+                          config={"world": params.get("world", "paper")})
     save_demos(run_dir / "demos.npz", demos)
     return {"pairs": int(len(demos["observations"])), "path": "demos.npz"}
 
@@ -96,6 +97,18 @@ def iteration_rewards(episodes_csv: Path, iteration_steps: int) -> tuple[list[in
     return ts, means
 
 
+def first_success_step(episodes_csv: Path) -> int | None:
+    """The training step at which the first episode completed all its laps (None if none did)."""
+    try:
+        with open(episodes_csv, newline="", encoding="utf-8") as fh:
+            for row in csv.DictReader(fh):
+                if str(row.get("success", "0")).strip() in ("1", "True", "true"):
+                    return int(float(row["step"]))
+    except (FileNotFoundError, KeyError, ValueError):
+        return None
+    return None
+
+
 def _train(params: dict, run_dir: Path) -> dict:
     from coil_lab.agents.training import hyperparameters, train_ppo
 
@@ -105,6 +118,7 @@ def _train(params: dict, run_dir: Path) -> dict:
     result = train_ppo(
         method=params["method"], guides=params["guides"] or (), steps=params["steps"], seed=params["seed"],
         n_envs=1, preset=params["preset"], out=out, resume=resume, tracks=params["tracks"], eval_tracks=None,
+        env_config={"world": params.get("world", "paper")},
         checkpoint_every=params["checkpoint_every"], overrides=overrides, vec="dummy", threads=1, progress=False,
         command=f"python main.py reproduce (run {run_dir.name})")
     if result.interrupted:
@@ -112,6 +126,7 @@ def _train(params: dict, run_dir: Path) -> dict:
     hp = hyperparameters("ppo", params["preset"], overrides)
     t, r = iteration_rewards(run_dir / "model.run" / "episodes.csv", int(hp["n_steps"]))
     return {"label": params["label"], "seed": params["seed"], "steps": int(result.steps),
+            "first_success_step": first_success_step(run_dir / "model.run" / "episodes.csv"),
             "wall_s": float(result.wall_s), "max_avg_reward": max(r) if r else None,
             "best_checkpoint_reward": result.best_reward if math.isfinite(result.best_reward) else None,
             "curve_t": t, "curve_r": r, "model": "model.zip"}
@@ -131,7 +146,8 @@ def _eval(params: dict, run_dir: Path, root: Path) -> dict:
 
     spec = _policy_spec(params, root)
     report = evaluate(spec, tracks=params["tracks"], trials=params["trials"], laps=params["laps"],
-                      seed=int(params.get("eval_seed", 1000)), workers=1, config=dict(EVAL_START_NOISE))
+                      seed=int(params.get("eval_seed", 1000)), workers=1,
+                      config={**EVAL_START_NOISE, "world": params.get("world", "paper")})
     write_json(run_dir / "eval.json", report)
     trials = [{"track": r["track"], "trial_seed": r["seed"], "completed": bool(r["success"]),
                "crashed": r["crash"] is not None,
