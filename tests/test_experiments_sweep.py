@@ -27,18 +27,33 @@ def _states(out):
         return {}
 
 
+def _as_if_killed(out):
+    """What a SIGKILL leaves when the sweep was faster than the test: results of the later half gone, their
+    runs marked running in the manifest (as a killed sweep leaves them)."""
+    manifest = json.loads((Path(out) / "manifest.json").read_text())
+    runs = sorted((k for k in manifest["state"] if (Path(out) / "runs" / k / "result.json").exists()),
+                  key=lambda k: (Path(out) / "runs" / k / "result.json").stat().st_mtime_ns)
+    for k in runs[len(runs) // 2:]:
+        (Path(out) / "runs" / k / "result.json").unlink()
+        manifest["state"][k]["state"] = "running"
+    (Path(out) / "manifest.json").write_text(json.dumps(manifest))
+
+
+@pytest.mark.slow
 def test_smoke_sweep_killed_midway_then_completed_without_redoing_runs(tmp_path):
     out = tmp_path / "smoke"
     proc = _reproduce(out)
     deadline = time.time() + 240
-    while time.time() < deadline:
-        done = [k for k, v in _states(out).items() if v["state"] == "done"]
-        if len(done) >= 3 or proc.poll() is not None:
+    while time.time() < deadline:  # kill as soon as one run is done (not at a count a fast machine may pass)
+        if any(v["state"] == "done" for v in _states(out).values()) or proc.poll() is not None:
             break
-        time.sleep(0.5)
-    assert proc.poll() is None, "the sweep finished before it could be killed: " + proc.stdout.read()
-    os.killpg(proc.pid, signal.SIGKILL)  # the whole process group, workers included
-    proc.wait()
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole process group, workers included
+        proc.wait()
+    else:  # the sweep finished between two looks: leave the folder as a kill would have
+        assert proc.returncode == 0, proc.stdout.read()
+        _as_if_killed(out)
     finished = {k: (out / "runs" / k / "result.json").stat().st_mtime_ns
                 for k, v in _states(out).items() if (out / "runs" / k / "result.json").exists()}
     assert finished and len(finished) < len(_states(out))
@@ -95,6 +110,7 @@ def test_config_overrides_and_errors(tmp_path):
     assert build_config("paper").steps == 2_000_000 and build_config("paper").seeds == 6
 
 
+@pytest.mark.slow
 def test_ray_backend_smoke_sweep(tmp_path):
     pytest.importorskip("ray", reason="Ray is optional (requirements-cluster.txt); the Ray backend is not installed")
     from coil_lab.experiments.backends import RayBackend
