@@ -17,6 +17,9 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=positive_int, help="seeds per method")
     p.add_argument("--steps", type=positive_int, help="training steps per run")
     p.add_argument("--preset", choices=["paper", "fast"], help="PPO settings")
+    p.add_argument("--world", choices=["paper", "classic"],
+                   help="the car, dynamics and sensor (default paper: the original simulator's); classic also "
+                        "needs --train-tracks classic-train --test-tracks classic-test")
     p.add_argument("--guides", help="COIL guides, comma-separated (default: centre)")
     p.add_argument("--trials", type=positive_int, help="evaluation trials per track")
     p.add_argument("--laps", type=positive_int, help="laps per evaluation trial")
@@ -40,7 +43,7 @@ def cmd_reproduce(args) -> int:
     from coil_lab.experiments.report import build_report
     from coil_lab.experiments.sweep import run_sweep
 
-    overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "guides", "trials", "laps",
+    overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "world", "guides", "trials", "laps",
                                                "train_tracks", "test_tracks")}
     check_output_dir(args.out, "--out")  # before any run starts
     try:

@@ -146,7 +146,10 @@ def learning_curves(data: dict, window: int | None) -> dict:
             ys.append(np.interp(grid, t, y, left=np.nan))
         if ys:
             stack = np.vstack(ys)
-            with np.errstate(all="ignore"):
+            import warnings
+
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # steps no seed has reached: nan
                 mean = np.nanmean(stack, axis=0)
                 std = np.nanstd(stack, axis=0)
             out[label] = {"t": grid, "mean": mean, "std": std, "runs": stack}
@@ -155,8 +158,12 @@ def learning_curves(data: dict, window: int | None) -> dict:
 
 def early_areas(data: dict, window: int | None) -> dict[str, list[float]]:
     """Per method and seed, the mean of the learning curve over the early window (how fast it learns)."""
+    import warnings
+
     curves = learning_curves(data, window)
-    return {label: [float(np.nanmean(run)) for run in c["runs"]] for label, c in curves.items()}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a run with no episode in the window: nan, not a warning
+        return {label: [float(np.nanmean(run)) for run in c["runs"]] for label, c in curves.items()}
 
 
 # ---------------------------------------------------------------------------- verdicts
