@@ -706,6 +706,12 @@ class Runner:
         return result
 
 
+def _is_warning(line: str) -> bool:
+    import re
+
+    return bool(re.search(r"\b\w*Warning: ", line)) and not line.startswith("error:")
+
+
 def classify(result: dict, expect: str) -> str:
     """``code executed``, ``hang``, ``traceback``, ``clean error``, ``fine`` or ``broken``."""
     if result.get("marker"):
@@ -715,6 +721,11 @@ def classify(result: dict, expect: str) -> str:
     if result.get("exc") or result.get("rc") is None or "Traceback (most recent call last)" in result["err"]:
         return "traceback"
     err_lines = [line for line in result["err"].splitlines() if line.strip() and not line.startswith("note:")]
+    noise = [line for line in err_lines if _is_warning(line)]
+    if noise:  # a library's warning printed on the way (not a traceback; reported with the failures)
+        result["noise"] = noise[0].strip()
+        err_lines = [line for i, line in enumerate(err_lines)
+                     if not _is_warning(line) and not (i and _is_warning(err_lines[i - 1]) and line.startswith("  "))]
     if result["rc"] == 0:
         return "broken" if expect == "refuse" else "fine"
     if result["rc"] == 2 and (len(err_lines) <= 1 or err_lines[0].startswith("usage:")):
@@ -777,9 +788,13 @@ def main(argv=None) -> int:
     rows: dict[str, dict[str, int]] = {}
     failures = []
 
+    noisy = []
+
     def record(area, name, outcome, result):
         rows.setdefault(area, {})
         rows[area][outcome] = rows[area].get(outcome, 0) + 1
+        if result.get("noise"):
+            noisy.append(f"{area} / {name}: {result['noise']}")
         if outcome in ("traceback", "hang", "code executed", "broken"):
             detail = (result.get("exc") or result.get("err") or result.get("out") or "").strip().splitlines()
             failures.append(f"{area} / {name}: {outcome}: {detail[-1] if detail else ''}")
@@ -807,13 +822,11 @@ def main(argv=None) -> int:
                         argv = ["watch", "--policy", str(path), "--track", "kidney", "--record",
                                 str(tmp / "w.gif"), "--frames", "3"]
                     result = runner.run(argv, str(marker))
-                    if how == "watch" and expect == "refuse":
-                        # the app never stops on a bad model: it must say so and drive the centre guide instead
-                        outcome = classify(result, "ok")
-                        if outcome == "fine":
-                            outcome = "clean error" if "centre guide drives instead" in result["err"] else "broken"
-                    else:
-                        outcome = classify(result, expect)
+                    outcome = classify(result, expect)
+                    if how == "watch" and expect == "refuse" and outcome == "broken" and result["rc"] == 0:
+                        # the app never stops on a bad model: it may say so and drive the centre guide instead
+                        if "centre guide drives instead" in result["err"]:
+                            outcome = "clean error"
                     record("model files (eval + watch)", f"{name} ({how})", outcome, result)
         if "cli" in areas:
             for name, argv, expect in cli_cases(tmp / "cli"):
@@ -828,6 +841,10 @@ def main(argv=None) -> int:
         print()
         for line in failures if args.verbose else failures[:40]:
             print(line)
+    if noisy:
+        print(f"\n{len(noisy)} cases printed a library warning on stderr besides their one line, e.g.:")
+        for line in sorted(set(n.split(": ", 1)[1] for n in noisy))[:5]:
+            print(f"  {line}")
     bad = sum(rows[a].get(c, 0) for a in rows for c in ("traceback", "hang", "code executed"))
     return 1 if bad else 0
 
