@@ -14,6 +14,8 @@ is in; without ``info["car"]`` it assumes the paper world's car.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from coil_lab.perception import Perception
@@ -119,14 +121,34 @@ class CentreGuide:
         pass
 
     def target(self, perception: Perception) -> np.ndarray | None:
-        """The point of the centre path it steers to (car frame), or None when nothing is seen."""
-        path = centre_path(perception, self.half_width, self._cache)
-        path = path[path[:, 0] > 0.2] if len(path) else path
-        if not len(path):
+        """The point of the centre path it steers to (car frame), or None when nothing is seen.
+
+        That is the nearest path point at least ``lookahead`` ahead among those
+        more than 0.2 m in front of the car (the farthest one when none is that
+        far). Computed on the cached world-frame midpoints without sorting: a
+        guide call costs a few vector operations on the ~100 midpoints.
+        """
+        lc, rc = perception.left.curve, perception.right.curve
+        if sorted((len(lc), len(rc))) == [0, 1]:
+            path = centre_path(perception, self.half_width, self._cache)
+            fwd, lat = (path[:, 0], path[:, 1]) if len(path) else (np.empty(0), np.empty(0))
+        else:
+            mids = self._cache.get(lc, rc, self.half_width)
+            if not len(mids):
+                return None
+            x, y, h = perception.pose
+            c, s = math.cos(h), math.sin(h)
+            dx, dy = mids[:, 0] - x, mids[:, 1] - y
+            fwd = dx * c + dy * s
+            lat = dy * c - dx * s
+        ahead = fwd > 0.2
+        if not ahead.any():
             return None
-        dist = np.hypot(path[:, 0], path[:, 1])
-        beyond = np.nonzero(dist >= self.lookahead)[0]
-        return path[beyond[0]] if len(beyond) else path[-1]
+        f, lt = fwd[ahead], lat[ahead]
+        d2 = f * f + lt * lt
+        beyond = d2 >= self.lookahead * self.lookahead
+        k = int(np.argmin(np.where(beyond, d2, np.inf))) if beyond.any() else int(np.argmax(d2))
+        return np.array([f[k], lt[k]])
 
     def act(self, observation, info) -> float:
         target = self.target(info["perception"])
