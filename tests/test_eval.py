@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import subprocess
 import sys
@@ -6,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from coil_lab.agents import load_policy
-from coil_lab.agents.evaluate import evaluate
+from coil_lab.agents.evaluate import EVAL_START_NOISE, evaluate
+from coil_lab.env import ConeTrackEnv, EnvConfig
 from tests.helpers import make_env, run_episode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,10 +30,20 @@ def test_eval_cli_for_a_guide_is_reproducible(tmp_path):
     assert set(result["per_track"]) == {"kidney", "oval"} and len(result["records"]) == 4
     kidney = result["per_track"]["kidney"]
     assert kidney["lap_time"]["n"] == 2 and kidney["lap_time"]["mean"] > 0
-    # the same figures as driving it by hand
-    _, total, info, _ = run_episode(make_env(tracks="kidney", laps=1), load_policy("guide:centre"))
-    assert kidney["reward"]["mean"] == pytest.approx(total) and kidney["lap_time"]["mean"] == pytest.approx(
-        info["lap_times"][0])
+    # trials start from seeded perturbed poses, so they differ; each is what driving it by hand gives
+    assert result["start_noise"] == EVAL_START_NOISE and not result["identical_trials"]
+    assert kidney["reward"]["std"] > 0
+    record = result["records"][0]
+    config = dataclasses.replace(EnvConfig.from_dict(EVAL_START_NOISE), laps=1)
+    _, total, info, _ = run_episode(ConeTrackEnv(tracks="kidney", config=config), load_policy("guide:centre"),
+                                    seed=record["seed"], options={"track": "kidney"})
+    assert record["track"] == "kidney" and record["reward"] == total and record["lap_times"][0] == pytest.approx(
+        info["lap_times"][0], abs=1e-4)
+
+
+def test_identical_trials_are_said_to_be_identical():
+    r = evaluate("guide:centre", "kidney", trials=2, laps=1, start_noise=False)
+    assert r["identical_trials"] and r["records"][0]["reward"] == r["records"][1]["reward"]
 
 
 def test_noisy_trials_differ_but_are_seeded_and_independent_of_workers():

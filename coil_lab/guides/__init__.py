@@ -44,6 +44,16 @@ def make_guide(name: str, **kwargs):
     return factory(**kwargs)
 
 
+# Spec prefixes whose guides other layers load (``bc`` from coil_lab.agents.loading): guides never import
+# agents (agents import env, which imports guides); agents registers what it can load instead.
+SPEC_LOADERS: dict = {}
+
+
+def register_spec_loader(prefix: str, loader) -> None:
+    """``PREFIX:REST`` guide specs are built by ``loader(REST)`` (how coil_lab.agents adds ``bc:PATH``)."""
+    SPEC_LOADERS[prefix] = loader
+
+
 def guide_from_spec(spec: str):
     """A guide from a spec string (table in the module docstring); errors name the spec and what was expected."""
     text = str(spec).strip()
@@ -51,9 +61,11 @@ def guide_from_spec(spec: str):
     if name == "bc":
         if not rest:
             raise ValueError(f"guide spec {text!r}: expected bc:PATH to a .skops model")
-        from coil_lab.agents.bc import BCDriver
-
-        return BCDriver.load(rest)
+        if name not in SPEC_LOADERS:
+            raise ValueError(f"guide spec {text!r}: a Behavioral Cloning guide is loaded by coil_lab.agents "
+                             "(import coil_lab.agents first)")
+    if name in SPEC_LOADERS:
+        return SPEC_LOADERS[name](rest)
     args = [a for a in rest.split(":")] if rest else []
     try:
         if name == "noisy":
@@ -76,4 +88,4 @@ def guide_from_spec(spec: str):
 
 
 __all__ = ["GUIDES", "CentreGuide", "NoisyGuide", "RacingGuide", "RandomGuide", "StraightsGuide",
-           "guide_from_spec", "make_guide"]
+           "guide_from_spec", "make_guide", "register_spec_loader"]
