@@ -99,14 +99,17 @@ def test_eval_and_watch_give_one_line_for_a_lying_model(crafted, tmp_path, capsy
 
 
 def test_watch_never_stops_on_a_bad_model(crafted, tmp_path, capsys):
+    from coil_lab.app.drivers import load_driver
     from coil_lab.cli import main
 
     _, _, _, cases = crafted
     path = next(p for n, p, _ in cases if n == "bc-forest-40-inputs")
+    choice = load_driver(str(path))  # what the app does with --policy: a note, and the centre guide drives
+    assert choice.driver is not None and "40 inputs" in choice.note and "centre guide" in choice.note
     rc = main(["watch", "--policy", str(path), "--track", "kidney", "--record", str(tmp_path / "w.gif"),
                "--frames", "2"])
-    err = capsys.readouterr().err
-    assert rc == 0 and "centre guide drives instead" in err and "40 inputs" in err
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error")]
+    assert rc == 2 and len(err) == 1 and "40 inputs" in err[0]  # a recording refuses rather than misleads
 
 
 def test_saved_files_are_still_plain_sb3_files(crafted):
