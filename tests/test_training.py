@@ -147,13 +147,21 @@ def test_fresh_run_refuses_to_overwrite_and_resume_needs_a_run(runs, tmp_path):
 
 
 def test_fast_preset_coil_learns_to_lap_an_unseen_track(tmp_path):
-    """The fast preset's promise, on a small budget: COIL's best checkpoint laps a test track within 12k steps."""
+    """The fast preset's promise, on a small budget: COIL's best checkpoint laps a test track within 12k steps.
+
+    In the classic world (5 m/s, 0.1 s steps: a lap is a few hundred steps), where 12k steps
+    hold dozens of episodes. In the paper world a 3-lap episode alone is ~9,000 steps and COIL's first
+    3-lap episode comes after ~80k steps (README), beyond a test's budget.
+    """
     r = train_ppo("coil", ["centre"], steps=12288, seed=0, n_envs=2, out=tmp_path / "coil", vec="dummy",
+                  tracks="classic-train", env_config={"world": "classic"},
                   eval_tracks="clover", eval_laps=1, stop_when_solved=True, progress=False, tensorboard=False)
     assert r.solved is not None, r.evals
     assert r.solved["step"] <= 12288 and r.steps < 12288 + 2048
     driver = load_policy(str(r.model_path))
     from tests.helpers import make_env, run_episode
 
-    _, _, info, _ = run_episode(make_env(tracks="clover", laps=1), driver)
+    _, _, info, _ = run_episode(make_env(tracks="clover", laps=1, world="classic"), driver)
     assert info["is_success"]
+    with pytest.raises(ValueError, match="classic world"):  # a classic model refuses the paper world
+        load_policy(str(r.model_path), env=make_env(tracks="lagoon"))
