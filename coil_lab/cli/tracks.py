@@ -25,6 +25,8 @@ def register(sub) -> None:
     q.add_argument("--format", choices=["json", "original", "fs"], help="default: from the file")
     q.add_argument("--scale", type=positive_float, help="metres per unit (default 1: the original's units and FS "
                                                           "metres are the paper world's metres)")
+    q.add_argument("--world", choices=["paper", "classic"], default="paper",
+                   help="check against this world's car and sensor (default paper)")
     q.set_defaults(func=cmd_validate)
 
     q = tsub.add_parser("import", help="convert an original-simulator or Formula Student CSV to COIL Lab JSON")
@@ -47,6 +49,8 @@ def register(sub) -> None:
 
     q = tsub.add_parser("generate", help="a random valid closed track from a seed")
     q.add_argument("--seed", type=seed, required=True)
+    q.add_argument("--world", choices=["paper", "classic"], default="paper",
+                   help="the kind of track and the rules it must pass (default paper: the original's kind)")
     q.add_argument("--name", help="track name (default: generated-SEED)")
     q.add_argument("-o", "--output", required=True, help="JSON file to write")
     q.set_defaults(func=cmd_generate)
@@ -100,7 +104,7 @@ def cmd_validate(args) -> int:
         track = read_track_file(args.file, args.format, args.scale)
     except TrackError as exc:
         raise UserError(str(exc)) from None
-    problems = check_track(track)
+    problems = check_track(track, _rules(args.world))
     if not problems:
         s = track.summary()
         print(f"{args.file}: valid ({s['length_m']} m, {track.cone_count} cones, {s['direction']})")
@@ -155,12 +159,21 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _rules(world: str):
+    from coil_lab.env.worlds import world_config
+    from coil_lab.tracks import TrackRules
+
+    return TrackRules.for_config(world_config(world))
+
+
 def cmd_generate(args) -> int:
     from coil_lab.tracks import generate_track, save_track_json
+    from coil_lab.tracks.generator import KINDS
 
     check_output_file(args.output)
     try:
-        track = generate_track(args.seed, name=args.name or f"generated-{args.seed}")
+        track = generate_track(args.seed, KINDS[args.world], name=args.name or f"generated-{args.seed}",
+                               rules=_rules(args.world))
     except ValueError as exc:
         raise UserError(str(exc)) from None
     _write(save_track_json, track, args.output)
