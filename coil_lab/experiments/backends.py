@@ -13,6 +13,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 
 def _init_worker() -> None:
+    from coil_lab.agents.envs import exit_with_parent
+
+    exit_with_parent()  # a SIGKILLed sweep leaves no worker behind
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
     try:

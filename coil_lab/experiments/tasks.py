@@ -16,10 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.evaluate import EVAL_START_NOISE  # trials start from seeded, slightly perturbed poses
 from coil_lab.experiments.manifest import read_result, write_json
-
-# Evaluation trials start from slightly perturbed poses so that the paper's 10 trials per track differ.
-EVAL_START_NOISE = {"start_noise_m": 0.3, "start_noise_deg": 4.0}
 
 
 def environment_versions() -> dict:
