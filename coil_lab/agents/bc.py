@@ -94,8 +94,10 @@ def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, 
     """
     import dataclasses as dc
 
+    from coil_lab.agents.rollout import rollout
     from coil_lab.env import ConeTrackEnv, EnvConfig
     from coil_lab.guides import guide_from_spec
+    from coil_lab.seeding import derive_seed
 
     cfg = EnvConfig.from_dict(config) if isinstance(config, dict) else (config or EnvConfig())
     cfg = dc.replace(cfg, laps=int(laps))
@@ -105,20 +107,11 @@ def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, 
     obs_rows, act_rows, track_rows, episodes = [], [], [], []
     for i, track in enumerate(env.tracks):
         driver = guide_from_spec(guide) if isinstance(guide, str) else guide
-        if hasattr(driver, "seed"):
-            driver.seed(seed + i)
-        driver.reset()
-        obs, info = env.reset(seed=seed + i, options={"track": track.name})
-        steps = 0
-        while True:
-            action = float(driver.act(obs, info))
-            obs_rows.append(obs)
-            act_rows.append(action)
-            track_rows.append(i)
-            obs, _, terminated, truncated, info = env.step([action])
-            steps += 1
-            if terminated or truncated:
-                break
+        ep = rollout(env, driver, seed=derive_seed(seed, "track", i), options={"track": track.name}, record=True)
+        obs_rows.extend(ep.observations)
+        act_rows.extend(float(a) for a in ep.actions)
+        track_rows.extend([i] * ep.steps)
+        steps, info = ep.steps, ep.info
         episodes.append({"track": track.name, "steps": steps, "laps": info["laps"], "crash": info["crash"]})
     actions_deg = np.asarray(act_rows, dtype=np.float64)
     return {

@@ -14,7 +14,8 @@ import numpy as np
 
 from coil_lab.agents.modelfile import (ModelFileError, check_world, find_model, layout_of, read_metadata,
                                        to_degrees)
-from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment_observation, check_layout, env_layout
+from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment, check_layout, env_layout, suggest
+from coil_lab.seeding import derive_seed
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DQN")
 
@@ -96,7 +97,7 @@ class ModelDriver:
     def seed(self, seed: int | None) -> None:
         for i, g in enumerate(self.guides):
             if hasattr(g, "seed"):
-                g.seed(None if seed is None else seed * 1009 + i)
+                g.seed(derive_seed(seed, "guide", i))  # as GuideObservation seeds them (coil_lab.seeding)
 
     def model_input(self, observation, info) -> np.ndarray:
         """The observation the network sees: the 20 samples plus this model's guides' suggestions."""
@@ -110,7 +111,8 @@ class ModelDriver:
         if not self.guides:
             self.last_suggestions_deg = []
             return obs
-        full = augment_observation(obs, info, self.guides, self.max_steer_deg)
+        raw = suggest(self.guides, obs, info)  # the same two steps as GuideObservation (training)
+        full = augment(obs, raw, self.max_steer_deg)
         self.last_suggestions_deg = [float(v) * self.max_steer_deg for v in full[self.layout.base_size:]]
         return full
 

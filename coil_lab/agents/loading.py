@@ -23,6 +23,22 @@ from pathlib import Path
 from coil_lab.agents.policy import Driver
 
 
+def _load_bc_guide(path: str):
+    from coil_lab.agents.bc import BCDriver
+
+    return BCDriver.load(path)
+
+
+def _register_guides() -> None:
+    """``bc:PATH`` guide specs are Behavioral Cloning models: guides cannot import agents, so agents says how."""
+    from coil_lab.guides import register_spec_loader
+
+    register_spec_loader("bc", _load_bc_guide)
+
+
+_register_guides()
+
+
 def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
     """A driver ready to use, from a spec string (see the module docstring)."""
     text = str(spec).strip()
