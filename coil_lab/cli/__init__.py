@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot"]
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson"]
 
 
 def build_parser() -> argparse.ArgumentParser:

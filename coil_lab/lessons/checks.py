@@ -1,0 +1,510 @@
+"""``python main.py lesson check N``: does the student's exercise work? Plain words either way.
+
+Each ``check_N(module, report)`` tries the student's code on a few worked
+cases first (where a wrong answer is easy to explain), then on the real
+thing: the environment's own numbers, a lap of a track, a real lidar scan.
+The first problem raises :class:`~coil_lab.lessons.student.NotYet` with what
+was expected, what came back and a hint; every part that passed is added to
+``report.lines``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from coil_lab.lessons.student import NotYet, as_float, call, function_of
+
+
+def _env(track: str, laps: int = 1):
+    from coil_lab.env import ConeTrackEnv
+
+    return ConeTrackEnv(tracks=track, laps=laps)
+
+
+def _drive(env, driver, seed: int = 0, max_steps: int | None = None, on_step=None):
+    """Drive one episode (or ``max_steps`` steps) with the library's rollout loop; the Episode."""
+    from coil_lab.agents.rollout import Rollout
+
+    r = Rollout(env, driver, on_step=on_step)
+    r.reset(seed=seed)
+    n = 0
+    while not r.done and (max_steps is None or n < max_steps):
+        r.step()
+        n += 1
+    return r.episode
+
+
+class _Fn:
+    """A student's steering function as a driver."""
+
+    name = "your rule"
+
+    def __init__(self, fn, what: str) -> None:
+        self.fn, self.what = fn, what
+
+    def act(self, observation, info):
+        value = as_float(call(self.fn, observation, what=self.what), self.what)
+        return float(np.clip(value, -80.0, 80.0))
+
+
+# ---------------------------------------------------------------- lesson 1: survival and speed
+def check_1(module, report) -> None:
+    survival = function_of(module, "survival")
+    speed = function_of(module, "speed")
+    cases = [
+        ((True, False, 0), 70.0, "a finished episode with no new cones earns the finish bonus, 70"),
+        ((False, True, 0), -100.0, "a crash costs 100: the value is negative"),
+        ((False, False, 4), 10.0, "each new cone earns 2.5, so 4 new cones earn 10"),
+        ((True, False, 40), 170.0, "finished with 40 new cones: 70 + 40 × 2.5"),
+        ((False, True, 12), -70.0, "a crash after 12 new cones: −100 + 12 × 2.5"),
+    ]
+    for args, want, hint in cases:
+        got = as_float(call(survival, *args, what=f"survival{args}"), f"survival{args}")
+        if abs(got - want) > 1e-6:
+            raise NotYet(f"survival(finished={args[0]}, crashed={args[1]}, new_cones={args[2]}) returned "
+                         f"{got:g}, expected {want:g}: {hint}.")
+    report.lines.append("survival() gives the right value in 5 worked cases")
+    for args, want, hint in [((True, 40.0), -32.0, "a finished episode pays 0.8 per second: −0.8 × 40"),
+                             ((False, 40.0), 0.0, "the time is only paid when the episode is finished"),
+                             ((True, 0.0), 0.0, "no time, no cost")]:
+        got = as_float(call(speed, *args, what=f"speed{args}"), f"speed{args}")
+        if abs(got - want) > 1e-6:
+            raise NotYet(f"speed(finished={args[0]}, T={args[1]:g}) returned {got:g}, expected {want:g}: {hint}.")
+    report.lines.append("speed() gives the right value in 3 worked cases")
+
+    from coil_lab.guides import CentreGuide
+
+    class Straight:
+        name = "straight ahead"
+
+        def act(self, observation, info):
+            return 0.0
+
+    for driver, label in ((CentreGuide(), "the centre guide's lap of lagoon"), (Straight(), "a crash on lagoon")):
+        env = _env("lagoon")
+        totals = {"omega1": 0.0, "omega2": 0.0, "new_cones": 0.0}
+
+        def add(obs, action, reward, info, totals=totals):
+            for k in totals:
+                totals[k] += info["reward_terms"][k]
+
+        ep = _drive(env, driver, on_step=add)
+        info = ep.info
+        finished, crashed = bool(info["is_success"]), info["crash"] is not None
+        cones = int(round(totals["new_cones"] / 2.5))
+        T = info["time"] * env.config.sim.paper_clock
+        s = as_float(call(survival, finished, crashed, cones, what="survival"), "survival")
+        v = as_float(call(speed, finished, T, what="speed"), "speed")
+        if abs(s - totals["omega1"]) > 1e-3 or abs(v - totals["omega2"]) > 1e-3:
+            raise NotYet(f"on {label} (finished={finished}, crashed={crashed}, {cones} new cones, T={T:.1f} s) "
+                         f"the environment paid survival {totals['omega1']:.1f} and speed {totals['omega2']:.1f}; "
+                         f"your functions give {s:.1f} and {v:.1f}.")
+        report.lines.append(f"matches the environment on {label}: survival {s:.1f}, speed {v:.1f}")
+
+
+# ---------------------------------------------------------------- lesson 2: the observation
+def check_2(module, report) -> None:
+    encode = function_of(module, "encode")
+    VIEW = 7.03125
+
+    def run(points, what):
+        out = call(encode, np.asarray(points, dtype=float), what=what)
+        try:
+            arr = np.asarray(out, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise NotYet(f"{what} returned {out!r}, not an array of numbers") from None
+        if arr.shape != (20,):
+            raise NotYet(f"{what} returned {arr.size} numbers; the observation has 20 (10 samples × (r, θ))")
+        return arr
+
+    ahead = np.tile([[VIEW / 2, 0.0]], (10, 1))
+    got = run(ahead, "encode(10 points 3.5 m straight ahead)")
+    if not np.allclose(got, 0.0, atol=1e-3):
+        raise NotYet(f"10 points straight ahead at half the view range should all give r_n = 0 and θ_n = 0, "
+                     f"you returned {np.round(got[:4], 3).tolist()}...: check r_n = 2r/VIEW_RANGE − 1 and θ_n = θ/90°")
+    left = np.tile([[0.0, 2.0]], (10, 1))
+    got = run(left, "encode(10 points 2 m to the left)")
+    if abs(got[1] - 1.0) > 1e-3:
+        hint = " (it looks like radians: convert θ to degrees first)" if abs(got[1] - math.pi / 2 / 90) < 1e-3 or \
+            abs(got[1] - math.pi / 2) < 1e-3 else ""
+        raise NotYet(f"a point 2 m to the left is at θ = +90°, so θ_n should be 1.0; you gave {got[1]:.3f}{hint}. "
+                     "Is θ the second number of each pair?")
+    far = np.tile([[-20.0, 0.0]], (10, 1))
+    got = run(far, "encode(10 points 20 m behind)")
+    if np.abs(got).max() > 1.0 + 1e-6:
+        raise NotYet(f"a point 20 m behind gives numbers outside [-1, 1] ({np.round(got[:2], 2).tolist()}): "
+                     "clip every number to [-1, 1]")
+    mixed = np.array([[1.0 * k, 0.5 * k] for k in range(1, 11)])
+    got = run(mixed, "encode(10 different points)")
+    want = np.clip(np.column_stack([2 * np.hypot(mixed[:, 0], mixed[:, 1]) / VIEW - 1,
+                                    np.degrees(np.arctan2(mixed[:, 1], mixed[:, 0])) / 90]).ravel(), -1, 1)
+    if not np.allclose(got, want, atol=1e-3):
+        if np.allclose(got, np.concatenate([want[0::2], want[1::2]]), atol=1e-3):
+            raise NotYet("your numbers are right but in the wrong order: the observation interleaves them, "
+                         "[r1, θ1, r2, θ2, ...], not all the r's and then all the θ's")
+        raise NotYet(f"for 10 different points you returned {np.round(got[:4], 3).tolist()}..., expected "
+                     f"{np.round(want[:4], 3).tolist()}...")
+    report.lines.append("encode() is right on 4 worked cases (ahead, to the left, far behind, mixed)")
+
+    from coil_lab.guides import CentreGuide
+
+    env = _env("summit")
+    worst = [0.0, 0]
+
+    def compare(obs, action, reward, info):
+        p = info["perception"]
+        mine = run(p.car_frame(p.samples_world), "encode")
+        err = float(np.abs(mine - np.asarray(p.observation, dtype=float)).max())
+        worst[1] += 1
+        if err > worst[0]:
+            worst[0] = err
+
+    _drive(env, CentreGuide(), max_steps=400, on_step=compare)
+    if worst[0] > 2e-3:
+        raise NotYet(f"on 400 steps of a drive round summit your 20 numbers differ from the car's observation "
+                     f"by up to {worst[0]:.3f}")
+    report.lines.append(f"gives the car's own observation on {worst[1]} steps of summit (largest difference "
+                        f"{worst[0]:.1e})")
+
+
+# ---------------------------------------------------------------- lesson 3: a steering rule
+def _lap(fn, track: str, what: str):
+    env = _env(track)
+    ep = _drive(env, _Fn(fn, what))
+    return ep, env
+
+
+def _describe_crash(ep, env, steers) -> str:
+    info = ep.info
+    length = env.tracks[0].length if hasattr(env.tracks[0], "length") else None
+    where = f"after {info['distance']:.1f} m" + (f" of the {length:.0f} m lap" if length else "")
+    kind = "touched a cone" if info["crash"] == "cone" else "left the track" if info["crash"] else "ran out of time"
+    s = np.asarray(steers) if steers else np.zeros(1)
+    if np.abs(s).max() < 1e-9:
+        habit = "It steered 0° at every step, so it never turned: it still returns the untouched value."
+    elif np.abs(s).max() >= 79.9 and np.mean(np.abs(s) >= 79.9) > 0.5:
+        habit = "It was at full lock (±80°) most of the time: the gain is too big, so it zig-zags."
+    else:
+        habit = f"Its steering ranged from {s.min():.0f}° to {s.max():.0f}°."
+    return f"it {kind} {where} ({ep.steps} steps). {habit}"
+
+
+def check_3(module, report) -> None:
+    steer = function_of(module, "steer")
+    obs = np.zeros(20, dtype=np.float32)
+    as_float(call(steer, obs, what="steer(an observation)"), "steer(an observation)")
+    for track in ("lagoon", "brook"):
+        steers = []
+
+        class Logged(_Fn):
+            def act(self, observation, info):
+                v = super().act(observation, info)
+                steers.append(v)
+                return v
+
+        env = _env(track)
+        ep = _drive(env, Logged(steer, "steer"))
+        if not ep.info["is_success"]:
+            raise NotYet(f"your rule did not finish a lap of {track}: {_describe_crash(ep, env, steers)} "
+                         "Watch it: python main.py lesson 3 (or plot your steering along the lap).")
+        t = ep.info["paper_lap_times"][0]
+        report.lines.append(f"laps {track} without a crash in {t:.1f} s (paper clock)")
+
+
+# ---------------------------------------------------------------- lesson 4: a BC feature
+def check_4(module, report) -> None:
+    from sklearn.ensemble import RandomForestRegressor
+
+    from coil_lab.agents.bc import ForestWalker, collect_demos
+
+    features = function_of(module, "features")
+    demos = collect_demos("centre", tracks=["brook", "quarry"], laps=1, seed=0)
+    rows = []
+    for i, o in enumerate(demos["observations"]):
+        f = call(features, o, what="features(an observation)")
+        try:
+            f = np.asarray(f, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise NotYet(f"features() returned {f!r}, not an array of numbers") from None
+        if i and f.shape != rows[0].shape:
+            raise NotYet(f"features() returned {rows[0].size} numbers for one observation and {f.size} for another: "
+                         "it must return the same number every time")
+        if not np.all(np.isfinite(f)):
+            raise NotYet("features() returned a NaN or an infinite number")
+        rows.append(f)
+    X, y = np.array(rows), demos["actions"]
+    report.lines.append(f"features() gives {X.shape[1]} number(s) for each of {len(X):,} demonstrations")
+    forest = RandomForestRegressor(n_estimators=10, min_samples_leaf=5, random_state=0).fit(X, y)
+    fit = float(np.mean((forest.predict(X) - y) ** 2))
+    walker = ForestWalker(forest)
+
+    class Clone:
+        name = "your clone"
+
+        def act(self, observation, info):
+            return 80.0 * walker.predict_one(np.asarray(features(observation), dtype=float))
+
+    env = _env("lagoon")
+    ep = _drive(env, Clone())
+    if not ep.info["is_success"]:
+        kind = "touched a cone" if ep.info["crash"] == "cone" else "left the track"
+        raise NotYet(f"the clone trained on your features {kind} after {ep.info['distance']:.1f} m of lagoon "
+                     f"(training error {fit * 6400:.1f} deg² per step). With these numbers the forest cannot tell a "
+                     "left bend from a right one: give it the angles (θ) of the boundary samples, or a number you "
+                     "compute from them.")
+    report.lines.append(f"the clone laps the unseen track lagoon in {ep.info['paper_lap_times'][0]:.1f} s "
+                        f"(training error {fit * 6400:.2f} deg²)")
+
+
+# ---------------------------------------------------------------- lesson 5: the smoothness term
+def check_5(module, report) -> None:
+    smoothness = function_of(module, "smoothness")
+
+    def run(theta, bar, what):
+        out = call(smoothness, theta, bar, what=what)
+        if not (isinstance(out, (tuple, list)) and len(out) == 2):
+            raise NotYet(f"{what} returned {out!r}; it should return two numbers: (penalty, new average)")
+        return as_float(out[0], what), as_float(out[1], what)
+
+    pen, bar = run(0.3, 0.3, "smoothness(0.3, 0.3)")
+    if abs(pen) > 1e-9 or abs(bar - 0.3) > 1e-9:
+        raise NotYet(f"heading equal to its average: the penalty should be 0 and the average stay 0.3; you gave "
+                     f"({pen:g}, {bar:g})")
+    pen, bar = run(0.5, 0.0, "smoothness(0.5, 0.0)")
+    if pen > 0:
+        raise NotYet(f"smoothness(0.5, 0.0) gave a penalty of {pen:g}: it must be negative (−|θ − θ̄| = −0.5)")
+    if abs(pen + 0.5) > 1e-9:
+        raise NotYet(f"smoothness(0.5, 0.0) gave a penalty of {pen:g}, expected −0.5 = −|0.5 − 0.0|"
+                     + (": compare θ with the average from BEFORE the update" if abs(pen + 0.4) < 1e-9 else ""))
+    if abs(bar - 0.1) > 1e-9:
+        hint = " (α and 1 − α swapped?)" if abs(bar - 0.4) < 1e-9 else ""
+        raise NotYet(f"smoothness(0.5, 0.0) gave the new average {bar:g}, expected 0.2 × 0.5 + 0.8 × 0.0 = 0.1{hint}")
+    pen, bar = run(-0.5, 0.0, "smoothness(-0.5, 0.0)")
+    if abs(pen + 0.5) > 1e-9:
+        raise NotYet(f"turning the other way, smoothness(-0.5, 0.0) gave {pen:g}: the penalty is −|θ − θ̄|, "
+                     "the same for left and right (use abs)")
+    report.lines.append("smoothness() is right on 3 worked cases")
+
+    from coil_lab.guides import NoisyGuide
+
+    env = _env("summit")
+    state = {"bar": None, "worst": 0.0, "steps": 0, "total": 0.0}
+
+    def compare(obs, action, reward, info):
+        theta = info["perception"].pose[2]
+        pen, state["bar"] = run(theta, state["bar"], "smoothness")
+        state["worst"] = max(state["worst"], abs(pen - info["reward_terms"]["omega3"]))
+        state["steps"] += 1
+        state["total"] += pen
+
+    from coil_lab.agents.rollout import Rollout
+
+    r = Rollout(env, NoisyGuide(sigma=0.2, seed=1), on_step=compare)
+    _, info = r.reset(seed=0)
+    state["bar"] = info["perception"].pose[2]
+    while not r.done and state["steps"] < 400:
+        r.step()
+    if state["worst"] > 1e-6:
+        raise NotYet(f"on 400 steps of a weaving drive round summit your penalties differ from the environment's by "
+                     f"up to {state['worst']:.4f}")
+    report.lines.append(f"matches the environment's r_Ω3 on {state['steps']} steps of a weaving drive "
+                        f"(total {state['total']:.2f})")
+
+
+# ---------------------------------------------------------------- lesson 6: a COIL wrapper
+def check_6(module, report) -> None:
+    from coil_lab.env import GuideObservation
+    from coil_lab.guides import CentreGuide
+
+    Wrapper = function_of(module, "CoilObservation")
+    try:
+        mine = Wrapper(_env("summit"), CentreGuide())
+    except Exception as exc:  # noqa: BLE001
+        from coil_lab.lessons.student import where
+
+        raise NotYet(f"CoilObservation(env, guide) failed: {where(exc)}") from None
+    if tuple(mine.observation_space.shape) != (21,):
+        raise NotYet(f"the wrapper's observation_space has shape {mine.observation_space.shape}, expected (21,)")
+    ref = GuideObservation(_env("summit"), [CentreGuide()])
+    obs, _ = call(mine.reset, seed=0, what="reset(seed=0)")
+    want, _ = ref.reset(seed=0)
+    obs = np.asarray(obs)
+    if obs.shape != (21,):
+        raise NotYet(f"after reset your wrapper gives {obs.size} numbers; COIL's observation has 21: the 20 "
+                     "boundary numbers and the guide's suggestion last (np.append)")
+    report.lines.append("the observation has 21 numbers")
+    worst, steps = 0.0, 0
+    for _ in range(400):
+        action = [10.0 * math.sin(steps / 15)]  # a weaving drive, so the guide's suggestions vary
+        obs, *_rest = call(mine.step, action, what="step(action)")
+        want, _r, term, trunc, _i = ref.step(action)
+        obs = np.asarray(obs, dtype=float)
+        if obs.shape != (21,):
+            raise NotYet(f"after a step your wrapper gives {obs.size} numbers, expected 21")
+        err = float(np.abs(obs - want).max())
+        if err > 1e-5:
+            if np.abs(obs[:20] - want[:20]).max() > 1e-5:
+                raise NotYet("the first 20 numbers must be the environment's observation, unchanged")
+            g = want[20] * 80.0
+            hint = ""
+            if abs(obs[20] - g) < 1e-3:
+                hint = ": divide the suggestion by MAX_STEER_DEG (80)"
+            elif abs(obs[20] + want[20]) < 1e-5:
+                hint = ": the sign is flipped"
+            raise NotYet(f"at step {steps + 1} the guide suggested {g:.2f}°, so the last number should be "
+                         f"{want[20]:.4f}; yours is {obs[20]:.4f}{hint}")
+        worst, steps = max(worst, err), steps + 1
+        if term or trunc:
+            break
+    report.lines.append(f"the same 21 numbers as COIL Lab's GuideObservation on {steps} steps of summit")
+    mine.guide = _Fixed(200.0)
+    big = np.asarray(call(mine.augment, np.zeros(20, np.float32), {}, what="augment with a suggestion of 200°"),
+                     dtype=float)
+    if abs(big[-1] - 1.0) > 1e-6:
+        raise NotYet(f"a suggestion of 200° must give 1.0 after clipping to [-1, 1]; yours gives {big[-1]:.3f}")
+    report.lines.append("a suggestion beyond ±80° is clipped to [-1, 1]")
+
+
+class _Fixed:
+    """A guide that always suggests ``value`` degrees (the clipping case)."""
+
+    name = "fixed"
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, observation, info) -> float:
+        return self.value
+
+
+# ---------------------------------------------------------------- lesson 7: listening shares
+def _shares(agent, table, tol):
+    gaps = np.abs(table - agent)
+    closest = np.argmin(gaps, axis=0)
+    near = gaps[closest, np.arange(len(agent))] <= tol + 1e-9
+    return [float(np.sum((closest == k) & near)) / max(len(agent), 1) for k in range(len(table))]
+
+
+def check_7(module, report) -> None:
+    share = function_of(module, "listening_share")
+
+    def run(agent, sugg, tol, what):
+        out = call(share, agent, sugg, tol, what=what)
+        if not isinstance(out, dict) or set(out) != set(sugg):
+            raise NotYet(f"{what} returned {out!r}; it should return a dict with one share per guide: "
+                         f"{sorted(sugg)}")
+        return {k: as_float(v, what) for k, v in out.items()}
+
+    got = run([0, 10, 30], {"centre": [1, 0, 0], "racing": [5, 9, 0]}, 2.0, "the example of the exercise")
+    if abs(got["centre"] - 1 / 3) > 1e-9 or abs(got["racing"] - 1 / 3) > 1e-9:
+        raise NotYet(f"the exercise's own example should give centre 1/3 and racing 1/3; you gave "
+                     f"centre {got['centre']:.3f}, racing {got['racing']:.3f}")
+    got = run([5, 5], {"a": [5, 0], "b": [5, 5]}, 2.0, "a tie")
+    if abs(got["a"] - 0.5) > 1e-9 or abs(got["b"] - 0.5) > 1e-9:
+        raise NotYet(f"agent [5, 5], a [5, 0], b [5, 5]: step 1 is a tie (count a, the first), step 2 is b; "
+                     f"expected a 0.5, b 0.5, you gave a {got['a']:.2f}, b {got['b']:.2f}")
+    report.lines.append("right on the exercise's example and on a tie")
+
+    from coil_lab.agents.listening import ListeningMeter
+    from coil_lab.guides import guide_from_spec
+
+    guides = {"centre": guide_from_spec("centre"), "racing": guide_from_spec("racing"),
+              "noisy:0.1": guide_from_spec("noisy:0.1:3")}
+    driver = guide_from_spec("racing")
+    env = _env("harbour")
+    agent, table = [], {k: [] for k in guides}
+    meter = ListeningMeter(list(guides))
+
+    def log(obs, info):
+        a = float(driver.act(obs, info))
+        s = [float(g.act(obs, info)) for g in guides.values()]
+        agent.append(a)
+        for k, v in zip(guides, s):
+            table[k].append(v)
+        meter.add(a, s)
+        return a
+
+    class Logged:
+        name = "racing"
+
+        def act(self, observation, info):
+            return log(observation, info)
+
+    _drive(env, Logged(), max_steps=600)
+    tol = 2.0
+    got = run(agent, table, tol, "a real drive")
+    want = dict(zip(guides, _shares(np.asarray(agent), np.array([table[k] for k in guides]), tol)))
+    for k in guides:
+        if abs(got[k] - want[k]) > 1e-6:
+            raise NotYet(f"on 600 steps of the racing guide driving harbour, with guides {list(guides)}: "
+                         f"{k} should get {want[k]:.3f}, you gave {got[k]:.3f}")
+    within = meter.summary()["within"]
+    report.lines.append(f"right on 600 steps of a real drive (racing {got['racing']:.2f}, centre {got['centre']:.2f}, "
+                        f"noisy {got['noisy:0.1']:.2f}; COIL Lab's meter: {within:.2f} within 2° of the nearest)")
+
+
+# ---------------------------------------------------------------- lesson 8: scan to cones
+def scan_points(track_name: str = "lagoon", at: float = 0.3, samples: int = 720, noise: float = 0.0, seed: int = 0):
+    """A lidar scan of a paper-world track from a point ``at`` (fraction) of its centre line: points, true cones."""
+    from coil_lab.env import EnvConfig
+    from coil_lab.robot.virtual import raycast
+    from coil_lab.tracks import load_track
+
+    track = load_track(track_name)
+    line = np.asarray(track.centre_line, dtype=float)
+    i = int(at * len(line)) % len(line)
+    p, q = line[i], line[(i + 1) % len(line)]
+    heading = math.atan2(q[1] - p[1], q[0] - p[0])
+    radius = EnvConfig().sim.cone_radius
+    cones = np.vstack([np.asarray(track.left, float), np.asarray(track.right, float)])
+    view = 7.03125
+    d = raycast(p, heading + math.pi, cones, np.full(len(cones), radius), samples, view)
+    ang = math.pi - 2 * math.pi * np.arange(samples) / samples  # car frame, starting straight behind
+    if noise:
+        d = d + np.random.default_rng(seed).normal(0, noise, len(d))
+    hit = np.isfinite(d)
+    pts = np.column_stack([d[hit] * np.cos(ang[hit]), d[hit] * np.sin(ang[hit])])
+    c, s = math.cos(heading), math.sin(heading)
+    rel = cones - p
+    car = np.column_stack([rel[:, 0] * c + rel[:, 1] * s, -rel[:, 0] * s + rel[:, 1] * c])
+    hits = np.array([int(np.sum(np.hypot(*(pts - car[k]).T) <= radius + 0.01)) if len(pts) else 0
+                     for k in range(len(car))])
+    seen = hits > 0
+    return pts, car[seen], hits[seen], radius
+
+
+def check_8(module, report) -> None:
+    find = function_of(module, "find_cones")
+    total = 0
+    for at in (0.1, 0.3, 0.55, 0.8):
+        pts, truth, hits, radius = scan_points("lagoon", at)
+        out = call(find, pts, 0.15, radius, what="find_cones(a scan)")
+        try:
+            got = np.asarray(out, dtype=float).reshape(-1, 2)
+        except (TypeError, ValueError):
+            raise NotYet(f"find_cones() returned {out!r}; it should return an (n, 2) array of centres") from None
+        if len(got) != len(truth):
+            raise NotYet(f"the lidar hit {len(truth)} cones in a scan of lagoon ({len(pts)} points); you found "
+                         f"{len(got)}. " + ("Split the points where two neighbours are more than `gap` apart."
+                                            if len(got) < len(truth) else
+                                            "Too many: is your gap test the right way round (split where the "
+                                            "distance is MORE than gap)?"))
+        well = truth[hits >= 3]  # a cone hit by 1-2 rays (at the edge, half hidden) cannot be placed exactly
+        errs = np.array([np.min(np.hypot(*(got - t).T)) for t in well])
+        if errs.max() > 0.5 * radius:
+            outward = np.mean([np.hypot(*t) - np.hypot(*got[np.argmin(np.hypot(*(got - t).T))]) for t in well])
+            hint = (f" On average your centres are {outward * 100:.1f} cm nearer the car than the cones: the lidar sees"
+                    " only their near side, so push each centre out by cone_radius.") if outward > 0.3 * radius else ""
+            raise NotYet(f"your cone centres are up to {errs.max() * 100:.1f} cm from the true ones, for cones the lidar "
+                         f"hit with 3 rays or more (a cone is "
+                         f"{radius * 200:.0f} cm across; allowed: {radius * 50:.1f} cm).{hint}")
+        total += len(truth)
+    report.lines.append(f"finds all {total} cones of 4 scans of lagoon, each seen by 3 rays or more placed within half a cone radius")
+
+
+CHECKS = {1: check_1, 2: check_2, 3: check_3, 4: check_4, 5: check_5, 6: check_6, 7: check_7, 8: check_8}

@@ -1,0 +1,31 @@
+"""Lesson 8 exercise: from a lidar scan to cones.
+
+A real car has no list of cones: it has a spinning lidar that returns one
+distance per angle. Most rays hit nothing; the rays that hit a cone come in
+small runs of neighbouring points. You get the points of one scan in the
+car's frame (x metres forward, y metres to the left), in the order the lidar
+swept them (the scan starts straight behind the car). Rays that hit nothing
+are left out.
+
+Find the cones: split the points into clusters wherever two neighbouring
+points are more than ``gap`` metres apart, and return one centre per
+cluster. The mean of a cluster's points is a good start, but the lidar sees
+only the cone's near side, so the mean is too close to the car. The point of
+a cone nearest the lidar is exactly one radius in front of its centre: keep
+the mean's direction and put the centre at (nearest point's distance +
+``cone_radius``).
+
+Edit only between the EXERCISE markers, then run:
+
+    python main.py lesson check 8
+"""
+
+import numpy as np
+
+
+def find_cones(points, gap: float, cone_radius: float) -> np.ndarray:
+    """points: (N, 2) car-frame metres, in sweep order. Returns (number of cones, 2) centres."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    # ===== EXERCISE: write your code below this line =====
+    return np.empty((0, 2))
+    # ===== end of the exercise =====
