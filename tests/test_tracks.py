@@ -234,15 +234,20 @@ def test_validation_needs_two_cones_of_each_side_in_view_everywhere():
     assert "too_sparse" in codes or "unseen" in codes
 
 
-def test_validation_is_fast_on_ten_thousand_cones_a_side():
+def test_validation_is_fast_up_to_the_cone_limit_and_refuses_beyond_it():
     import time
 
+    from coil_lab.tracks.sanity import MAX_CONES_PER_SIDE
+
     pts = [(-20, -20), (0, -22), (20, -20), (22, 0), (20, 20), (0, 22), (-20, 20), (-22, 0)]
-    big = track_from_centre_line("big", np.array(pts, float) * 60, width=2.4, spacing=0.75)
-    assert len(big.left) > 8000
+    big = track_from_centre_line("big", np.array(pts, float) * 9, width=2.4, spacing=0.75)
+    assert 1500 < len(big.left) <= MAX_CONES_PER_SIDE
     start = time.process_time()
     assert check_track(big) == []
-    assert time.process_time() - start < 20  # was minutes and gigabytes with all-pairs distances
+    assert time.process_time() - start < 10  # all-pairs distances took minutes and gigabytes at 10k cones
+    huge = track_from_centre_line("huge", np.array(pts, float) * 30, width=2.4, spacing=0.75)
+    problems = check_track(huge)
+    assert [p.code for p in problems] == ["not_sane"] and str(MAX_CONES_PER_SIDE) in problems[0].message
 
 
 def test_validation_wrong_side_and_error_names_file(tmp_path):

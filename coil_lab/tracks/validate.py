@@ -42,7 +42,8 @@ class TrackError(ValueError):
 class Problem:
     """One rule a track breaks."""
 
-    code: str  # too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen | wrong_order | wrong_side
+    code: str  # not_sane | too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen |
+    # wrong_order | wrong_side
     message: str
     location: str  # e.g. "left cone 12"
     point: tuple[float, float]  # where to highlight, metres
@@ -94,7 +95,14 @@ def _pt(a) -> tuple[float, float]:
 
 def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
     """All problems of ``track`` under ``rules`` (default: the paper world's); empty means valid."""
+    from coil_lab.tracks.sanity import check_sane
+
     rules = rules or DEFAULT_RULES
+    try:  # names, coordinate bound, cone limit, collapsed sides, a start between the boundaries
+        check_sane(track)
+    except TrackError as exc:
+        return [Problem("not_sane", exc.reason, exc.location or "track", _pt(track.start_position)
+                        if np.all(np.isfinite(track.start_position)) else (0.0, 0.0))]
     problems: list[Problem] = []
     sides = {"left": track.left, "right": track.right}
     for side, cones in sides.items():
