@@ -191,6 +191,19 @@ def _describe_crash(ep, env, steers) -> str:
     return f"it {kind} {where} ({ep.steps} steps). {habit}"
 
 
+class _Logged(_Fn):
+    """A student's function as a driver that keeps its steering angles."""
+
+    def __init__(self, fn, what: str, log: list) -> None:
+        super().__init__(fn, what)
+        self.log = log
+
+    def act(self, observation, info):
+        v = super().act(observation, info)
+        self.log.append(v)
+        return v
+
+
 def check_3(module, report) -> None:
     steer = function_of(module, "steer")
     obs = np.zeros(20, dtype=np.float32)
@@ -198,14 +211,8 @@ def check_3(module, report) -> None:
     for track in ("lagoon", "brook"):
         steers = []
 
-        class Logged(_Fn):
-            def act(self, observation, info):
-                v = super().act(observation, info)
-                steers.append(v)
-                return v
-
         env = _env(track)
-        ep = _drive(env, Logged(steer, "steer"))
+        ep = _drive(env, _Logged(steer, "steer", steers))
         if not ep.info["is_success"]:
             raise NotYet(f"your rule did not finish a lap of {track}: {_describe_crash(ep, env, steers)} "
                          "Watch it: python main.py lesson 3 (or plot your steering along the lap).")

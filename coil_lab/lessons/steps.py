@@ -35,9 +35,9 @@ def _cli(*argv: str) -> int:
 
 def _row(name, ep, env) -> str:
     info = ep.info
-    t = sum(info["paper_lap_times"]) if info["paper_lap_times"] else float("nan")
+    t = f"{sum(info['paper_lap_times']):7.1f} s" if info["is_success"] else "      -  "
     what = "finished" if info["is_success"] else (f"crash ({info['crash']})" if info["crash"] else "time out")
-    return f"{name:<22} {what:<20} {info['distance']:7.1f} m {t:7.1f} s  {ep.reward:8.1f}"
+    return f"{name:<22} {what:<20} {info['distance']:7.1f} m {t}  {ep.reward:8.1f}"
 
 
 def _student(lesson: int, name: str):
@@ -59,6 +59,17 @@ def world_of_model(path: str) -> str | None:
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return cfg.get("world", "classic")
+
+
+def _load(spec: str):
+    """A driver for the paper world: guides as they are; a model file only if it was trained in this world."""
+    from coil_lab.agents import load_policy
+
+    if spec.endswith((".zip", ".skops")):
+        world = world_of_model(spec.removeprefix("bc:"))
+        if world != "paper":
+            raise ValueError(f"{spec} was trained in the {world} world, not the paper world")
+    return load_policy(spec)
 
 
 def _plt():
@@ -212,8 +223,8 @@ def lesson_4(out: Path, quick: bool) -> None:
                 for track in test:
                     cfg = EnvConfig(start_noise_m=m, start_noise_deg=deg, laps=1)
                     env = ConeTrackEnv(tracks=track, config=cfg)
-                    seen = []
-                    ep = _drive(env, driver, seed=k, on_step=lambda o, a, r, i: seen.append(o))
+                    seen: list = []
+                    ep = _drive(env, driver, seed=k, on_step=lambda o, a, r, i, seen=seen: seen.append(o))
                     done += int(ep.info["is_success"])
                     crashes += int(ep.info["crash"] is not None)
                     dists.append(nn.kneighbors(np.asarray(seen[:300]))[0].mean())
@@ -249,6 +260,13 @@ def _print_curve(name: str, curve) -> None:
 
 
 def _train(method: str, steps: int, out: Path) -> Path:
+    import shutil
+
+    for old in (out / f"{method}.run", out / f"{method}.zip", out / f"{method}.json"):  # the lesson's own last run
+        if old.is_dir():
+            shutil.rmtree(old)
+        elif old.exists():
+            old.unlink()
     args = ["train", "--method", method, "--steps", str(steps), "--seed", "0", "--preset", "fast",
             "--eval-tracks", "none", "--no-progress", "-o", str(out / method)]
     _cli(*args)
@@ -273,13 +291,11 @@ def _plot_curves(curves: dict, path: Path) -> None:
 
 
 def _one_lap(spec: str, track: str = "lagoon") -> str:
-    from coil_lab.agents import load_policy
-
     env = _env(track)
     try:
-        driver = load_policy(spec, env=env)
+        driver = _load(spec)
     except Exception as exc:  # noqa: BLE001 - a model of another world, a missing file
-        return f"{spec:<26} not loaded: {str(exc).splitlines()[0][:110]}"
+        return f"{spec:<22} not loaded: {str(exc).splitlines()[0][:110]}"
     ep = _drive(env, driver, seed=0)
     return _row(spec, ep, env)
 
@@ -301,14 +317,13 @@ def lesson_5(out: Path, quick: bool, steps: int | None = None) -> None:
 
 
 def _listening(spec: str, guides: list[str], track: str) -> dict | None:
-    from coil_lab.agents import load_policy
     from coil_lab.agents.listening import EpisodeListener
     from coil_lab.agents.rollout import Rollout
 
     env = _env(track)
     try:
-        driver = load_policy(spec, env=env)
-    except Exception:  # noqa: BLE001
+        driver = _load(spec)
+    except Exception:  # noqa: BLE001 - a model of another world, a missing file
         return None
     listener = EpisodeListener(env.tracks[0], guides, seed=0)
     r = Rollout(env, driver, on_step=listener.on_step)
@@ -365,7 +380,7 @@ def lesson_7(out: Path, quick: bool) -> None:
     for g in guides:
         r = evaluate(g, tracks=tracks, trials=1 if quick else 3, laps=1, workers=1)
         o = r["overall"]
-        lis = o.get("listening") or {}
+        lis = _listening(g, ["centre"], "lagoon") or {}
         st = (lis.get("straights") or {}).get("within")
         co = (lis.get("corners") or {}).get("within")
         pct = (lambda v: "  - " if v is None else f"{100 * v:3.0f}%")
@@ -403,9 +418,7 @@ def lesson_8(out: Path, quick: bool) -> None:
     attempts = "1" if quick else "2"
     _cli("transfer", "--policies", "guide" if quick else "guide,bc", "--track", "lagoon", "--noise-levels", noise,
          "--attempts", attempts, "--laps", laps, "--out", str(out / "transfer"))
-    report = out / "transfer" / "report.md"
-    if report.exists():
-        _say(report.read_text())
+    _say("Lap times are the robot's seconds at 0.15 m/s; smoothness is on the steering (rad), as Table 3.")
 
 
 STEPS = {1: lesson_1, 2: lesson_2, 3: lesson_3, 4: lesson_4, 5: lesson_5, 6: lesson_6, 7: lesson_7, 8: lesson_8}

@@ -1,0 +1,145 @@
+"""The classroom lessons: every lesson runs headless, every check tells right from wrong, every command exists.
+
+For each of the 8 lessons: ``lesson N --headless --quick`` runs to the end; ``lesson check N`` passes on
+the reference solution (``lessons/NN-name/solution/exercise.py``) and fails, saying what is wrong, on the
+untouched exercise; every ``python main.py ...`` line in a lesson's README (and the overview) parses with
+the real command line, its subcommand's ``--help`` runs, and the tracks and model files it names exist.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from coil_lab.cli import build_parser, main
+from coil_lab.lessons import LESSONS, get_lesson, lessons_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+NUMBERS = [lesson.number for lesson in LESSONS]
+
+
+def test_there_are_eight_lessons_each_with_its_files():
+    assert NUMBERS == list(range(1, 9))
+    for lesson in LESSONS:
+        folder = lessons_dir() / lesson.slug
+        for name in ("README.md", "TEACHER.md", lesson.exercise, f"solution/{lesson.exercise}"):
+            assert (folder / name).is_file(), f"{lesson.slug}/{name} is missing"
+        text = lesson.exercise_path.read_text()
+        assert "EXERCISE: write your code below this line" in text, f"{lesson.slug}: no marked exercise"
+        readme = (folder / "README.md").read_text()
+        for heading in ("Goals", "The idea", "Steps", "What you should see", "Questions", "Exercise"):
+            assert heading.lower() in readme.lower(), f"{lesson.slug}/README.md has no '{heading}' section"
+        assert re.search(r"!\[[^\]]*\]\(([^)]+)\)", readme), f"{lesson.slug}/README.md has no figure"
+        for target in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", readme):
+            assert (folder / target).resolve().is_file(), f"{lesson.slug}/README.md: figure {target} is missing"
+        assert re.search(r"measured", readme, re.I), f"{lesson.slug}/README.md does not give its measured time"
+    assert (lessons_dir() / "README.md").is_file()
+
+
+def test_lesson_lists_the_lessons(capsys):
+    assert main(["lesson"]) == 0
+    out = capsys.readouterr().out
+    for lesson in LESSONS:
+        assert lesson.title in out and lesson.slug in out
+
+
+@pytest.mark.parametrize("n", NUMBERS)
+def test_check_fails_on_the_untouched_exercise_with_a_message(n, capsys):
+    assert main(["lesson", "check", str(n)]) == 1
+    out = capsys.readouterr().out
+    assert "NOT YET" in out and "NOT PASSED" in out
+    problem = out.split("NOT YET", 1)[1].split("\n", 1)[0].strip()
+    assert len(problem) > 40, f"lesson {n}: the message says too little: {problem!r}"
+    assert "Traceback" not in out
+
+
+@pytest.mark.parametrize("n", NUMBERS)
+def test_check_passes_on_the_reference_solution(n, capsys):
+    lesson = get_lesson(n)
+    assert main(["lesson", "check", str(n), "--file", str(lesson.solution_path)]) == 0, capsys.readouterr().out
+    assert "PASSED: your solution works" in capsys.readouterr().out
+
+
+def test_check_reports_a_broken_file_in_plain_words(tmp_path, capsys):
+    bad = tmp_path / "exercise.py"
+    bad.write_text("def steer(observation)\n    return 0.0\n")
+    assert main(["lesson", "check", "3", "--file", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "Python cannot read your file" in out and "line 1" in out
+    bad.write_text("def steer(observation):\n    return observation[99]\n")
+    assert main(["lesson", "check", "3", "--file", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "IndexError" in out and "line 2" in out
+
+
+def test_a_wrong_answer_is_explained():
+    """Typical mistakes get a specific hint (not only 'wrong')."""
+    from coil_lab.lessons.checks import CHECKS
+    from coil_lab.lessons.student import run_check
+
+    sol = get_lesson(5).solution_path.read_text()
+    wrong = sol.replace("penalty = -abs(theta - theta_bar)", "penalty = -(theta - theta_bar)")
+    path = ROOT / "runs" / "test_lessons_wrong_5.py"
+    path.parent.mkdir(exist_ok=True)
+    try:
+        path.write_text(wrong)
+        report = run_check(5, path, CHECKS[5])
+    finally:
+        path.unlink(missing_ok=True)
+    assert not report.passed and "abs" in report.problem
+
+
+@pytest.mark.parametrize("n", NUMBERS)
+def test_headless_steps_run_to_the_end(n, tmp_path, capsys):
+    assert main(["lesson", str(n), "--headless", "--quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "headless steps finished" in out
+
+
+def test_lesson_refuses_a_bad_number(capsys):
+    assert main(["lesson", "9"]) == 2
+    assert main(["lesson", "check", "x"]) == 2
+    assert "lesson" in capsys.readouterr().err
+
+
+def readme_commands() -> list[tuple[str, str]]:
+    """(file, command) for every `python main.py ...` line in a sh block of the lessons' READMEs."""
+    found = []
+    for path in sorted(lessons_dir().glob("**/README.md")):
+        for block in re.findall(r"```sh\n(.*?)```", path.read_text(), re.S):
+            for line in block.splitlines():
+                line = line.split("  #")[0].strip()
+                if line.startswith("python main.py"):
+                    found.append((str(path.relative_to(ROOT)), line))
+    return found
+
+
+COMMANDS = readme_commands()
+
+
+def test_the_readmes_have_commands():
+    assert len(COMMANDS) >= 30
+    for lesson in LESSONS:
+        assert any(lesson.slug in f for f, _ in COMMANDS), f"{lesson.slug}/README.md has no command"
+
+
+@pytest.mark.parametrize("file,command", COMMANDS, ids=[f"{Path(f).parent.name}:{c[15:60]}" for f, c in COMMANDS])
+def test_every_readme_command_exists(file, command, capsys):
+    from coil_lab.tracks import load_track
+
+    argv = shlex.split(command)[2:]
+    args = build_parser().parse_args(argv)  # SystemExit (a failure) on an unknown command or option
+    assert args.command, f"{file}: `{command}` names no subcommand"
+    with pytest.raises(SystemExit) as exc:
+        main([args.command, "--help"])
+    assert exc.value.code == 0
+    for option in ("track", "policy"):
+        value = getattr(args, option, None)
+        if option == "track" and value and not value.startswith(("runs/", "my")):
+            load_track(value)
+        if option == "policy" and value and value.endswith((".zip", ".skops")) and not value.startswith("runs/"):
+            assert (ROOT / value.removeprefix("bc:")).is_file(), f"{file}: {value} does not exist"
+    capsys.readouterr()
