@@ -231,6 +231,19 @@ def lesson_4(out: Path, quick: bool) -> None:
             n = (trials if m else 1) * len(test)
             label = "on the line" if not m else f"±{m} m, ±{deg:.0f}°"
             _say(f"{label:<18} {name:<8} {done:>4} / {n:<3} {crashes:>8}   {np.mean(dists):.3f} (first 300 steps)")
+    small = collect_demos("centre", tracks=["brook"], laps=1, seed=0)
+    train_bc(small, out=out / "bc_small", n_estimators=5, min_samples_leaf=20)
+    clone = load_policy(str(out / "bc_small.skops"))
+    nn_small = NearestNeighbors(n_neighbors=1).fit(small["observations"])
+    _say(f"\nA clone of fewer demonstrations: 1 lap of brook only ({len(small['actions']):,} pairs), from the start line:")
+    for track in test:
+        seen: list = []
+        ep = _drive(ConeTrackEnv(tracks=track, config=EnvConfig(laps=1)), clone, seed=0,
+                    on_step=lambda o, a, r, i, seen=seen: seen.append(o))
+        d = nn_small.kneighbors(np.asarray(seen))[0][:, 0]
+        what = "laps it" if ep.info["is_success"] else f"crashes after {ep.info['distance']:.1f} m"
+        _say(f"  {track:<8} {what:<22} distance from the nearest demonstrated state: mean {d.mean():.3f}, "
+             f"last 30 steps {d[-30:].mean():.3f}")
     _say("\nThe clone is as good as the guide where the guide went. Pushed off the line it sees states no")
     _say("demonstration showed (the distance grows), its small errors add up, and it can drift into a cone:")
     _say("compounding error. RL (lessons 5-6) learns from its own mistakes instead.")
@@ -413,11 +426,12 @@ def lesson_8(out: Path, quick: bool) -> None:
             except Exception as exc:  # noqa: BLE001
                 line += f"; your find_cones fails ({type(exc).__name__})"
         _say(line)
-    laps = "1"
-    noise = "0,0.01" if quick else "0,0.005,0.01"
-    attempts = "1" if quick else "2"
-    _cli("transfer", "--policies", "guide" if quick else "guide,bc", "--track", "lagoon", "--noise-levels", noise,
-         "--attempts", attempts, "--laps", laps, "--out", str(out / "transfer"))
+    noise = "0,0.01" if quick else "0,0.01,0.03"
+    policies = "guide"
+    if not quick and world_of_model("models/coil.zip") == "paper":
+        policies = "guide,coil"
+    _cli("transfer", "--policies", policies, "--track", "lagoon", "--noise-levels", noise,
+         "--attempts", "1", "--laps", "1", "--out", str(out / "transfer"))
     _say("Lap times are the robot's seconds at 0.15 m/s; smoothness is on the steering (rad), as Table 3.")
 
 
