@@ -140,6 +140,26 @@ def test_every_readme_command_exists(file, command, capsys):
         value = getattr(args, option, None)
         if option == "track" and value and not value.startswith(("runs/", "my")):
             load_track(value)
-        if option == "policy" and value and value.endswith((".zip", ".skops")) and not value.startswith("runs/"):
-            assert (ROOT / value.removeprefix("bc:")).is_file(), f"{file}: {value} does not exist"
+        path = (value or "").removeprefix("bc:")
+        if option == "policy" and path.endswith((".zip", ".skops")) and not path.startswith("runs/"):
+            assert (ROOT / path).is_file(), f"{file}: {value} does not exist"
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("n", NUMBERS)
+def test_lesson_opens_the_app_with_a_real_command_line(n, monkeypatch, capsys):
+    """`lesson N` with a display hands the lesson's app command (which the real parser accepts) to the CLI."""
+    import coil_lab.cli
+
+    lesson = get_lesson(n)
+    if not lesson.app:
+        pytest.skip(f"lesson {n} has no app setting (terminal only)")
+    args = build_parser().parse_args(list(lesson.app))
+    assert args.command in ("watch", "drive", "compare")
+    called = []
+    monkeypatch.setattr(coil_lab.cli, "main", lambda argv: called.append(argv) or 0)
+    from coil_lab.cli.lesson import cmd_lesson
+
+    assert cmd_lesson(build_parser().parse_args(["lesson", str(n), "--app"])) == 0
+    assert called == [lesson.app_command()]
+    assert "Opening the app" in capsys.readouterr().out

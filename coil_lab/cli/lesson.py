@@ -74,8 +74,9 @@ def run_lesson(n: int, args) -> int:
     print(f"Lesson {n}: {lesson.title} — {lesson.summary}")
     print(f"Read lessons/{lesson.slug}/README.md; your exercise is lessons/{lesson.slug}/{lesson.exercise}.\n")
     if lesson.app and not args.headless and (args.app or has_display()):
-        print("Opening the app: $ python main.py " + " ".join(lesson.app))
-        return main(list(lesson.app))
+        argv = lesson.app_command()
+        print("Opening the app: $ python main.py " + " ".join(argv))
+        return main(argv)
     if lesson.app and not args.headless:
         print("(No display found, so here are the lesson's headless steps; on a desktop this opens "
               f"`python main.py {' '.join(lesson.app)}`.)\n")

@@ -16,6 +16,19 @@ class Lesson:
     display: str  # what the class needs a display for
     app: tuple[str, ...]  # the `python main.py ...` arguments that open the app in the lesson's setting
     exercise: str = "exercise.py"  # the file the student edits, in the lesson's folder
+    own_model: str = ""  # the model the headless steps train: the app drives it while the shipped one is of another world
+
+    def app_command(self) -> list[str]:
+        """``app``, with ``--policy`` swapped for ``own_model`` when the shipped model is not a paper-world one."""
+        from coil_lab.lessons.steps import world_of_model
+
+        argv = list(self.app)
+        if self.own_model and "--policy" in argv and Path(self.own_model).exists():
+            k = argv.index("--policy") + 1
+            shipped = f"models/{argv[k]}.zip" if "/" not in argv[k] else argv[k]
+            if world_of_model(shipped) != "paper":
+                argv[k] = self.own_model
+        return argv
 
     @property
     def folder(self) -> Path:
@@ -58,11 +71,11 @@ LESSONS: tuple[Lesson, ...] = (
     Lesson(5, "05-reinforcement-learning", "Reinforcement learning from scratch",
            "PPO, the reward, learning curves, what a policy does early and late",
            "45 min", "optional (watch the trained policy)",
-           ("watch", "--policy", "ppo", "--track", "lagoon")),
+           ("watch", "--policy", "ppo", "--track", "lagoon"), own_model="runs/lessons/05/ppo.zip"),
     Lesson(6, "06-coil", "COIL",
            "the guide's action as one more input; RL vs COIL side by side; where the agent follows the guide",
            "45 min", "helpful (the listening overlay, keys 6 and 7)",
-           ("watch", "--policy", "coil", "--track", "summit")),
+           ("watch", "--policy", "coil", "--track", "summit"), own_model="runs/lessons/06/coil.zip"),
     Lesson(7, "07-imperfect-guides", "Imperfect guides",
            "a guide expert only on straights, a noisy guide, a random guide, two guides at once",
            "45 min", "helpful (two guides' suggestions drawn at once)",

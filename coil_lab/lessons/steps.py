@@ -314,9 +314,9 @@ def _one_lap(spec: str, track: str = "lagoon") -> str:
 
 
 def lesson_5(out: Path, quick: bool, steps: int | None = None) -> None:
-    steps = steps or (2048 if quick else 40960)
+    steps = steps or (2048 if quick else 98304)
     run = _train("ppo", steps, out)
-    curve = _curve(run, 2048 if quick else 8192)
+    curve = _curve(run, 2048 if quick else 16384)
     _print_curve("\nPPO from scratch (no guide)", curve)
     _plot_curves({"PPO": curve}, out / "learning_curve.png")
     _say("\nEarly vs late, one lap of lagoon (deterministic):")
@@ -359,11 +359,11 @@ def _print_listening(name: str, s: dict | None) -> None:
 
 
 def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
-    steps = steps or (2048 if quick else 40960)
+    steps = steps or (2048 if quick else 98304)
     curves = {}
     for method in ("ppo", "coil"):
         run = _train(method, steps, out)
-        curves["COIL" if method == "coil" else "RL (PPO)"] = _curve(run, 2048 if quick else 8192)
+        curves["COIL" if method == "coil" else "RL (PPO)"] = _curve(run, 2048 if quick else 16384)
     for name, curve in curves.items():
         _print_curve("\n" + name, curve)
     _plot_curves(curves, out / "rl_vs_coil.png")
