@@ -1,6 +1,6 @@
 """Raw environment throughput: steps per second on one core with random actions, and where the time goes.
 
-    python benchmarks/env_step.py [--steps 50000] [--track oval]
+    python benchmarks/env_step.py [--steps 50000] [--track summit]
 
 Prints steps/s through ``gym.make`` (with Gymnasium's default wrappers) and on
 the bare environment, a per-step breakdown (physics, perception, progress +
@@ -105,7 +105,7 @@ def main() -> None:
     # The other regime: a driver that laps (the oracle's actions replayed, so only the env is timed).
     from coil_lab.env.oracle import CentreLineOracle
 
-    lap_env = gym.make("CoilLab/ConeTrack-v1", tracks="oval")
+    lap_env = gym.make("CoilLab/ConeTrack-v1", tracks="summit")
     oracle = CentreLineOracle(lap_env)
     lap_env.reset(seed=0)
     lap_actions = []
@@ -131,7 +131,7 @@ def main() -> None:
           f"(mean {args.steps / max(episodes, 1):.1f} steps each)")
     print(f"  gym.make env : {rates[1]:10,.0f} steps/s (median of 3; {rates[0]:,.0f}-{rates[2]:,.0f})")
     print(f"  bare env     : {bare_rates[1]:10,.0f} steps/s (median of 3; {bare_rates[0]:,.0f}-{bare_rates[2]:,.0f})")
-    print(f"  lapping (3 laps of oval, {len(lap_actions)} steps, gym.make env): "
+    print(f"  lapping (3 laps of summit, {len(lap_actions)} steps, gym.make env): "
           f"{lap_rates[1]:,.0f} steps/s (median of 3; {lap_rates[0]:,.0f}-{lap_rates[2]:,.0f})")
     print("  per step (bare, random actions, microseconds):")
     for k, v in parts.items():
