@@ -19,7 +19,7 @@ Edit only between the EXERCISE markers, then run:
     python main.py lesson check 3
 """
 
-import math
+import math  # noqa: F401 - for your rule (math.atan2, math.degrees)
 
 import numpy as np
 
@@ -37,7 +37,7 @@ def decode(observation):
 def steer(observation) -> float:
     """Steering angle in degrees (positive = left) for this observation."""
     points = decode(observation)
-    left, right = points[:5], points[5:]
+    left, right = points[:5], points[5:]  # noqa: F841 - yours to use
     # ===== EXERCISE: write your code below this line =====
     return 0.0
     # ===== end of the exercise =====

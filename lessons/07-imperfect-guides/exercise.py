@@ -27,9 +27,9 @@ import numpy as np
 
 def listening_share(agent_deg, suggestions: dict, tolerance: float = 2.0) -> dict:
     """agent_deg: N steering angles; suggestions: {guide name: N suggested angles}. Returns {guide name: share}."""
-    agent = np.asarray(agent_deg, dtype=float)
+    agent = np.asarray(agent_deg, dtype=float)  # noqa: F841 - yours to use
     names = list(suggestions)
-    table = np.array([np.asarray(suggestions[name], dtype=float) for name in names])  # (guides, N)
+    table = np.array([np.asarray(suggestions[name], dtype=float) for name in names])  # noqa: F841 (guides, N)
     # ===== EXERCISE: write your code below this line =====
     return {name: 0.0 for name in names}
     # ===== end of the exercise =====
