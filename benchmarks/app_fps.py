@@ -1,13 +1,15 @@
 """Frame time of the desktop app with every overlay on and 4 ghost cars (SDL's dummy video driver).
 
     python benchmarks/app_fps.py [--frames 900] [--speed 1] [--cars 4] [--mode compare] [--size 1280x720]
+                                 [--drivers coil,guide:racing,ppo,bc] [--track NAME]
 
 Runs the app frame by frame with a fixed 1/60 s frame (so the simulation owes
 the same steps as at 60 fps) and measures the wall time of each whole frame:
 events, simulation, drawing, widgets and the display flip. Prints
 percentiles of frame time and the frame rate they allow, then the split
 between simulating and drawing. The 60 fps bar means p50 (and ideally p95)
-under 16.7 ms.
+under 16.7 ms. The world is the drivers' (the shipped models: classic), or
+the paper's for guides alone (``--drivers guide:centre,guide:racing,...``).
 """
 
 from __future__ import annotations
@@ -37,13 +39,15 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=1.0)
     ap.add_argument("--cars", type=int, default=4)
     ap.add_argument("--mode", default="compare", choices=["compare", "watch", "drive"])
-    ap.add_argument("--track", default="monza")
+    ap.add_argument("--track", default=None, help="default: a test track of the drivers' world")
+    ap.add_argument("--drivers", default=",".join(DRIVERS), help="comma list (compare mode takes the first --cars)")
     ap.add_argument("--size", default="1280x720")
     args = ap.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
-    drivers = (DRIVERS * 2)[:args.cars] if args.mode == "compare" else ["coil"]
+    pool = [d.strip() for d in args.drivers.split(",") if d.strip()]
+    drivers = (pool * 6)[:args.cars] if args.mode == "compare" else pool[:1]
     app = App(AppOptions(mode=args.mode, drivers=drivers, track=args.track, speed=args.speed, size=size,
-                         fixed_dt=1.0 / 60.0))
+                         fixed_dt=1.0 / 60.0, remember=False))
     assert all(app.overlays.enabled.values())
     dt = 1.0 / 60.0
     frame_ms, sim_ms = [], []
@@ -65,7 +69,8 @@ def main(argv=None) -> int:
     app.close()
     f = np.array(frame_ms)
     s = np.array(sim_ms[args.warmup:])
-    print(f"app frame time, {args.mode} mode, {len(app.runs)} car(s), every overlay on, {size[0]}x{size[1]}, "
+    print(f"app frame time, {args.mode} mode, {len(app.runs)} car(s) ({', '.join(r.choice.label for r in app.runs)}), "
+          f"{app.config.world} world, {app.track.name}, every overlay on, {size[0]}x{size[1]}, "
           f"speed x{args.speed:g}, {args.frames} frames (SDL_VIDEODRIVER={os.environ['SDL_VIDEODRIVER']})")
     for q in (50, 90, 95, 99):
         v = np.percentile(f, q)

@@ -1,10 +1,14 @@
-"""Screenshots of every mode of the desktop app, without a display (SDL's dummy video driver).
+"""Screenshots of the desktop app at classroom sizes, without a display (SDL's dummy video driver).
 
-    python benchmarks/app_screenshots.py [--out screenshots/app] [--size 1280x720]
+    python benchmarks/app_screenshots.py [--out docs/screenshots] [--sizes 1024x600,1600x900,3840x2160]
 
-Writes one PNG per scene — watch, takeover, drive, compare, crash, free
-camera, help, and a small window — so the app can be reviewed anywhere.
-Frames advance at a fixed 1/60 s, so the pictures are the same on every run.
+Writes ``app-<scene>-<W>x<H>.png``: at every size the watch mode (listening
+map on), compare mode with four ghost cars, and the help's "What am I
+looking at" page; at the middle size also a takeover, drive mode, a crash,
+the free camera and the keys page. Frames advance at a fixed 1/60 s and the
+UI scale is the automatic one (no saved setting is read), so the pictures
+are the same on every run. Look at them: nothing may hide the car, and no
+panel or label may overlap another.
 """
 
 from __future__ import annotations
@@ -12,11 +16,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("COIL_LAB_CONFIG_DIR", tempfile.mkdtemp(prefix="coil-lab-shots-"))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import pygame  # noqa: E402
@@ -24,11 +30,12 @@ import pygame  # noqa: E402
 from coil_lab.app.app import App, AppOptions  # noqa: E402
 
 DT = 1.0 / 60.0
+COMPARE = ["coil", "ppo", "bc", "guide:centre"]  # the shipped models: the classic world, on its monza
 
 
-def key(k, down=True, mod=0):
+def key(k, down=True, mod=0, unicode=""):
     pygame.event.post(pygame.event.Event(pygame.KEYDOWN if down else pygame.KEYUP, key=k, mod=mod,
-                                         unicode="", scancode=0))
+                                         unicode=unicode, scancode=0))
 
 
 def shoot(out: Path, name: str, options: AppOptions, frames: int, script=None) -> Path:
@@ -38,68 +45,82 @@ def shoot(out: Path, name: str, options: AppOptions, frames: int, script=None) -
             if script is not None:
                 script(app, i)
             app.frame(DT)
-        path = out / f"{name}.png"
-        app.screenshot(path)
-        app.toasts = []
+        app.toasts = [t for t in app.toasts if "saved" not in t[0]]
+        app.frame(0.0)
+        path = out / f"app-{name}-{options.size[0]}x{options.size[1]}.png"
+        pygame.image.save(app.screen, str(path))
     finally:
         app.close()
     return path
 
 
+def scenes_every_size(out, base) -> list[Path]:
+    shots = [shoot(out, "watch", AppOptions(mode="watch", drivers=["guide:racing"], track="summit", **base), 900),
+             shoot(out, "compare", AppOptions(mode="compare", drivers=COMPARE, track="monza", **base), 420)]
+
+    def concepts(app, i):
+        if i == 200:
+            app.help_visible, app.help_page = True, 1
+    shots.append(shoot(out, "help-concepts", AppOptions(mode="watch", drivers=["coil"], **base), 210, concepts))
+    return shots
+
+
+def scenes_middle_size(out, base) -> list[Path]:
+    def takeover(app, i):  # you steer left a moment, straighten, hand back: violet on the chart and the path
+        if i == 400:
+            key(pygame.K_LEFT)
+        if i == 402:
+            key(pygame.K_LEFT, down=False)
+            key(pygame.K_DOWN)
+        if i == 404:
+            key(pygame.K_DOWN, down=False)
+        if i == 440:
+            key(pygame.K_h, unicode="h")
+
+    def drive(app, i):  # start, then a touch of right and straighten again
+        if i == 5:
+            key(pygame.K_UP)
+        if i == 150:
+            key(pygame.K_RIGHT)
+        if i == 152:
+            key(pygame.K_RIGHT, down=False)
+            key(pygame.K_DOWN)
+        if i == 160:
+            key(pygame.K_DOWN, down=False)
+
+    def crash(app, i):  # steer hard left into the cones, then let the car coast
+        if i == 120:
+            key(pygame.K_LEFT)
+
+    def keys(app, i):
+        if i == 20:
+            app.help_visible, app.help_page = True, 0
+
+    return [
+        shoot(out, "takeover", AppOptions(mode="watch", drivers=["coil"], **base), 500, takeover),
+        shoot(out, "drive", AppOptions(mode="drive", track="harbour", **base), 260, drive),
+        shoot(out, "crash", AppOptions(mode="watch", drivers=["guide:centre"], track="summit", **base), 220, crash),
+        shoot(out, "free-camera", AppOptions(mode="compare", track="summit", follow=False,
+                                             drivers=["guide:centre", "guide:racing"], **base), 420),
+        shoot(out, "help-keys", AppOptions(mode="watch", drivers=["coil"], **base), 30, keys),
+    ]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="screenshots/app")
-    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--out", default="docs/screenshots")
+    ap.add_argument("--sizes", default="1024x600,1600x900,3840x2160")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    size = tuple(int(v) for v in args.size.split("x"))
-    base = dict(size=size, fixed_dt=DT, output_dir=str(out))
+    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     t0 = time.perf_counter()
     shots = []
-
-    shots.append(shoot(out, "watch", AppOptions(mode="watch", drivers=["coil"], track="monza", **base), 420))
-
-    def takeover(app, i):  # the human steers left for a moment: the chart shades it violet
-        if i == 300:
-            key(pygame.K_LEFT)
-        if i == 306:
-            key(pygame.K_LEFT, down=False)
-    shots.append(shoot(out, "takeover", AppOptions(mode="watch", drivers=["coil"], track="clover", **base), 330,
-                       takeover))
-
-    def drive(app, i):
-        if i == 5:
-            key(pygame.K_UP)
-        if i in (150, 260):
-            key(pygame.K_RIGHT)
-        if i in (175, 280):
-            key(pygame.K_RIGHT, down=False)
-    shots.append(shoot(out, "drive", AppOptions(mode="drive", track="kidney", **base), 300, drive))
-
-    shots.append(shoot(out, "compare", AppOptions(mode="compare", track="esses",
-                                                  drivers=["coil", "guide:racing", "guide:straights",
-                                                           "guide:noisy:0.3:1"], **base), 700))
-
-    def crash(app, i):  # steer hard left into the cones, then let the car coast through them
-        if i == 120:
-            key(pygame.K_LEFT)
-    shots.append(shoot(out, "crash", AppOptions(mode="watch", drivers=["guide:centre"], track="hairpin",
-                                                zoom=40.0, **base), 200, crash))
-
-    shots.append(shoot(out, "free_camera", AppOptions(mode="compare", track="monza", follow=False,
-                                                      drivers=["guide:centre", "guide:racing"], speed=4.0, **base),
-                       420))
-
-    def helpscreen(app, i):
-        if i == 10:
-            app.help_visible = True
-    shots.append(shoot(out, "help", AppOptions(mode="watch", drivers=["coil"], track="monza", **base), 30,
-                       helpscreen))
-
-    small = dict(base, size=(960, 600))
-    shots.append(shoot(out, "small_window", AppOptions(mode="watch", drivers=["guide:racing"], track="snake",
-                                                       **small), 240))
+    for size in sizes:
+        base = dict(size=size, fixed_dt=DT, output_dir=str(out), remember=False)
+        shots += scenes_every_size(out, base)
+    middle = sizes[len(sizes) // 2]
+    shots += scenes_middle_size(out, dict(size=middle, fixed_dt=DT, output_dir=str(out), remember=False))
     for p in shots:
         print(p)
     print(f"{len(shots)} screenshots in {time.perf_counter() - t0:.1f} s")

@@ -20,7 +20,10 @@ a track cannot differ (a deterministic driver from a fixed start).
 Per track and overall (the paper's Table 2): completion rate (3 laps without
 crash or time-out), crash rate, lap time (mean ± std over completed laps),
 smoothness (mean |r_Ω3| over the trial's steps, then mean ± std over
-trials), episode reward (mean ± std over trials).
+trials), episode reward (mean ± std over trials). And ``listening``: how
+closely the driver follows its guide (a COIL model's own guides, else the
+centre guide) — the share of steps within 2° of it, on straights and in
+corners (:mod:`coil_lab.agents.listening`, the app's listening map).
 """
 
 from __future__ import annotations
@@ -87,7 +90,8 @@ def run_trial(task: tuple) -> dict:
     """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic)`` → its record."""
     import dataclasses
 
-    from coil_lab.agents.rollout import rollout
+    from coil_lab.agents.listening import EpisodeListener, guide_specs_of
+    from coil_lab.agents.rollout import Rollout
     from coil_lab.env import ConeTrackEnv, EnvConfig
 
     spec, track, ti, trial, seed, laps, config, deterministic = task
@@ -103,16 +107,21 @@ def run_trial(task: tuple) -> dict:
 
         torch.manual_seed(derive_seed(s, "sampling"))
     smooth = [0.0]
+    listener = EpisodeListener(env.tracks[0], guide_specs_of(driver), seed=s)  # agents.listening
 
-    def on_step(_obs, _action, _reward, info):
+    def on_step(obs, action, reward, info):
         smooth[0] += abs(info["reward_terms"]["omega3"])
+        listener.on_step(obs, action, reward, info)
 
-    ep = rollout(env, driver, seed=s, options={"track": env.tracks[0].name}, on_step=on_step)
+    run = Rollout(env, driver, on_step=on_step)
+    listener.start(*run.reset(seed=s, options={"track": env.tracks[0].name}))
+    ep = run.run()
     info, steps = ep.info, ep.steps
     return {"track": env.tracks[0].name, "trial": trial, "seed": s, "success": bool(info["is_success"]),
             "crash": info["crash"], "truncated": bool(ep.truncated), "laps": int(info["laps"]),
             "lap_times": [round(t, 4) for t in info["lap_times"]], "reward": float(ep.reward),
-            "smoothness": smooth[0] / max(steps, 1), "steps": steps, "time": float(info["time"])}
+            "smoothness": smooth[0] / max(steps, 1), "steps": steps, "time": float(info["time"]),
+            "listening": listener.summary()}
 
 
 def _stat(values) -> dict:
@@ -132,7 +141,18 @@ def summarise(records: list[dict]) -> dict:
         "smoothness": _stat([r["smoothness"] for r in records]),
         "reward": _stat([r["reward"] for r in records]),
         "laps": _stat([r["laps"] for r in records]),
+        "listening": _listening([r.get("listening") for r in records]),
     }
+
+
+def _listening(summaries):
+    """The trials' listening figures merged (see :mod:`coil_lab.agents.listening`), None without any."""
+    from coil_lab.agents.listening import merge
+
+    try:
+        return merge(summaries)
+    except ValueError:  # trials that listened to different guides
+        return None
 
 
 def _init_worker() -> None:

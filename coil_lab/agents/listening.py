@@ -8,8 +8,8 @@ returned, A, with each guide's suggestion for the same observation, G:
 * *within*: ``|A − G| ≤ tolerance`` (2° by default) for the nearest guide;
 * *closest*: which guide's suggestion was nearest (several guides);
 * each step is on a *straight* or in a *corner*, by the track's own shape at
-  the car's position: a corner where following the centre line needs more
-  than ``corner_deg`` (5°) of steering (:class:`CornerMap`).
+  the car's position: a corner where the centre line bends tighter than a
+  radius of six track widths (:class:`CornerMap`).
 
 A driver that copies its guide scores 100 % within 2°; a driver that ignores
 it scores what chance gives. Summaries keep counts, so trials and tracks
@@ -24,33 +24,34 @@ import math
 import numpy as np
 
 TOLERANCE_DEG = 2.0
-CORNER_DEG = 5.0
+CORNER_WIDTHS = 6.0  # a corner bends tighter than a radius of this many track widths
 
 
 class CornerMap:
-    """Which points of a track's centre line are in corners, for a car (its steering model and wheelbase).
+    """Which points of a track's centre line are in corners.
 
-    The centre line's curvature is smoothed over ``window_m`` either side
-    (default: half the track's median width, at least 1 m), turned into the
-    steering angle that drives it (:func:`coil_lab.sim.steering.steering_for_curvature`)
-    and compared with ``corner_deg``.
+    A corner is where the centre line, its curvature smoothed over
+    ``window_m`` either side (default: half the track's median width, at least
+    1 m), bends tighter than ``corner_radius`` (default: six median track
+    widths, about 15 m on a 2.5 m track) — where a guide that keeps to the
+    middle and a driver that cuts the corner part ways. Everything else is a
+    straight.
     """
 
-    def __init__(self, track, car, corner_deg: float = CORNER_DEG, window_m: float | None = None) -> None:
-        from coil_lab.sim.steering import steering_for_curvature
+    def __init__(self, track, corner_radius: float | None = None, window_m: float | None = None) -> None:
         from coil_lab.tracks import geometry as geo
 
+        width = float(np.median(track.widths)) if len(track.left) else 2.5
         pts = geo.resample_closed(np.asarray(track.centre_line, dtype=float), 0.25)
         kappa = geo.curvature_closed(pts)
-        if window_m is None:
-            window_m = max(1.0, 0.5 * float(np.median(track.widths)) if len(track.left) else 1.0)
+        window_m = max(1.0, 0.5 * width) if window_m is None else window_m
         half = max(1, int(round(window_m / 0.25)))
         kernel = np.ones(2 * half + 1) / (2 * half + 1)
         smooth = np.convolve(np.concatenate([kappa[-half:], kappa, kappa[:half]]), kernel, mode="valid")
+        self.corner_radius = CORNER_WIDTHS * width if corner_radius is None else float(corner_radius)
         self.points = pts
-        self.steering_deg = np.array([steering_for_curvature(float(k), car) for k in smooth])
-        self.corner = np.abs(self.steering_deg) >= corner_deg
-        self.corner_deg = corner_deg
+        self.curvature = smooth
+        self.corner = np.abs(smooth) >= 1.0 / self.corner_radius
 
     def index(self, position) -> int:
         d = self.points - np.asarray(position, dtype=float)[:2]
@@ -179,8 +180,7 @@ class EpisodeListener:
     chosen on, so :meth:`start` must be given the episode's first info.
     """
 
-    def __init__(self, track, car, guide_specs, seed: int | None = None,
-                 tolerance_deg: float = TOLERANCE_DEG) -> None:
+    def __init__(self, track, guide_specs, seed: int | None = None, tolerance_deg: float = TOLERANCE_DEG) -> None:
         from coil_lab.guides import guide_from_spec
 
         self.specs = list(guide_specs)
@@ -192,7 +192,7 @@ class EpisodeListener:
                 g.seed(derive_seed(seed, "listening", i))
             if hasattr(g, "reset"):
                 g.reset()
-        self.meter = ListeningMeter(self.specs, tolerance_deg, CornerMap(track, car))
+        self.meter = ListeningMeter(self.specs, tolerance_deg, CornerMap(track))
         self._info = None
 
     def start(self, observation, info) -> None:

@@ -184,13 +184,10 @@ class Actions:
             self.camera.start_follow()
 
     def fit(self) -> None:
-        """The whole track in view, in the part of the view the panels leave free."""
+        """The whole track in view, in the part of the view the panels leave free (so no car is ever under one)."""
         g = self.painter.ground.geometry(self.track)
         free = self.painter.plan.free
-        rect = (free.x, free.y, free.width, free.height)
-        if free.width < 0.45 * self.view_rect.width or free.height < 0.45 * self.view_rect.height:
-            rect = (0, 0) + tuple(self.view_rect.size)
-        self.camera.fit_in(g.outline, rect)
+        self.camera.fit_in(g.outline, (free.x, free.y, free.width, free.height))
 
     def help_next(self) -> None:
         """F1: open the help, then its next page, then close it."""

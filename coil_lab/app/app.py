@@ -103,8 +103,10 @@ class App(Actions):
         self.mode = o.mode
         self.driver_specs = list(o.drivers) or ["coil"]
         self.guides = list(o.guides) if o.guides else None
-        self.config = self._world(o)
-        self.track = self._load_track(o.track if o.track is not None else default_track(self.config))
+        self._preloaded: dict = {}
+        track = self._load_track(o.track) if o.track is not None else None
+        self.config = self._world(o, track)
+        self.track = track if track is not None else self._load_track(default_track(self.config))
         self.clock = SimClock(self.config.sim.control_dt, o.speed or paper_rate(self.config.sim.paper_clock))
         from coil_lab.ui.camera import Camera
 
@@ -174,16 +176,21 @@ class App(Actions):
 
         return spec if isinstance(spec, Track) else load_track(str(spec))
 
-    def _world(self, o) -> EnvConfig:
-        """The environment config: the options', else the first model driver's own world, else the paper's."""
+    def _world(self, o, track) -> EnvConfig:
+        """The environment config: the options', else the first model driver's own world, else the world the
+        track was built for (its metadata), else the paper's."""
         if o.config is not None:
             return EnvConfig.from_dict(o.config) if isinstance(o.config, dict) else o.config
         if self.mode != "drive":
             for spec in self.driver_specs[:1] if self.mode == "watch" else self.driver_specs:
-                world = model_world(load_driver(spec))
+                choice = self._preloaded[spec] = load_driver(spec)  # build_runs uses it, not a second load
+                world = model_world(choice)
                 if world is not None:
                     return world
-        return EnvConfig()
+        from coil_lab.env.worlds import WORLDS, world_config
+
+        name = (getattr(track, "metadata", None) or {}).get("world")
+        return world_config(name) if name in WORLDS else EnvConfig()
 
     def ui_scale_for(self, size) -> float:
         return auto_scale(size) * self.ui_factor
@@ -195,9 +202,9 @@ class App(Actions):
         if self.mode == "drive":
             choices = [human_choice()]
         elif self.mode == "watch":
-            choices = [load_driver(self.driver_specs[0])]
+            choices = [self._choice(self.driver_specs[0])]
         else:
-            choices = [load_driver(s) for s in self.driver_specs[:MAX_CARS]]
+            choices = [self._choice(s) for s in self.driver_specs[:MAX_CARS]]
         self.runs, taken = [], []
         for choice in choices:
             run = CarRun(self.track, choice, laps=self.options.laps, guides=self.guides, config=self.config,
@@ -212,6 +219,9 @@ class App(Actions):
         self.camera.snap()
         if not self.camera.follow:
             self.fit()
+
+    def _choice(self, spec: str):
+        return self._preloaded.pop(spec, None) or load_driver(spec)
 
     @property
     def run(self) -> CarRun:

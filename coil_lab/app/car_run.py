@@ -24,6 +24,7 @@ from coil_lab.env.cone_track import ConeTrackEnv
 from coil_lab.seeding import derive_seed
 
 CRASH_TEXT = {"cone": "touched a cone", "off_track": "left the track"}
+HUMAN_STEP = -1  # the "nearest guide" of a path point where you drove
 
 
 @dataclass
@@ -60,7 +61,7 @@ class CarRun:
         self.human_driving = self.choice.is_human
         names = guides or self.choice.guide_names or ["centre"]
         self.guides = [(n, guide_driver(n)) for n in names]
-        self.corners = CornerMap(track, sim.car)
+        self.corners = CornerMap(track)
         self.history: deque[StepRecord] = deque(maxlen=history)
         self.log: list[tuple[float, str]] = []
         self.best_lap: float | None = None
@@ -153,7 +154,8 @@ class CarRun:
         self.suggestions = self._own_suggestions()
         self.episodes += 0 if first else 1
         self.history.clear()
-        self.path: list[tuple[float, float, float, int]] = []  # (x, y, |A − G| deg, nearest guide) per step
+        # (x, y, |A − G| deg, nearest guide, or HUMAN_STEP where you drove) per step
+        self.path: list[tuple[float, float, float, int]] = []
         self.lap_meter = ListeningMeter([n for n, _ in self.guides], corners=self.corners)
 
     def take_wheel(self) -> bool:
@@ -220,8 +222,10 @@ class CarRun:
             self.episode_terms[k] += terms[k]
         self.history.append(StepRecord(self.world.time, float(self.info["steering_deg"]), agent, human,
                                        suggestions, reward, terms))
-        steer = agent if agent is not None else human
-        diff, nearest = self.lap_meter.add(steer, [g for _, g in suggestions], position=position)
+        if agent is not None:  # the listening map measures the agent, not you
+            diff, nearest = self.lap_meter.add(agent, [g for _, g in suggestions], position=position)
+        else:
+            diff, nearest = abs(human - suggestions[0][1]) if suggestions else 0.0, HUMAN_STEP
         self.path.append((float(position[0]), float(position[1]), diff, nearest))
         laps = self.info["lap_times"]
         if len(laps) > self._laps_seen:

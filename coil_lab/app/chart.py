@@ -31,7 +31,7 @@ class StripChart:
         key = (rect.size, id(run), run.total_steps, run.episodes, len(run.history), text.get_scale())
         stale = key != self._key
         if self._surf is None or (stale and (self._calls - self._drawn_at >= 2 or key[:2] != self._key[:2])):
-            self._surf = self._render(rect.size, run)
+            self._surf = draw.fast(self._render(rect.size, run))
             self._key = key
             self._drawn_at = self._calls
         surf.blit(self._surf, rect.topleft)

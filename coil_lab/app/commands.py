@@ -48,6 +48,11 @@ def build_keymap(app) -> KeyMap:
     km.add("paper_rate", "Backspace", "back to the paper's rate (its clock: simulated time × 2)",
            h("to_paper_rate"), section=s)
 
+    _view_and_window(km, h, helping)
+    return km
+
+
+def _view_and_window(km: KeyMap, h, helping) -> None:
     s = "What the agent sees"
     for layer in LAYERS:
         km.add(f"layer:{layer.key}", layer.hotkey, layer.help, h("toggle_layer", layer.key), section=s)
@@ -68,15 +73,14 @@ def build_keymap(app) -> KeyMap:
     km.add("close", "Escape", "close the help (or quit)", h("escape"), section=s, label="Esc")
     km.add("quit", "Q", "quit", h("quit"), section=s)
     km.add("bigger", ["Ctrl+=", "Ctrl++"], "larger text and panels (remembered)", h("ui_bigger"), section=s,
-           label="Ctrl+ +")
-    km.add("smaller", "Ctrl+-", "smaller text and panels", h("ui_smaller"), section=s, label="Ctrl+ −")
+           label="Ctrl++")
+    km.add("smaller", "Ctrl+-", "smaller text and panels", h("ui_smaller"), section=s, label="Ctrl+−")
     km.add("ui_reset", "Ctrl+0", "text size for this window", h("ui_reset"), section=s)
     km.add("sidebar", "F2", "hide / show the sidebar", h("toggle_sidebar"), section=s)
     km.add("edit_track", "E", "edit this track in the track editor", h("edit_track"), section=s)
     km.add("shot", "P", "save a screenshot (PNG)", h("screenshot"), section=s)
     km.add("gif", "V", "start / stop recording a GIF", h("toggle_recording", "gif"), section=s)
     km.add("mp4", "Shift+V", "start / stop recording an MP4", h("toggle_recording", "mp4"), section=s)
-    return km
 
 
 def value_actions(app) -> dict:
@@ -97,9 +101,6 @@ def value_actions(app) -> dict:
 
 def readme_table() -> str:
     """The README's key table, from the same registrations."""
-    import pygame
-
-    pygame.init()
     return build_keymap(None).markdown()
 
 

@@ -36,7 +36,7 @@ def _observation_lines(run) -> list[str]:
         f"The network reads them normalised to −1 … 1: r as 2r/{s.range:g} − 1 and θ as θ/{s.theta_scale_deg:g}°. "
         "O switches the observation panel between raw and normalised values.",
         f"A COIL driver gets one more number per guide ({4 * n + 1} and on): the guide's suggestion / {limit:g}°.",
-        "A side with no cone in view is reported at the edge of the view: r = range, θ = ±the view's half-angle.",
+        "A side with no cone in view is reported at the edge of the view: r = range, θ = ± the half-angle of the view.",
     ]
 
 

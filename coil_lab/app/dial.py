@@ -22,8 +22,8 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0)
     draw.panel(surf, rect)
     px = text.px
     rec = run.last
-    cx, cy = rect.centerx, rect.top + rect.height * 0.58
-    radius = min(rect.width * 0.40, rect.height * 0.44)
+    cx, cy = rect.centerx, rect.top + rect.height * 0.56
+    radius = min(rect.width * 0.40, rect.height * 0.40)
     pts = []
     for i in range(33):  # an arc from full right (-80°) to full left (+80°), straight ahead up
         a = math.radians(-limit + 2 * limit * i / 32)
@@ -51,7 +51,7 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0)
         draw.arrow(surf, colour, (cx, cy), -math.pi / 2 - a, radius * 0.8, width=px(4), head=px(10))
         shown["driver"] = float(value)
     draw.disc(surf, (220, 224, 232), (cx, cy), px(4))
-    y = rect.bottom - text.line_height(13) - text.line_height(11)
+    y = rect.bottom - px(5) - text.line_height(13) - text.line_height(11)
     if guides:
         text.blit(surf, f"G {guides[0][1]:+5.1f}°", (rect.left + px(8), y), 13, guide_colour(0), bold=True)
     if shown["driver"] is not None:

@@ -42,12 +42,12 @@ SHORT = {
     "guide": ("guide", ["guide:centre"]),
 }
 KIND_NAMES = {"coil": "COIL", "rl": "RL", "oil": "OIL", "human": "You"}
-KIND_BLURBS = {
-    "coil": "PPO with the guide's suggestion in its input",
-    "rl": "PPO without the guide",
-    "oil": "Behavioral Cloning of the guide",
-    "guide": "a hand-written guide policy",
-    "human": "you, at the keyboard or a gamepad",
+KIND_BLURBS = {  # what each kind is, in a few words (the legend; the help says more)
+    "coil": "PPO + the guide's advice",
+    "rl": "PPO, no guide",
+    "oil": "imitates the guide (BC)",
+    "guide": "hand-written",
+    "human": "",
     "model": "a model file",
 }
 HUMAN = ("human", "you", "me", "keyboard")

@@ -2,7 +2,8 @@
 
 The app pauses while the help is open. F1 goes to the next page and closes
 after the last; Left / Right or Page Up / Down flip pages; Esc closes. Each
-page is laid out in as many columns as the view needs, at the UI scale.
+page is laid out in as many columns as the view needs (and a smaller font
+when even four are not enough), at the UI scale.
 """
 
 from __future__ import annotations
@@ -13,33 +14,31 @@ from coil_lab.app.concepts import concept_sections
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
-PAGES = ("Keys and mouse", "What am I looking at")
+PAGES = ("keys and mouse", "What am I looking at")
+KEY_W = 150
 
 
-def _key_blocks(keymap, col_w):
-    blocks = []
-    key_w = text.px(150)
-    for section, items in keymap.sections():
-        rows = [(k, text.wrap(what, col_w - key_w - text.px(8), 13)) for k, what in items]
-        blocks.append((section, rows))
-    return blocks
+def _blocks(page, keymap, run, col_w, size):
+    """[(title, [(key, [lines])])] for a page, wrapped to ``col_w`` at font ``size``."""
+    if page == 0:
+        key_w = text.px(KEY_W)
+        return [(section, [(k, text.wrap(what, col_w - key_w - text.px(8), size)) for k, what in items])
+                for section, items in keymap.sections()]
+    return [(title, [("", text.wrap(p, col_w, size)) for p in paras]) for title, paras in concept_sections(run)]
 
 
-def _block_height(block) -> int:
-    line = text.line_height(13) + text.px(2)
-    title, rows = block
-    return text.line_height(14, True) + text.px(6) + sum(max(1, len(lines)) * line for _, lines in rows) + text.px(12)
+def _block_height(block, size) -> int:
+    line = text.line_height(size) + text.px(1)
+    _, rows = block
+    return (text.line_height(size + 1, True) + text.px(4) + sum(max(1, len(lines)) * line for _, lines in rows)
+            + text.px(4) * len(rows) + text.px(10))
 
 
-def _concept_blocks(run, col_w):
-    return [(title, [("", text.wrap(p, col_w, 13)) for p in paras]) for title, paras in concept_sections(run)]
-
-
-def _columns(blocks, height):
-    """Blocks into columns no taller than ``height``."""
+def _columns(blocks, height, size):
+    """Blocks into columns no taller than ``height`` (a block never splits)."""
     cols, col, used = [], [], 0
     for b in blocks:
-        h = _block_height(b)
+        h = _block_height(b, size)
         if col and used + h > height:
             cols.append(col)
             col, used = [], 0
@@ -50,47 +49,53 @@ def _columns(blocks, height):
     return cols
 
 
+def _fit(page, keymap, run, width, height):
+    """The font size, column width and columns that fit the card (the largest font that does)."""
+    gap = text.px(24)
+    for size in (13, 12, 11, 10):
+        for n_cols in (1, 2, 3, 4, 5):
+            col_w = (width - gap * (n_cols + 1)) // n_cols
+            cols = _columns(_blocks(page, keymap, run, col_w, size), height, size)
+            if len(cols) <= n_cols and all(sum(_block_height(b, size) for b in c) <= height for c in cols):
+                return size, col_w, cols
+    return size, col_w, cols[:n_cols]
+
+
 def draw_help(surf: pygame.Surface, area: pygame.Rect, page: int, keymap, run) -> pygame.Rect:
     """Draw help page ``page`` (0 or 1) over ``area``; returns the card's rect."""
     shade = pygame.Surface(area.size, pygame.SRCALPHA)
     shade.fill((0, 0, 0, 150))
     surf.blit(shade, area.topleft)
-    margin = text.px(20)
+    margin = text.px(16)
     card = area.inflate(-2 * margin, -2 * margin)
     head = text.line_height(20, True) + text.px(24)
-    body_h = card.height - head - text.px(12)
-    for n_cols in (1, 2, 3, 4):
-        col_w = (card.width - text.px(24) * (n_cols + 1)) // n_cols
-        blocks = _key_blocks(keymap, col_w) if page == 0 else _concept_blocks(run, col_w)
-        cols = _columns(blocks, body_h)
-        if len(cols) <= n_cols:
-            break
-    used_h = max(sum(_block_height(b) for b in c) for c in cols)
-    card.height = min(card.height, head + used_h + text.px(12))
+    size, col_w, cols = _fit(page, keymap, run, card.width, card.height - head - text.px(10))
+    used_h = max(sum(_block_height(b, size) for b in c) for c in cols)
+    card.height = min(card.height, head + used_h + text.px(10))
     card.centery = area.centery
     draw.panel(surf, card, alpha=242)
-    text.blit(surf, f"COIL Lab: {PAGES[page].lower()}", (card.left + text.px(20), card.top + text.px(14)), 20,
+    text.blit(surf, f"COIL Lab: {PAGES[page]}", (card.left + text.px(20), card.top + text.px(14)), 20,
               COLOURS["title"], bold=True)
-    text.blit(surf, f"page {page + 1} of {len(PAGES)}   F1 next   Left / Right flip   Esc closes   (paused)",
+    text.blit(surf, f"page {page + 1} of {len(PAGES)} · F1 next · Left / Right flip · Esc closes · paused",
               (card.right - text.px(20), card.top + text.px(20)), 12, COLOURS["muted"], anchor="topright")
     x = card.left + text.px(24)
     for col in cols:
-        _draw_column(surf, col, (x, card.top + head), col_w, page)
+        _draw_column(surf, col, (x, card.top + head), page, size)
         x += col_w + text.px(24)
     return card
 
 
-def _draw_column(surf, col, pos, col_w, page) -> None:
+def _draw_column(surf, col, pos, page, size) -> None:
     x, y = pos
-    line = text.line_height(13) + text.px(2)
-    key_w = text.px(150) if page == 0 else 0
+    line = text.line_height(size) + text.px(1)
+    key_w = text.px(KEY_W) if page == 0 else 0
     for title, rows in col:
-        text.blit(surf, title, (x, y), 14, COLOURS["agent"], bold=True)
-        y += text.line_height(14, True) + text.px(6)
+        text.blit(surf, title, (x, y), size + 1, COLOURS["agent"], bold=True)
+        y += text.line_height(size + 1, True) + text.px(4)
         for key, lines in rows:
             if key:
-                text.blit(surf, key, (x + text.px(8), y), 13, COLOURS["title"], bold=True)
+                text.blit(surf, key, (x + text.px(8), y), size, COLOURS["title"], bold=True)
             for i, part in enumerate(lines or [""]):
-                text.blit(surf, part, (x + key_w, y + i * line), 13, (215, 218, 226))
-            y += max(1, len(lines)) * line
-        y += text.px(12)
+                text.blit(surf, part, (x + key_w, y + i * line), size, (215, 218, 226))
+            y += max(1, len(lines)) * line + text.px(4)
+        y += text.px(10)

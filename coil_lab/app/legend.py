@@ -8,7 +8,7 @@ import pygame
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS, guide_colour
 
-W = 250
+W = 264
 
 
 def _entries(guide_names):
@@ -47,7 +47,7 @@ class Legend:
         """``drivers``: (name, colour, blurb) of each car on the track."""
         key = (tuple(sorted(enabled.items())), tuple(guide_names), tuple(drivers), text.get_scale())
         if key != self._key:
-            self._surf = self._render(enabled, guide_names, hotkeys, drivers)
+            self._surf = draw.fast(self._render(enabled, guide_names, hotkeys, drivers))
             self._key = key
         rect = self._surf.get_rect(topleft=topleft)
         surf.blit(self._surf, rect)

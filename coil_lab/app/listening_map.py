@@ -5,7 +5,8 @@ the gap in degrees between the driver's steering and the guide's suggestion
 for the same observation (white = right on the guide, through cyan and pink
 to red = its own way), with a scale bar. With several guides the path takes
 the colour of the guide it follows most closely (dimmed where it is more
-than 2° from every guide). After each lap a summary says the share of
+than 2° from every guide). Where you drove the path is your violet and
+is not counted. After each lap a summary says the share of
 control steps within 2° of the guide on straights and in corners — the
 measure of :mod:`coil_lab.agents.listening`, the same that ``eval --json``
 reports.
@@ -17,6 +18,7 @@ import numpy as np
 import pygame
 
 from coil_lab.agents.listening import TOLERANCE_DEG
+from coil_lab.app.car_run import HUMAN_STEP
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS, dimmed, guide_colour
 
@@ -51,15 +53,18 @@ class ListeningMap:
         self.shown: dict = {}
 
     def _arrays(self, run):
-        key = (id(run), run.episodes, len(run.path))
-        if key != self._key:
-            path = run.path
-            if path:
-                arr = np.asarray(path, dtype=float)
-                self._pts, self._diff, self._near = arr[:, :2], arr[:, 2], arr[:, 3].astype(int)
-            else:
-                self._pts, self._diff, self._near = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=int)
+        """The path as arrays, converted incrementally (only the steps added since the last frame)."""
+        key = (id(run), run.episodes)
+        n = len(run.path)
+        if key != self._key or n < len(self._diff):
             self._key = key
+            self._pts, self._diff, self._near = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=int)
+        have = len(self._diff)
+        if n > have:
+            new = np.asarray(run.path[have:], dtype=float)
+            self._pts = np.vstack([self._pts, new[:, :2]])
+            self._diff = np.concatenate([self._diff, new[:, 2]])
+            self._near = np.concatenate([self._near, new[:, 3].astype(int)])
         return self._pts, self._diff, self._near
 
     def draw_path(self, surf, cam, run) -> None:
@@ -75,10 +80,13 @@ class ListeningMap:
             far = diff > TOLERANCE_DEG
             codes = near * 2 + far
             colours = {c: (dimmed(guide_colour(c // 2), 0.55) if c % 2 else guide_colour(c // 2))
-                       for c in np.unique(codes).tolist()}
+                       for c in np.unique(codes).tolist() if c >= 0}
         else:
             codes = np.searchsorted(BINS, diff)
             colours = {c: _BIN_COLOURS[c] for c in np.unique(codes).tolist()}
+        human = near == HUMAN_STEP
+        codes = np.where(human, -99, codes)  # where you drove: your violet, not a listening colour
+        colours[-99] = COLOURS["human"]
         width = max(2, text.px(4))
         for a, b in _runs(codes):
             seg = screen[a:b + 2].tolist()
@@ -103,7 +111,7 @@ class ListeningMap:
         lines = self.lines(run)
         key = (tuple(lines), width, tuple(n for n, _ in run.guides), text.get_scale())
         if key != self._panel_key:
-            self._panel = self._render_panel(run, lines, width)
+            self._panel = draw.fast(self._render_panel(run, lines, width))
             self._panel_key = key
         self.shown["lines"] = lines
         rect = self._panel.get_rect(topleft=topleft)

@@ -30,7 +30,7 @@ class Minimap:
         key = (id(geometry), self.size)
         if key != self._key:
             self._cam = Camera(self.size)
-            self._base = self._render(geometry)
+            self._base = draw.fast(self._render(geometry))
             self._key = key
         rect = self._base.get_rect(topleft=topleft)
         surf.blit(self._base, rect)

@@ -37,17 +37,17 @@ class Layer:
 
 
 LAYERS = [
-    Layer("fov", "1", "Field of view", "field of view (the sensor's range and ±angle)"),
-    Layer("cones", "2", "Cones seen", "detected cones bright, the others dimmed"),
+    Layer("fov", "1", "FOV", "field of view (the sensor's range and ±angle)"),
+    Layer("cones", "2", "Cones", "detected cones bright, the others dimmed"),
     Layer("splines", "3", "Splines", "spline boundary estimates (dotted)"),
-    Layer("samples", "4", "Samples r, θ", "the samples (r, θ) and the observation panel"),
-    Layer("centre", "5", "Centre path", "the guide's centre path and target"),
-    Layer("needles", "6", "Needles, dial", "steering needles G / A on the car, and the dial"),
-    Layer("chart", "7", "Strip chart", "steering strip chart, guide vs driver"),
+    Layer("samples", "4", "Samples", "the samples (r, θ) and the observation panel"),
+    Layer("centre", "5", "Centre", "the guide's centre path and target"),
+    Layer("needles", "6", "Needles", "steering needles G / A on the car, and the dial"),
+    Layer("chart", "7", "Chart", "steering strip chart, guide vs driver"),
     Layer("hud", "8", "HUD", "heads-up display: lap, times, reward terms"),
     Layer("legend", "9", "Legend", "legend: every symbol and colour"),
     Layer("minimap", "0", "Minimap", "minimap"),
-    Layer("listening", "L", "Listening map", "listening map: the path coloured by |A − G|"),
+    Layer("listening", "L", "Listening", "listening map: the path coloured by |A − G|"),
 ]
 LAYER_BY_HOTKEY = {layer.hotkey: layer.key for layer in LAYERS}
 

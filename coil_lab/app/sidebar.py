@@ -65,8 +65,8 @@ class Sidebar:
         self._x0, self._inner = self.rect.left + text.px(12), self.width - 2 * text.px(12)
         self._y = text.px(8)
         self._rowh = text.px(28)
-        self._add(UILabel(self._r(0, text.px(30)), "COIL Lab", self.manager, object_id="@title"))
-        self._y += text.px(30)
+        self._add(UILabel(self._r(0, text.px(34)), "COIL Lab", self.manager, object_id="@title"))
+        self._y += text.px(32)
         self._mode_row(state)
         self._driver_row(state)
         self._track_row(state)
@@ -90,8 +90,8 @@ class Sidebar:
         return el
 
     def _heading(self, label: str) -> None:
-        self._add(UILabel(self._r(-4, text.px(18)), label.upper(), self.manager, object_id="@heading"))
-        self._y += text.px(19)
+        self._add(UILabel(self._r(-4, text.px(20)), label.upper(), self.manager, object_id="@heading"))
+        self._y += text.px(20)
 
     def _buttons(self, items, h=None) -> None:
         """A row of equal buttons: (label, key, tooltip)."""
@@ -168,7 +168,7 @@ class Sidebar:
 
     def _record_rows(self) -> None:
         self._heading("Record")
-        self._buttons([("Screenshot", "shot", "P: save a PNG"), ("GIF", "gif", "V: start / stop a GIF"),
+        self._buttons([("PNG", "shot", "P: save a screenshot (PNG)"), ("GIF", "gif", "V: start / stop a GIF"),
                        ("MP4", "mp4", "Shift+V: start / stop an MP4")])
         self._buttons([("Help (F1)", "help", "keys, and what is on screen")], h=text.px(26))
 

@@ -38,6 +38,20 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def listening_line(result: dict) -> str:
+    """How closely the driver followed its guide overall (the listening figures of ``--json``)."""
+    ls = result["overall"].get("listening")
+    if not ls or not ls["steps"]:
+        return "listening: no steps"
+
+    def pct(v):
+        return "-" if v is None else f"{100 * v:.0f}%"
+
+    return (f"listening (within {ls['tolerance_deg']:g}° of {', '.join(ls['guides'])}): "
+            f"straights {pct(ls['straights']['within'])}, corners {pct(ls['corners']['within'])}, "
+            f"all {pct(ls['within'])}")
+
+
 def cmd_eval(args) -> int:
     from coil_lab.agents.evaluate import evaluate
     from coil_lab.agents.modelfile import ModelFileError
@@ -51,6 +65,7 @@ def cmd_eval(args) -> int:
     except (ValueError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None
     print(format_table(result))
+    print(listening_line(result))
     if args.json:
         from coil_lab.tracks.io import atomic_write_text
 

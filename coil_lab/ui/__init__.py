@@ -28,7 +28,8 @@ imports it. Each module is one idea, with a small API:
                ``sections()`` (the help screen), ``markdown()`` (the README's table), ``codes(name)``.
 ``theme``    — ``gui_theme(scale, accent)``: the pygame_gui theme at a UI scale.
 ``dialogs``  — ``open_file_dialog(manager, kind, start)``: lists only track files (``kind="track"``)
-               or model files (``kind="model"``); ``is_track_file(path)``.
+               or model files (``kind="model"``); ``track_file_kind(path)`` ("json" / "original" / "fs"
+               / None, from the file's first bytes), ``is_track_file(path)``.
 ``settings`` — ``load(section)`` / ``save(section, values)``: a small JSON file in the user's config
                folder (``COIL_LAB_CONFIG_DIR`` overrides it).
 

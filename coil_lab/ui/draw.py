@@ -122,8 +122,15 @@ def _panel_cache(size, colour, alpha, border, radius) -> pygame.Surface:
         pygame.draw.rect(box, (*colour, alpha), box.get_rect(), border_radius=radius)
         if border is not None:
             pygame.draw.rect(box, (*border, 200), box.get_rect(), width=1, border_radius=radius)
-        _PANELS[key] = box
+        _PANELS[key] = box = fast(box)
     return box
+
+
+def fast(surface: pygame.Surface) -> pygame.Surface:
+    """``surface`` in the display's pixel format when a display is open (alpha blits get several times faster)."""
+    if pygame.display.get_init() and pygame.display.get_surface() is not None:
+        return surface.convert_alpha()
+    return surface
 
 
 def translucent_polygon(surf, colour, alpha: int, points) -> None:

@@ -79,13 +79,25 @@ def parse_key(spec: str) -> Key:
     if unknown:
         raise ValueError(f"key {spec!r}: unknown modifier {sorted(unknown)[0]!r}")
     char = base if len(base) == 1 and not base.isalnum() else None
-    try:
-        code = pygame.key.key_code(base.lower() if len(base) == 1 else base)
-    except ValueError:
-        if char is None:
-            raise ValueError(f"key {spec!r}: pygame knows no key {base!r}") from None
-        code = None
+    code = key_code(base)
+    if code is None and char is None:
+        raise ValueError(f"key {spec!r}: pygame knows no key {base!r}")
     return Key(code, char, mods, spec)
+
+
+_SYMBOLS = {"=": "EQUALS", "-": "MINUS", "+": "PLUS", "[": "LEFTBRACKET", "]": "RIGHTBRACKET", "?": "QUESTION",
+            "/": "SLASH", ",": "COMMA", ".": "PERIOD", ";": "SEMICOLON", "'": "QUOTE", "`": "BACKQUOTE",
+            "\\": "BACKSLASH", "*": "ASTERISK"}
+
+
+def key_code(name: str) -> int | None:
+    """pygame's key code for a key name (``Space``, ``F1``, ``PageDown``, ``a``, ``7``, ``=``), or None."""
+    if len(name) == 1:
+        attr = "K_" + (name.lower() if name.isalnum() else _SYMBOLS.get(name, ""))
+    else:
+        attr = "K_" + name.upper()
+    code = getattr(pygame, attr, None)
+    return code if isinstance(code, int) else None
 
 
 @dataclass
@@ -185,5 +197,5 @@ class KeyMap:
             rows.append(f"| **{section}** | |")
             for keys, what in items:
                 ktext = " / ".join(f"`{k.strip()}`" for k in keys.split(" / "))
-                rows.append(f"| {ktext} | {what} |")
+                rows.append(f"| {ktext} | {what.replace('|', chr(92) + '|')} |")
         return "\n".join(rows)

@@ -61,7 +61,7 @@ COLOURS = {
 
 # The guides' greens, in order (the first is the guide green). Used by index for a car's
 # suggestions (G1, G2 ...) and by name for a guide driving a car of its own.
-GUIDE_COLOURS = [(60, 220, 120), (40, 200, 190), (170, 225, 60), (140, 240, 190)]
+GUIDE_COLOURS = [(60, 220, 120), (40, 205, 150), (170, 225, 60), (140, 240, 190)]
 GUIDE_COLOUR_BY_NAME = {"centre": GUIDE_COLOURS[0], "racing": GUIDE_COLOURS[1], "straights": GUIDE_COLOURS[2],
                         "noisy": GUIDE_COLOURS[3], "random": (120, 170, 90)}
 

@@ -150,4 +150,12 @@ def has_glyphs(text: str, size: float = 14, bold: bool = False) -> bool:
     """Whether the font draws every character of ``text`` (not the missing-glyph box)."""
     f = font(size, bold)
     missing = f.metrics("\U0010fffd")[0]
-    return all(ch.isspace() or m != missing for ch, m in zip(text, f.metrics(text)))
+    box = None
+    for ch, m in zip(text, f.metrics(text)):
+        if ch.isspace() or m != missing:
+            continue
+        if box is None:  # same metrics as the box: compare the pictures
+            box = pygame.image.tobytes(f.render("\U0010fffd", False, (255, 255, 255)), "RGBA")
+        if pygame.image.tobytes(f.render(ch, False, (255, 255, 255)), "RGBA") == box:
+            return False
+    return True

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from coil_lab.ui.palette import COLOURS, hex_colour
 
-# The tick of a checked box. Noto Sans has no "✓" (it draws a missing-glyph box), so the check box gets no
-# font of its own: pygame_gui then draws the tick with its symbol font, which has one.
+# The tick of a checked box. Noto Sans has no "✓" (it draws a missing-glyph box), so the check box's own
+# font is Fira Code, which has one (the box's label is a separate label in Noto Sans).
 CHECK_SYMBOL = "✓"
 
 
@@ -40,18 +40,24 @@ def gui_theme(scale: float = 1.0, accent=COLOURS["agent"]) -> dict:
             out["bold"] = "1"
         return out
 
+    body = font(14)
     return {
-        "defaults": {"colours": c, "font": font(14)},
-        "label": {"colours": {"dark_bg": "#00000000", "normal_text": "#dfe2e8"}},
+        # pygame_gui does not apply the "defaults" font to the elements below: each gets its own
+        "defaults": {"colours": c, "font": body},
+        "button": {"font": body, "misc": {"shape": "rounded_rectangle",
+                                          "shape_corner_radius": str(max(3, round(5 * scale))),
+                                          "border_width": "1", "shadow_width": "0"}},
+        "drop_down_menu": {"font": body},
+        "selection_list": {"font": body},
+        "label": {"font": body, "colours": {"dark_bg": "#00000000", "normal_text": "#dfe2e8"}},
+        "text_entry_line": {"font": body},
+        "window": {"font": body},
+        "tool_tip": {"font": font(13)},
+        "text_box": {"colours": {"dark_bg": "#15181e", "normal_border": "#2c313a"}, "font": font(12)},
         "@heading": {"font": font(13, True), "colours": {"normal_text": "#9aa3b5"}},
         "@title": {"font": font(22, True), "colours": {"normal_text": "#ffffff"}},
         "@note": {"font": font(12), "colours": {"normal_text": hex_colour(COLOURS["warn"])}},
         "panel": {"colours": {"dark_bg": "#111318", "normal_border": "#2c313a"}},
-        "text_box": {"colours": {"dark_bg": "#15181e", "normal_border": "#2c313a"}, "font": font(12)},
-        "button": {"misc": {"shape": "rounded_rectangle", "shape_corner_radius": str(max(3, round(5 * scale))),
-                            "border_width": "1", "shadow_width": "0"}},
-        "check_box": {"misc": {"check_symbol": CHECK_SYMBOL}},
-        "tool_tip": {"font": font(13)},
-        "drop_down_menu": {"font": font(14)},
-        "window": {"font": font(14)},
+        # the tick: Noto Sans has no "✓", Fira Code (bundled with pygame_gui) has
+        "check_box": {"font": {"name": "fira_code_symbols", "size": _size(14, scale)}, "misc": {"check_symbol": CHECK_SYMBOL}},
     }

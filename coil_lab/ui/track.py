@@ -76,14 +76,18 @@ class GroundPainter:
         return g
 
     def draw(self, surf: pygame.Surface, cam: Camera, track) -> None:
-        """Grass, grid, asphalt, boundary lines and the start line of ``track``."""
+        """Grass, grid, asphalt, boundary lines and the start line of ``track``.
+
+        The ground is drawn once per track and zoom on an off-screen surface
+        covering the whole track, and each frame blits the part in view; when
+        that surface would be too big (deep zoom on a big track), a surface
+        twice the view's size around it is drawn instead, and drawn again only
+        when the view leaves it.
+        """
         g = self.geometry(track)
-        cached = self._cached(g, cam.scale)
+        cached = self._cached(g, cam.scale, surf.get_size())
         if cached is None:
-            surf.fill(COLOURS["grass"])
-            draw_grid(surf, cam)
-            _draw_ground_on(surf, cam, g)
-            return
+            cached = self._window(g, cam, surf.get_size())
         image, origin = cached
         sx, sy = cam.point(origin[0], origin[1])
         rect = image.get_rect(topleft=(int(round(sx)), int(round(sy))))
@@ -92,24 +96,41 @@ class GroundPainter:
             draw_grid(surf, cam)
         surf.blit(image, rect)
 
-    def _cached(self, g: TrackGeometry, scale: float):
-        key = (id(g), round(scale, 6))
-        if self._key == key:
-            return self._image
-        lo, hi = g.bounds[0] - 6.0, g.bounds[1] + 6.0
-        size = np.ceil((hi - lo) * scale).astype(int) + 2
-        if size[0] * size[1] > self.MAX_CACHE_PIXELS:
-            self._key, self._image = key, None
-            return None
+    def _render(self, g: TrackGeometry, scale: float, size, centre):
         cam = Camera((int(size[0]), int(size[1])), scale)
-        cam.centre = lo + (size / scale) / 2
+        cam.centre = np.asarray(centre, dtype=float)
         image = pygame.Surface((int(size[0]), int(size[1])))
         image.fill(COLOURS["grass"])
         draw_grid(image, cam)
         _draw_ground_on(image, cam, g)
-        self._key, self._image = key, (image, cam.to_world((0, 0)))
+        return image, cam.to_world((0, 0))
+
+    def _cached(self, g: TrackGeometry, scale: float, view_size=(0, 0)):
+        key = (id(g), round(scale, 6))
+        if self._key == key:
+            return self._image
+        margin = max(6.0, 0.6 * max(view_size) / scale)  # the view stays on the picture near the track's edge
+        lo, hi = g.bounds[0] - margin, g.bounds[1] + margin
+        size = np.ceil((hi - lo) * scale).astype(int) + 2
+        if size[0] * size[1] > self.MAX_CACHE_PIXELS:
+            self._key, self._image = key, None
+            return None
+        self._key, self._image = key, self._render(g, scale, size, lo + (size / scale) / 2)
         return self._image
 
+    def _window(self, g: TrackGeometry, cam: Camera, view_size):
+        """A cached surface twice the view's size around the view (redrawn when the view leaves it)."""
+        key = (id(g), round(cam.scale, 6))
+        win = getattr(self, "_win", None)
+        if win is not None and win[0] == key:
+            image, origin = win[1]
+            x, y = cam.point(origin[0], origin[1])
+            if x <= 0 and y <= 0 and x + image.get_width() >= view_size[0] and y + image.get_height() >= view_size[1]:
+                return win[1]
+        size = (2 * view_size[0], 2 * view_size[1])
+        centre = cam.to_world((view_size[0] / 2, view_size[1] / 2))
+        self._win = (key, self._render(g, cam.scale, size, centre))
+        return self._win[1]
 
 def _draw_ground_on(surf, cam: Camera, g: TrackGeometry) -> None:
     pygame.draw.polygon(surf, COLOURS["asphalt"], cam.to_screen(g.outer).tolist())
@@ -132,13 +153,21 @@ def draw_grid(surf, cam: Camera, inside=None, spacing: float | None = None, colo
     spacing = spacing or grid_spacing(cam)
     if cam.scale * spacing < 12:
         return
-    if inside is not None:
-        mask = pygame.Surface((w, h), pygame.SRCALPHA)
-        draw_grid(mask, cam, None, spacing, colour)
-        hole = pygame.Surface((w, h), pygame.SRCALPHA)
-        pygame.draw.polygon(hole, (255, 255, 255, 255), np.asarray(inside).tolist())
+    if inside is not None:  # the grid only within a polygon: masked, in the polygon's box only
+        pts = np.asarray(inside, dtype=float)
+        box = pygame.Rect(int(pts[:, 0].min()) - 1, int(pts[:, 1].min()) - 1,
+                          int(np.ptp(pts[:, 0])) + 3, int(np.ptp(pts[:, 1])) + 3).clip(surf.get_rect())
+        if box.width <= 0 or box.height <= 0:
+            return
+        local = Camera(box.size, cam.scale, cam.centre)  # the same transform, shifted to the box
+        ax, ay = cam.point(*cam.centre)
+        local.anchor = (ax - box.left, ay - box.top)
+        mask = pygame.Surface(box.size, pygame.SRCALPHA)
+        draw_grid(mask, local, None, spacing, colour)
+        hole = pygame.Surface(box.size, pygame.SRCALPHA)
+        pygame.draw.polygon(hole, (255, 255, 255, 255), (pts - box.topleft).tolist())
         mask.blit(hole, (0, 0), special_flags=pygame.BLEND_RGBA_MIN)
-        surf.blit(mask, (0, 0))
+        surf.blit(mask, box.topleft)
         return
     (x0, y0), (x1, y1) = cam.visible_bounds()
     colour = colour or COLOURS["grid"]
