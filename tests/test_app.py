@@ -10,7 +10,7 @@ from coil_lab.app.app import App, AppOptions
 from coil_lab.app.clock import SimClock
 from coil_lab.app.drivers import load_driver
 from coil_lab.tracks.library import PROJECT_ROOT
-from tests.test_app_support import DT, frames, key, make, tap, until, view_pixels
+from tests.test_app_support import frames, key, make, tap, until, view_pixels
 
 
 @pytest.fixture(autouse=True)

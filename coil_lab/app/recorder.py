@@ -33,7 +33,7 @@ def save_png(surface: pygame.Surface, path: str | os.PathLike) -> Path:
 
 def mp4_available() -> bool:
     try:
-        import imageio_ffmpeg  # noqa: F401
+        import imageio_ffmpeg  # noqa: F401  (only whether it is there)
     except ImportError:
         return False
     return True
