@@ -28,9 +28,21 @@ def _pm(stat, fmt="{:.2f}") -> str:
     return f"{fmt.format(stat['mean'])} ± {fmt.format(stat['std'])}"
 
 
+def _trials_note(result: dict) -> str:
+    """How the trials of a track differ (or that they cannot)."""
+    if result.get("identical_trials"):
+        return "; the trials of each track are identical (a deterministic driver from a fixed start)"
+    noise = result.get("start_noise") or {}
+    if result.get("trials", 1) > 1 and any(noise.values()):
+        return (f"; seeded starts within ±{noise.get('start_noise_m', 0):g} m, "
+                f"±{noise.get('start_noise_deg', 0):g}°")
+    return ""
+
+
 def format_table(result: dict) -> str:
     head = f"{'track':10s} {'complete':>8s} {'crash':>6s} {'lap time (s)':>16s} {'smoothness':>16s} {'reward':>18s}"
-    lines = [f"{result['policy']}: {result['trials']} trials x {result['laps']} laps, seed {result['seed']}", head]
+    lines = [f"{result['policy']}: {result['trials']} trials x {result['laps']} laps, seed {result['seed']}"
+             + _trials_note(result), head]
     rows = list(result["per_track"].items()) + [("overall", result["overall"])]
     for name, s in rows:
         lines.append(f"{name:10s} {s['completion_rate']:8.0%} {s['crash_rate']:6.0%} {_pm(s['lap_time']):>16s} "
