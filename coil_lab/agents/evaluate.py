@@ -179,7 +179,9 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     trial and a config without start noise of its own, trials start from
     seeded perturbed poses (:data:`EVAL_START_NOISE`); False keeps the
     config's start.
-    Returns ``{"policy", "tracks", "trials", "laps", "seed", "start_noise", "identical_trials",
+    A model file drives in its own world unless ``config`` names one; a model
+    asked to drive in another world is refused (the message names both).
+    Returns ``{"policy", "tracks", "trials", "laps", "seed", "world", "paper_clock", "start_noise", "identical_trials",
     "per_track": {name: summary}, "overall": summary, "records": [...]}``. Raises ``ValueError``
     for a bad spec before starting any worker.
     """
@@ -192,7 +194,18 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     paths = resolve_tracks(tracks)
     names = [t.name for t in paths]
     cfg = config.to_dict() if hasattr(config, "to_dict") else dict(config or {})
+    meta = getattr(driver, "meta", None)
+    trained = (meta.get("env") or {}).get("config") if isinstance(meta, dict) else None
+    if "world" not in cfg and isinstance(trained, dict):
+        # no world asked for: a model drives in the world it was trained in
+        cfg = {"world": EnvConfig.from_dict(trained).world, **cfg}
     env_cfg = EnvConfig.from_dict(cfg)
+    if isinstance(meta, dict):
+        from types import SimpleNamespace
+
+        from coil_lab.agents.modelfile import check_world
+
+        check_world(meta, SimpleNamespace(config=env_cfg), what=f"model {policy_spec}")
     noise = {"start_noise_m": env_cfg.start_noise_m, "start_noise_deg": env_cfg.start_noise_deg}
     if start_noise and trials > 1 and not any(noise.values()):
         cfg = {**cfg, **EVAL_START_NOISE}
@@ -209,7 +222,7 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
             records = pool.map(run_trial, tasks, chunksize=1)
     per_track = {name: summarise([r for r in records if r["track"] == name]) for name in dict.fromkeys(names)}
     return {"policy": policy_spec, "tracks": names, "trials": trials, "laps": laps, "seed": seed,
-            "deterministic": deterministic, "start_noise": noise, "identical_trials": identical,
+            "world": env_cfg.world, "paper_clock": env_cfg.sim.paper_clock, "deterministic": deterministic, "start_noise": noise, "identical_trials": identical,
             "per_track": per_track, "overall": summarise(records), "records": records}
 
 

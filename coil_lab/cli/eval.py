@@ -18,6 +18,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--workers", type=positive_int, default=2, help="parallel processes (default 2)")
     p.add_argument("--stochastic", action="store_true", help="sample a model's actions instead of its mean")
+    p.add_argument("--world", choices=["paper", "classic"],
+                   help="the world to drive in (default: a model's own world; guides: paper)")
     p.add_argument("--json", metavar="OUT.json", help="also write the full result (every trial) as JSON")
     p.set_defaults(func=cmd_eval)
 
@@ -40,13 +42,17 @@ def _trials_note(result: dict) -> str:
 
 
 def format_table(result: dict) -> str:
-    head = f"{'track':10s} {'complete':>8s} {'crash':>6s} {'lap time (s)':>16s} {'smoothness':>16s} {'reward':>18s}"
-    lines = [f"{result['policy']}: {result['trials']} trials x {result['laps']} laps, seed {result['seed']}"
-             + _trials_note(result), head]
+    clock = float(result.get("paper_clock", 1.0))
+    head = (f"{'track':10s} {'complete':>8s} {'crash':>6s} {'lap time (s)':>16s} {'paper clock (s)':>16s} "
+            f"{'smoothness':>16s} {'reward':>18s}")
+    lines = [f"{result['policy']}: {result['trials']} trials x {result['laps']} laps, seed {result['seed']}, "
+             f"{result.get('world', 'paper')} world" + _trials_note(result), head]
     rows = list(result["per_track"].items()) + [("overall", result["overall"])]
     for name, s in rows:
-        lines.append(f"{name:10s} {s['completion_rate']:8.0%} {s['crash_rate']:6.0%} {_pm(s['lap_time']):>16s} "
-                     f"{_pm(s['smoothness'], '{:.3f}'):>16s} {_pm(s['reward'], '{:.1f}'):>18s}")
+        lap = s["lap_time"]
+        paper = {"mean": lap["mean"] * clock, "std": lap["std"] * clock} if lap["mean"] is not None else lap
+        lines.append(f"{name:10s} {s['completion_rate']:8.0%} {s['crash_rate']:6.0%} {_pm(lap):>16s} "
+                     f"{_pm(paper):>16s} {_pm(s['smoothness'], '{:.3f}'):>16s} {_pm(s['reward'], '{:.1f}'):>18s}")
     return "\n".join(lines)
 
 
@@ -73,7 +79,8 @@ def cmd_eval(args) -> int:
         check_output_file(args.json, "--json")  # before the trials, not after
     try:
         result = evaluate(args.policy, args.tracks, trials=args.trials, laps=args.laps, seed=args.seed,
-                          workers=args.workers, deterministic=not args.stochastic)
+                          workers=args.workers, deterministic=not args.stochastic,
+                          config={"world": args.world} if args.world else None)
     except (ValueError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None
     print(format_table(result))
