@@ -187,11 +187,18 @@ def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int |
     use_sub = vec == "subproc" or (vec == "auto" and n_envs > 1)
     fns = [EnvFactory(tracks, guides, config.to_dict(), discrete, use_sub) for _ in range(n_envs)]
     if use_sub:
-        return SubprocVecEnv(fns, start_method="fork" if _can_fork() else "spawn")
+        return SubprocVecEnv(fns, start_method=safe_start_method())
     return DummyVecEnv(fns)
 
 
-def _can_fork() -> bool:
+def safe_start_method() -> str:
+    """``forkserver`` where there is one (Linux, macOS), else ``spawn``; never plain ``fork``.
+
+    Forking a process that already runs threads (torch's, pygame's, a GIF
+    writer's) can leave the child waiting forever on a lock another thread
+    held: a trainer or an evaluation started from the app or after other work
+    hung that way. A fork server forks from a clean, single-threaded process.
+    """
     import multiprocessing
 
-    return "fork" in multiprocessing.get_all_start_methods()
+    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"

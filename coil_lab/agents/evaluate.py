@@ -217,7 +217,9 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     if workers <= 1 or len(tasks) == 1:
         records = [run_trial(t) for t in tasks]
     else:
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        from coil_lab.agents.envs import safe_start_method
+
+        ctx = mp.get_context(safe_start_method())  # never plain fork: this process may run threads
         with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
             records = pool.map(run_trial, tasks, chunksize=1)
     per_track = {name: summarise([r for r in records if r["track"] == name]) for name in dict.fromkeys(names)}
