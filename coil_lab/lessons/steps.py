@@ -373,8 +373,10 @@ def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
         _print_listening("shipped models/coil.zip", _listening("models/coil.zip", ["centre"], "summit"))
     else:
         _say(f"  shipped models/coil.zip: trained in the {world_of_model('models/coil.zip')} world, skipped")
-    report = Path("results/paper-quick/report.md")
-    if report.exists():
+    # your own run of `reproduce --scale quick` if there is one, else the committed one
+    report = next((p for p in (Path("results/paper-quick/report.md"), Path("docs/results/paper-quick/report.md"))
+                   if p.exists()), None)
+    if report is not None:
         _say(f"\nThe paper-world reproduction ({report}), its verdicts:")
         text = report.read_text().split("## Verdicts", 1)[-1].split("##", 1)[0]
         for line in text.strip().splitlines()[2:]:
