@@ -163,5 +163,7 @@ def test_fast_preset_coil_learns_to_lap_an_unseen_track(tmp_path):
 
     _, _, info, _ = run_episode(make_env(tracks="clover", laps=1, world="classic"), driver)
     assert info["is_success"]
-    with pytest.raises(ValueError, match="classic world"):  # a classic model refuses the paper world
-        load_policy(str(r.model_path), env=make_env(tracks="lagoon"))
+    from coil_lab.env import GuideObservation
+
+    with pytest.raises(ValueError, match="trained in the classic world and this is the paper world"):
+        load_policy(str(r.model_path), env=GuideObservation(make_env(tracks="lagoon"), ["centre"]))
