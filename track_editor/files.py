@@ -25,6 +25,7 @@ from coil_lab.tracks import (
     tracks_dir,
 )
 from coil_lab.tracks.generator import PAPER_KIND, GeneratorConfig
+from coil_lab.tracks.io import track_file_kind  # what the file dialogs list (shared with the app's)
 from track_editor.document import Document, EditorState
 
 
@@ -41,32 +42,6 @@ def shipped_track_paths() -> set[Path]:
 
 def is_shipped(path: str | os.PathLike) -> bool:
     return Path(path).resolve() in shipped_track_paths()
-
-
-def track_file_kind(path: str | os.PathLike) -> str | None:
-    """``"json"``, ``"original"`` or ``"fs"`` for a track file (from its first bytes), else None.
-
-    The file dialogs list only files this recognises, so ``sets.json``,
-    ``build_shipped.py`` and other files beside the tracks stay out of the way.
-    """
-    p = Path(path)
-    try:
-        if not p.is_file() or p.stat().st_size > 20_000_000:
-            return None
-        with open(p, "rb") as fh:
-            head = fh.read(4096).decode("utf-8-sig", errors="replace")
-    except OSError:
-        return None
-    suffix = p.suffix.lower()
-    if suffix == ".json":
-        return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
-    if suffix == ".csv":
-        first = head.splitlines()[0].strip().lower() if head.strip() else ""
-        if first.replace(" ", "").startswith("tag,x,y"):
-            return "fs"
-        if "cone_type" in first:
-            return "original"
-    return None
 
 
 def user_tracks_dir() -> Path:

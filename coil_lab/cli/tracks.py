@@ -116,18 +116,18 @@ def cmd_validate(args) -> int:
 
 def _sniff_csv(path) -> str:
     """``original`` or ``fs`` from a CSV's header line (as :func:`~coil_lab.tracks.read_track_file` sniffs)."""
+    from coil_lab.tracks import TrackError
+    from coil_lab.tracks.io import csv_format, csv_header
+
     try:
-        with open(path, "rb") as fh:
-            head = fh.read(256).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
-    head = head[0].strip().lower() if head else ""
-    if head.startswith("tag"):
-        return "fs"
-    if "cone_type" in head:
-        return "original"
-    raise UserError(f"{path}: not a track CSV I know (header {head[:40]!r}); "
-                    "expected ',Cone_Type,Cone_X,Cone_Y' (original) or 'tag,x,y' (fs), or pass --format")
+        head = csv_header(path)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
+    fmt = csv_format(head)
+    if fmt is None:
+        raise UserError(f"{path}: not a track CSV I know (header {head[:40]!r}); "
+                        "expected ',Cone_Type,Cone_X,Cone_Y' (original) or 'tag,x,y' (fs), or pass --format")
+    return fmt
 
 
 def cmd_import(args) -> int:

@@ -446,20 +446,53 @@ def export_fs_csv(track: Track, path: str | os.PathLike, marker_offset: float = 
 
 
 # ---------------------------------------------------------------------------- one entry point
+def csv_header(path: str | os.PathLike) -> str:
+    """The first line of a file, lower-cased and stripped (what tells the CSV formats apart)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(256).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
+    except OSError as exc:
+        raise TrackError(f"cannot read the file ({exc.strerror or exc})", str(path)) from None
+    return head[0].strip().lower() if head else ""
+
+
+def csv_format(header: str) -> str | None:
+    """``"fs"`` (``tag,x,y``) or ``"original"`` (``,Cone_Type,Cone_X,Cone_Y``) from a :func:`csv_header`, else None."""
+    return "fs" if header.startswith("tag") else "original" if "cone_type" in header else None
+
+
+def track_file_kind(path) -> str | None:
+    """``"json"``, ``"original"`` or ``"fs"`` for a track file (judged by its first bytes), else None.
+
+    The file dialogs of the app and the editor list only what this
+    recognises, so ``sets.json``, ``build_shipped.py`` and other files beside
+    the tracks stay out of the way. Never raises.
+    """
+    p = Path(path)
+    try:
+        if not p.is_file() or p.stat().st_size > 20_000_000:
+            return None
+        with open(p, "rb") as fh:
+            head = fh.read(4096).decode("utf-8-sig", errors="replace")
+    except OSError:
+        return None
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
+    if suffix == ".csv":
+        first = head.splitlines()[0].strip().lower() if head.strip() else ""
+        if first.replace(" ", "").startswith("tag,x,y"):
+            return "fs"
+        if "cone_type" in first:
+            return "original"
+    return None
+
+
 def read_track_file(path: str | os.PathLike, fmt: str | None = None, scale: float | None = None) -> Track:
     """Read a track from ``path``: ``fmt`` is ``json``, ``original`` or ``fs`` (default: from the extension/header)."""
     source = str(path)
     if fmt is None:
-        if source.lower().endswith(".json"):
-            fmt = "json"
-        else:
-            try:
-                with open(path, "rb") as fh:
-                    head = fh.read(256).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
-            except OSError as exc:
-                raise TrackError(f"cannot read the file ({exc.strerror or exc})", source) from None
-            head = head[0].strip().lower() if head else ""
-            fmt = "fs" if head.startswith("tag") else "original" if "cone_type" in head else "json"
+        fmt = "json" if source.lower().endswith(".json") else (csv_format(csv_header(path)) or "json")
     if fmt == "json":
         return load_track_json(path)
     if fmt == "original":

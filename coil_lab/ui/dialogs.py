@@ -12,34 +12,10 @@ from pathlib import Path
 import pygame
 from pygame_gui.windows import UIFileDialog
 
+from coil_lab.tracks.io import track_file_kind  # the library's (no pygame): the editor's dialogs use it too
+
 NOT_TRACKS = {"sets.json", "package.json"}
 SUFFIXES = {"track": (".json", ".csv"), "model": (".zip", ".skops")}
-
-
-def track_file_kind(path) -> str | None:
-    """``"json"``, ``"original"`` or ``"fs"`` for a track file (judged by its first bytes), else None.
-
-    So ``sets.json``, ``build_shipped.py`` and other files beside the tracks
-    stay out of the file dialogs.
-    """
-    p = Path(path)
-    try:
-        if not p.is_file() or p.stat().st_size > 20_000_000:
-            return None
-        with open(p, "rb") as fh:
-            head = fh.read(4096).decode("utf-8-sig", errors="replace")
-    except OSError:
-        return None
-    suffix = p.suffix.lower()
-    if suffix == ".json":
-        return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
-    if suffix == ".csv":
-        first = head.splitlines()[0].strip().lower() if head.strip() else ""
-        if first.replace(" ", "").startswith("tag,x,y"):
-            return "fs"
-        if "cone_type" in first:
-            return "original"
-    return None
 
 
 def is_track_file(path) -> bool:
