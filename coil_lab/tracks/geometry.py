@@ -63,10 +63,13 @@ def left_normals(tangents: np.ndarray) -> np.ndarray:
     return np.column_stack([-tangents[:, 1], tangents[:, 0]])
 
 
-def curvature_closed(points: np.ndarray) -> np.ndarray:
-    """Signed curvature (1/m, positive = turning left) at each point of a closed polyline."""
-    prev = np.roll(points, 1, axis=0)
-    nxt = np.roll(points, -1, axis=0)
+def curvature_closed(points: np.ndarray, step: int = 1) -> np.ndarray:
+    """Signed curvature (1/m, positive = turning left) at each point of a closed polyline.
+
+    From the circle through each point and the points ``step`` before and after it.
+    """
+    prev = np.roll(points, step, axis=0)
+    nxt = np.roll(points, -step, axis=0)
     a = points - prev
     b = nxt - points
     cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]

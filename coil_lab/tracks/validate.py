@@ -164,20 +164,19 @@ def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
     if not crossing:
         problems.extend(_check_orientation(track))
     if not problems:
-        problems.extend(_check_corners(track, rules))
-        problems.extend(_check_visibility(track, rules))
+        centre = geo.resample_closed(track.centre_line, CENTRE_SAMPLE)
+        problems.extend(_check_corners(track, rules, centre))
+        problems.extend(_check_visibility(track, rules, centre))
     return problems
 
 
-def _check_corners(track: Track, rules: TrackRules) -> list[Problem]:
+CENTRE_SAMPLE = 0.5  # metres between the centre-line points the corner and view rules are checked at
+
+
+def _check_corners(track: Track, rules: TrackRules, centre: np.ndarray) -> list[Problem]:
     """Corners the car cannot take: its tightest circle does not fit between the boundaries."""
-    centre = geo.resample_closed(track.centre_line, 0.5)
     # curvature over ~2 m (points 1 m either side), the scale of the car's turn
-    prev, nxt = np.roll(centre, 2, axis=0), np.roll(centre, -2, axis=0)
-    a, b = centre - prev, nxt - centre
-    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    denom = np.maximum(np.hypot(*a.T) * np.hypot(*b.T) * np.hypot(*(nxt - prev).T), 1e-12)
-    radius = 1.0 / np.maximum(np.abs(2.0 * cross / denom), 1e-9)
+    radius = 1.0 / np.maximum(np.abs(geo.curvature_closed(centre, step=2)), 1e-9)
     half = 0.5 * (geo.distance_to_closed_polyline(centre, track.left)
                   + geo.distance_to_closed_polyline(centre, track.right))
     room = radius + np.maximum(half - rules.side_clearance, 0.0)  # widest circle the car can drive there
@@ -190,14 +189,13 @@ def _check_corners(track: Track, rules: TrackRules) -> list[Problem]:
         f"a corner too tight for the car: near ({centre[k][0]:.1f}, {centre[k][1]:.1f}) the centre line turns "
         f"with a radius of {radius[k]:.2f} m and the track is {2 * half[k]:.2f} m wide; the car's tightest "
         f"circle has a radius of {rules.min_turn_radius:.2f} m — open the corner or widen the track",
-        f"centre line at {k * 0.5:.1f} m", _pt(centre[k]))]
+        f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]))]
 
 
-def _check_visibility(track: Track, rules: TrackRules) -> list[Problem]:
+def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> list[Problem]:
     """Places where the sensor sees too few cones on a side to estimate that boundary."""
     from scipy.spatial import cKDTree
 
-    centre = geo.resample_closed(track.centre_line, 0.5)
     tangent = geo.tangents_closed(centre)
     cos_fov = math.cos(math.radians(rules.fov_deg))
     for side, cones in (("left", track.left), ("right", track.right)):
@@ -216,7 +214,7 @@ def _check_visibility(track: Track, rules: TrackRules) -> list[Problem]:
                     f"too few {side} cones in view near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): the sensor "
                     f"({rules.sensor_range:.2f} m, ±{rules.fov_deg:g}°) sees {seen}, and a boundary estimate needs "
                     f"{rules.min_visible} — add {side} cones there",
-                    f"centre line at {k * 0.5:.1f} m", _pt(centre[k]))]
+                    f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]))]
     return []
 
 
