@@ -64,6 +64,7 @@ class OverlayRenderer:
         self.shown: dict = {}
         self._centre_key = None
         self._centre_value = None
+        self._midpoints = None  # the centre path's midpoints per pair of boundary estimates (guides.centre)
 
     def toggle(self, key: str) -> bool:
         self.enabled[key] = not self.enabled[key]
@@ -122,13 +123,15 @@ class OverlayRenderer:
 
     def _centre_geometry(self, run):
         """The centre guide's path and each guide's target point, in world metres; computed once per step."""
-        from coil_lab.guides.centre import centre_path
+        from coil_lab.guides.centre import MidpointCache, centre_path
 
         p = run.info["perception"]
         key = (id(run), id(p))
         if self._centre_key == key:
             return self._centre_value
-        path = centre_path(p)
+        if self._midpoints is None:
+            self._midpoints = MidpointCache()
+        path = centre_path(p, cache=self._midpoints)
         path = path[path[:, 0] > -0.5] if len(path) else path
         world = _car_to_world(p.pose, path) if len(path) >= 2 else None
         targets = []
