@@ -12,6 +12,7 @@ the public API. A test runs both paths and compares the trajectories bit for bit
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 
 import pymunk
 
@@ -24,6 +25,12 @@ def lib():
     """pymunk's cffi function table when the fast path is safe to use, else ``None``."""
     if os.environ.get("COIL_LAB_PUBLIC_PYMUNK", "") not in ("", "0"):
         return None
+    return _probe()
+
+
+@lru_cache(maxsize=1)
+def _probe():
+    """The version and layout checks, done once a process (a World is built per track and per env)."""
     if not str(getattr(pymunk, "version", "")).startswith(SUPPORTED):
         return None
     try:
