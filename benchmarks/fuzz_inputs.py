@@ -776,11 +776,12 @@ def main(argv=None) -> int:
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import stable_baselines3  # noqa: F401
+    import torch
+
     import coil_lab.agents.loading  # noqa: F401 - imported once here, so each forked case starts warm
     import coil_lab.cli  # noqa: F401
     import coil_lab.env  # noqa: F401
-    import stable_baselines3  # noqa: F401
-    import torch
 
     torch.set_num_threads(1)
     runner = Runner(args.timeout)

@@ -130,7 +130,7 @@ def test_one_name_and_one_colour_per_driver_and_green_only_for_guides():
     names = [r.choice.label for r in app.runs]
     colours = [r.colour for r in app.runs]
     assert len(set(names)) == len(names) and len(set(colours)) == len(colours)
-    from coil_lab.ui.palette import GUIDE_COLOURS, GUIDE_COLOUR_BY_NAME
+    from coil_lab.ui.palette import GUIDE_COLOUR_BY_NAME, GUIDE_COLOURS
 
     greens = set(GUIDE_COLOURS) | set(GUIDE_COLOUR_BY_NAME.values())
     for r in app.runs:

@@ -43,7 +43,7 @@ def test_scripted_centre_line_driver_laps_every_shipped_track(name):
     assert info["distance"] == pytest.approx(3 * length, abs=1.0)
     # Lap time ~ lap length / speed (the oracle drives near the centre line); the paper's clock shows half.
     sim = env.unwrapped.config.sim
-    for t, paper in zip(info["lap_times"], info["paper_lap_times"]):
+    for t, paper in zip(info["lap_times"], info["paper_lap_times"], strict=False):
         assert t == pytest.approx(length / sim.speed, rel=0.05)
         assert paper == pytest.approx(t * 0.5)
 

@@ -1,6 +1,5 @@
 import json
 
-
 from coil_lab.experiments.manifest import write_json
 from coil_lab.experiments.report import build_report, collect, table1, verdicts
 

@@ -16,8 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coil_lab.tracks import TrackError, read_track_file, validate_track
-from coil_lab.tracks import sanity
+from coil_lab.tracks import TrackError, read_track_file, sanity, validate_track
 from coil_lab.tracks.io import _chain
 
 CORPUS = Path(__file__).resolve().parent / "corpus" / "tracks"

@@ -4,8 +4,10 @@ import numpy as np
 
 from coil_lab.perception import BoundaryPerception, SensorConfig, observation_labels
 
+_DEFAULT_SENSOR = SensorConfig()
 
-def perceive(left, right, pose=(0.0, 0.0, 0.0), config=SensorConfig()):
+
+def perceive(left, right, pose=(0.0, 0.0, 0.0), config=_DEFAULT_SENSOR):
     left = np.array(left, float).reshape(-1, 2)
     right = np.array(right, float).reshape(-1, 2)
     positions = np.vstack([left, right])
@@ -14,7 +16,7 @@ def perceive(left, right, pose=(0.0, 0.0, 0.0), config=SensorConfig()):
     return BoundaryPerception(config).perceive(pose, positions, sides, keys, (len(left), len(right)))
 
 
-def expected_obs(points, range_=SensorConfig().range):
+def expected_obs(points, range_=_DEFAULT_SENSOR.range):
     out = []
     for x, y in points:
         out += [2 * math.hypot(x, y) / range_ - 1, math.atan2(y, x) / (math.pi / 2)]

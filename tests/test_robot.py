@@ -12,8 +12,15 @@ import numpy as np
 import pytest
 
 from coil_lab.robot import protocol as P
-from coil_lab.robot.command import (CommandSender, CommandVerifier, FrameStream, decode_frame,
-                                    encode_frame, load_key, parse_address)
+from coil_lab.robot.command import (
+    CommandSender,
+    CommandVerifier,
+    FrameStream,
+    decode_frame,
+    encode_frame,
+    load_key,
+    parse_address,
+)
 from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig, LidarMount, fit_circle_known_radius
 from coil_lab.robot.emulator import LidarEmulator, encode_rotation
 from coil_lab.robot.lidar import LidarError, RPLidar
@@ -167,7 +174,7 @@ def _synthetic_scan(cones, radius, n=720, noise=0.0, seed=0, extra=None):
     d = raycast((0.0, 0.0), 0.0, centres, radii, n, 12.0)
     d = d + np.random.default_rng(seed).normal(0, noise, n) if noise else d
     angles = 360.0 * np.arange(n) / n
-    return [(47, a, x * 1000.0 if np.isfinite(x) else 0.0) for a, x in zip(angles, d)]
+    return [(47, a, x * 1000.0 if np.isfinite(x) else 0.0) for a, x in zip(angles, d, strict=False)]
 
 
 def test_circle_fit_known_radius():
@@ -397,7 +404,7 @@ def test_replay_and_steering_model(world, tmp_path):
         a, d = vr.scan()
     finally:
         vr.close()
-    scan = [(47 if x > 0 else 0, aa, x) for aa, x in zip(a, d)]
+    scan = [(47 if x > 0 else 0, aa, x) for aa, x in zip(a, d, strict=False)]
     rec = ScanRecorder(tmp_path / "s.bin")
     rec.write(0.0, scan)
     rec.write(0.2, scan)

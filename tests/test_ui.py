@@ -61,7 +61,7 @@ def test_app_keymap_has_no_clashes_and_every_label_draws_in_the_font():
     for a in km.actions.values():
         for k in a.keys:
             by_key.setdefault((k.code, k.char, k.mods), []).append(a)
-    for ident, actions in by_key.items():  # one key, one action, unless each is for a different state
+    for actions in by_key.values():  # one key, one action, unless each is for a different state
         assert len(actions) == 1 or all(a.when is not None for a in actions), [a.name for a in actions]
     for section, items in km.sections():
         assert text.has_glyphs(section, 14, True)

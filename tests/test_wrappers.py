@@ -1,8 +1,16 @@
 import numpy as np
 import pytest
 
-from coil_lab.env import (ConeTrackEnv, DiscreteSteering, GuideObservation, LayoutMismatch, NormalizedSteering,
-                          ObservationLayout, check_layout, env_layout)
+from coil_lab.env import (
+    ConeTrackEnv,
+    DiscreteSteering,
+    GuideObservation,
+    LayoutMismatch,
+    NormalizedSteering,
+    ObservationLayout,
+    check_layout,
+    env_layout,
+)
 from coil_lab.guides import CentreGuide, RacingGuide
 
 
@@ -18,7 +26,7 @@ def test_coil_wrapper_space_and_values(guides):
     obs, info = env.reset(seed=0)
     pobs, pinfo = plain.reset(seed=0)
     biggest = 0.0
-    for step in range(300):
+    for _ in range(300):
         biggest = max(biggest, float(np.abs(obs[20:]).max()))
         assert obs.shape == (n,) and obs.dtype == np.float32
         assert env.observation_space.contains(obs)

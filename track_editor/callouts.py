@@ -109,7 +109,7 @@ class Callouts:
                            canvas.height - TOP_CLEAR - MARGIN)
         placed: list[pygame.Rect] = []
         out: list[pygame.Rect | None] = []
-        for (ax, ay), (w, h) in zip(anchors, sizes):
+        for (ax, ay), (w, h) in zip(anchors, sizes, strict=False):
             w = min(w, area.width)
             box = None
             for dx, dy in ((22, -h / 2), (-22 - w, -h / 2), (-w / 2, 22), (-w / 2, -22 - h)):
@@ -148,7 +148,7 @@ class Callouts:
                 anchors.append((float(c[0]), float(c[1])))
                 contents.append(self._content(p, font, bold))
         sizes = [(w, h) for w, h, _ in contents]
-        for (ax, ay), box, (_, _, lines), p in zip(anchors, self.layout(canvas, anchors, sizes), contents, problems):
+        for (ax, ay), box, (_, _, lines), p in zip(anchors, self.layout(canvas, anchors, sizes), contents, problems, strict=False):
             if box is None:
                 continue
             panel = pygame.Surface(box.size, pygame.SRCALPHA)

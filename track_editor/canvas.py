@@ -15,7 +15,8 @@ import numpy as np
 import pygame
 
 from coil_lab.tracks import geometry as geo
-from coil_lab.ui import draw, text, track as track_draw
+from coil_lab.ui import draw, text
+from coil_lab.ui import track as track_draw
 from coil_lab.ui.camera import Camera, nice_length
 from coil_lab.ui.car import draw_car
 from coil_lab.ui.palette import COLOURS as PALETTE

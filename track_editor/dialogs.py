@@ -7,8 +7,8 @@ pygame_gui events that answer a dialog and calls the action it was opened with.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pygame
 import pygame_gui

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -69,7 +69,7 @@ class EditorState:
         object.__setattr__(self, "start_position", _frozen(self.start_position, (2,)))
         object.__setattr__(self, "start_heading", float(self.start_heading))
 
-    def replace(self, **changes) -> "EditorState":
+    def replace(self, **changes) -> EditorState:
         return dataclasses.replace(self, **changes)
 
     def side(self, side: str) -> np.ndarray:
@@ -83,7 +83,7 @@ class EditorState:
     def cone_count(self) -> int:
         return len(self.left) + len(self.right)
 
-    def same_geometry(self, other: "EditorState") -> bool:
+    def same_geometry(self, other: EditorState) -> bool:
         """True when both states have exactly the same cones, start and centre line."""
         return (np.array_equal(self.left, other.left) and np.array_equal(self.right, other.right)
                 and np.array_equal(self.start_position, other.start_position)
@@ -108,7 +108,7 @@ class EditorState:
         )
 
     @classmethod
-    def from_track(cls, track: Track) -> "EditorState":
+    def from_track(cls, track: Track) -> EditorState:
         """A state holding ``track``'s cones exactly; its saved centre line (if any) comes back editable."""
         ctrl = np.zeros((0, 2))
         width, spacing = DEFAULT_WIDTH, DEFAULT_SPACING

@@ -7,7 +7,6 @@ runs it to the end for tests and scripts.
 
 from __future__ import annotations
 
-
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from coil_lab.sim import LEFT
-from coil_lab.ui import text, track as track_draw
+from coil_lab.ui import text
+from coil_lab.ui import track as track_draw
 from coil_lab.ui.car import draw_car
 from coil_lab.ui.palette import COLOURS
 from track_editor.drive import DEFAULT_DRIVER, TestDrive

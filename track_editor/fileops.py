@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from coil_lab.tracks import TrackError, tracks_dir
 from coil_lab.tracks.library import PROJECT_ROOT

@@ -30,8 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import (ModelFileError, box_action, library_versions, model_stem, publish,
-                                       read_metadata, to_degrees, write_metadata)
+from coil_lab.agents.modelfile import (
+    ModelFileError,
+    box_action,
+    library_versions,
+    model_stem,
+    publish,
+    read_metadata,
+    to_degrees,
+    write_metadata,
+)
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
 MAX_SKOPS_BYTES = 512 * 2**20
@@ -206,7 +214,7 @@ class BCDriver:
         self._walker = ForestWalker(forest)
 
     @classmethod
-    def load(cls, path) -> "BCDriver":
+    def load(cls, path) -> BCDriver:
         """Load a ``.skops`` model (extension optional) and its metadata; only tree types are trusted.
 
         skops builds only the types it is told to trust (here the forest's own:

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import (ModelFileError, check_world, find_model, layout_of, read_metadata,
-                                       to_degrees)
+from coil_lab.agents.modelfile import ModelFileError, check_world, find_model, layout_of, read_metadata, to_degrees
 from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment, check_layout, env_layout, suggest
 from coil_lab.seeding import derive_seed
 
@@ -65,7 +64,7 @@ class ModelDriver:
                                  f"{self.layout.describe()}")
 
     @classmethod
-    def load(cls, path, deterministic: bool = True, env=None) -> "ModelDriver":
+    def load(cls, path, deterministic: bool = True, env=None) -> ModelDriver:
         """Load ``path`` (``.zip``, extension optional) without running anything in it.
 
         The network is rebuilt from the metadata and only its tensors are read

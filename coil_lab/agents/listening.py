@@ -102,7 +102,7 @@ class ListeningMeter:
         if diffs[k] <= self.tolerance + 1e-9:
             c["within"] += 1
         c["closest"][self.guides[k]] += 1
-        for name, d in zip(self.guides, diffs):
+        for name, d in zip(self.guides, diffs, strict=False):
             if d <= self.tolerance + 1e-9:
                 c["by_guide"][name] += 1
         return float(diffs[k]), k

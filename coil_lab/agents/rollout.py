@@ -22,8 +22,9 @@ the step's info (what Behavioral Cloning's demonstrations need).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -73,7 +73,7 @@ class StripChart:
         applied = np.array([r.driver for r in recs], dtype=float)
         human = np.array([r.human is not None for r in recs])
         if human.any():  # shade the human's stretches
-            for a, b in zip(*_runs(human)):
+            for a, b in zip(*_runs(human), strict=False):
                 x0, x1 = xs[a], xs[b]
                 pygame.draw.rect(out, (*COLOURS["human"], 40), (x0, top, max(2, x1 - x0), ph))
                 text.blit(out, "you", (x0 + 3, top + 1), 10, COLOURS["human"])
@@ -89,7 +89,7 @@ class StripChart:
         pts = np.column_stack([xs, ya])
         draw.polyline(out, run.colour, pts, width=text.px(3))
         if human.any():
-            for a, b in zip(*_runs(human)):
+            for a, b in zip(*_runs(human), strict=False):
                 draw.polyline(out, COLOURS["human"], pts[a:b + 1], width=text.px(3))
         for i in range(len(guides)):
             gi = np.array([r.guides[i][1] if len(r.guides) > i else 0.0 for r in recs], dtype=float)

@@ -271,7 +271,7 @@ def _wrap_guides(driver) -> None:
     if not specs or not isinstance(guides, list) or len(guides) != len(specs):
         return
     driver.guides = [g if isinstance(g, RecordingGuide) else RecordingGuide(g, spec)
-                     for g, spec in zip(guides, specs)]
+                     for g, spec in zip(guides, specs, strict=False)]
 
 
 def _guide_names(driver) -> list[str]:

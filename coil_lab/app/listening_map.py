@@ -30,10 +30,10 @@ BINS = np.array([0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.5, 13.0, 15.0])
 def diff_colour(deg: float) -> tuple:
     """The colour of a gap of ``deg`` degrees."""
     d = float(abs(deg))
-    for (a, ca), (b, cb) in zip(STOPS, STOPS[1:]):
+    for (a, ca), (b, cb) in zip(STOPS, STOPS[1:], strict=False):
         if d <= b:
             t = (d - a) / (b - a)
-            return tuple(int(round(x + (y - x) * t)) for x, y in zip(ca, cb))
+            return tuple(int(round(x + (y - x) * t)) for x, y in zip(ca, cb, strict=False))
     return STOPS[-1][1]
 
 
@@ -191,4 +191,4 @@ def _runs(codes: np.ndarray):
     edges = np.flatnonzero(np.diff(codes)) + 1
     starts = np.concatenate([[0], edges])
     ends = np.concatenate([edges - 1, [len(codes) - 1]])
-    return zip(starts.tolist(), ends.tolist())
+    return zip(starts.tolist(), ends.tolist(), strict=False)

@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import sys
 
-
 NO_DISPLAY = """\
 COIL Lab: no display found ({why}), so the desktop app cannot open a window.
 

@@ -179,7 +179,7 @@ class OverlayRenderer:
         length = max(text.px(48), 1.5 * drawn_size(cam, car.length, car.width, text.px(30))[0] * cam.scale)
         guides = rec.guides if rec is not None else run.current_suggestions
         font = 13
-        for i, (name, deg) in enumerate(guides):
+        for i, (_name, deg) in enumerate(guides):
             angle = -(h + math.radians(_clip(deg, car.max_steer_deg)))
             c = guide_colour(i)
             tip = (start[0] + math.cos(angle) * length, start[1] + math.sin(angle) * length)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pygame
 
 from coil_lab.app import layout
+from coil_lab.app.chart import StripChart
 from coil_lab.app.dial import dial_width, draw_dial
 from coil_lab.app.helpscreen import draw_help
 from coil_lab.app.hud import draw_hud, draw_leaderboard, hud_height, hud_width, leaderboard_height
@@ -14,12 +15,11 @@ from coil_lab.app.listening_map import ListeningMap
 from coil_lab.app.minimap import Minimap
 from coil_lab.app.observation import draw_observation, observation_height, panel_width
 from coil_lab.app.overlays import LAYERS, OverlayRenderer
-from coil_lab.app.chart import StripChart
+from coil_lab.sim import LEFT
 from coil_lab.ui import draw, text
 from coil_lab.ui.car import draw_car
 from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
-from coil_lab.sim import LEFT
 
 STRIP_H = 132
 CHIPS = {"hud": "HUD (8)", "leaderboard": "Leaderboard", "observation": "Observation (4)",

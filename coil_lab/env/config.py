@@ -49,7 +49,7 @@ class EnvConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "EnvConfig":
+    def from_dict(cls, data: dict) -> EnvConfig:
         """Inverse of :meth:`to_dict`; unknown keys or bad values raise a ``ValueError`` naming them."""
         from coil_lab.env.worlds import world_config
 
@@ -93,7 +93,7 @@ def _merge(base: EnvConfig, data: dict) -> EnvConfig:
         if car is not None:
             new_sim = dataclasses.replace(new_sim, car=_replace(base.sim.car, car, "sim.car"))
         base = dataclasses.replace(base, sim=new_sim)
-    for key, klass in (("sensor", SensorConfig), ("reward", RewardConfig)):
+    for key in ("sensor", "reward"):
         if key in data:
             base = dataclasses.replace(base, **{key: _replace(getattr(base, key), data.pop(key), key)})
     return _replace(base, data, "environment")

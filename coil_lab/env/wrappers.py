@@ -51,7 +51,7 @@ class ObservationLayout:
         return {"base_size": self.base_size, "guides": list(self.guides), "size": self.size}
 
     @classmethod
-    def from_dict(cls, data: dict) -> "ObservationLayout":
+    def from_dict(cls, data: dict) -> ObservationLayout:
         return cls(int(data.get("base_size", OBS_SIZE)), tuple(str(g) for g in data.get("guides", ())))
 
 

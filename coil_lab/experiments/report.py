@@ -75,8 +75,8 @@ def _backfill_trial_seeds(result: dict, run_dir: Path) -> None:
         records = json.loads((run_dir / "eval.json").read_text(encoding="utf-8"))["records"]
     except (OSError, json.JSONDecodeError, KeyError):
         return
-    if len(records) == len(trials) and all(r.get("track") == t.get("track") for r, t in zip(records, trials)):
-        for r, t in zip(records, trials):
+    if len(records) == len(trials) and all(r.get("track") == t.get("track") for r, t in zip(records, trials, strict=False)):
+        for r, t in zip(records, trials, strict=False):
             t["trial_seed"] = r.get("seed")
 
 
@@ -413,6 +413,6 @@ def build_report(root: str | Path) -> Path:
         + [[label, r.get("seed"), r["max_avg_reward"]] for label, runs in data["training"].items() for r in runs]))
     rows = [["method", "steps", "mean", "std"]]
     for label, c in curves.items():
-        rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"])]
+        rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"], strict=False)]
     atomic_write_text(root / "curves.csv", _csv(rows))
     return root / "report.md"

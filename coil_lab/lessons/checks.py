@@ -431,7 +431,7 @@ def check_7(module, report) -> None:
         a = float(driver.act(obs, info))
         s = [float(g.act(obs, info)) for g in guides.values()]
         agent.append(a)
-        for k, v in zip(guides, s):
+        for k, v in zip(guides, s, strict=False):
             table[k].append(v)
         meter.add(a, s)
         return a
@@ -445,7 +445,7 @@ def check_7(module, report) -> None:
     _drive(env, Logged(), max_steps=600)
     tol = 2.0
     got = run(agent, table, tol, "a real drive")
-    want = dict(zip(guides, _shares(np.asarray(agent), np.array([table[k] for k in guides]), tol)))
+    want = dict(zip(guides, _shares(np.asarray(agent), np.array([table[k] for k in guides]), tol), strict=False))
     for k in guides:
         if abs(got[k] - want[k]) > 1e-6:
             raise NotYet(f"on 600 steps of the racing guide driving harbour, with guides {list(guides)}: "

@@ -121,7 +121,7 @@ def lesson_2(out: Path, quick: bool) -> None:
     _say(f"After {ep.steps} steps on summit the car sees {len(p.detected)} cones "
          f"({len(env.tracks[0].left) + len(env.tracks[0].right)} on the track).")
     _say("Its observation, 20 numbers (r_n = 2r/7.03 - 1, θ_n = θ/90°):")
-    for label, value, r, th in zip(observation_labels(5)[0::2], obs[0::2], p.r, p.theta):
+    for label, value, r, th in zip(observation_labels(5)[0::2], obs[0::2], p.r, p.theta, strict=False):
         k = list(observation_labels(5)).index(label)
         _say(f"  {label:>8} = {value:+.3f}  ({r:4.2f} m)   {observation_labels(5)[k + 1]:>8} = "
              f"{obs[k + 1]:+.3f}  ({math.degrees(th):+6.1f}°)")

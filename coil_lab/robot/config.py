@@ -52,7 +52,7 @@ class RobotConfig:
         """Metres per simulated unit for this world."""
         return self.scale if self.scale > 0 else self.speed / env_config.sim.speed
 
-    def resolved(self, env_config) -> "RobotConfig":
+    def resolved(self, env_config) -> RobotConfig:
         """The same settings with ``scale`` and ``cone_radius_m`` filled in for a world."""
         scale = self.scale_for(env_config)
         radius = self.cone_radius_m or env_config.sim.cone_radius * scale

@@ -190,7 +190,7 @@ class World:
         # the centre circle (0.01) touching a segment this thick: centre within boundary_margin of the line
         radius = max(self.config.boundary_margin - 0.01, 0.005)
         for side in (self.track.left, self.track.right):
-            for a, b in zip(side, np.roll(side, -1, axis=0)):
+            for a, b in zip(side, np.roll(side, -1, axis=0), strict=False):
                 seg = pymunk.Segment(static, (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), radius)
                 seg.sensor = True
                 seg.collision_type = BOUNDARY

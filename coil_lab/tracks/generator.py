@@ -94,7 +94,7 @@ def _width_profile(rng: np.random.Generator, cfg: GeneratorConfig):
     def width(frac):
         frac = np.asarray(frac, dtype=float)
         w = np.full_like(frac, mean)
-        for a, p, f in zip(amps, phases, freqs):
+        for a, p, f in zip(amps, phases, freqs, strict=False):
             w = w + a * np.cos(2 * math.pi * f * frac + p)
         return np.maximum(w, cfg.min_width)
 

@@ -229,7 +229,7 @@ def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str) -> list[tu
             continue
         if len(row) != len(expected):
             raise TrackError(f"expected {len(expected)} columns, found {len(row)}", source, f"row {n}")
-        out.append((n, {k: v.strip() for k, v in zip(expected, row)}))
+        out.append((n, {k: v.strip() for k, v in zip(expected, row, strict=False)}))
     return out
 
 

@@ -104,7 +104,7 @@ class Track:
             "start_heading_deg": round(math.degrees(self.start_heading), 2),
         }
 
-    def copy(self, **changes) -> "Track":
+    def copy(self, **changes) -> Track:
         values = dict(
             name=self.name,
             left=self.left.copy(),

@@ -67,7 +67,7 @@ class TrackRules:
     min_visible: int = 2  # cones each side the sensor must see from every point of the centre line
 
     @classmethod
-    def for_config(cls, config=None) -> "TrackRules":
+    def for_config(cls, config=None) -> TrackRules:
         """The rules for a world's car and sensor (an :class:`~coil_lab.env.EnvConfig`; default the paper's)."""
         from coil_lab.env.config import EnvConfig
         from coil_lab.sim.steering import min_turn_radius
@@ -135,14 +135,14 @@ def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
     l0, l1 = geo.closed_segments(track.left)
     r0, r1 = geo.closed_segments(track.right)
     ii, jj = geo.segment_intersections_near(l0, l1, r0, r1)
-    for i, j in list(zip(ii, jj))[:5]:
+    for i, j in list(zip(ii, jj, strict=False))[:5]:
         problems.append(Problem(
             "crossing",
             f"boundaries cross: the segment after left cone {i} crosses the segment after right cone {j}",
             f"left cone {i}", _pt((l0[i] + l1[i]) / 2)))
     for side, (a0, a1) in (("left", (l0, l1)), ("right", (r0, r1))):
         si, sj = geo.segment_intersections_near(a0, a1, a0, a1)
-        for i, j in [(i, j) for i, j in zip(si, sj) if i < j][:5]:
+        for i, j in [(i, j) for i, j in zip(si, sj, strict=False) if i < j][:5]:
             problems.append(Problem(
                 "crossing",
                 f"the {side} boundary crosses itself: the segment after {side} cone {i} crosses the one after cone {j}",

@@ -61,7 +61,7 @@ def dotted_polyline(surf, colour, points, spacing: float = 7.0, radius: float = 
     cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
     at = np.arange(0.0, cum[-1], spacing)
     xs, ys = np.interp(at, cum, pts[:, 0]), np.interp(at, cum, pts[:, 1])
-    for x, y in zip(xs.tolist(), ys.tolist()):
+    for x, y in zip(xs.tolist(), ys.tolist(), strict=False):
         pygame.draw.aacircle(surf, colour, (x, y), radius)
 
 

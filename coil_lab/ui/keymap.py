@@ -23,8 +23,8 @@ different things in different states without an if/elif chain.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import pygame
 

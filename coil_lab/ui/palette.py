@@ -103,7 +103,7 @@ def driver_colour(kind: str, guide: str | None = None, taken=()) -> tuple:
 def dimmed(colour, amount: float = 0.6) -> tuple:
     """``colour`` mixed towards the background (``amount`` 1 = all background)."""
     bg = COLOURS["background"]
-    return tuple(int(c * (1 - amount) + b * amount) for c, b in zip(colour[:3], bg))
+    return tuple(int(c * (1 - amount) + b * amount) for c, b in zip(colour[:3], bg, strict=False))
 
 
 def hex_colour(rgb) -> str:

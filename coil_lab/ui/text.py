@@ -151,7 +151,7 @@ def has_glyphs(text: str, size: float = 14, bold: bool = False) -> bool:
     f = font(size, bold)
     missing = f.metrics("\U0010fffd")[0]
     box = None
-    for ch, m in zip(text, f.metrics(text)):
+    for ch, m in zip(text, f.metrics(text), strict=False):
         if ch.isspace() or m != missing:
             continue
         if box is None:  # same metrics as the box: compare the pictures
