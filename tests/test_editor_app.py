@@ -496,13 +496,13 @@ def test_keymap_drives_the_keys_the_buttons_and_the_help(app):
     assert app.testdrive.drive is None
 
 
-def test_readme_key_table_is_the_keymap():
+def test_docs_key_table_is_the_keymap():
     from pathlib import Path
 
     from track_editor.keys import markdown
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    assert markdown() in readme
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "editor.md").read_text(encoding="utf-8")
+    assert markdown() in readme, "docs/editor.md's key table is not the keymap's: paste track_editor.keys.markdown()"
 
 
 def test_screenshot_shows_the_cones_where_they_are(app, tmp_path):
