@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from coil_lab.app.clock import paper_rate, speed_label
+from coil_lab.app.quitting import losses
 from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
 from coil_lab.ui.palette import COLOURS
 
@@ -202,13 +203,26 @@ class Actions:
         self.help_page = 1 - self.help_page
 
     def escape(self) -> None:
-        if self.help_visible:
+        """Esc closes what is open first (the quit question, a list, a file dialog, the help); then asks to quit."""
+        if self.quit_question is not None:
+            self.quit_question = None
+        elif self.sidebar is not None and self.sidebar.close_open():
+            self.sync_ui(rebuild=True)
+        elif self.help_visible:
             self.help_visible = False
+        else:
+            self.quit_question = losses(self)
+
+    def quit(self) -> None:
+        """Q or the window's close button: quit at once when nothing would be lost, else ask."""
+        reasons = losses(self)
+        if reasons and self.quit_question is None:
+            self.quit_question = reasons
         else:
             self.running = False
 
-    def quit(self) -> None:
-        self.running = False
+    def toggle_fullscreen(self) -> None:
+        self.set_fullscreen(not self.fullscreen)
 
     def toggle_sidebar(self) -> None:
         if self.sidebar is not None:

@@ -69,6 +69,8 @@ class AppOptions:
     config: object = None  # an EnvConfig (or its dict) for every car; None: the first model's world, else paper
     ui_scale: float | None = None  # × the automatic size; None: the saved setting (Ctrl +/−), else 1
     remember: bool = True  # save the UI scale to the settings file when it changes
+    fit_screen: bool = False  # shrink ``size`` to fit the screen (the command line's default window)
+    fullscreen: bool = False  # open full screen (F11 toggles)
 
 
 def default_track(config) -> str:
@@ -80,6 +82,16 @@ def default_track(config) -> str:
         return "monza"
     names = track_sets().get(WORLD_TRACKS.get(config.world, ("train", "test"))[1]) or ["monza"]
     return names[0]
+
+
+def fit_to_screen(size, desktop=None) -> tuple[int, int]:
+    """``size`` shrunk to leave room for the desktop's panels and the title bar (at least 640×480)."""
+    if desktop is None:
+        sizes = pygame.display.get_desktop_sizes() if pygame.display.get_init() else []
+        desktop = sizes[0] if sizes else size
+    w = min(int(size[0]), int(desktop[0] * 0.96))
+    h = min(int(size[1]), int(desktop[1] * 0.90))
+    return max(640, w), max(480, h)
 
 
 def auto_scale(size) -> float:
@@ -120,6 +132,7 @@ class App(Actions):
         self.focus = 0
         self.help_visible = False
         self.help_page = 0
+        self.quit_question: list | None = None  # what a quit would lose, while the quit question is up
         self.obs_normalised = False
         self.running = True
         self.held: set[int] = set()
@@ -142,19 +155,36 @@ class App(Actions):
 
     # ------------------------------------------------------------------ set-up
     def _open_window(self, o) -> None:
+        self.fullscreen = False
         if self.headless:
             self.screen = pygame.Surface(o.size)
             self.manager = None
             return
         pygame.display.init()
         pygame.display.set_caption("COIL Lab: Contextual Online Imitation Learning")
-        self.screen = pygame.display.set_mode(o.size, pygame.RESIZABLE)
+        self.windowed_size = fit_to_screen(o.size) if o.fit_screen else tuple(o.size)
+        self.screen = pygame.display.set_mode(self.windowed_size, pygame.RESIZABLE)
+        if o.fullscreen:
+            self.set_fullscreen(True, layout=False)
         pygame.key.set_repeat()
         self.manager = None
         try:
             pygame.joystick.init()
         except pygame.error:
             pass
+
+    def set_fullscreen(self, on: bool, layout: bool = True) -> None:
+        """Full screen at the desktop's size, or back to the window it was (F11)."""
+        if self.headless or on == self.fullscreen:
+            return
+        if on:
+            self.windowed_size = self.screen.get_size()
+            self.screen = pygame.display.set_mode((0, 0), pygame.FULLSCREEN)
+        else:
+            self.screen = pygame.display.set_mode(self.windowed_size, pygame.RESIZABLE)
+        self.fullscreen = on
+        if layout:
+            self.layout()
 
     def _make_sidebar(self, visible: bool) -> None:
         if self.headless:
@@ -240,8 +270,9 @@ class App(Actions):
 
     @property
     def ui_pauses(self) -> bool:
-        """The simulation waits while the help or a file dialog is open."""
-        return self.help_visible or (self.sidebar is not None and self.sidebar.file_dialog is not None)
+        """The simulation waits while the help, the quit question or a file dialog is open."""
+        return (self.help_visible or self.quit_question is not None
+                or (self.sidebar is not None and self.sidebar.file_dialog is not None))
 
     def layout(self) -> None:
         """Lay the window out again (a resize, the sidebar shown or hidden, a new UI scale)."""

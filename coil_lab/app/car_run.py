@@ -71,6 +71,7 @@ class CarRun:
         self.crashes = 0
         self.laps_total = 0  # laps completed over every episode
         self.total_steps = 0
+        self.human_steps = 0  # control steps a person drove, over every episode (the quit question asks)
         self._log_offset = 0.0  # total simulated time of earlier episodes (log timestamps)
         self.reset(first=True)
 
@@ -200,6 +201,7 @@ class CarRun:
         if self.human_driving:
             human, agent = float(self.human.act(self.obs, self.info)), None
             command = human
+            self.human_steps += 1
         else:
             agent, human = float(self.agent.act(self.obs, self.info)), None
             command = agent

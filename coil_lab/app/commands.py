@@ -70,13 +70,15 @@ def _view_and_window(km: KeyMap, h, helping) -> None:
            section=s)
     km.add("help_page", ["Left", "Right", "PageDown", "PageUp"], "(in the help) other page", h("help_flip"),
            section=s, when=helping, in_help=False)
-    km.add("close", "Escape", "close the help (or quit)", h("escape"), section=s, label="Esc")
-    km.add("quit", "Q", "quit", h("quit"), section=s)
+    km.add("close", "Escape", "close what is open (a list, a file dialog, the help); else ask to quit",
+           h("escape"), section=s, label="Esc")
+    km.add("quit", "Q", "quit (asks first when a recording or your drive would be lost)", h("quit"), section=s)
     km.add("bigger", ["Ctrl+=", "Ctrl++"], "larger text and panels (remembered)", h("ui_bigger"), section=s,
            label="Ctrl++")
     km.add("smaller", "Ctrl+-", "smaller text and panels", h("ui_smaller"), section=s, label="Ctrl+−")
     km.add("ui_reset", "Ctrl+0", "text size for this window", h("ui_reset"), section=s)
     km.add("sidebar", "F2", "hide / show the sidebar", h("toggle_sidebar"), section=s)
+    km.add("fullscreen", "F11", "full screen / window", h("toggle_fullscreen"), section=s)
     km.add("edit_track", "E", "edit this track in the track editor", h("edit_track"), section=s)
     km.add("shot", "P", "save a screenshot (PNG)", h("screenshot"), section=s)
     km.add("gif", "V", "start / stop recording a GIF", h("toggle_recording", "gif"), section=s)

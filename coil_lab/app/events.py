@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import pygame
 
+from coil_lab.app.quitting import QUIT_KEYS, STAY_KEYS
+
 
 def handle_event(app, event) -> None:
     if app.manager is not None:
@@ -25,13 +27,15 @@ def handle_event(app, event) -> None:
 
 
 def _quit(app, event) -> None:
-    app.running = False
+    app.quit()
 
 
 def _resize(app, event) -> None:
     size = (max(640, event.w), max(480, event.h))
     surf = pygame.display.get_surface()
-    if surf is None or surf.get_size() != size:
+    if surf is not None and app.fullscreen:  # full screen keeps its size (F11 goes back to the window)
+        size = surf.get_size()
+    elif surf is None or surf.get_size() != size:
         surf = pygame.display.set_mode(size, pygame.RESIZABLE)
     app.screen = surf
     app.layout()
@@ -49,6 +53,16 @@ def _text_entry_focused(app) -> bool:
 
 
 def _key_down(app, event) -> None:
+    if app.quit_question is not None:  # the quit question takes every key until answered
+        if event.key in QUIT_KEYS:
+            app.running = False
+        elif event.key in STAY_KEYS:
+            app.quit_question = None
+        return
+    if event.key == pygame.K_ESCAPE:  # Esc closes what is open, even from a text field
+        app.escape()
+        app.sync_ui()
+        return
     if _text_entry_focused(app):
         return
     app.held.add(event.key)

@@ -53,12 +53,14 @@ def run_app(options=None, max_frames: int | None = None) -> int:
     return app.run_loop(max_frames)
 
 
-def run_default(max_frames: int | None = None) -> int:
+def run_default(max_frames: int | None = None, **window) -> int:
     """``python main.py``: the shipped COIL driver laps a test track of its world (unseen in training), the
-    guide's suggestion drawn beside its steering."""
+    guide's suggestion drawn beside its steering. ``window``: AppOptions' size, ui_scale, fullscreen,
+    fit_screen (default: a window that fits the screen)."""
     from coil_lab.app.app import AppOptions
 
-    return run_app(AppOptions(mode="watch", drivers=["coil"], track=None), max_frames)
+    window.setdefault("fit_screen", "size" not in window)
+    return run_app(AppOptions(mode="watch", drivers=["coil"], track=None, **window), max_frames)
 
 
 class RecordRefused(ValueError):

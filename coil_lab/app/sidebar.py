@@ -259,6 +259,19 @@ class Sidebar:
             return ("add_car", value)
         return None
 
+    def close_open(self) -> bool:
+        """Close an open list or file dialog (Esc); True when there was one."""
+        if self.file_dialog is not None:
+            self.file_dialog.kill()
+            self.file_dialog = None
+            return True
+        for el in self.elements:
+            states = getattr(el, "menu_states", None)
+            if states and el.current_state is states.get("expanded"):
+                el.current_state.should_transition = True  # closes at the next update
+                return True
+        return False
+
     def _key_of(self, element):
         for k, el in self._by_id.items():
             if el is element:

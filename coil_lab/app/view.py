@@ -15,6 +15,7 @@ from coil_lab.app.listening_map import ListeningMap
 from coil_lab.app.minimap import Minimap
 from coil_lab.app.observation import draw_observation, observation_height, panel_width
 from coil_lab.app.overlays import LAYERS, OverlayRenderer
+from coil_lab.app.quitting import draw_question
 from coil_lab.sim import LEFT
 from coil_lab.ui import draw, text
 from coil_lab.ui.car import draw_car
@@ -157,6 +158,8 @@ class ViewPainter:
         self._draw_notes(app, view)
         if app.help_visible:
             draw_help(view, view.get_rect(), app.help_page, app.keymap, run)
+        if app.quit_question is not None:
+            self.shown["quit_question"] = draw_question(view, view.get_rect(), app.quit_question)
 
     def _draw_strip(self, app, view, strip) -> None:
         ov, run = self.overlays, app.run

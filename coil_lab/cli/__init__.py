@@ -20,6 +20,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="COIL Lab: a 2D driving lab for Contextual Online Imitation Learning. "
                     "Run without a subcommand to open the desktop demo.",
     )
+    from coil_lab.cli.app import add_window_options
+
+    demo = parser.add_argument_group("the desktop demo (no COMMAND)")
+    add_window_options(demo, dest="demo_")
+    demo.add_argument("--frames", dest="demo_frames", type=int, default=None, help="quit after this many frames")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"coil_lab.cli.{name}").register(sub)
@@ -36,11 +41,11 @@ def main(argv: list[str] | None = None) -> int:
                 pass
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command is None:
-        from coil_lab.cli.demo import default_demo
-
-        return default_demo()
     try:
+        if args.command is None:
+            from coil_lab.cli.demo import default_demo
+
+            return default_demo(args)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -24,11 +24,8 @@ def _common(p, record: bool = True) -> None:
                    help="simulated seconds per wall-clock second (default: the paper's rate, x2 in its world); "
                         "the physics step never changes")
     p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
-    p.add_argument("--size", default="1280x720", help="window size WxH (default 1280x720)")
+    add_window_options(p)
     p.add_argument("--seed", type=seed, default=0)
-    p.add_argument("--ui-scale", type=float, default=None, metavar="X",
-                   help="text and panels X times their automatic size (0.6 to 2.5; default: the saved setting, "
-                        "which Ctrl +/- changes)")
     p.add_argument("--no-sidebar", action="store_true", help="open without the widget sidebar (F2 shows it)")
     p.add_argument("--free-camera", action="store_true", help="start with the whole track in view")
     p.add_argument("--frames", type=positive_int, help="quit after this many frames (scripted runs)")
@@ -39,6 +36,25 @@ def _common(p, record: bool = True) -> None:
         p.add_argument("--fps", type=positive_float,
                        help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
         p.add_argument("--screenshot", metavar="PNG", help="with --record: also save the last frame as a PNG")
+
+
+def add_window_options(p, dest: str = "") -> None:
+    """--size, --ui-scale and --fullscreen (``dest`` prefixes their names in the namespace)."""
+    p.add_argument("--size", dest=f"{dest}size", default=None, metavar="WxH",
+                   help="window size, for example 1024x600 (default: 1280x720, or less to fit the screen)")
+    p.add_argument("--ui-scale", dest=f"{dest}ui_scale", type=float, default=None, metavar="X",
+                   help="text and panels X times their automatic size (0.6 to 2.5; default: the saved setting, "
+                        "which Ctrl +/- changes)")
+    p.add_argument("--fullscreen", dest=f"{dest}fullscreen", action="store_true",
+                   help="open full screen (F11 toggles)")
+
+
+def window_options(size, ui_scale, fullscreen) -> dict:
+    """AppOptions fields from the window options (a one-line UserError for a bad value)."""
+    out = {"ui_scale": _ui_scale(ui_scale), "fullscreen": bool(fullscreen), "fit_screen": size is None}
+    if size is not None:
+        out["size"] = _size(size)
+    return out
 
 
 def register(sub) -> None:
@@ -87,10 +103,11 @@ def options_from_args(args):
     if args.laps < 1:
         raise UserError(f"--laps must be at least 1, got {args.laps}")
     speed = None if args.speed is None else float(args.speed)
+    window = window_options(args.size, args.ui_scale, args.fullscreen)
     return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, speed=speed,
-                      size=_size(args.size), guides=[g.strip() for g in args.guides.split(",") if g.strip()]
+                      guides=[g.strip() for g in args.guides.split(",") if g.strip()]
                       if args.guides else None, sidebar=not args.no_sidebar, follow=not args.free_camera,
-                      seed=args.seed, ui_scale=_ui_scale(args.ui_scale))
+                      seed=args.seed, **window)
 
 
 def _ui_scale(value):

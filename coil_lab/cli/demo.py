@@ -59,14 +59,19 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def default_demo() -> int:
-    """``python main.py`` with no arguments: the desktop app when there is one, else a headless drive."""
+def default_demo(args=None) -> int:
+    """``python main.py`` (with the window options, ``--size`` and the rest, or none): the desktop app when
+    there is one, else a headless drive."""
     try:
         from coil_lab.app.main import run_default  # the desktop app
     except ImportError:
         run_default = None
     if run_default is not None:
-        return run_default()
+        from coil_lab.cli.app import window_options
+
+        window = window_options(getattr(args, "demo_size", None), getattr(args, "demo_ui_scale", None),
+                                getattr(args, "demo_fullscreen", False))
+        return run_default(getattr(args, "demo_frames", None), **window)
     print("The desktop app is not installed in this build; running a headless drive instead "
           "(python main.py --help lists every command).", file=sys.stderr)
     return cmd_demo(type("Args", (), {"track": "test", "laps": 3, "frame": None})())

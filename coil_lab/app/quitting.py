@@ -1,0 +1,64 @@
+"""Leaving the app without losing anything: what a quit would lose, and the question it asks first.
+
+Esc closes what is open first (an open list, a file dialog, the help, the
+lesson panel); with nothing open it asks before quitting. Q and the
+window's close button quit at once when nothing would be lost and ask
+otherwise. What would be lost (:func:`losses`): a recording not yet
+written, a drive of yours (its laps, lap times and the event log), a
+generated track never saved. While the question is up the simulation
+waits; Return, Q or Y quits, Esc or N stays.
+"""
+
+from __future__ import annotations
+
+import pygame
+
+from coil_lab.ui import draw, text
+from coil_lab.ui.palette import COLOURS
+
+QUIT_KEYS = (pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_q, pygame.K_y)
+STAY_KEYS = (pygame.K_ESCAPE, pygame.K_n)
+
+
+def losses(app) -> list[str]:
+    """One line per thing a quit now would lose (empty: nothing)."""
+    out = []
+    rec = app.recorder
+    if rec is not None:
+        out.append(f"the {rec.kind.upper()} being recorded ({rec.frames / rec.fps:.1f} s, not yet written)")
+    for run in app.runs:
+        if run.human_steps:
+            laps = run.laps_total
+            seconds = run.human_steps * run.config.sim.control_dt
+            out.append(f"your drive on {run.track.name} ({seconds:.0f} s at the wheel, "
+                       f"{laps} lap{'s' if laps != 1 else ''} in all) and its event log")
+            break
+    if app.track.name.startswith("generated-") and not app.track.source:
+        out.append(f"the generated track {app.track.name} (E saves it and opens it in the editor)")
+    return out
+
+
+def draw_question(surf: pygame.Surface, area: pygame.Rect, reasons: list[str]) -> pygame.Rect:
+    """The quit question over ``area`` (shaded behind); returns the card's rect."""
+    shade = pygame.Surface(area.size, pygame.SRCALPHA)
+    shade.fill((0, 0, 0, 150))
+    surf.blit(shade, area.topleft)
+    pad = text.px(18)
+    width = min(area.width - 2 * text.px(12), text.px(520))
+    body = []
+    for reason in reasons or ["nothing will be lost"]:
+        body += text.wrap(("You would lose " if reasons else "") + reason + ".", width - 2 * pad, 13)
+    keys = "Return / Q: quit    Esc: stay"
+    line = text.line_height(13) + text.px(2)
+    height = pad + text.line_height(18, True) + text.px(10) + line * len(body) + text.px(12) + line + pad
+    card = pygame.Rect(0, 0, width, min(height, area.height - 2 * text.px(12)))
+    card.center = area.center
+    draw.panel(surf, card, alpha=245, border=COLOURS["warn"] if reasons else (70, 78, 94))
+    y = card.top + pad
+    text.blit(surf, "Quit COIL Lab?", (card.left + pad, y), 18, COLOURS["title"], bold=True)
+    y += text.line_height(18, True) + text.px(10)
+    for part in body:
+        text.blit(surf, part, (card.left + pad, y), 13, (215, 218, 226))
+        y += line
+    text.blit(surf, keys, (card.left + pad, y + text.px(12)), 13, COLOURS["good"], bold=True)
+    return card
