@@ -77,7 +77,7 @@ def test_bad_guide_specs_name_the_spec(bad):
 
 
 def test_registry_lists_every_guide():
-    assert set(GUIDES) == {"centre", "racing", "straights", "noisy", "random"}
+    assert set(GUIDES) == {"centre", "racing", "straights", "noisy", "random", "wrong-corners"}
 
 
 def test_cached_centre_path_matches_a_fresh_computation_in_the_car_frame():

@@ -11,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson"]
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson", "study"]
 
 
 def build_parser() -> argparse.ArgumentParser:

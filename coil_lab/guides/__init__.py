@@ -13,6 +13,8 @@ spec                   guide
 ``straights``          the centre guide on straights, straight ahead in corners
 ``noisy:SIGMA[:SEED]`` centre + N(0, (SIGMA·80°)²) noise, SIGMA in normalised units
 ``random[:SEED]``      uniform in [-80°, 80°], ignores the observation
+``wrong-corners``      the centre guide on straights, its mirror (wrong way) in corners
+``tuned:LOOK:GAIN``    the centre guide with lookahead LOOK m and its steering × GAIN
 ``bc:PATH``            a Behavioral Cloning model (``.skops``) used as a guide
 =====================  ===========================================================
 """
@@ -24,6 +26,7 @@ from coil_lab.guides.noisy import NoisyGuide
 from coil_lab.guides.racing import RacingGuide
 from coil_lab.guides.random_guide import RandomGuide
 from coil_lab.guides.straights import StraightsGuide
+from coil_lab.guides.wrong_corners import WrongCornersGuide
 
 GUIDES = {
     "centre": CentreGuide,
@@ -31,6 +34,7 @@ GUIDES = {
     "straights": StraightsGuide,
     "noisy": NoisyGuide,
     "random": RandomGuide,
+    "wrong-corners": WrongCornersGuide,
 }
 
 
@@ -52,6 +56,15 @@ SPEC_LOADERS: dict = {}
 def register_spec_loader(prefix: str, loader) -> None:
     """``PREFIX:REST`` guide specs are built by ``loader(REST)`` (how coil_lab.agents adds ``bc:PATH``)."""
     SPEC_LOADERS[prefix] = loader
+
+
+def _tuned(rest: str):
+    from coil_lab.guides.tuned import from_spec
+
+    return from_spec(rest)
+
+
+register_spec_loader("tuned", _tuned)
 
 
 def guide_from_spec(spec: str):
