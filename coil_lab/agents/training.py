@@ -41,12 +41,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from coil_lab.agents.hyperparams import ALGOS, POLICY_KEYS, check_overrides
 from coil_lab.agents.modelfile import box_action, library_versions, model_stem, write_metadata
 from coil_lab.env import EnvConfig, ObservationLayout, check_layout
 from coil_lab.tracks.io import atomic_write_text
 
 METHODS = ("ppo", "coil")
-ALGOS = ("ppo", "a2c", "sac", "td3", "dqn")
 
 
 @dataclass(frozen=True)
@@ -87,41 +87,6 @@ OTHER_ALGOS = {
     "td3": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
     "dqn": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
 }
-_POLICY_KEYS = ("log_std_init", "net_arch", "activation_fn")
-_POSITIVE_INTS = ("n_steps", "batch_size", "n_epochs", "learning_starts")
-
-
-def _check_override(key: str, value):
-    """One ``--set KEY=VALUE``: a known hyperparameter with a value of its type (one-line ``ValueError``)."""
-    fields = {f.name: f for f in dataclasses.fields(Preset)}
-    known = sorted(set(fields) | {"learning_starts", "vf_coef", "max_grad_norm", "target_kl", "normalize_advantage"})
-    if key not in known:
-        raise ValueError(f"unknown hyperparameter {key!r}; known: {', '.join(known)}")
-    if key == "activation_fn":
-        if value not in ("tanh", "relu"):
-            raise ValueError(f"activation_fn must be tanh or relu, got {value!r}")
-        return value
-    if key == "net_arch":
-        if not (isinstance(value, list) and value and all(isinstance(n, int) and 0 < n <= 4096 for n in value)):
-            raise ValueError(f"net_arch must be a list of layer sizes like [64, 64], got {value!r}")
-        return value
-    if key == "normalize_advantage":
-        if not isinstance(value, bool):
-            raise ValueError(f"normalize_advantage must be true or false, got {value!r}")
-        return value
-    if key == "target_kl" and value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{key} must be a finite number, got {value!r}")
-    if key in _POSITIVE_INTS:
-        if int(value) != value or value < (0 if key == "learning_starts" else 1):
-            raise ValueError(f"{key} must be a whole number >= {0 if key == 'learning_starts' else 1}, got {value!r}")
-        return int(value)
-    if key in ("learning_rate", "clip_range") and not value > 0:
-        raise ValueError(f"{key} must be > 0, got {value!r}")
-    if key in ("gamma", "gae_lambda") and not 0 <= value <= 1:
-        raise ValueError(f"{key} must be in [0, 1], got {value!r}")
-    return float(value)
 
 
 def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> dict:
@@ -136,10 +101,10 @@ def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> di
         hp["learning_rate"] = PRESETS[preset].learning_rate
     else:
         raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
-    for k, v in (overrides or {}).items():
-        v = _check_override(k, v)
-        if k in _POLICY_KEYS:
-            if k == "net_arch" and isinstance(hp.get("policy_kwargs", {}).get("net_arch"), dict):
+    for k, v in check_overrides(overrides or {}, algo).items():  # the table the CLI checks --set with
+        if k in POLICY_KEYS:
+            if k == "net_arch" and isinstance(v, list) and isinstance(hp.get("policy_kwargs", {}).get("net_arch"),
+                                                                       dict):
                 v = {"pi": list(v), "vf": list(v)}
             hp.setdefault("policy_kwargs", {})[k] = v
         else:
@@ -372,6 +337,21 @@ def _tensor(a):
     return torch.from_numpy(np.ascontiguousarray(a))
 
 
+def _torch_parts(model) -> tuple[dict, dict]:
+    """The model's optimizers and extra tensors beside ``policy`` (SB3's own save list): PPO and A2C have
+    ``policy.optimizer``; SAC ``actor.optimizer``, ``critic.optimizer``, ``ent_coef_optimizer`` and
+    ``log_ent_coef``; TD3 and DQN their own."""
+    names, variables = model._get_torch_save_params()
+
+    def attr(name):
+        obj = model
+        for part in name.split("."):
+            obj = getattr(obj, part)
+        return obj
+
+    return ({n: attr(n) for n in names if n != "policy"}, {n: attr(n) for n in (variables or [])})
+
+
 def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) -> None:
     """Everything an exact resume needs, as one file (tensors and JSON text only: it loads weights-only).
 
@@ -386,10 +366,12 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
     import torch
 
     mt = np.random.get_state()
+    optimizers, variables = _torch_parts(model)
     data = {
         "format": "coil-lab-resume", "version": 1,
         "policy": model.policy.state_dict(),
-        "optimizer": model.policy.optimizer.state_dict(),
+        "optimizers": {n: o.state_dict() for n, o in optimizers.items()},
+        "variables": {n: v.detach().clone() for n, v in variables.items()},
         "best_policy": best_policy or {},
         "torch_rng": torch.get_rng_state(),
         "numpy_rng_keys": _tensor(np.asarray(mt[1], dtype=np.uint32).view(np.int32)),
@@ -453,7 +435,15 @@ def restore_resume_state(model, data: dict) -> bool:
 
     meta = data["meta"]
     model.policy.load_state_dict(data["policy"])
-    model.policy.optimizer.load_state_dict(data["optimizer"])
+    optimizers, variables = _torch_parts(model)
+    saved = data.get("optimizers") or {"policy.optimizer": data.get("optimizer")}  # older files: PPO's one
+    for name, optimizer in optimizers.items():
+        if saved.get(name) is not None:
+            optimizer.load_state_dict(saved[name])
+    with torch.no_grad():
+        for name, variable in variables.items():
+            if name in (data.get("variables") or {}):
+                variable.copy_(data["variables"][name])
     model.num_timesteps = int(meta["num_timesteps"])
     model._n_updates = int(meta["n_updates"])
     model._episode_num = int(meta["episode_num"])
@@ -468,7 +458,6 @@ def restore_resume_state(model, data: dict) -> bool:
         exact = len(obs) == vec.num_envs and np.array_equal(np.stack(obs).reshape(last_obs.shape), last_obs)
     except RuntimeError:
         exact = False
-    if exact:
         model._last_obs = last_obs
         model._last_episode_starts = data["last_episode_starts"].numpy()
     else:
@@ -706,13 +695,21 @@ def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progres
             if not restore_resume_state(model, state):
                 print(f"warning: {run.dir}: an environment's episode could not be rebuilt exactly; the "
                       "environments start new episodes (the resumed run is not bit-identical)", file=sys.stderr)
+            if getattr(model, "replay_buffer", None) is not None:
+                print(f"warning: {run.dir}: checkpoints keep no replay buffer; the resumed {config.algo} run "
+                      "refills it from this step (not bit-identical to an uninterrupted run)", file=sys.stderr)
         start = int(model.num_timesteps)
         remaining = int(config.steps) - start
+        validate = torch.distributions.Distribution._validate_args
+        # torch re-checks every action distribution's parameters at each step (a few % of PPO's time); the
+        # numbers are the same without it, and a NaN action is still refused by the environment.
+        torch.distributions.Distribution.set_default_validate_args(False)
         try:
             if remaining > 0:
                 model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=state is None,
                             tb_log_name=config.method, progress_bar=False)
         finally:
+            torch.distributions.Distribution.set_default_validate_args(validate)
             stop.restore()
         wall = callback.wall_s() if remaining > 0 else run.wall_offset
         interrupted = callback.stopped_by if remaining > 0 else None

@@ -10,10 +10,13 @@ path is refused at once rather than after every trial or training step.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import tempfile
 from pathlib import Path
+
+from coil_lab.agents import hyperparams
 
 MAX_SEED = 2**32 - 1  # numpy's SeedSequence takes more, but gymnasium and SB3 seeds are 32-bit
 
@@ -142,100 +145,31 @@ def check_output_dir(path, what: str = "output folder") -> None:
 
 
 # ---------------------------------------------------------------------- train --set KEY=VALUE
-def _num(lo=None, hi=None, lo_open=False, integer=False, allow_none=False):
-    def check(value):
-        if value is None and allow_none:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
-            return "an integer" if integer else "a number"
-        if not math.isfinite(value):
-            return "a finite number"
-        if lo is not None and (value <= lo if lo_open else value < lo):
-            return f"{'above' if lo_open else 'at least'} {lo}"
-        if hi is not None and value > hi:
-            return f"at most {hi}"
-        return None
-    return check
+def parse_overrides(items) -> dict:
+    """``--set KEY=VALUE`` items as a dict; each value read as JSON when it is JSON, else as a string."""
+    from coil_lab.cli import UserError
 
-
-def _net_arch(value):
-    def layers(v):
-        return isinstance(v, list) and 0 < len(v) <= 16 and all(
-            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 4096 for n in v)
-
-    if layers(value) or (isinstance(value, dict) and value and set(value) <= {"pi", "vf", "qf"}
-                         and all(layers(v) for v in value.values())):
-        return None
-    return 'a list of layer sizes 1..4096 such as [64,64], or {"pi": [...], "vf": [...]}'
-
-
-def _choice(*options):
-    def check(value):
-        return None if value in options else "one of " + ", ".join(map(str, options))
-    return check
-
-
-def _bool(value):
-    return None if isinstance(value, bool) else "true or false"
-
-
-def _ent_coef(value):
-    if isinstance(value, str) and (value == "auto" or value.startswith("auto_")):
-        return None
-    return _num(0)(value)
-
-
-# key -> (check, the algorithms it applies to)
-_ON, _OFF = ("ppo", "a2c"), ("sac", "td3", "dqn")
-OVERRIDES = {
-    "learning_rate": (_num(0, lo_open=True), _ON + _OFF),
-    "n_steps": (_num(1, integer=True), _ON),
-    "batch_size": (_num(2, integer=True), ("ppo",) + _OFF),
-    "n_epochs": (_num(1, integer=True), ("ppo",)),
-    "gamma": (_num(0, 1), _ON + _OFF),
-    "gae_lambda": (_num(0, 1), _ON),
-    "clip_range": (_num(0, lo_open=True), ("ppo",)),
-    "clip_range_vf": (_num(0, lo_open=True, allow_none=True), ("ppo",)),
-    "normalize_advantage": (_bool, _ON),
-    "ent_coef": (_ent_coef, _ON + ("sac",)),
-    "vf_coef": (_num(0), _ON),
-    "max_grad_norm": (_num(0, lo_open=True), _ON + ("dqn",)),
-    "target_kl": (_num(0, lo_open=True, allow_none=True), ("ppo",)),
-    "buffer_size": (_num(1, integer=True), _OFF),
-    "learning_starts": (_num(0, integer=True), _OFF),
-    "tau": (_num(0, 1, lo_open=True), _OFF),
-    "train_freq": (_num(1, integer=True), _OFF),
-    "gradient_steps": (lambda v: None if v == -1 else _num(1, integer=True)(v), _OFF),
-    "target_update_interval": (_num(1, integer=True), ("sac", "dqn")),
-    "policy_delay": (_num(1, integer=True), ("td3",)),
-    "target_policy_noise": (_num(0), ("td3",)),
-    "target_noise_clip": (_num(0), ("td3",)),
-    "exploration_fraction": (_num(0, 1), ("dqn",)),
-    "exploration_initial_eps": (_num(0, 1), ("dqn",)),
-    "exploration_final_eps": (_num(0, 1), ("dqn",)),
-    "log_std_init": (_num(-20, 2), ("ppo", "a2c", "sac")),
-    "net_arch": (_net_arch, _ON + _OFF),
-    "activation_fn": (_choice("tanh", "relu"), _ON + _OFF),
-}
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"--set {item!r}: expected KEY=VALUE")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
 
 
 def check_overrides(overrides: dict, algo: str) -> dict:
-    """``overrides`` (from ``--set``) if every key applies to ``algo`` and every value is in range."""
+    """``overrides`` (from ``--set``) checked against the one hyperparameter table training reads
+    (:data:`coil_lab.agents.hyperparams.TABLE`); a one-line :class:`~coil_lab.cli.UserError` otherwise."""
     from coil_lab.cli import UserError
 
-    algo = algo.lower()
-    for key, value in overrides.items():
-        if key not in OVERRIDES:
-            known = sorted(k for k, (_, algos) in OVERRIDES.items() if algo in algos)
-            raise UserError(f"--set {key}: not a hyperparameter of {algo}; known: {', '.join(known)}")
-        check, algos = OVERRIDES[key]
-        if algo not in algos:
-            raise UserError(f"--set {key}: not a hyperparameter of {algo} (it is for {', '.join(algos)})")
-        problem = check(value)
-        if problem:
-            shown = value if not isinstance(value, str) else repr(value)
-            raise UserError(f"--set {key}={str(shown)[:60]}: {key} must be {problem}")
-    return overrides
+    try:
+        return hyperparams.check_overrides(overrides, algo)
+    except hyperparams.HyperparameterError as exc:
+        raise UserError(f"--set {exc}") from None
 
 
 def check_train_args(args) -> None:
@@ -257,9 +191,7 @@ def check_train_args(args) -> None:
         need(args.n_envs >= 1, f"--n-envs {args.n_envs}: at least 1")
         need(args.checkpoint_every >= 0, f"--checkpoint-every {args.checkpoint_every}: 0 (every rollout) or more")
         need(args.best_window >= 1, f"--best-window {args.best_window}: at least 1")
-        from coil_lab.cli.train import _parse_overrides
-
-        check_overrides(_parse_overrides(args.set), args.algo)
+        check_overrides(parse_overrides(args.set), args.algo)
         for flag, value in (("--tracks", args.tracks), ("--eval-tracks", args.eval_tracks)):
             if flag == "--eval-tracks" and value in ("none", ""):
                 continue

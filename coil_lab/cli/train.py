@@ -6,6 +6,7 @@ import shlex
 import sys
 
 from coil_lab.cli import UserError
+from coil_lab.cli.args import check_train_args, parse_overrides
 
 
 def register(sub) -> None:
@@ -47,21 +48,6 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_train)
 
 
-def _parse_overrides(items) -> dict:
-    import json
-
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise UserError(f"--set {item!r}: expected KEY=VALUE")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
-
-
 def disk_error(exc: OSError, output) -> str:
     """One line for an OS error while a run writes its files (a full disk above all)."""
     import errno
@@ -74,8 +60,6 @@ def disk_error(exc: OSError, output) -> str:
 
 
 def cmd_train(args) -> int:
-    from coil_lab.cli.args import check_train_args
-
     check_train_args(args)  # ranges, --set keys and values, writable outputs: before anything runs
     command = "python main.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if args.method == "bc":
@@ -93,7 +77,7 @@ def cmd_train(args) -> int:
             n_envs=args.n_envs, preset=args.preset, algo=args.algo, tracks=args.tracks,
             eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
             checkpoint_every=args.checkpoint_every, best_window=args.best_window,
-            stop_when_solved=args.stop_when_solved, overrides=_parse_overrides(args.set), vec=args.vec)
+            stop_when_solved=args.stop_when_solved, overrides=parse_overrides(args.set), vec=args.vec)
         result = train(config, args.output, args.resume, progress=not args.no_progress, command=command)
     except (ValueError, FileNotFoundError, FileExistsError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None

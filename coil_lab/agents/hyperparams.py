@@ -1,0 +1,179 @@
+"""The one table of hyperparameters ``train --set KEY=VALUE`` may change, per SB3 algorithm.
+
+Both the command line (:func:`coil_lab.cli.args.check_train_args`, before anything runs) and training
+(:func:`coil_lab.agents.training.hyperparameters`, for the Python API and ``reproduce``) check overrides
+with :func:`check_override` against :data:`TABLE`, so a key the CLI accepts is one training accepts.
+
+Each entry: the key, the algorithms it applies to, and a check that returns what the value must be
+(``None`` when it is fine). :func:`check_override` raises a one-line :class:`HyperparameterError`
+naming the key and the algorithm, and returns the value in the type SB3 takes (ints as ``int``,
+numbers as ``float``).
+"""
+
+from __future__ import annotations
+
+import math
+
+ON_POLICY = ("ppo", "a2c")
+OFF_POLICY = ("sac", "td3", "dqn")
+ALGOS = ON_POLICY + OFF_POLICY
+POLICY_KEYS = ("log_std_init", "net_arch", "activation_fn")  # these go into SB3's policy_kwargs
+
+
+class HyperparameterError(ValueError):
+    """An override ``train`` cannot use: an unknown key, one of another algorithm, or a value out of range."""
+
+
+class _Number:
+    """A number check: ``lo``/``hi`` bounds, ``integer`` values only, ``None`` allowed."""
+
+    def __init__(self, lo=None, hi=None, *, lo_open=False, integer=False, allow_none=False, also=()):
+        self.lo, self.hi, self.lo_open, self.integer, self.allow_none = lo, hi, lo_open, integer, allow_none
+        self.also = also  # other literal values accepted as they are (gradient_steps=-1)
+
+    def problem(self, value):
+        if (value is None and self.allow_none) or (value in self.also and not isinstance(value, bool)):
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                self.integer and not (isinstance(value, int) or (isinstance(value, float) and value.is_integer()))):
+            return "an integer" if self.integer else "a number"
+        if not math.isfinite(value):
+            return "a finite number"
+        if abs(value) > 1e12:
+            return "a number of magnitude at most 1e12"
+        if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
+            return f"{'above' if self.lo_open else 'at least'} {self.lo}"
+        if self.hi is not None and value > self.hi:
+            return f"at most {self.hi}"
+        return None
+
+    def convert(self, value):
+        if value is None or value in self.also:
+            return value
+        return int(value) if self.integer else float(value)
+
+
+def _layers(v) -> bool:
+    return isinstance(v, list) and 0 < len(v) <= 16 and all(
+        isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 4096 for n in v)
+
+
+class _NetArch:
+    def __init__(self, heads):
+        self.heads = heads  # the dict keys SB3 takes: pi + vf (on-policy) or pi + qf (off-policy)
+
+    def problem(self, value):
+        if _layers(value) or (isinstance(value, dict) and value and set(value) <= set(self.heads)
+                              and all(_layers(v) for v in value.values())):
+            return None
+        return ("a list of layer sizes 1..4096 such as [64,64], or "
+                + "{" + ", ".join(f'"{h}": [...]' for h in self.heads) + "}")
+
+    def convert(self, value):
+        return value
+
+
+class _Choice:
+    def __init__(self, *options):
+        self.options = options
+
+    def problem(self, value):
+        return None if isinstance(value, str) and value in self.options else "one of " + ", ".join(self.options)
+
+    def convert(self, value):
+        return value
+
+
+class _Bool:
+    def problem(self, value):
+        return None if isinstance(value, bool) else "true or false"
+
+    def convert(self, value):
+        return value
+
+
+class _EntCoef(_Number):
+    def problem(self, value):
+        if isinstance(value, str) and (value == "auto" or value.startswith("auto_")):
+            if value == "auto" or _Number(0, lo_open=True).problem(_float_or_none(value[5:])) is None:
+                return None
+            return '"auto", "auto_<initial value above 0>" or a number at least 0'
+        return super().problem(value)
+
+    def convert(self, value):
+        return value if isinstance(value, str) else float(value)
+
+
+def _float_or_none(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+# key -> (check, the algorithms it applies to). SB3's own defaults (and training's presets) fill the rest.
+_NET_ON, _NET_OFF = _NetArch(("pi", "vf")), _NetArch(("pi", "qf"))
+TABLE: dict[str, tuple[object, tuple[str, ...]]] = {
+    "learning_rate": (_Number(0, lo_open=True), ALGOS),
+    "n_steps": (_Number(1, integer=True), ON_POLICY),
+    "batch_size": (_Number(2, integer=True), ("ppo",) + OFF_POLICY),
+    "n_epochs": (_Number(1, integer=True), ("ppo",)),
+    "gamma": (_Number(0, 1), ALGOS),
+    "gae_lambda": (_Number(0, 1), ON_POLICY),
+    "clip_range": (_Number(0, lo_open=True), ("ppo",)),
+    "clip_range_vf": (_Number(0, lo_open=True, allow_none=True), ("ppo",)),
+    "normalize_advantage": (_Bool(), ON_POLICY),
+    "ent_coef": (_EntCoef(0), ON_POLICY + ("sac",)),
+    "vf_coef": (_Number(0), ON_POLICY),
+    "max_grad_norm": (_Number(0, lo_open=True), ON_POLICY + ("dqn",)),
+    "target_kl": (_Number(0, lo_open=True, allow_none=True), ("ppo",)),
+    "buffer_size": (_Number(1, 10_000_000, integer=True), OFF_POLICY),
+    "learning_starts": (_Number(0, integer=True), OFF_POLICY),
+    "tau": (_Number(0, 1, lo_open=True), OFF_POLICY),
+    "train_freq": (_Number(1, integer=True), OFF_POLICY),
+    "gradient_steps": (_Number(1, integer=True, also=(-1,)), OFF_POLICY),
+    "target_update_interval": (_Number(1, integer=True), ("sac", "dqn")),
+    "policy_delay": (_Number(1, integer=True), ("td3",)),
+    "target_policy_noise": (_Number(0), ("td3",)),
+    "target_noise_clip": (_Number(0), ("td3",)),
+    "exploration_fraction": (_Number(0, 1), ("dqn",)),
+    "exploration_initial_eps": (_Number(0, 1), ("dqn",)),
+    "exploration_final_eps": (_Number(0, 1), ("dqn",)),
+    "log_std_init": (_Number(-20, 2), ("ppo", "a2c", "sac")),
+    "net_arch": (None, ALGOS),  # its check depends on the algorithm: _NET_ON or _NET_OFF
+    "activation_fn": (_Choice("tanh", "relu"), ALGOS),
+}
+
+
+def keys_for(algo: str) -> list[str]:
+    """The keys ``--set`` takes for ``algo``, sorted."""
+    return sorted(k for k, (_, algos) in TABLE.items() if algo.lower() in algos)
+
+
+def check_override(key: str, value, algo: str):
+    """``value`` as SB3 takes it, if ``key`` is a hyperparameter of ``algo`` and ``value`` is in range.
+
+    Raises :class:`HyperparameterError` in one line naming the key and the algorithm otherwise.
+    """
+    algo = str(algo).lower()
+    if algo not in ALGOS:
+        raise HyperparameterError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
+    if key not in TABLE:
+        raise HyperparameterError(f"{key}: not a hyperparameter of {algo}; known: {', '.join(keys_for(algo))}")
+    check, algos = TABLE[key]
+    if algo not in algos:
+        raise HyperparameterError(f"{key}: not a hyperparameter of {algo} (it is for {', '.join(algos)})")
+    if key == "net_arch":
+        check = _NET_ON if algo in ON_POLICY else _NET_OFF
+    problem = check.problem(value)
+    if problem:
+        shown = repr(value) if isinstance(value, str) else str(value)
+        raise HyperparameterError(f"{key}={shown[:60]}: {key} must be {problem} (for {algo})")
+    return check.convert(value)
+
+
+def check_overrides(overrides: dict, algo: str) -> dict:
+    """Every override checked (:func:`check_override`): a new dict of the converted values."""
+    if not isinstance(overrides, dict):
+        raise HyperparameterError(f"overrides must be an object of KEY: VALUE, not {type(overrides).__name__}")
+    return {key: check_override(key, value, algo) for key, value in overrides.items()}
