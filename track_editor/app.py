@@ -8,7 +8,7 @@ what                           where
 a mouse press, drag, release   :mod:`track_editor.tools` (one class per tool and
                                per gesture)
 every key and what it does     :mod:`track_editor.keys` (the keymap; also the
-                               help screen and the README's table)
+                               help screen and docs/editor.md's table)
 edit / view commands           :mod:`track_editor.edit`
 file commands, Watch in app    :mod:`track_editor.fileops`
 the canvas (camera, drawing)   :mod:`track_editor.canvas`

@@ -2,7 +2,7 @@
 
 The same table dispatches key presses (:meth:`EditorApp.handle_event`),
 names what the side panel's and toolbar's buttons do (a button runs the action
-of its name), fills the help screen, and prints the README's key table::
+of its name), fills the help screen, and prints the key table of docs/editor.md::
 
     python -c "from track_editor.keys import markdown; print(markdown())"
 
@@ -98,7 +98,7 @@ def _add_drive_and_file_actions(km: KeyMap, h) -> None:
 
 
 def markdown() -> str:
-    """The editor's key table for the README."""
+    """The editor's key table for docs/editor.md."""
     import os
 
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

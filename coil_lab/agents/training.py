@@ -23,7 +23,7 @@ Presets (``PRESETS``) — both use the paper's network: actor and critic MLPs of
   rest (n_steps 2048, batch 64, 10 epochs, γ 0.99, λ 0.95, clip 0.2,
   initial log-std 0).
 * ``fast``: tuned so COIL laps the test tracks within minutes on 2 cores
-  (see the README's "Presets" section for how): learning rate 3e-4,
+  (see docs/training.md, "Presets", for how): learning rate 3e-4,
   n_steps 1024 per env, batch 256, 10 epochs, γ 0.99, λ 0.95, clip 0.2,
   initial log-std −1.6 (σ ≈ 0.2 = 16°: the car survives its own exploration).
 """
@@ -646,7 +646,7 @@ def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progres
 
     Resume is exact: checkpoints are written at rollout boundaries with the random generators and each
     environment's episode, so an interrupted and resumed run gives the numbers of an uninterrupted one
-    (the README's "Guarantees" says what differs: wall-clock times and TensorBoard's event files).
+    (docs/guarantees.md says what differs: wall-clock times and TensorBoard's event files).
     """
     import torch
 

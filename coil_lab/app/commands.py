@@ -2,7 +2,7 @@
 
 The same table dispatches key presses (:meth:`~coil_lab.ui.keymap.KeyMap.dispatch`),
 backs the sidebar's buttons (:meth:`~coil_lab.ui.keymap.KeyMap.run` by name),
-writes the help screen's first page and the README's key table
+writes the help screen's first page and the key table in docs/app.md
 (``python -m coil_lab.app.commands`` prints it). Actions that take a value
 from a widget (a mode, a driver, a track, a speed) are in :func:`value_actions`.
 """
@@ -102,9 +102,9 @@ def value_actions(app) -> dict:
 
 
 def readme_table() -> str:
-    """The README's key table, from the same registrations."""
+    """The key table of docs/app.md, from the same registrations."""
     return build_keymap(None).markdown()
 
 
-if __name__ == "__main__":  # python -m coil_lab.app.commands: print the README's key table
+if __name__ == "__main__":  # python -m coil_lab.app.commands: print docs/app.md's key table
     print(readme_table())

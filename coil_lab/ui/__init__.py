@@ -25,7 +25,7 @@ imports it. Each module is one idea, with a small API:
                screen box, for a label), ``front_axle``, ``car_outline``.
 ``keymap``   — :class:`~coil_lab.ui.keymap.KeyMap`: ``add(name, keys, help, handler, section=, when=)``,
                ``note(keys_text, help, section)`` (mouse, help only), ``dispatch(event)``, ``run(name)``,
-               ``sections()`` (the help screen), ``markdown()`` (the README's table), ``codes(name)``.
+               ``sections()`` (the help screen), ``markdown()`` (the manual's table), ``codes(name)``.
 ``theme``    — ``gui_theme(scale, accent)``: the pygame_gui theme at a UI scale.
 ``dialogs``  — ``open_file_dialog(manager, kind, start)``: lists only track files (``kind="track"``)
                or model files (``kind="model"``); ``track_file_kind(path)`` ("json" / "original" / "fs"

@@ -1,4 +1,4 @@
-"""One table of keyboard actions — keys, handler, help text — that drives dispatch, the help screen and the README.
+"""One table of keyboard actions — keys, handler, help text — that drives dispatch, the help screen and the manual's key tables.
 
     keys = KeyMap()
     keys.add("pause", "Space", "pause / resume", app.toggle_pause, section="Simulation")
@@ -9,7 +9,7 @@
     keys.dispatch(event)          # a KEYDOWN -> its action's handler; True when one ran
     keys.run("pause")             # the same action by name (a sidebar button)
     keys.sections()               # [(section, [(keys text, help), ...]), ...] for a help screen
-    keys.markdown()               # the README's key table
+    keys.markdown()               # the manual's key table (docs/app.md, docs/editor.md)
 
 A key is written as pygame names it (``Space``, ``F1``, ``Left``, ``Tab``,
 ``Escape``, a letter or digit) or as the character it types (``+``, ``?``,
@@ -140,7 +140,7 @@ class KeyMap:
         return action
 
     def note(self, keys_text: str, help: str, section: str = "General") -> Action:
-        """A help-only entry (mouse, gamepad): shown on the help screen and in the README, never dispatched."""
+        """A help-only entry (mouse, gamepad): shown on the help screen and in the manual, never dispatched."""
         name = f"note:{section}:{keys_text}"
         action = Action(name, [], help, None, section, label=keys_text)
         self.actions[name] = action
@@ -191,7 +191,7 @@ class KeyMap:
         return list(out.items())
 
     def markdown(self) -> str:
-        """The key table as Markdown (the README's)."""
+        """The key table as Markdown (the manual's)."""
         rows = ["| keys | action |", "| --- | --- |"]
         for section, items in self.sections():
             rows.append(f"| **{section}** | |")
