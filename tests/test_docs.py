@@ -2,11 +2,16 @@
 README (which GitHub and PyPI show outside the site) reaches a file. Plain text checks, no mkdocs needed;
 ``mkdocs build --strict`` (in .ci/run) checks the links inside the site."""
 
+import contextlib
+import io
 import re
+import shlex
 from pathlib import Path
 from urllib.parse import unquote
 
 import pytest
+
+from coil_lab.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -67,6 +72,46 @@ def test_readme_links_resolve(name):
     assert links, f"{name} links to no page"
     broken = [t for t in links if not (path.parent / unquote(t.split("#", 1)[0])).is_file()]
     assert not broken, f"{name} links to files that do not exist: {broken}"
+
+
+def manual_commands() -> list[tuple[str, str, bool]]:
+    """(file, command, whole) for every `python main.py ...` in README.md and docs/*.md: each line of a sh block
+    (whole: it must parse as given) and each inline code span (a mention: its command and options must exist)."""
+    found = []
+    for path in [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]:
+        text, name = path.read_text(encoding="utf-8"), str(path.relative_to(ROOT))
+        for block in re.findall(r"```(?:sh|bash)\n(.*?)```", text, re.S):
+            for line in block.splitlines():
+                line = line.split("  #")[0].strip()
+                if line.startswith("python main.py"):
+                    found.append((name, line, True))
+        prose = re.sub(r"```.*?```", "", text, flags=re.S).replace("\n", " ")
+        found += [(name, span.strip(), False) for span in re.findall(r"`(python main\.py[^`]*)`", prose)]
+    return found
+
+
+COMMANDS = manual_commands()
+PARSER = build_parser()  # built once, at collection: its first build imports every subcommand (seconds)
+
+
+def test_the_manual_has_commands():
+    assert len(COMMANDS) >= 50 and any(f == "README.md" for f, _, _ in COMMANDS)
+
+
+@pytest.mark.parametrize("file,command,whole", COMMANDS, ids=[f"{f}:{c[15:55]}" for f, c, _ in COMMANDS])
+def test_every_command_in_the_manual_exists(file, command, whole):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            PARSER.parse_args(shlex.split(command)[2:])
+            return
+        except SystemExit as exc:
+            if not exc.code:
+                return  # --help
+    message = err.getvalue().strip().splitlines()[-1]
+    if not whole and "arguments are required" in message:
+        return  # a mention in the text (`python main.py report`) leaves out what a real call needs
+    pytest.fail(f"{file}: `{command}`: {message}")
 
 
 def test_readme_stays_short_and_keeps_the_test_command():
