@@ -42,8 +42,13 @@ from coil_lab.agents.modelfile import (
 )
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
-MAX_SKOPS_BYTES = 512 * 2**20
-MAX_TREES = 10_000
+MAX_SKOPS_BYTES = 256 * 2**20  # the file, and all its members decompressed together
+MAX_SKOPS_MEMBERS = 4096  # skops writes 3 arrays a tree: 76 members for the shipped 25 trees
+MAX_SCHEMA_BYTES = 16 * 2**20  # schema.json: 385 KB for the shipped 25 trees (15 KB a tree)
+MAX_TREES = 1000
+MAX_NODES = 4_000_000  # all trees together (the shipped forests: 32,573 and 14,861 nodes in 25 trees)
+MAX_TREE_DEPTH = 256  # levels in one tree (the shipped forests' deepest: 22 and 25)
+MAX_DEMOS_BYTES = 512 * 2**20  # a demonstrations .npz, decompressed (the paper's: under 2 MB)
 
 
 def _one_line(exc: BaseException, limit: int = 160) -> str:
@@ -68,11 +73,14 @@ def check_forest(forest, n_inputs: int, file) -> None:
         raise bad(f"the forest takes {n_in!r} inputs, but its metadata's observation layout has {n_inputs}")
     if getattr(forest, "n_outputs_", 1) != 1:
         raise bad("the forest predicts more than one output; a BC model predicts the steering only")
+    nodes = 0
     for k, est in enumerate(trees):
         if not isinstance(est, DecisionTreeRegressor) or not isinstance(getattr(est, "tree_", None), Tree):
             raise bad(f"tree {k} is a {type(est).__name__}, not a fitted DecisionTreeRegressor")
         t = est.tree_
         n = int(t.node_count)
+        if n > MAX_NODES:
+            raise bad(f"tree {k} holds {n:,} nodes; COIL Lab reads at most {MAX_NODES:,}")
         try:
             left, right = np.asarray(t.children_left), np.asarray(t.children_right)
             feature, threshold = np.asarray(t.feature), np.asarray(t.threshold)
@@ -90,6 +98,35 @@ def check_forest(forest, n_inputs: int, file) -> None:
             raise bad(f"tree {k} splits on an input beyond the {n_inputs} the model takes")
         if not np.all(np.isfinite(threshold[internal])) or not np.all(np.isfinite(value)):
             raise bad(f"tree {k} holds NaN or infinite thresholds or values")
+        nodes += n
+        if nodes > MAX_NODES:
+            raise bad(f"the forest holds more than {MAX_NODES:,} nodes; COIL Lab reads at most that many")
+        depth = tree_depth(left, right, internal)
+        if depth is None:
+            raise bad(f"tree {k}'s nodes do not form one tree (a node with two parents, or one never reached)")
+        if depth > MAX_TREE_DEPTH:
+            raise bad(f"tree {k} is {depth} levels deep; COIL Lab walks trees of at most {MAX_TREE_DEPTH}")
+        if int(t.max_depth) != depth:
+            raise bad(f"tree {k} claims max_depth {int(t.max_depth)}, but its nodes are {depth} levels deep")
+
+
+def tree_depth(left: np.ndarray, right: np.ndarray, internal: np.ndarray) -> int | None:
+    """How many levels below the root the deepest leaf is, or None unless every node but the root has
+    exactly one parent (so the nodes form one tree). Level by level, with no recursion: a tree two
+    million levels deep costs two million numpy steps here and is refused by the caller's depth cap."""
+    n = len(left)
+    parents = np.bincount(np.concatenate([left[internal], right[internal]]), minlength=n)
+    if parents[0] != 0 or np.any(parents[1:] != 1):
+        return None
+    depth, frontier = 0, np.zeros(1, dtype=np.int64)
+    while True:
+        frontier = frontier[internal[frontier]]
+        if len(frontier) == 0:
+            return depth
+        depth += 1
+        if depth > MAX_TREE_DEPTH:
+            return depth
+        frontier = np.concatenate([left[frontier], right[frontier]])
 
 
 # ---------------------------------------------------------------------- demonstrations
@@ -154,52 +191,73 @@ def save_demos(path, demos: dict) -> Path:
 
 def load_demos(path) -> dict:
     """Read :func:`save_demos` output; errors name the file and the missing part."""
+    from coil_lab.agents import ziplimits
+    from coil_lab.fileio import open_regular
+
     try:
-        with np.load(path, allow_pickle=False) as data:
-            out = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise ModelFileError(f"{path}: cannot read demonstrations ({exc})") from None
+        with open_regular(path) as fh:  # a FIFO or a device is refused, without blocking
+            with ziplimits.open_zip(fh, 64, 64 * 1024) as zf:
+                ziplimits.check_members(zf, {}, MAX_DEMOS_BYTES, MAX_DEMOS_BYTES)
+            fh.seek(0)
+            with np.load(fh, allow_pickle=False) as data:
+                out = {k: data[k] for k in data.files}
+    except OSError as exc:
+        raise ModelFileError(f"{path}: cannot read demonstrations ({exc.strerror or exc})") from None
+    except Exception as exc:  # noqa: BLE001 - not a zip, limits, damaged arrays: one line whatever it is
+        raise ModelFileError(f"{path}: cannot read demonstrations ({_one_line(exc)})") from None
     for key in ("observations", "actions", "meta"):
         if key not in out:
             raise ModelFileError(f"{path}: not a COIL Lab demonstrations file (no {key!r})")
-    out["meta"] = json.loads(str(out["meta"]))
+    try:
+        out["meta"] = json.loads(str(out["meta"]))
+    except (ValueError, RecursionError) as exc:
+        raise ModelFileError(f"{path}: its metadata is not JSON ({_one_line(exc)})") from None
+    if not isinstance(out["meta"], dict):
+        raise ModelFileError(f"{path}: its metadata is not a JSON object")
     return out
 
 
 # ---------------------------------------------------------------------- the model
 class ForestWalker:
-    """Single-sample prediction of a fitted ``RandomForestRegressor`` by walking its trees with numpy."""
+    """Single-sample prediction of a fitted ``RandomForestRegressor`` by walking its trees with numpy.
+
+    All trees' nodes lie in one flat array each (children as indices into it), so memory is the forest's
+    node count, not trees x the largest tree; a walk is as many numpy steps as the deepest tree is deep.
+    """
 
     def __init__(self, forest) -> None:
         trees = [e.tree_ for e in forest.estimators_]
-        n = max(t.node_count for t in trees)
-        k = len(trees)
-        self.left = np.full((k, n), -1, dtype=np.int64)
-        self.right = np.full((k, n), -1, dtype=np.int64)
-        self.feature = np.zeros((k, n), dtype=np.int64)
-        self.threshold = np.zeros((k, n), dtype=np.float64)
-        self.value = np.zeros((k, n), dtype=np.float64)
-        for i, t in enumerate(trees):
-            c = t.node_count
-            self.left[i, :c], self.right[i, :c] = t.children_left, t.children_right
-            self.feature[i, :c] = np.maximum(t.feature, 0)
-            self.threshold[i, :c] = t.threshold
-            self.value[i, :c] = t.value[:, 0, 0]
-        self.rows = np.arange(k)
-        self.depth = max(t.max_depth for t in trees)
+        counts = np.array([t.node_count for t in trees], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        total = int(counts.sum())
+        self.left = np.full(total, -1, dtype=np.int64)
+        self.right = np.full(total, -1, dtype=np.int64)
+        self.feature = np.zeros(total, dtype=np.int64)
+        self.threshold = np.zeros(total, dtype=np.float64)
+        self.value = np.zeros(total, dtype=np.float64)
+        for t, start, c in zip(trees, offsets, counts, strict=True):
+            end = start + c
+            left, right = np.asarray(t.children_left), np.asarray(t.children_right)
+            inner = left >= 0
+            self.left[start:end] = np.where(inner, left + start, -1)
+            self.right[start:end] = np.where(inner, right + start, -1)
+            self.feature[start:end] = np.maximum(t.feature, 0)
+            self.threshold[start:end] = t.threshold
+            self.value[start:end] = t.value[:, 0, 0]
+        self.roots = offsets
+        self.depth = max(int(t.max_depth) for t in trees)  # checked against the nodes by check_forest
 
     def predict_one(self, x: np.ndarray) -> float:
         x = np.asarray(x, dtype=np.float32).reshape(-1).astype(np.float64)
-        node = np.zeros(len(self.rows), dtype=np.int64)
-        rows = self.rows
+        node = self.roots.copy()
         for _ in range(self.depth):
-            left = self.left[rows, node]
+            left = self.left[node]
             leaf = left < 0
             if leaf.all():
                 break
-            go_left = x[self.feature[rows, node]] <= self.threshold[rows, node]
-            node = np.where(leaf, node, np.where(go_left, left, self.right[rows, node]))
-        return float(self.value[rows, node].mean())
+            go_left = x[self.feature[node]] <= self.threshold[node]
+            node = np.where(leaf, node, np.where(go_left, left, self.right[node]))
+        return float(self.value[node].mean())
 
 
 class BCDriver:
@@ -229,12 +287,9 @@ class BCDriver:
 
         stem = model_stem(path)
         file = stem.with_suffix(".skops")
-        if not file.is_file():
+        if not file.exists():
             raise ModelFileError(f"{path}: no such BC model file ({file})")
-        size = file.stat().st_size
-        if size > MAX_SKOPS_BYTES:
-            raise ModelFileError(f"{file}: {size / 2**20:.0f} MiB; a BC model file is read up to "
-                                 f"{MAX_SKOPS_BYTES // 2**20} MiB")
+        check_skops_archive(file)
         try:
             untrusted = [t for t in sio.get_untrusted_types(file=str(file)) if t not in SKOPS_TRUSTED]
         except Exception as exc:  # noqa: BLE001 - not a skops file at all: zip, JSON or schema errors
@@ -265,6 +320,36 @@ class BCDriver:
 
     def act(self, observation, info) -> float:
         return to_degrees(self.action_meta, self.predict_normalised(observation))
+
+
+def check_skops_archive(file) -> None:
+    """A ``.skops`` file as skops will read it, bounded first: a regular file within
+    :data:`MAX_SKOPS_BYTES`, a directory of at most :data:`MAX_SKOPS_MEMBERS` entries, ``schema.json``
+    within :data:`MAX_SCHEMA_BYTES` and every member together within :data:`MAX_SKOPS_BYTES` once
+    decompressed (skops reads members through :mod:`zipfile`, which stops at the declared sizes)."""
+    from coil_lab.agents import ziplimits
+    from coil_lab.fileio import open_regular
+
+    try:
+        fh = open_regular(file)
+    except OSError as exc:
+        raise ModelFileError(f"{file}: cannot read the BC model file ({exc.strerror or exc})") from None
+    with fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > MAX_SKOPS_BYTES:
+            raise ModelFileError(f"{file}: {size / 2**20:.0f} MiB; a BC model file is read up to "
+                                 f"{MAX_SKOPS_BYTES // 2**20} MiB")
+        try:
+            with ziplimits.open_zip(fh, MAX_SKOPS_MEMBERS, MAX_SKOPS_MEMBERS * 1024) as zf:
+                if "schema.json" not in zf.namelist():
+                    raise ModelFileError(f"{file}: not a skops file (no schema.json)")
+                ziplimits.check_members(zf, {"schema.json": MAX_SCHEMA_BYTES}, MAX_SKOPS_BYTES, MAX_SKOPS_BYTES)
+        except ModelFileError:
+            raise
+        except ziplimits.ZipLimitError as exc:
+            raise ModelFileError(f"{file}: refusing the BC model file: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - not a zip, a damaged directory
+            raise ModelFileError(f"{file}: not a readable skops file ({_one_line(exc)})") from None
 
 
 @dataclass

@@ -55,25 +55,25 @@ def metadata_path(model_path) -> Path:
 
 def find_model(path) -> Path:
     """The model file for a path with or without its extension; a clear error when there is none."""
+    from coil_lab.fileio import is_regular, kind_of
+
     p = Path(path)
-    if p.suffix in MODEL_SUFFIXES and p.is_file():
-        return p
     stem = model_stem(p)
-    for suffix in MODEL_SUFFIXES:
-        candidate = stem.with_suffix(suffix)
-        if candidate.is_file():
+    for candidate in ([p] if p.suffix in MODEL_SUFFIXES else []) + [stem.with_suffix(s) for s in MODEL_SUFFIXES]:
+        if is_regular(candidate):
             return candidate
+        if candidate.exists():  # a FIFO, a device, a directory: say so rather than "no such file"
+            raise ModelFileError(f"{candidate}: a model file must be a regular file, and this is a "
+                                 f"{kind_of(candidate.stat().st_mode)}")
     raise ModelFileError(f"{path}: no such model file (looked for {stem}.zip and {stem}.skops)")
 
 
 def publish(tmp, path) -> None:
-    """Move a finished temporary file into place with the permissions ``open()`` would have given it."""
-    import os
+    """Move a finished temporary file into place with the permissions ``open()`` would have given it
+    (:func:`coil_lab.fileio.publish`: only a regular file, or nothing, at ``path`` is replaced)."""
+    from coil_lab.fileio import publish as _publish
 
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)
-    os.replace(tmp, path)
+    _publish(tmp, path)
 
 
 def library_versions() -> dict:
@@ -141,14 +141,23 @@ MAX_DISCRETE = 1024
 MAX_STEER_DEG = 180.0
 
 
+class _TooLarge(Exception):
+    pass
+
+
 def read_metadata(model_path) -> dict:
     """The metadata beside a model file, validated (:func:`validate_metadata`); errors name the file and what is wrong."""
+    from coil_lab.fileio import read_limited
+
     path = metadata_path(model_path)
     try:
-        size = path.stat().st_size
-        if size > MAX_METADATA_BYTES:
-            raise ModelFileError(f"{path}: model metadata is {size} bytes; at most {MAX_METADATA_BYTES} are read")
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        blob = read_limited(path, MAX_METADATA_BYTES)  # a regular file only: never /dev/zero or a FIFO
+        if len(blob) > MAX_METADATA_BYTES:
+            raise _TooLarge
+        data = json.loads(blob.decode("utf-8"))
+    except _TooLarge:
+        raise ModelFileError(f"{path}: model metadata is over {MAX_METADATA_BYTES} bytes; at most "
+                             f"{MAX_METADATA_BYTES} are read") from None
     except FileNotFoundError:
         raise ModelFileError(f"{model_path}: its metadata file {path} is missing (a COIL Lab model is the "
                              "model file plus a .json of the same name beside it)") from None

@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import re
 import warnings
 import zipfile
-from pathlib import Path
 
 from coil_lab.agents.modelfile import ModelFileError
 
@@ -39,8 +39,18 @@ MAX_FILE_BYTES = 256 * 2**20  # the whole .zip
 MAX_DATA_BYTES = 16 * 2**20  # the `data` JSON
 MAX_POLICY_BYTES = 128 * 2**20  # policy.pth
 MAX_OTHER_BYTES = 256 * 2**20  # members we never read are only size-checked
+MAX_MEMBERS = 32  # entries in the model zip's directory (SB3 writes 6)
+MAX_DIRECTORY_BYTES = 64 * 2**10
 MAX_LAYER = 4096  # units in one hidden layer
 MAX_LAYERS = 16
+MAX_PARAMETERS = 16 * 2**20  # numbers in all the policy's networks together (the shipped ones: 12,000)
+# policy.pth is itself a zip (torch's format): its pickle and its members are bounded before torch reads it
+MAX_PTH_MEMBERS = 1024
+MAX_PICKLE_BYTES = 256 * 2**10  # the shipped policies' data.pkl: 2 KB
+MAX_PICKLE_OPCODES = 20_000  # the shipped ones: 568 (13 tensors); 200 tensors need about 9,000
+MAX_TENSORS = 256
+# tensor kinds a policy.pth may hold: dense, on the CPU, real floating point
+DTYPES = ("float16", "bfloat16", "float32", "float64")
 
 # The members SB3 2.x writes. We read `data` (keys only) and `policy.pth`; the rest is never opened.
 MEMBERS = {"data", "policy.pth", "pytorch_variables.pth", "_stable_baselines3_version", "system_info.txt",
@@ -96,48 +106,44 @@ def read_zip(file, algorithm: str) -> tuple[set, bytes]:
     """The ``data`` keys and the ``policy.pth`` bytes of an SB3 zip, after every structural check."""
     import json
 
-    path = Path(file)
+    from coil_lab.agents import ziplimits
+    from coil_lab.fileio import open_regular
+
     try:
-        size = path.stat().st_size
+        fh = open_regular(file)  # a FIFO or /dev/zero is refused here, without blocking
     except OSError as exc:
-        raise _fail(file, f"cannot read the model file ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise _fail(file, f"model file is {size / 2**20:.0f} MiB; at most {MAX_FILE_BYTES // 2**20} MiB is read")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            infos = zf.infolist()
-            names = [i.filename for i in infos]
-            unexpected = sorted(set(names) - MEMBERS)
-            if unexpected:
-                raise _fail(file, f"unexpected member {unexpected[0]!r} in the model zip (an SB3 model holds only "
-                                  f"{', '.join(sorted(MEMBERS))})")
-            if len(names) != len(set(names)):
-                raise _fail(file, "the model zip names a member twice")
-            for name in ("data", "policy.pth"):
-                if name not in names:
-                    raise _fail(file, f"the model zip has no {name!r} (not a Stable-Baselines3 model file)")
-            limits = {"data": MAX_DATA_BYTES, "policy.pth": MAX_POLICY_BYTES}
-            for info in infos:
-                if info.flag_bits & 0x1:
-                    raise _fail(file, f"member {info.filename!r} is encrypted")
-                if info.file_size > limits.get(info.filename, MAX_OTHER_BYTES):
-                    raise _fail(file, f"member {info.filename!r} is {info.file_size} bytes uncompressed, more "
-                                      "than a model file holds")
-            blobs = {}
-            for name in ("data", "policy.pth"):
-                with zf.open(name) as fh:  # bounded read: the header's size may lie
-                    blob = fh.read(limits[name] + 1)
-                if len(blob) > limits[name]:
-                    raise _fail(file, f"member {name!r} is larger than a model file holds")
-                blobs[name] = blob
-    except ModelFileError:
-        raise
-    except zipfile.BadZipFile as exc:
-        raise _fail(file, f"not a model zip ({_short(exc)})") from None
-    except (OSError, EOFError, RuntimeError, NotImplementedError, ValueError, zipfile.LargeZipFile) as exc:
-        raise _fail(file, f"cannot read the model zip ({_short(exc)})") from None
-    except Exception as exc:  # zlib.error and friends: a damaged archive, whatever the module
-        raise _fail(file, f"cannot read the model zip ({_short(exc)})") from None
+        raise _fail(file, f"cannot read the model file ({exc.strerror or exc})") from None
+    with fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > MAX_FILE_BYTES:
+            raise _fail(file, f"model file is {size / 2**20:.0f} MiB; at most {MAX_FILE_BYTES // 2**20} MiB is "
+                              "read")
+        try:
+            with ziplimits.open_zip(fh, MAX_MEMBERS, MAX_DIRECTORY_BYTES) as zf:
+                infos = zf.infolist()
+                names = [i.filename for i in infos]
+                unexpected = sorted(set(names) - MEMBERS)
+                if unexpected:
+                    raise _fail(file, f"unexpected member {unexpected[0]!r} in the model zip (an SB3 model holds "
+                                      f"only {', '.join(sorted(MEMBERS))})")
+                if len(names) != len(set(names)):
+                    raise _fail(file, "the model zip names a member twice")
+                for name in ("data", "policy.pth"):
+                    if name not in names:
+                        raise _fail(file, f"the model zip has no {name!r} (not a Stable-Baselines3 model file)")
+                limits = {"data": MAX_DATA_BYTES, "policy.pth": MAX_POLICY_BYTES}
+                ziplimits.check_members(zf, limits, MAX_OTHER_BYTES, MAX_OTHER_BYTES + MAX_POLICY_BYTES)
+                blobs = {name: ziplimits.read_member(zf, name, limits[name]) for name in ("data", "policy.pth")}
+        except ModelFileError:
+            raise
+        except ziplimits.ZipLimitError as exc:
+            raise _fail(file, f"refusing the model zip: {exc}") from None
+        except zipfile.BadZipFile as exc:
+            raise _fail(file, f"not a model zip ({_short(exc)})") from None
+        except (OSError, EOFError, RuntimeError, NotImplementedError, ValueError, zipfile.LargeZipFile) as exc:
+            raise _fail(file, f"cannot read the model zip ({_short(exc)})") from None
+        except Exception as exc:  # zlib.error and friends: a damaged archive, whatever the module
+            raise _fail(file, f"cannot read the model zip ({_short(exc)})") from None
     try:
         data = json.loads(blobs["data"].decode("utf-8"))
     except (ValueError, RecursionError) as exc:
@@ -242,11 +248,78 @@ def build_policy(meta: dict, file):
         raise _fail(file, f"cannot build the policy its metadata describes ({_short(exc)})") from None
 
 
+# ---------------------------------------------------------------------- sizes from the metadata
+DEFAULT_ARCH = {"PPO": [64, 64], "A2C": [64, 64], "SAC": [256, 256], "TD3": [400, 300], "DQN": [64, 64]}
+NETWORKS = {"PPO": 2, "A2C": 2, "SAC": 5, "TD3": 6, "DQN": 2}  # actor/critic copies each algorithm builds
+
+
+def _mlp(inputs: int, layers: list[int], outputs: int) -> int:
+    sizes = [inputs, *layers, outputs]
+    return sum((a + 1) * b for a, b in zip(sizes, sizes[1:], strict=False))
+
+
+def parameter_bound(meta: dict, file) -> int:
+    """At most how many numbers the networks the metadata describes hold, from ``net_arch`` alone (no
+    module is built); over :data:`MAX_PARAMETERS` is refused here, before anything is allocated."""
+    from coil_lab.agents.modelfile import layout_of
+
+    algorithm = meta["algorithm"]
+    kw = policy_kwargs_from_meta(meta, file)
+    arch = kw.get("net_arch", DEFAULT_ARCH[algorithm])
+    lists = list(arch.values()) if isinstance(arch, dict) else [arch]
+    action = meta["action"]
+    k = len(action["values_deg"]) if action.get("kind") == "discrete" else 1
+    n = layout_of(meta).size
+    bound = NETWORKS[algorithm] * max(_mlp(n + k, layers, k + 1) for layers in lists)
+    if bound > MAX_PARAMETERS:
+        raise _fail(file, f"model metadata: its net_arch describes networks of up to {bound:,} numbers; COIL Lab "
+                          f"loads at most {MAX_PARAMETERS:,}")
+    return bound
+
+
 # ---------------------------------------------------------------------- weights
-def load_weights(policy, blob: bytes, file) -> None:
-    """``policy.pth`` (weights only) into ``policy``, after checking every tensor's name, shape and values."""
+def _check_archive(blob: bytes, file) -> None:
+    """policy.pth, before torch reads it: torch's zip format, uncompressed members within the limits, and a
+    pickle whose instructions are counted (torch's own reader has no such limits)."""
+    import pickletools
+
+    from coil_lab.agents import ziplimits
+
+    if not blob.startswith(b"PK\x03\x04"):
+        raise _fail(file, "policy.pth is not in torch's zip format (the legacy format is not read)")
+    try:
+        with ziplimits.open_zip(io.BytesIO(blob), MAX_PTH_MEMBERS, MAX_PTH_MEMBERS * 1024) as zf:
+            ziplimits.check_members(zf, {}, MAX_POLICY_BYTES, MAX_POLICY_BYTES, stored_only=True)
+            pickles = [i.filename for i in zf.infolist() if i.filename.endswith("data.pkl")]
+            if len(pickles) != 1:
+                raise ziplimits.ZipLimitError(f"{len(pickles)} data.pkl records; torch's format has one")
+            text = ziplimits.read_member(zf, pickles[0], MAX_PICKLE_BYTES)
+    except ziplimits.ZipLimitError as exc:
+        raise _fail(file, f"policy.pth refused: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - a damaged inner archive
+        raise _fail(file, f"policy.pth is not a readable torch archive ({_short(exc)})") from None
+    ops = storages = 0
+    try:
+        for op, _arg, _pos in pickletools.genops(text):  # parses only: nothing is built or called
+            ops += 1
+            if ops > MAX_PICKLE_OPCODES:
+                raise _fail(file, f"policy.pth's pickle has more than {MAX_PICKLE_OPCODES:,} instructions; a "
+                                  "policy's has a few hundred")
+            if op.name == "BINPERSID":
+                storages += 1
+                if storages > MAX_TENSORS:
+                    raise _fail(file, f"policy.pth refers to more than {MAX_TENSORS} storages")
+    except ModelFileError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - pickletools' ValueError on a damaged stream, and the like
+        raise _fail(file, f"policy.pth's pickle cannot be read ({_short(exc)})") from None
+
+
+def read_state(blob: bytes, file) -> dict:
+    """policy.pth's tensors by name, each dense, on the CPU and of a real floating-point dtype."""
     import torch
 
+    _check_archive(blob, file)
     try:
         with warnings.catch_warnings():  # torch warns about pickle protocols before refusing: one line only
             warnings.simplefilter("ignore")
@@ -255,34 +328,66 @@ def load_weights(policy, blob: bytes, file) -> None:
         raise _fail(file, f"policy.pth is not a plain tensor file; refusing it ({_short(exc)})") from None
     if not isinstance(state, dict) or not all(isinstance(k, str) for k in state):
         raise _fail(file, "policy.pth does not hold a dictionary of named tensors")
+    if len(state) > MAX_TENSORS:
+        raise _fail(file, f"policy.pth holds {len(state)} entries; a policy has at most {MAX_TENSORS}")
+    for name, got in state.items():
+        if not isinstance(got, torch.Tensor):
+            raise _fail(file, f"policy.pth entry {name[:80]!r} is a {type(got).__name__}, not a tensor")
+        if got.is_nested or got.layout != torch.strided:
+            what = "nested" if got.is_nested else str(got.layout).replace("torch.", "")
+            raise _fail(file, f"policy.pth tensor {name[:80]!r} is {what}; only dense (strided) tensors are read")
+        if got.device.type != "cpu":
+            raise _fail(file, f"policy.pth tensor {name[:80]!r} is on device {got.device.type!r}, not the CPU")
+        dtype = str(got.dtype).replace("torch.", "")
+        if dtype not in DTYPES:
+            raise _fail(file, f"policy.pth tensor {name[:80]!r} is {dtype}; a policy's weights are one of "
+                              f"{', '.join(DTYPES)}")
+    return state
+
+
+def load_weights(policy, state: dict, file) -> None:
+    """``state`` into ``policy``, after checking every tensor's name and shape and, once cast to the
+    float32 the policy runs in, its values (1e300 in float64 is inf in float32, and refused)."""
+    import torch
+
     expected = policy.state_dict()
     missing = [k for k in expected if k not in state]
     extra = [k for k in state if k not in expected]
     if missing or extra:
-        what = f"has no tensor {missing[0]!r}" if missing else f"has an unexpected tensor {extra[0]!r}"
+        what = f"has no tensor {missing[0]!r}" if missing else f"has an unexpected tensor {extra[0][:80]!r}"
         raise _fail(file, f"policy.pth {what}: its network is not the one the metadata describes")
+    cast = {}
     for name, want in expected.items():
         got = state[name]
-        if not isinstance(got, torch.Tensor):
-            raise _fail(file, f"policy.pth entry {name!r} is a {type(got).__name__}, not a tensor")
         if tuple(got.shape) != tuple(want.shape):
             raise _fail(file, f"policy.pth tensor {name!r} has shape {tuple(got.shape)}, but the network its "
                               f"metadata describes needs {tuple(want.shape)}")
-        if not got.is_floating_point():
-            raise _fail(file, f"policy.pth tensor {name!r} is {got.dtype}, not floating point")
-        if not bool(torch.isfinite(got).all()):
-            raise _fail(file, f"policy.pth tensor {name!r} holds NaN or infinite values")
-    policy.load_state_dict(state, strict=True)
+        value = got.to(want.dtype)
+        if not bool(torch.isfinite(value).all()):
+            raise _fail(file, f"policy.pth tensor {name!r} holds NaN or infinite values (as {want.dtype})")
+        cast[name] = value
+    policy.load_state_dict(cast, strict=True)
     policy.set_training_mode(False)
 
 
 def load_sb3_policy(file, meta: dict):
-    """The policy of the SB3 model ``file`` (validated metadata ``meta``), loaded without unpickling anything."""
+    """The policy of the SB3 model ``file`` (validated metadata ``meta``), loaded without unpickling anything.
+
+    Order: the zip's structure; the networks' size from the metadata (no module built yet); policy.pth's
+    archive, pickle and tensor kinds; their total size against the metadata's; only then the policy is
+    built and the weights checked tensor by tensor.
+    """
     algorithm = meta["algorithm"]
     if algorithm not in DATA_KEYS:
         raise _fail(file, f"model metadata: algorithm {algorithm!r} is not an SB3 algorithm COIL Lab loads "
                           f"({', '.join(DATA_KEYS)})")
     _, blob = read_zip(file, algorithm)
+    bound = parameter_bound(meta, file)
+    state = read_state(blob, file)
+    total = sum(int(t.numel()) for t in state.values())
+    if total > bound:
+        raise _fail(file, f"policy.pth holds {total:,} numbers, more than the at most {bound:,} of the network "
+                          "its metadata describes")
     policy = build_policy(meta, file)
-    load_weights(policy, blob, file)
+    load_weights(policy, state, file)
     return policy

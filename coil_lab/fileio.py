@@ -1,0 +1,207 @@
+"""Files read and written the careful way, for every reader and writer in COIL Lab.
+
+* **Only regular files are read.** :func:`open_regular` refuses a named pipe,
+  a device (``/dev/zero``, ``/dev/urandom``), a socket or a directory, also
+  behind a symbolic link, in one line and without blocking: it looks before
+  opening and opens with ``O_NONBLOCK`` (a FIFO with no writer would otherwise
+  hang the open for ever), then checks again on the open descriptor.
+  :func:`read_limited` reads at most ``limit + 1`` bytes, so the caller can
+  tell "too large" from "just fits" without ever holding more.
+* **Outputs are replaced atomically, and only where a regular file is.**
+  :func:`atomic_write_bytes` / :func:`atomic_write_text` write a temporary file
+  beside the target and rename it over the target. A target that exists and
+  is not a regular file (a FIFO, a device such as ``/dev/stdout``, a socket, a
+  directory) is refused, never replaced; a symbolic link to a regular file is
+  written *through* (the link stays, its target gets the new contents).
+* **Names are data.** :func:`safe_filename` turns a track or run name into one
+  path component (no separators, no ``..``, no leading dot), and
+  :func:`csv_cell` keeps a name that starts like a spreadsheet formula from
+  being one.
+
+Refusals are :class:`NotARegularFile`, an :class:`OSError` whose ``strerror``
+is the one-line reason, so every ``except OSError`` that prints
+``exc.strerror`` already says the right thing.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+
+
+class NotARegularFile(OSError):
+    """A path that is a pipe, a device, a socket or a directory where a regular file is needed."""
+
+    def __init__(self, path, what: str, action: str = "refusing to read it") -> None:
+        super().__init__(errno.EINVAL, f"{path} is a {what}, not a regular file; {action}", str(path))
+
+    def __str__(self) -> str:  # the reason alone (OSError's default adds "[Errno 22]" and the path again)
+        return self.strerror
+
+
+def kind_of(mode: int) -> str:
+    """What a ``st_mode`` is, in words."""
+    if stat.S_ISFIFO(mode):
+        return "named pipe"
+    if stat.S_ISCHR(mode):
+        return "character device"
+    if stat.S_ISBLK(mode):
+        return "block device"
+    if stat.S_ISSOCK(mode):
+        return "socket"
+    if stat.S_ISDIR(mode):
+        return "directory"
+    if stat.S_ISLNK(mode):
+        return "symbolic link"
+    return "regular file" if stat.S_ISREG(mode) else "special file"
+
+
+def open_regular(path, what: str = "file"):
+    """``path`` opened for binary reading, or :class:`NotARegularFile` / another :class:`OSError`.
+
+    Never blocks (``O_NONBLOCK`` while opening, cleared once the descriptor is
+    known to be a regular file). ``what`` is unused by the check and kept for
+    callers' messages.
+    """
+    mode = os.stat(path).st_mode  # follows links: a link to /dev/zero is a character device
+    if not stat.S_ISREG(mode):
+        raise NotARegularFile(path, kind_of(mode))
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = os.open(path, flags)
+    try:
+        mode = os.fstat(fd).st_mode  # the entry may have been swapped between the stat and the open
+        if not stat.S_ISREG(mode):
+            raise NotARegularFile(path, kind_of(mode))
+        try:
+            import fcntl
+
+            fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+        except ImportError:  # pragma: no cover - not POSIX
+            pass
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_limited(path, limit: int) -> bytes:
+    """At most ``limit + 1`` bytes of the regular file ``path`` (more than ``limit`` means "too large")."""
+    with open_regular(path) as fh:
+        return fh.read(int(limit) + 1)
+
+
+def is_regular(path) -> bool:
+    """True when ``path`` (links followed) is a regular file; never raises."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
+
+
+# ---------------------------------------------------------------------- writing
+def output_target(path) -> Path:
+    """Where writing ``path`` puts the bytes: ``path`` itself, or a symbolic link's final target.
+
+    Raises :class:`NotARegularFile` when what is there is not a regular file
+    (nothing is ever replaced but a regular file).
+    """
+    p = Path(path)
+    if not str(path):
+        raise OSError(errno.ENOENT, "an empty path names no file", "")
+    try:
+        mode = os.stat(p).st_mode
+    except FileNotFoundError:
+        mode = None  # nothing there (or a dangling link: its target is created, as open() would)
+    if mode is not None and not stat.S_ISREG(mode):
+        raise NotARegularFile(p, kind_of(mode), "refusing to replace it")
+    return Path(os.path.realpath(p)) if p.is_symlink() else p
+
+
+def output_problem(path) -> str | None:
+    """Why :func:`atomic_write_bytes` would refuse ``path`` (one line), or None."""
+    try:
+        output_target(path)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish(tmp, path) -> None:
+    """Move the finished temporary file ``tmp`` onto ``path`` (see :func:`output_target`), with the
+    permissions ``open()`` would have given it. ``tmp`` must be in the target's folder."""
+    target = output_target(path)
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, target)
+
+
+def temp_beside(path, suffix: str = ".tmp") -> tuple[int, str]:
+    """A new temporary file (descriptor, name) in the folder ``path`` will be written to."""
+    target = output_target(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename: a crash or a full disk never
+    leaves half a file, and what is at ``path`` is replaced only if it is a regular file."""
+    fd, tmp = temp_beside(path)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        publish(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> None:
+    """:func:`atomic_write_bytes` of ``text`` as UTF-8 (newlines as given)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+# ---------------------------------------------------------------------- names
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+MAX_NAME = 100
+
+
+def safe_filename(name, default: str = "unnamed") -> str:
+    """``name`` as one harmless path component: only letters, digits, ``.``, ``_`` and ``-``; runs of
+    anything else (separators, spaces, control characters) become ``_``; no leading ``.`` or ``-``; at
+    most 100 characters; ``default`` when nothing is left (``..``, ``/``, an empty name)."""
+    text = _UNSAFE.sub("_", str(name)).lstrip(".-")[:MAX_NAME].strip("_")
+    return text if text.strip(".") else default
+
+
+def path_inside(folder, name, suffix: str = "", default: str = "unnamed") -> Path:
+    """``folder / safe_filename(name) + suffix``, checked to lie directly in ``folder``."""
+    base = Path(folder)
+    out = base / (safe_filename(name, default) + suffix)
+    if os.path.realpath(out.parent) != os.path.realpath(base):  # cannot happen for a safe name; cheap to say
+        raise ValueError(f"{name!r}: not a file name inside {folder}")
+    return out
+
+
+_FORMULA = ("=", "+", "-", "@", "\t", "\r", "\n")
+
+
+def csv_cell(value):
+    """A value for a CSV cell: a string starting like a spreadsheet formula (``=``, ``+``, ``-``, ``@``,
+    a tab or a line break) gets a leading ``'`` so a spreadsheet shows it as text. Numbers pass unchanged."""
+    if isinstance(value, str) and value.startswith(_FORMULA):
+        try:
+            float(value)  # "-1.5" written as a string is a number, not a formula
+            return value
+        except ValueError:
+            return "'" + value
+    return value
