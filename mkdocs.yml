@@ -3,6 +3,8 @@ site_description: A 2D driving lab for Contextual Online Imitation Learning (COI
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  *.py
 
 theme:
   name: material
@@ -33,6 +35,7 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions: [docs/griffe_roles.py:SphinxRoles]
             docstring_style: google
             show_source: false
             show_root_heading: true

@@ -119,3 +119,15 @@ def test_readme_stays_short_and_keeps_the_test_command():
     assert len(text.splitlines()) < 200, "the README is the short summary; the reference goes in docs/"
     after = text.split("<!-- test-command -->", 1)
     assert len(after) == 2 and after[1].lstrip().startswith("```sh\n"), ".ci/run reads the block after the marker"
+
+
+def test_sphinx_roles_become_markdown_code_in_the_api_reference():
+    pytest.importorskip("griffe", reason="the manual's tools (requirements-docs.txt)")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("griffe_roles", DOCS / "griffe_roles.py")
+    roles = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(roles)
+    text = "See :func:`~coil_lab.agents.evaluate.evaluate`, :class:`Track <coil_lab.tracks.Track>`, :mod:`coil_lab.env`."
+    assert roles.ROLE.sub(roles.plain, text) == "See `evaluate`, `Track`, `coil_lab.env`."
+    assert roles.ROLE.sub(roles.plain, "`:serialized:` values") == "`:serialized:` values"
