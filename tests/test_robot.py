@@ -79,29 +79,33 @@ def test_sample_decode_hand_built():
         P.decode_sample(bytes.fromhex("3d012da0"))
 
 
-def _rotation(n=100, dist=1000.0, first=False):
-    return encode_rotation(360.0 * np.arange(n) / n, np.full(n, dist), 47, first=first)
+def _rotation(n=100, dist=1000.0):
+    return encode_rotation(360.0 * np.arange(n) / n, np.full(n, dist), 47)
+
+
+START = _rotation()[:5]  # the next rotation's start sample: it completes the rotation before it
 
 
 def test_decoder_scans_and_resync():
     dec = P.ScanDecoder()
-    stream = _rotation(first=True) + _rotation() + _rotation()
+    stream = _rotation() + _rotation() + _rotation() + START
     scans = dec.feed(stream[:777]) + dec.feed(stream[777:])  # split mid-packet: truncation across reads is fine
     assert len(scans) == 3 and all(len(s) == 100 for s in scans)
-    assert scans[0][1] == (47, 230 / 64, 1000.0)  # 3.6° in 1/64 degree
+    assert scans[0][0] == (47, 0.0, 1000.0) and scans[0][1] == (47, 230 / 64, 1000.0)  # 3.6° in 1/64 degree
+    assert dec.last_index == 2 and dec.trailing_samples == 1  # the newest scan, and the start flag after it
     # garbage in the middle (3 bytes: breaks the 5-byte alignment), a flipped check bit, then good data
     bad = bytearray(_rotation())
     bad[11] &= 0xFE  # check bit of sample 2 -> 0
-    stream = bytes(bad[:250]) + b"\x00\xff\x13" + bytes(bad[250:]) + _rotation() + _rotation()
+    stream = bytes(bad[:250]) + b"\x00\xff\x13" + bytes(bad[250:]) + _rotation() + _rotation() + START
     dec2 = P.ScanDecoder()
-    dec2.feed(_rotation(first=True))
+    dec2.feed(_rotation())
     out = dec2.feed(stream)
     assert dec2.stats.bad_samples >= 1 and dec2.stats.resyncs >= 1 and dec2.stats.skipped_bytes >= 1
     assert len(out) >= 2 and all(len(s) >= 95 for s in out)
     # a scan cut short by a dropout of the link is dropped and counted
     dec3 = P.ScanDecoder()
-    dec3.feed(_rotation(first=True)[:40] + _rotation(first=True))
-    assert dec3.stats.truncated_scans == 1
+    dec3.feed(_rotation()[:40] + _rotation() + START)
+    assert dec3.stats.truncated_scans == 1 and dec3.stats.scans == 1 and dec3.last_index == 1
 
 
 def test_decoder_fuzz_never_raises():
@@ -110,7 +114,7 @@ def test_decoder_fuzz_never_raises():
         dec = P.ScanDecoder()
         data = rng.integers(0, 256, int(rng.integers(0, 400)), dtype=np.uint8).tobytes()
         if k % 2:
-            data = _rotation(first=True)[: int(rng.integers(0, 500))] + data
+            data = _rotation()[: int(rng.integers(0, 500))] + data
         for scan in dec.feed(data):
             assert all(0 <= a < 360 for _, a, _ in scan)
 
@@ -129,7 +133,7 @@ def test_driver_talks_to_emulator():
         deadline = time.monotonic() + 2
         while not emu.wants_scan() and time.monotonic() < deadline:
             time.sleep(0.005)
-        for _ in range(3):
+        for _ in range(4):  # the 4th rotation's start sample completes the 3rd
             emu.publish(360.0 * np.arange(200) / 200, np.full(200, 500.0))
         scans = []
         while len(scans) < 3 and time.monotonic() < deadline:
@@ -138,6 +142,8 @@ def test_driver_talks_to_emulator():
         lidar.stop()
         time.sleep(0.05)
         assert not emu.scanning and emu.requests["STOP"] == 1 and emu.requests["SET_MOTOR_PWM"] == 1
+        assert emu.connection_requests == ["GET_INFO", "GET_HEALTH", "GET_SAMPLERATE", "SET_MOTOR_PWM", "SCAN",
+                                           "STOP"]
         # random request bytes do not crash the emulator; it still answers afterwards
         rng = np.random.default_rng(2)
         raw = socket.create_connection(emu.address)
@@ -234,26 +240,46 @@ def test_cones_by_size_and_mount():
 
 # ---------------------------------------------------------------------- commands
 def test_frame_layout_and_verification():
-    frame = encode_frame(KEY, 7, 0.15, -0.3, 0, sent_at=1.5)
-    assert len(frame) == 64 and frame[:4] == b"COIL" and frame[4] == 1
-    assert int.from_bytes(frame[8:16], "big") == 7
+    from coil_lab.robot.command import HELLO, MAX_SEQ_JUMP, WELCOME, decode, encode, key_id
+
+    frame = encode_frame(KEY, 7, 0.15, -0.3, 0, sent_at=1.5, session=b"S" * 8, scan=42)
+    assert len(frame) == 64 and frame[:4] == b"COIL" and frame[4] == 2 and frame[5] == 0
+    assert frame[8:16] == b"S" * 8 and int.from_bytes(frame[16:24], "big") == 7
+    assert int.from_bytes(frame[32:36], "big") == 42 and frame[36:40] == key_id(KEY)
     cmd, why = decode_frame(KEY, frame)
-    assert why is None and cmd.seq == 7 and abs(cmd.v - 0.15) < 1e-6 and abs(cmd.omega + 0.3) < 1e-6
+    assert why is None and cmd.seq == 7 and cmd.scan == 42 and abs(cmd.v - 0.15) < 1e-6 and abs(cmd.omega + 0.3) < 1e-6
     v = CommandVerifier(KEY, max_speed=1.0, max_yaw_rate=5.0)
-    assert v.check(frame) is not None
-    assert v.check(frame) is None  # the same frame again: replayed
-    assert v.check(encode_frame(KEY, 6, 0.1, 0.0)) is None  # older sequence number
-    assert v.check(encode_frame(b"x" * 32, 99, 0.1, 0.0)) is None  # forged: another key
-    assert v.check(frame[:32] + bytes(32)) is None  # unsigned
-    assert v.check(encode_frame(KEY, 100, 5.0, 0.0)) is None  # beyond limits
-    assert v.check(encode_frame(KEY, 101, float("nan"), 0.0)) is None
-    assert v.check(encode_frame(KEY, 102, 0.2, 0.1)) is not None
-    assert v.accepted == 2 and v.refused_total == 6 and "bad signature" in v.refused
+    assert v.check(frame) is None and "unknown session" in next(iter(v.refused))  # no handshake yet
+    _, welcome = v.handle(encode(KEY, HELLO, b"n" * 8))
+    w, _ = decode(KEY, welcome)
+    assert w.kind == WELCOME and w.seq == int.from_bytes(b"n" * 8, "big")
+    session = w.session
+
+    def f(seq, vv=0.1, om=0.0, key=KEY, flags=0):
+        return encode_frame(key, seq, vv, om, flags, session=session)
+
+    good = f(1, 0.15, -0.3)
+    assert v.check(good) is not None
+    assert v.check(good) is None  # the same frame again: replayed
+    assert v.check(f(1)) is None  # not above the last sequence number
+    assert v.check(f(9, key=b"x" * 32)) is None  # forged: another key
+    assert v.check(good[:48] + bytes(16)) is None  # unsigned
+    assert v.check(f(10, 5.0)) is None  # beyond limits
+    assert v.check(f(11, float("nan"))) is None
+    assert v.check(f(2 ** 64 - 1)) is None  # a huge jump is refused and locks nothing
+    assert v.check(f(12 + MAX_SEQ_JUMP)) is None
+    assert v.check(f(12, 0.2, 0.1)) is not None
+    assert v.check(frame[:4] + b"\x01" + frame[5:]) is None  # a version-1 frame
+    assert v.accepted == 2 and v.refused_total == 10 and "bad signature" in v.refused
+    assert any("version 1" in r for r in v.refused)
+    # the same HELLO again makes no new session (a replayed HELLO cannot knock the live sender off)
+    assert v.handle(encode(KEY, HELLO, b"n" * 8)) == (None, None) and v.session == session
 
 
 def test_frame_stream_resyncs():
     fs = FrameStream()
     a, b = encode_frame(KEY, 1, 0.1, 0.0), encode_frame(KEY, 2, 0.1, 0.0)
+    assert a[4:8].find(b"COIL") < 0
     out = fs.feed(b"junkCO" + a[:20]) + fs.feed(a[20:] + b"\x00\x01" + b)
     assert out == [a, b] and fs.skipped == 8
 
@@ -294,10 +320,18 @@ def test_refused_commands_do_not_move_the_car(world):
     try:
         pose0 = vr.world.pose
         addr = vr.cmd_address
+        from coil_lab.robot.command import HELLO, decode, encode
+
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        good = encode_frame(KEY, 10, 0.15, 0.0)
+        s.settimeout(2.0)
+        s.sendto(encode(KEY, HELLO, b"h" * 8), addr)  # the handshake: the robot answers a session
+        time.sleep(0.02)
+        vr._poll_commands()
+        session = decode(KEY, s.recv(100))[0].session
+        good = encode_frame(KEY, 10, 0.15, 0.0, session=session)
         rng = np.random.default_rng(4)
-        sends = [encode_frame(b"wrong key" * 4, 11, 0.15, 0.0), good[:32] + bytes(32)]
+        sends = [encode_frame(b"wrong key" * 4, 11, 0.15, 0.0, session=session), good[:48] + bytes(16),
+                 encode_frame(KEY, 11, 0.15, 0.0)]  # signed, but of no session
         sends += [rng.integers(0, 256, int(rng.integers(0, 100)), dtype=np.uint8).tobytes() for _ in range(1000)]
         sends += [b"COIL\x01" + rng.integers(0, 256, 59, dtype=np.uint8).tobytes() for _ in range(200)]
         for i, data in enumerate(sends):
@@ -355,6 +389,7 @@ def test_watchdog_stops_the_car_when_the_lidar_goes_silent(world, tmp_path):
         lidar = RPLidar(vr.lidar_url, timeout=0.02)
         lidar.start_scan()
         sender = CommandSender(f"udp://127.0.0.1:{vr.cmd_address[1]}", KEY)
+        assert sender.connect()
         link = RobotLink(load_policy("guide:centre"), env, RobotConfig(), sender,
                          log_path=tmp_path / "log.jsonl", record_path=tmp_path / "scans.bin")
         runner = threading.Thread(target=link.run, args=(lidar,), kwargs={"max_time": 10, "stop_event": stop},
@@ -369,7 +404,10 @@ def test_watchdog_stops_the_car_when_the_lidar_goes_silent(world, tmp_path):
         while vr.v > 0 and time.monotonic() < silent_at + 2:
             time.sleep(0.002)
         stopped_after = time.monotonic() - silent_at
-        assert vr.v == 0 and stopped_after < 0.3 + 0.1 + 0.15  # watchdog + one scan period + slack
+        assert vr.v == 0 and stopped_after < 0.3 + 0.15  # the watchdog, and slack for a loaded machine
+        # as the robot sees it: from its lidar's last bytes to the stop's arrival
+        arrival, last_bytes = vr.stop_delays[-1]
+        assert 0 < arrival - last_bytes < 0.3 + 0.1
         x0 = vr.world.pose
         time.sleep(0.3)
         assert vr.world.pose == x0  # stays stopped while silent

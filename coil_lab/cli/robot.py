@@ -25,10 +25,23 @@ def _mount(text):
     return LidarMount(*parts)
 
 
-def _common(p) -> None:
+def _key_args(p) -> None:
     p.add_argument("--key-file", help="shared HMAC key (hex) for the command frames "
                                       "(default ~/.config/coil_lab/robot.key, created on first use)")
-    p.add_argument("--allow-remote", action="store_true", help="allow a non-loopback command address")
+    p.add_argument("--allow-remote", action="store_true", help="allow a non-loopback address")
+
+
+def _limit_args(p, what: str) -> None:
+    from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
+
+    p.add_argument("--max-speed", type=float, help=f"{what} |v| above this, m/s (default {DEFAULT_MAX_SPEED:g})")
+    p.add_argument("--max-yaw-rate", type=float,
+                   help=f"{what} |ω| above this, rad/s (default {DEFAULT_MAX_YAW_RATE:g})")
+
+
+def _common(p, keys: bool = True) -> None:
+    if keys:
+        _key_args(p)
     p.add_argument("--world", help="simulated world (default: the model's own, else the default world)")
     p.add_argument("--speed", type=float, help="robot speed, m/s (default 0.15, the paper's robot)")
     p.add_argument("--scale", type=float, help="metres on the real track per simulated unit "
@@ -52,7 +65,9 @@ def register(sub) -> None:
     p.add_argument("--record", metavar="SCANS.bin", help="save raw scans")
     p.add_argument("--replay", metavar="SCANS.bin", help="run a recording through the pipeline, offline")
     p.add_argument("--duration", type=float, default=float("inf"), help="seconds to run (default: until Ctrl-C)")
-    p.add_argument("--estop", default="e", metavar="KEY", help="console key that stops the robot for good (default e)")
+    p.add_argument("--estop", default="e", metavar="KEY",
+                   help="console key that stops the robot for good (default e); SIGUSR1 does the same")
+    _limit_args(p, "clamp commands with")
     _common(p)
     p.set_defaults(func=cmd_robot)
 
@@ -71,6 +86,9 @@ def register(sub) -> None:
     v.add_argument("--time-scale", type=float, default=1.0, help="simulated seconds per wall second (real-time mode)")
     v.add_argument("--laps", type=int, default=0, help="stop after this many laps (default: run until Ctrl-C)")
     v.add_argument("--duration", type=float, default=float("inf"), help="simulated seconds to run")
+    v.add_argument("--timeout", type=float, help="stop the car after this long without a valid command, s "
+                                                 "(default 0.5)")
+    _limit_args(v, "refuse commands with")
     _common(v)
     v.set_defaults(func=cmd_virtual)
 
@@ -82,16 +100,22 @@ def register(sub) -> None:
     t.add_argument("--laps", type=int, default=1)
     t.add_argument("--scan-hz", type=float, default=5.5)
     t.add_argument("--out", default="runs/transfer", help="folder for report.md and transfer.json")
-    _common(t)
+    _common(t, keys=False)  # each attempt makes its own random key and loopback ports
     t.set_defaults(func=cmd_transfer)
 
     b = sub.add_parser("robot-bridge", help="reference bridge: authenticated UDP commands -> ROS 2 cmd_vel")
     b.add_argument("--listen", default="udp://127.0.0.1:5601")
     b.add_argument("--topic", default="cmd_vel")
-    b.add_argument("--key-file")
-    b.add_argument("--allow-remote", action="store_true")
-    b.add_argument("--timeout", type=float, default=0.3, help="publish zero after this long without a command, s")
+    _key_args(b)
+    b.add_argument("--timeout", type=float, help="publish zero after this long without a command, s (default 0.5)")
+    _limit_args(b, "refuse commands with")
     b.set_defaults(func=cmd_bridge)
+
+    e = sub.add_parser("robot-estop", help="e-stop the robot from anywhere: a signed ESTOP frame, latched "
+                                           "until the robot side restarts")
+    e.add_argument("--cmd", default="udp://127.0.0.1:5601", help="the robot's command address")
+    _key_args(e)
+    e.set_defaults(func=cmd_estop)
 
 
 # ---------------------------------------------------------------------- helpers
@@ -123,7 +147,9 @@ def _robot_config(args, env):
                                  classify=getattr(args, "classify", None),
                                  cone_radius_m=getattr(args, "cone_radius", None), left_radius_m=left,
                                  right_radius_m=right, mount=_mount(getattr(args, "mount", None)),
-                                 watchdog_s=getattr(args, "watchdog", None)).resolved(env)
+                                 watchdog_s=getattr(args, "watchdog", None),
+                                 max_speed=getattr(args, "max_speed", None),
+                                 max_yaw_rate=getattr(args, "max_yaw_rate", None)).resolved(env)
     except ValueError as exc:
         raise UserError(str(exc)) from None
 
@@ -141,13 +167,25 @@ def _on_sigterm(*_):
     raise KeyboardInterrupt
 
 
+def _estop_on_signal(link):
+    """SIGUSR1 latches the link's e-stop (no terminal needed); returns the previous handler."""
+    def handler(*_):
+        link.estopped = True
+        os.write(2, b"\nE-STOP (SIGUSR1): robot stopped; restart the link to drive again\n")
+
+    return signal.signal(signal.SIGUSR1, handler)
+
+
 class _Console:
-    """Reads single keys from a terminal: the e-stop key latches stop, q quits. Does nothing without a TTY."""
+    """Reads single keys from a terminal: the e-stop key latches stop, q quits. Without a TTY it says so
+    (the other e-stops: SIGUSR1 to this process, ``robot-estop`` to the robot)."""
 
     def __init__(self, link, key: str) -> None:
         self.link, self.key = link, key
         self._old = None
         if not sys.stdin.isatty():
+            print(f"warning: no terminal, so the e-stop key {key!r} is unavailable; e-stop with "
+                  f"'kill -USR1 {os.getpid()}' or 'python main.py robot-estop --cmd ADDRESS'", file=sys.stderr)
             return
         import termios
         import tty
@@ -196,7 +234,12 @@ def cmd_robot(args) -> int:
     if not args.replay or args.cmd != "udp://127.0.0.1:5601":
         try:
             sender = CommandSender(args.cmd, _key(args), args.allow_remote)
+            if not args.replay and not sender.connect(timeout=2.0):
+                print(f"warning: no answer from the robot at {args.cmd} yet; moving commands wait for its "
+                      "handshake (stops go out regardless)", file=sys.stderr)
         except CommandError as exc:
+            if sender is not None:
+                sender.close()
             raise UserError(str(exc)) from None
     link = RobotLink(driver, env, robot, sender, log_path=args.log, record_path=args.record)
     if args.replay:
@@ -216,6 +259,10 @@ def cmd_robot(args) -> int:
             if health.status == 2:
                 raise LidarError(f"lidar {args.lidar} reports health 'error' (code {health.error_code}); "
                                  "power-cycle it")
+            try:
+                lidar.get_samplerate()  # the sample period dates each scan's last bytes
+            except LidarError:
+                pass  # older firmware: the A1's standard 0.5 ms is assumed
             lidar.motor(True)
             lidar.start_scan()
         except LidarError:
@@ -230,6 +277,7 @@ def cmd_robot(args) -> int:
             sender.stop()
         raise UserError(str(exc)) from None
     old = signal.signal(signal.SIGTERM, _on_sigterm)
+    old_usr1 = _estop_on_signal(link)
     console = _Console(link, args.estop)
     try:
         summary = link.run(lidar, max_time=args.duration, reopen=open_lidar)
@@ -239,9 +287,12 @@ def cmd_robot(args) -> int:
     finally:
         console.close()
         signal.signal(signal.SIGTERM, old)
-        lidar.close()
+        signal.signal(signal.SIGUSR1, old_usr1)
+        if link.lidar is None and lidar.port.is_open:  # interrupted before run() took it
+            link.lidar = lidar
+        link.close_lidar()  # STOP and motor off to the live lidar, after any number of reconnects
         link.close()
-    summary["decoder"] = lidar.decoder.stats.as_dict()
+    summary["decoder"] = link.decoder_stats()
     print(json.dumps(summary))
     return 0
 
@@ -292,7 +343,9 @@ def cmd_virtual(args) -> int:
         raise UserError(f"--host {args.host!r}: expected an IP address") from None
     try:
         vr = VirtualRobot(track, env, robot.scale, _key(args), lidar, args.host, args.lidar_port, args.cmd,
-                          args.allow_remote, lockstep=args.lockstep, time_scale=args.time_scale)
+                          args.allow_remote, lockstep=args.lockstep, time_scale=args.time_scale,
+                          max_speed=robot.max_speed, max_yaw_rate=robot.max_yaw_rate,
+                          **({"command_timeout_s": args.timeout} if args.timeout is not None else {}))
     except (CommandError, OSError) as exc:
         raise UserError(str(exc)) from None
     print(f"virtual robot: track {track.name} ({track.length * robot.scale:.2f} m a lap), world {env.world}, "
@@ -355,24 +408,50 @@ def cmd_transfer(args) -> int:
     return 0
 
 
+def _limits(args):
+    from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
+
+    speed = DEFAULT_MAX_SPEED if args.max_speed is None else args.max_speed
+    yaw = DEFAULT_MAX_YAW_RATE if args.max_yaw_rate is None else args.max_yaw_rate
+    if not (speed > 0 and yaw > 0):
+        raise UserError(f"--max-speed and --max-yaw-rate must be > 0, got {speed:g} and {yaw:g}")
+    return speed, yaw
+
+
 def cmd_bridge(args) -> int:
-    from coil_lab.robot.command import CommandError, CommandReceiver
+    from coil_lab.robot.command import DEFAULT_ROBOT_TIMEOUT_S, CommandError, CommandReceiver
     from coil_lab.robot.ros2_bridge import BridgeError, make_ros_publisher, run_bridge
 
+    max_speed, max_yaw = _limits(args)
+    timeout = DEFAULT_ROBOT_TIMEOUT_S if args.timeout is None else args.timeout
+    if not timeout > 0:
+        raise UserError(f"--timeout must be > 0 s, got {timeout:g}")
+    key = _key(args)
     try:
         publish, shutdown = make_ros_publisher(args.topic)
     except BridgeError as exc:
         raise UserError(str(exc)) from None
     try:
-        receiver = CommandReceiver(args.listen, _key(args), args.allow_remote)
+        receiver = CommandReceiver(args.listen, key, args.allow_remote, max_speed, max_yaw)
     except (CommandError, OSError) as exc:
         shutdown()
         raise UserError(str(exc)) from None
     try:
-        print(json.dumps(run_bridge(receiver, publish, args.timeout)))
+        print(json.dumps(run_bridge(receiver, publish, timeout)))
     except KeyboardInterrupt:
         pass
     finally:
         shutdown()
         receiver.close()
+    return 0
+
+
+def cmd_estop(args) -> int:
+    from coil_lab.robot.command import CommandError, send_estop
+
+    try:
+        send_estop(args.cmd, _key(args), args.allow_remote)
+    except CommandError as exc:
+        raise UserError(str(exc)) from None
+    print(f"E-STOP sent to {args.cmd}: the robot side stays stopped until it is restarted", file=sys.stderr)
     return 0

@@ -1,27 +1,40 @@
-"""The (v, ω) command: an authenticated 64-byte frame, over UDP or a serial line.
+"""The (v, ω) command: an authenticated 64-byte frame over UDP or a serial line, bound to a handshake.
 
-Frame layout (network byte order, 64 bytes)::
+Frame layout (network byte order, 64 bytes, version 2)::
 
     offset  size  field
     0       4     magic  b"COIL"
-    4       1     version  1
-    5       1     flags  bit 0 = STOP (v and ω are 0), bit 1 = E-STOP (latched by the operator)
-    6       2     reserved, 0
-    8       8     sequence number, uint64, strictly increasing (µs since the Unix epoch at the
-                  sender's start, then +1 a frame: a restarted sender still counts upwards)
-    16      8     sender time, float64 seconds (time.time(); for latency logs only, never trusted)
+    4       1     version  2
+    5       1     kind  0 COMMAND, 1 HELLO, 2 WELCOME, 3 RESYNC, 4 ESTOP
+    6       1     flags  bit 0 STOP (v and ω are 0), bit 1 E-STOP (latched), bit 2 (WELCOME) hello refused
+    7       1     reserved, 0
+    8       8     session: COMMAND the receiver's session id; HELLO the sender's nonce; WELCOME the new session
+    16      8     sequence, uint64: COMMAND 1, 2, 3 ... within a session; WELCOME the HELLO's nonce, echoed
     24      4     v, float32, m/s (forward)
     28      4     ω, float32, rad/s (positive = turning left)
-    32      32    HMAC-SHA256(key, bytes 0..31)
+    32      4     scan, uint32: the lidar rotation this command was computed from (0xFFFFFFFF = none)
+    36      4     key id: the first 4 bytes of SHA-256("coil-lab key id" + key), to name a key in errors
+    40      8     sender time, float64 s (time.time(); logs only, never trusted)
+    48      16    HMAC-SHA256(key, bytes 0..47), first 16 bytes
 
-A receiver accepts a frame only if it is exactly 64 bytes, has the magic and
-version, its HMAC matches under the shared key (compared in constant time),
-its sequence number is larger than every one accepted before, and v and ω are
-finite and within the receiver's limits. Anything else is refused and counted
-with the reason; a refused frame never moves the robot.
+**Handshake.** Before it may move the robot, a sender sends HELLO with a
+fresh random nonce; the receiver answers WELCOME with a fresh random session
+id, echoing the nonce, signed. Moving commands carry that session id and a
+sequence number that starts at 1; the receiver accepts one only if it is
+signed, names the current session, its sequence number is above the last
+one accepted and at most ``MAX_SEQ_JUMP`` above it (so no value can lock the
+receiver), and v, ω are finite and within the receiver's limits. A new HELLO
+starts a new session; a restarted receiver has a session no old frame
+carries, so frames captured before a restart are refused (and a frame of an
+unknown session makes the receiver answer RESYNC, upon which a live sender
+says HELLO again). Signed STOP and ESTOP frames are obeyed whatever their
+session: replaying them can only stop the robot. The receiver answers every
+HELLO, even one it cannot verify, with a signed WELCOME that carries its key
+id, so a sender with another key learns that at start-up, in one line.
 
-On a serial line the same frames are sent back to back; the receiver finds
-them by the magic and resynchronises after garbage.
+On a serial line the same frames go back to back, both ways; the receiver
+finds them by the magic and resynchronises after garbage
+(:class:`FrameStream`).
 
 The shared key is 32 random bytes, hex-encoded in a key file
 (default ``~/.config/coil_lab/robot.key``, created with mode 0600 on first use).
@@ -33,6 +46,7 @@ import hashlib
 import hmac
 import math
 import os
+import select
 import socket
 import struct
 import time
@@ -40,15 +54,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 MAGIC = b"COIL"
-VERSION = 1
+VERSION = 2
 FRAME_LEN = 64
-HEADER = struct.Struct("!4sBBHQdff")  # 32 bytes
+TAG_LEN = 16
+HEADER = struct.Struct("!4sBBBx8sQffI4sd")  # 48 bytes
+assert HEADER.size + TAG_LEN == FRAME_LEN
+
+COMMAND, HELLO, WELCOME, RESYNC, ESTOP = 0, 1, 2, 3, 4
+KINDS = {COMMAND: "COMMAND", HELLO: "HELLO", WELCOME: "WELCOME", RESYNC: "RESYNC", ESTOP: "ESTOP"}
 FLAG_STOP = 1
 FLAG_ESTOP = 2
+FLAG_REFUSED = 4  # WELCOME: the HELLO could not be verified (another key)
+NO_SCAN = 0xFFFFFFFF
+MAX_SEQ_JUMP = 1_000_000  # a session's sequence number may skip at most this many values
 
 DEFAULT_KEY_FILE = Path("~/.config/coil_lab/robot.key")
 DEFAULT_CMD_PORT = 5601
 DEFAULT_LIDAR_PORT = 5600
+DEFAULT_MAX_SPEED = 0.5  # m/s: the link clamps to it and the robot side refuses beyond it
+DEFAULT_MAX_YAW_RATE = 3.0  # rad/s
+DEFAULT_ROBOT_TIMEOUT_S = 0.5  # the robot stops itself this long after the last accepted command
 
 
 class CommandError(ValueError):
@@ -79,7 +104,25 @@ def load_key(path: str | os.PathLike | None = None, create: bool = True) -> byte
     return key
 
 
+def key_id(key: bytes) -> bytes:
+    """4 bytes naming a key (not secret: a hash of it), shown in errors when two sides' keys differ."""
+    return hashlib.sha256(b"coil-lab key id" + key).digest()[:4]
+
+
 # ---------------------------------------------------------------------- frames
+@dataclass(frozen=True)
+class Frame:
+    kind: int
+    flags: int
+    session: bytes
+    seq: int
+    v: float
+    omega: float
+    scan: int
+    key_id: bytes
+    sent_at: float
+
+
 @dataclass(frozen=True)
 class Command:
     v: float
@@ -87,58 +130,138 @@ class Command:
     seq: int
     sent_at: float
     flags: int = 0
+    scan: int = NO_SCAN
+    kind: int = COMMAND
 
     @property
     def stop(self) -> bool:
-        return bool(self.flags & (FLAG_STOP | FLAG_ESTOP))
+        return bool(self.flags & (FLAG_STOP | FLAG_ESTOP)) or self.kind == ESTOP
+
+    @property
+    def estop(self) -> bool:
+        return bool(self.flags & FLAG_ESTOP) or self.kind == ESTOP
 
 
-def encode_frame(key: bytes, seq: int, v: float, omega: float, flags: int = 0, sent_at: float | None = None) -> bytes:
-    head = HEADER.pack(MAGIC, VERSION, flags, 0, seq, time.time() if sent_at is None else sent_at, v, omega)
-    return head + hmac.new(key, head, hashlib.sha256).digest()
+def _tag(key: bytes, head: bytes) -> bytes:
+    return hmac.new(key, head, hashlib.sha256).digest()[:TAG_LEN]
 
 
-def decode_frame(key: bytes, data: bytes) -> tuple[Command | None, str | None]:
-    """(command, None) for a valid frame, else (None, reason). Does not check the sequence number."""
+def encode(key: bytes, kind: int, session: bytes = bytes(8), seq: int = 0, v: float = 0.0, omega: float = 0.0,
+           flags: int = 0, scan: int = NO_SCAN, sent_at: float | None = None) -> bytes:
+    """One signed frame of any kind."""
+    head = HEADER.pack(MAGIC, VERSION, kind, flags, session, seq, v, omega, scan, key_id(key),
+                       time.time() if sent_at is None else sent_at)
+    return head + _tag(key, head)
+
+
+def encode_frame(key: bytes, seq: int, v: float, omega: float, flags: int = 0, sent_at: float | None = None,
+                 session: bytes = bytes(8), scan: int = NO_SCAN) -> bytes:
+    """A COMMAND frame."""
+    return encode(key, COMMAND, session, seq, v, omega, flags, scan, sent_at)
+
+
+def peek(data: bytes) -> Frame | None:
+    """The header of a 64-byte version-2 frame, signature NOT checked (for error messages only)."""
+    if len(data) != FRAME_LEN or data[:4] != MAGIC or data[4] != VERSION:
+        return None
+    _, _, kind, flags, session, seq, v, omega, scan, kid, sent_at = HEADER.unpack(data[:HEADER.size])
+    return Frame(kind, flags, session, seq, float(v), float(omega), scan, kid, float(sent_at))
+
+
+def decode(key: bytes, data: bytes) -> tuple[Frame | None, str | None]:
+    """(frame, None) for a well-formed, correctly signed frame, else (None, reason)."""
     if len(data) != FRAME_LEN:
         return None, f"length {len(data)} != {FRAME_LEN}"
     if data[:4] != MAGIC:
         return None, "bad magic"
     if data[4] != VERSION:
-        return None, f"version {data[4]} != {VERSION}"
-    if not hmac.compare_digest(hmac.new(key, data[:32], hashlib.sha256).digest(), data[32:]):
+        return None, f"version {data[4]} != {VERSION} (update both sides)"
+    if not hmac.compare_digest(_tag(key, data[:HEADER.size]), data[HEADER.size:]):
         return None, "bad signature"
-    _, _, flags, _, seq, sent_at, v, omega = HEADER.unpack(data[:32])
-    if not (math.isfinite(v) and math.isfinite(omega)):
+    frame = peek(data)
+    if frame.kind not in KINDS:
+        return None, f"unknown kind {frame.kind}"
+    return frame, None
+
+
+def decode_frame(key: bytes, data: bytes) -> tuple[Command | None, str | None]:
+    """(command, None) for a valid COMMAND or ESTOP frame, else (None, reason). Session and sequence unchecked."""
+    frame, why = decode(key, data)
+    if frame is None:
+        return None, why
+    if frame.kind not in (COMMAND, ESTOP):
+        return None, f"a {KINDS[frame.kind]} frame, not a command"
+    if not (math.isfinite(frame.v) and math.isfinite(frame.omega)):
         return None, "non-finite v or omega"
-    return Command(float(v), float(omega), int(seq), float(sent_at), int(flags)), None
+    return Command(frame.v, frame.omega, frame.seq, frame.sent_at, frame.flags, frame.scan, frame.kind), None
 
 
 @dataclass
 class CommandVerifier:
-    """Accepts authenticated, fresh, in-limit frames; counts every refusal by reason."""
+    """The robot side of the protocol: :meth:`handle` each frame; it returns the command to obey (or None)
+    and the frame to answer with (or None). Every refusal is counted by reason."""
 
     key: bytes
-    max_speed: float = 1.0  # m/s
-    max_yaw_rate: float = 10.0  # rad/s
-    last_seq: int = -1
+    max_speed: float = DEFAULT_MAX_SPEED  # m/s
+    max_yaw_rate: float = DEFAULT_MAX_YAW_RATE  # rad/s
+    session: bytes | None = None
+    last_seq: int = 0
     accepted: int = 0
+    sessions: int = 0
     refused: dict = field(default_factory=dict)
+    _seen_nonces: set = field(default_factory=set)
+
+    def _refuse(self, why: str) -> None:
+        self.refused[why] = self.refused.get(why, 0) + 1
+
+    def handle(self, data: bytes) -> tuple[Command | None, bytes | None]:
+        frame, why = decode(self.key, data)
+        if frame is None:
+            self._refuse(why)
+            head = peek(data)
+            if head is not None and head.kind == HELLO and why == "bad signature":  # tell it our key differs
+                return None, encode(self.key, WELCOME, bytes(8), int.from_bytes(head.session, "big"),
+                                    flags=FLAG_REFUSED)
+            return None, None
+        if frame.kind == HELLO:
+            if frame.session in self._seen_nonces:
+                self._refuse("replayed HELLO")
+                return None, None
+            if len(self._seen_nonces) > 100_000:
+                self._seen_nonces.clear()
+            self._seen_nonces.add(frame.session)
+            self.session, self.last_seq = os.urandom(8), 0
+            self.sessions += 1
+            return None, encode(self.key, WELCOME, self.session, int.from_bytes(frame.session, "big"))
+        if frame.kind not in (COMMAND, ESTOP):
+            self._refuse(f"a {KINDS[frame.kind]} frame sent to the robot")
+            return None, None
+        if not (math.isfinite(frame.v) and math.isfinite(frame.omega)):
+            self._refuse("non-finite v or omega")
+            return None, None
+        cmd = Command(frame.v, frame.omega, frame.seq, frame.sent_at, frame.flags, frame.scan, frame.kind)
+        if cmd.stop:  # signed stops are obeyed from any session: a replay can only stop the robot
+            self.accepted += 1
+            return Command(0.0, 0.0, cmd.seq, cmd.sent_at, cmd.flags, cmd.scan, cmd.kind), None
+        if self.session is None or frame.session != self.session:
+            self._refuse("unknown session (a replay, or a sender from before a restart)")
+            return None, encode(self.key, RESYNC, frame.session)
+        if frame.seq <= self.last_seq:
+            self._refuse("replayed or out-of-order sequence number")
+            return None, None
+        if frame.seq > self.last_seq + MAX_SEQ_JUMP:
+            self._refuse(f"sequence number jumps more than {MAX_SEQ_JUMP}")
+            return None, None
+        self.last_seq = frame.seq
+        if abs(frame.v) > self.max_speed or abs(frame.omega) > self.max_yaw_rate:
+            self._refuse("v or omega beyond the receiver's limits")
+            return None, None
+        self.accepted += 1
+        return cmd, None
 
     def check(self, data: bytes) -> Command | None:
-        cmd, why = decode_frame(self.key, data)
-        if cmd is not None:
-            if cmd.seq <= self.last_seq:
-                cmd, why = None, "replayed or out-of-order sequence number"
-            elif abs(cmd.v) > self.max_speed or abs(cmd.omega) > self.max_yaw_rate:
-                self.last_seq = cmd.seq
-                cmd, why = None, "v or omega beyond the receiver's limits"
-        if cmd is None:
-            self.refused[why] = self.refused.get(why, 0) + 1
-            return None
-        self.last_seq = cmd.seq
-        self.accepted += 1
-        return cmd
+        """:meth:`handle` without the answer."""
+        return self.handle(data)[0]
 
     @property
     def refused_total(self) -> int:
@@ -199,20 +322,37 @@ def parse_address(url: str, allow_remote: bool = False, default_port: int = DEFA
 
 # ---------------------------------------------------------------------- senders
 class CommandSender:
-    """Signs and sends (v, ω) frames. ``url``: ``udp://HOST:PORT`` or ``serial:URL`` (any pyserial URL)."""
+    """Signs and sends (v, ω) frames. ``url``: ``udp://HOST:PORT`` or ``serial:URL`` (any pyserial URL).
+
+    :meth:`connect` does the handshake (and raises :class:`CommandError` in one line when the robot's key
+    differs); :meth:`send` re-does it by itself whenever the robot asks (a restarted robot). Until a session
+    exists, moving commands are not sent (counted in ``unsent``); stops always go out.
+    """
+
+    HELLO_EVERY_S = 0.25
+    WRITE_TIMEOUT = 0.1  # s: a serial line that takes no bytes for this long drops the frame
 
     def __init__(self, url: str, key: bytes, allow_remote: bool = False) -> None:
         self.url = url
         self.key = key
-        self.seq = time.time_ns() // 1000
+        self.seq = 0
         self.sent = 0
+        self.unsent = 0  # moving commands held back: no session yet
+        self.write_failures = 0
+        self.session: bytes | None = None
+        self.sessions = 0
+        self.peer_key_id: bytes | None = None  # set when the robot answered with another key
+        self._nonce = b""
+        self._last_hello = -math.inf
         self._serial = None
         self._sock = None
+        self._stream = FrameStream()
         if url.startswith("serial:"):
             import serial
 
             try:
-                self._serial = serial.serial_for_url(url[len("serial:"):], baudrate=115200, timeout=0.05)
+                self._serial = serial.serial_for_url(url[len("serial:"):], baudrate=115200, timeout=0,
+                                                     write_timeout=self.WRITE_TIMEOUT)
             except (serial.SerialException, ValueError, OSError) as exc:
                 raise CommandError(f"cannot open command line {url!r}: {exc}") from None
         else:
@@ -221,22 +361,102 @@ class CommandSender:
             self.addr = parse_address(url, allow_remote)
             family = socket.AF_INET6 if ":" in self.addr[0] else socket.AF_INET
             self._sock = socket.socket(family, socket.SOCK_DGRAM)
+            self._sock.connect(self.addr)  # answers come from the robot's address only
+            self._sock.setblocking(False)
 
-    def send(self, v: float, omega: float, flags: int = 0) -> bytes:
-        self.seq = max(self.seq + 1, time.time_ns() // 1000)
-        frame = encode_frame(self.key, self.seq, v, omega, flags)
+    # ------------------------------------------------------------------ bytes
+    def _write(self, frame: bytes) -> bool:
         try:
             if self._serial is not None:
                 self._serial.write(frame)
             else:
-                self._sock.sendto(frame, self.addr)
-        except OSError:
-            pass  # nobody listening (ICMP refused) must not stop the loop; the robot's watchdog stops it
-        self.sent += 1
+                self._sock.send(frame)
+            return True
+        except Exception:  # noqa: BLE001 - nobody listening (ICMP refused), a full or stalled line
+            self.write_failures += 1
+            return False
+
+    def _read(self) -> list[bytes]:
+        out = []
+        if self._serial is not None:
+            try:
+                n = self._serial.in_waiting
+                data = self._serial.read(n) if n else b""
+            except Exception:  # noqa: BLE001
+                data = b""
+            return self._stream.feed(data) if data else []
+        while True:
+            try:
+                out.append(self._sock.recv(2048))
+            except (BlockingIOError, InterruptedError):
+                return out
+            except OSError:  # ICMP port unreachable from an earlier send: nobody listens yet
+                return out
+
+    # ------------------------------------------------------------------ handshake
+    def _hello(self) -> None:
+        self._nonce = os.urandom(8)
+        self._last_hello = time.monotonic()
+        self._write(encode(self.key, HELLO, self._nonce))
+
+    def _answers(self) -> None:
+        """Handle what the robot sent back: WELCOME (a session), RESYNC (say HELLO again)."""
+        for data in self._read():
+            frame, why = decode(self.key, data)
+            if frame is None:
+                head = peek(data)
+                if head is not None and head.kind == WELCOME and why == "bad signature":
+                    self.peer_key_id = head.key_id
+                continue
+            if frame.kind == WELCOME and self._nonce and frame.seq == int.from_bytes(self._nonce, "big"):
+                if frame.flags & FLAG_REFUSED:
+                    continue
+                self.session, self.seq, self._nonce = frame.session, 0, b""
+                self.sessions += 1
+            elif frame.kind == RESYNC and frame.session == self.session:
+                self.session = None
+
+    def connect(self, timeout: float = 2.0) -> bool:
+        """The handshake: True once the robot answered; False if it did not within ``timeout`` (sending
+        goes on retrying); :class:`CommandError` if it answered with another key."""
+        deadline = time.monotonic() + timeout
+        self._hello()
+        while time.monotonic() < deadline:
+            self._answers()
+            if self.session is not None:
+                return True
+            if self.peer_key_id is not None:
+                raise CommandError(
+                    f"the robot at {self.url} uses another key (its key id {self.peer_key_id.hex()}, ours "
+                    f"{key_id(self.key).hex()}): copy one key file to both sides (--key-file)")
+            if time.monotonic() - self._last_hello >= self.HELLO_EVERY_S:
+                self._hello()
+            handle = self._sock if self._sock is not None else None
+            if handle is not None:
+                select.select([handle], [], [], 0.02)
+            else:
+                time.sleep(0.01)
+        return False
+
+    # ------------------------------------------------------------------ commands
+    def send(self, v: float, omega: float, flags: int = 0, scan: int = NO_SCAN) -> bytes | None:
+        """Send one command; returns the frame, or None when a moving command waits for a session."""
+        self._answers()
+        stop = bool(flags & (FLAG_STOP | FLAG_ESTOP))
+        if self.session is None:
+            if time.monotonic() - self._last_hello >= self.HELLO_EVERY_S:
+                self._hello()
+            if not stop:
+                self.unsent += 1
+                return None
+        self.seq += 1
+        frame = encode(self.key, COMMAND, self.session or bytes(8), self.seq, v, omega, flags, scan)
+        if self._write(frame):
+            self.sent += 1
         return frame
 
-    def stop(self, estop: bool = False) -> bytes:
-        return self.send(0.0, 0.0, FLAG_STOP | (FLAG_ESTOP if estop else 0))
+    def stop(self, estop: bool = False, scan: int = NO_SCAN) -> bytes:
+        return self.send(0.0, 0.0, FLAG_STOP | (FLAG_ESTOP if estop else 0), scan)
 
     def close(self) -> None:
         for thing in (self._sock, self._serial):
@@ -247,11 +467,21 @@ class CommandSender:
                     pass
 
 
-class CommandReceiver:
-    """The robot side: a UDP socket, verifying each datagram (see :class:`CommandVerifier`)."""
+def send_estop(url: str, key: bytes, allow_remote: bool = False, copies: int = 3) -> None:
+    """A signed ESTOP frame, straight to the robot (no session needed): it latches stop until it restarts."""
+    sender = CommandSender(url, key, allow_remote)
+    try:
+        for _ in range(copies):
+            sender._write(encode(key, ESTOP, flags=FLAG_STOP | FLAG_ESTOP))
+    finally:
+        sender.close()
 
-    def __init__(self, url: str, key: bytes, allow_remote: bool = False, max_speed: float = 1.0,
-                 max_yaw_rate: float = 10.0) -> None:
+
+class CommandReceiver:
+    """The robot side on UDP: verifies each datagram (see :class:`CommandVerifier`) and answers the handshake."""
+
+    def __init__(self, url: str, key: bytes, allow_remote: bool = False, max_speed: float = DEFAULT_MAX_SPEED,
+                 max_yaw_rate: float = DEFAULT_MAX_YAW_RATE) -> None:
         host, port = parse_address(url, allow_remote)
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self.sock = socket.socket(family, socket.SOCK_DGRAM)
@@ -261,20 +491,32 @@ class CommandReceiver:
         self.verifier = CommandVerifier(key, max_speed, max_yaw_rate)
         self.last: Command | None = None
         self.last_time = -math.inf
+        self.estopped = False  # an ESTOP (or E-STOP flag) latches until the receiver restarts
+        self.arrivals: list = []  # (time.monotonic() at arrival, command) of every accepted frame, oldest first
+        self.keep_arrivals = False
 
     def poll(self) -> Command | None:
         """Read every waiting datagram; return the newest accepted command (or None if none arrived)."""
         got = None
         while True:
             try:
-                data = self.sock.recv(2048)
+                data, peer = self.sock.recvfrom(2048)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:
                 break
-            cmd = self.verifier.check(data)
+            cmd, reply = self.verifier.handle(data)
+            if reply is not None:
+                try:
+                    self.sock.sendto(reply, peer)
+                except OSError:
+                    pass
             if cmd is not None:
                 got = cmd
+                if cmd.estop:
+                    self.estopped = True
+                if self.keep_arrivals:
+                    self.arrivals.append((time.monotonic(), cmd))
         if got is not None:
             self.last = got
             self.last_time = time.monotonic()

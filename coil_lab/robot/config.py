@@ -19,6 +19,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
 from coil_lab.robot.cones import LidarMount
 
 PAPER_ROBOT_SPEED = 0.15  # m/s, the paper's robot (§3.2)
@@ -36,8 +37,8 @@ class RobotConfig:
     right_radius_m: float = 0.0
     mount: LidarMount = field(default_factory=LidarMount)
     watchdog_s: float = 0.3  # no valid scan for this long -> stop
-    max_speed: float = 0.5  # m/s, a command is clamped to this
-    max_yaw_rate: float = 3.0  # rad/s, a command is clamped to this
+    max_speed: float = DEFAULT_MAX_SPEED  # m/s: the link clamps to it, the robot side refuses beyond it
+    max_yaw_rate: float = DEFAULT_MAX_YAW_RATE  # rad/s, likewise
 
     def __post_init__(self) -> None:
         for name in ("speed", "watchdog_s", "max_speed", "max_yaw_rate"):

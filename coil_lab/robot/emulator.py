@@ -11,11 +11,18 @@ stream), STOP, RESET (its boot banner, as the real one prints) and
 SET_MOTOR_PWM; other requests are counted and ignored, as the A1 ignores
 what it does not know. One client at a time: a new connection replaces the old.
 
-The scans themselves come from whoever calls :meth:`LidarEmulator.publish`
-(the virtual robot): one rotation as (angle_deg clockwise, distance_mm)
-pairs. Each rotation is sent as samples 1..N−1 followed by sample 0 of the
-next rotation (the start flag), so a client has the whole rotation as soon as
-it has the bytes — as a real lidar's stream does once the next turn begins.
+The samples come from whoever calls :meth:`LidarEmulator.stream` (the
+virtual robot: a few samples at each physics step, each ray cast when it is
+sent, as a spinning lidar measures and sends each sample in turn, so the 0°
+sample is as fresh as the others) or :meth:`LidarEmulator.publish` (one whole
+rotation, start sample first; the client completes it when the next
+rotation's start sample arrives, as with a real lidar).
+
+Sends never block: bytes go to the socket without waiting; what the kernel
+does not take waits in a buffer the server thread flushes when the socket is
+writable, and a client that stops reading long enough to fill it
+(``max_pending`` bytes) is dropped, so a stalled client cannot freeze the
+virtual robot. The lock guards the client and the buffer only.
 """
 
 from __future__ import annotations
@@ -32,20 +39,15 @@ INFO = P.DeviceInfo(model=0x18, firmware=(1, 29), hardware=7, serial="C0115E1AB0
 BANNER = b"RP LIDAR System.\r\nFirmware Ver 1.29 - rtm, HW Ver 7\r\nModel: 18\r\n"
 
 
-def encode_rotation(angles_deg: np.ndarray, dist_mm: np.ndarray, quality: np.ndarray | int = 47,
-                    first: bool = False) -> bytes:
-    """The bytes of one rotation: samples 1..N−1, then sample 0 flagged as the next scan's start.
-
-    With ``first`` the rotation's own start sample is put in front too (the stream's very first scan).
-    """
+def encode_samples(angles_deg, dist_mm, quality=47, start=None) -> bytes:
+    """5-byte standard scan samples; ``start`` (bool per sample) marks the first sample of a rotation."""
     a = np.asarray(angles_deg, dtype=float) % 360.0
     d = np.asarray(dist_mm, dtype=float)
     q = np.broadcast_to(np.asarray(quality, dtype=np.int64), a.shape)
     n = len(a)
+    start = np.zeros(n, dtype=bool) if start is None else np.asarray(start, dtype=bool)
     out = np.empty((n, 5), dtype=np.uint8)
     q6 = np.clip(q, 0, 63)
-    start = np.zeros(n, dtype=bool)
-    start[0] = True
     out[:, 0] = (q6 << 2) | np.where(start, 0b01, 0b10)
     aq = (np.round(a * 64.0).astype(np.int64) % (360 * 64)) << 1 | 1
     out[:, 1] = aq & 0xFF
@@ -54,15 +56,21 @@ def encode_rotation(angles_deg: np.ndarray, dist_mm: np.ndarray, quality: np.nda
     dq = np.where(q6 == 0, 0, dq)
     out[:, 3] = dq & 0xFF
     out[:, 4] = dq >> 8
-    body = out[1:].tobytes() + out[0].tobytes()
-    return (out[0].tobytes() + body) if first else body
+    return out.tobytes()
+
+
+def encode_rotation(angles_deg, dist_mm, quality=47) -> bytes:
+    """The bytes of one rotation, in order: sample 0 (the start flag), then samples 1..N−1."""
+    start = np.zeros(len(np.asarray(angles_deg)), dtype=bool)
+    start[:1] = True
+    return encode_samples(angles_deg, dist_mm, quality, start)
 
 
 class LidarEmulator:
     """A TCP server speaking the RPLidar A1 protocol. ``port=0`` picks a free port (see ``address``)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 5600, samples_per_scan: int = 360,
-                 scan_hz: float = 5.5) -> None:
+                 scan_hz: float = 5.5, max_pending: int = 1 << 20) -> None:
         self.samples_per_scan = samples_per_scan
         self.scan_hz = scan_hz
         self.server = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
@@ -78,9 +86,14 @@ class LidarEmulator:
         self.motor_on = True
         self.silent = False  # True: stream nothing (a lidar gone quiet), for watchdog tests
         self.requests: dict[str, int] = {}
+        self.connection_requests: list[str] = []  # the current connection's requests, in order
+        self.connections = 0
+        self.scan_generation = 0  # +1 at each SCAN: the client's rotation count starts again
         self.unknown_bytes = 0
         self.sent_scans = 0
-        self._first = True
+        self.max_pending = max_pending
+        self.slow_client_drops = 0  # clients dropped because they stopped reading
+        self._out = bytearray()  # bytes the kernel has not taken yet
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._buf = bytearray()
@@ -97,42 +110,58 @@ class LidarEmulator:
         return self.client is not None and self.scanning and not self.silent
 
     def publish(self, angles_deg, dist_mm, quality=47) -> bool:
-        """Send one rotation to a scanning client; False if nobody is scanning (or the lidar is silent)."""
+        """Send one whole rotation (start sample first) to a scanning client; False if nobody is scanning
+        (or the lidar is silent)."""
         if not self.wants_scan():
             return False
-        with self._lock:
-            data = encode_rotation(angles_deg, dist_mm, quality, first=self._first)
-            self._first = False
-            return self._send(data)
+        ok = self._send(encode_rotation(angles_deg, dist_mm, quality))
+        self.sent_scans += ok
+        return ok
+
+    def stream(self, data: bytes) -> bool:
+        """Send encoded samples (:func:`encode_samples`) to a scanning client; False if nobody is scanning."""
+        if not self.wants_scan():
+            return False
+        return self._send(data)
 
     def publish_raw(self, data: bytes) -> bool:
         """Send arbitrary bytes on the stream (fuzzing, corruption tests)."""
-        with self._lock:
-            return self._send(data)
+        return self._send(data)
 
     def _send(self, data: bytes) -> bool:
+        """Queue bytes for the client and hand the kernel what it takes now; never blocks."""
+        with self._lock:
+            c = self.client
+            if c is None:
+                return False
+            if len(self._out) + len(data) > self.max_pending:
+                self.slow_client_drops += 1
+                self._drop_client()
+                return False
+            self._out += data
+            return self._flush()
+
+    def _flush(self) -> bool:
+        """Under the lock: a non-blocking send of the queued bytes. False if the client is gone."""
         c = self.client
-        if c is None:
-            return False
-        try:
-            c.sendall(data)
-            self.sent_scans += 1
-            return True
-        except OSError:
-            self._drop_client()
-            return False
+        while self._out and c is not None:
+            try:
+                n = c.send(self._out)
+            except (BlockingIOError, InterruptedError):
+                return True
+            except OSError:
+                self._drop_client()
+                return False
+            del self._out[:n]
+        return c is not None
 
     # ------------------------------------------------------------------ requests
     def _count(self, name: str) -> None:
         self.requests[name] = self.requests.get(name, 0) + 1
+        self.connection_requests.append(name)
 
     def _reply(self, data: bytes) -> None:
-        with self._lock:
-            if self.client is not None:
-                try:
-                    self.client.sendall(data)
-                except OSError:
-                    self._drop_client()
+        self._send(data)
 
     def _handle(self) -> None:
         buf = self._buf
@@ -171,9 +200,10 @@ class LidarEmulator:
             self._reply(P.SAMPLERATE_DESCRIPTOR + t.to_bytes(2, "little") + max(1, t // 2).to_bytes(2, "little"))
         elif cmd in (P.CMD_SCAN, P.CMD_FORCE_SCAN):
             self._count("SCAN")
-            with self._lock:
-                self._first = True
+            with self._lock:  # bytes of an earlier scan not sent yet must not follow the new descriptor
+                self._out.clear()
             self._reply(P.SCAN_DESCRIPTOR)
+            self.scan_generation += 1
             self.scanning = True
         elif cmd == P.CMD_STOP:
             self._count("STOP")
@@ -192,6 +222,7 @@ class LidarEmulator:
     def _drop_client(self) -> None:
         c, self.client = self.client, None
         self.scanning = False
+        self._out.clear()
         if c is not None:
             try:
                 c.close()
@@ -200,14 +231,21 @@ class LidarEmulator:
 
     def _serve(self) -> None:
         while not self._stop.is_set():
-            socks = [self.server] + ([self.client] if self.client is not None else [])
+            client = self.client
+            socks = [self.server] + ([client] if client is not None else [])
+            wsocks = [client] if client is not None and self._out else []
             try:
-                ready, _, _ = select.select(socks, [], [], 0.05)
+                ready, writable, _ = select.select(socks, wsocks, [], 0.05)
             except (OSError, ValueError):
                 if self._stop.is_set():
                     return
-                self._drop_client()
+                with self._lock:
+                    self._drop_client()
                 continue
+            if writable:
+                with self._lock:
+                    if self.client is client:
+                        self._flush()
             for s in ready:
                 if s is self.server:
                     try:
@@ -215,13 +253,18 @@ class LidarEmulator:
                     except OSError:
                         continue
                     conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                    conn.setblocking(False)
                     with self._lock:
                         self._drop_client()
                         self.client = conn
                         self._buf.clear()
+                        self.connection_requests = []
+                        self.connections += 1
                 else:
                     try:
                         data = s.recv(4096)
+                    except (BlockingIOError, InterruptedError):
+                        continue
                     except OSError:
                         data = b""
                     if not data:

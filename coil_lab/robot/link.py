@@ -15,15 +15,24 @@ Per cycle (one complete 360° scan):
    as the world's times ``scale``, v the robot's speed; both are clamped to
    the robot's limits and sent (:class:`~coil_lab.robot.command.CommandSender`).
 
+Fresh data only: each poll reads everything the lidar sent, and only the
+newest complete rotation is driven on; the older ones in the same read are
+counted in ``dropped_scans``. A rotation whose bytes ended longer than
+``watchdog_s`` ago by the time its command is ready (a slow driver, a busy
+machine) is not driven on: stop is sent and it is counted in ``stale_scans``.
+Every complete rotation is thus either a cycle or counted.
+
 Safety: with no valid scan for ``watchdog_s`` (0.3 s) the link sends stop
-and keeps sending it (every 0.1 s) until scans resume; an operator's e-stop
-latches stop until the link is restarted; a lost lidar connection is
-reopened every second, the robot stopped meanwhile; leaving the loop for any
-reason (Ctrl-C, SIGTERM, an exception) sends stop first.
+and keeps sending it (every 0.1 s) until scans resume. It fires one poll and
+30 ms early, so that the stop reaches the robot within ``watchdog_s`` of the
+lidar's last bytes. A lost lidar connection stops the robot at once and is
+reopened every second; an operator's e-stop latches stop until the link is
+restarted; leaving the loop for any reason (Ctrl-C, SIGTERM, an exception)
+sends stop first.
 
 Every cycle is logged as one JSON line: scan time, cones, observation,
 suggestion (the centre guide's, or a COIL model's own guides'), action,
-command, latency from "scan complete" to "command sent".
+command, latency from the scan's last bytes arriving to the command sent.
 """
 
 from __future__ import annotations
@@ -39,6 +48,9 @@ import numpy as np
 from coil_lab.perception import BoundaryPerception
 from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig
 from coil_lab.robot.lidar import LidarError
+from coil_lab.robot.protocol import DecoderStats
+
+WATCHDOG_MARGIN_S = 0.03  # the stop leaves this much (plus one poll) before watchdog_s: time to reach the robot
 
 RECORD_MAGIC = b"COILSCN1"
 _REC = struct.Struct("<dI")
@@ -97,19 +109,24 @@ def read_recording(path):
 # ---------------------------------------------------------------------- the link
 @dataclass
 class LinkStats:
-    cycles: int = 0
-    stale_scans: int = 0  # complete scans skipped because a newer one had arrived
+    cycles: int = 0  # rotations driven on (a command, or stop when e-stopped or the cycle failed)
+    dropped_scans: int = 0  # complete rotations skipped because a newer one came in the same read
+    stale_scans: int = 0  # newest rotations older than the watchdog when their command was ready: stop sent
     watchdog_stops: int = 0
     stops_sent: int = 0
     reconnects: int = 0
+    lidar_lost: int = 0  # lidar connections lost (the robot is stopped at once)
     errors: int = 0  # exceptions inside a cycle (logged; the robot is stopped for that cycle)
-    latencies_ms: list = field(default_factory=list)
+    unsent: int = 0  # moving commands held back: no session with the robot (yet)
+    latencies_ms: list = field(default_factory=list)  # scan's last bytes in -> command sent
     watchdog_delays_s: list = field(default_factory=list)  # last valid scan -> stop sent
 
     def summary(self) -> dict:
         lat = np.asarray(self.latencies_ms) if self.latencies_ms else np.zeros(1)
-        return {"cycles": self.cycles, "stale_scans": self.stale_scans, "watchdog_stops": self.watchdog_stops,
-                "stops_sent": self.stops_sent, "reconnects": self.reconnects, "errors": self.errors,
+        return {"cycles": self.cycles, "dropped_scans": self.dropped_scans, "stale_scans": self.stale_scans,
+                "watchdog_stops": self.watchdog_stops, "stops_sent": self.stops_sent,
+                "reconnects": self.reconnects, "lidar_lost": self.lidar_lost, "errors": self.errors,
+                "unsent": self.unsent,
                 "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
                 "latency_ms_p99": round(float(np.percentile(lat, 99)), 3)}
 
@@ -141,6 +158,8 @@ class RobotLink:
         self.estopped = False
         self.quit = False
         self.last: dict | None = None
+        self.lidar = None  # the live lidar while :meth:`run` drives (after any reconnect)
+        self._decoder_done = DecoderStats()  # the decoder counts of connections already closed
         driver.reset()
 
     # ------------------------------------------------------------------ one cycle
@@ -177,9 +196,12 @@ class RobotLink:
             self.sender.stop(estop=estop)
         self.stats.stops_sent += 1
 
-    def cycle(self, scan, scan_time: float) -> dict:
-        """Process one scan and send its command (or stop, when e-stopped or the cycle failed)."""
+    def cycle(self, scan, scan_time: float, scan_end: float | None = None, scan_index: int | None = None) -> dict:
+        """Process one scan and send its command (or stop, when e-stopped, the cycle failed, or the scan is
+        older than the watchdog by now). ``scan_end``: time.monotonic() when its last bytes came in."""
         t0 = time.perf_counter()
+        m0 = time.monotonic() if scan_end is None else scan_end
+        scan_no = 0xFFFFFFFF if scan_index is None or scan_index < 0 else scan_index & 0xFFFFFFFF
         if self.recorder is not None:
             self.recorder.write(scan_time, scan)
         try:
@@ -190,13 +212,20 @@ class RobotLink:
             rec = {"scan_time": scan_time, "error": f"{type(exc).__name__}: {exc}"}
             self._emit(rec)
             return rec
+        age = time.monotonic() - m0
         if self.estopped:
             self._stop("estop", estop=True)
             rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "estop"
+        elif age > self.robot.watchdog_s:
+            self.stats.stale_scans += 1
+            self._stop("stale")
+            rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "stale"
         elif self.sender is not None:
-            self.sender.send(rec["v"], rec["omega"])
-        lat = (time.perf_counter() - t0) * 1000.0
+            if self.sender.send(rec["v"], rec["omega"], scan=scan_no) is None:
+                self.stats.unsent += 1
+        lat = (time.perf_counter() - t0) * 1000.0 if scan_end is None else (time.monotonic() - m0) * 1000.0
         rec["latency_ms"] = round(lat, 3)
+        rec["scan_index"] = scan_index
         self.stats.latencies_ms.append(lat)
         self.stats.cycles += 1
         self.last = rec
@@ -209,12 +238,14 @@ class RobotLink:
         seconds, ``max_cycles`` cycles, ``stop_event`` or ``quit``; always sends stop on the way out.
 
         ``reopen``: a callable returning a fresh scanning lidar, tried every second after the connection is lost.
+        The live lidar is ``self.lidar`` (the caller closes it: :meth:`close_lidar`).
         """
+        self.lidar = lidar
         start = time.monotonic()
         last_scan = start
         stopped = False
         last_stop = -math.inf
-        lost_at = None
+        next_reopen = -math.inf
         try:
             while not self.quit and time.monotonic() - start < max_time:
                 if stop_event is not None and stop_event.is_set():
@@ -222,32 +253,42 @@ class RobotLink:
                 if max_cycles is not None and self.stats.cycles >= max_cycles:
                     break
                 scans = []
-                if lidar is not None:
+                if self.lidar is not None:
                     try:
-                        scans = lidar.poll()
+                        scans = self.lidar.poll()
                     except LidarError as exc:
+                        self.stats.lidar_lost += 1
                         self._emit({"event": "lidar_lost", "error": str(exc)})
-                        lidar.close()
-                        lidar, lost_at = None, time.monotonic()
+                        self._stop("lidar lost", estop=self.estopped)  # at once: no scan can come now
+                        last_stop = time.monotonic()
+                        if not stopped:
+                            self.stats.watchdog_stops += 1
+                            self.stats.watchdog_delays_s.append(last_stop - last_scan)
+                            stopped = True
+                        self.close_lidar()
+                        next_reopen = time.monotonic() + 0.2
+                elif reopen is not None and time.monotonic() >= next_reopen:
+                    next_reopen = time.monotonic() + 1.0
+                    try:
+                        self.lidar = reopen()
+                        self.stats.reconnects += 1
+                        self._emit({"event": "lidar_reopened"})
+                    except LidarError as exc:
+                        self._emit({"event": "reopen_failed", "error": str(exc)})
                 else:
                     time.sleep(0.01)
-                    if reopen is not None and time.monotonic() - (lost_at or 0) >= 1.0:
-                        lost_at = time.monotonic()
-                        try:
-                            lidar = reopen()
-                            self.stats.reconnects += 1
-                        except LidarError as exc:
-                            self._emit({"event": "reopen_failed", "error": str(exc)})
                 now = time.monotonic()
                 if scans:
-                    self.stats.stale_scans += len(scans) - 1
+                    self.stats.dropped_scans += len(scans) - 1
+                    end = self.lidar.last_scan_end if math.isfinite(self.lidar.last_scan_end) else now
                     if stopped:
                         self._emit({"event": "scans_resumed", "silent_s": round(now - last_scan, 3)})
                     stopped = False
-                    last_scan = now
-                    self.cycle(scans[-1], now - start)
-                # one poll's blocking time early, so the stop goes out by watchdog_s, not just after it
-                elif now - last_scan >= self.robot.watchdog_s - getattr(lidar, "timeout", 0.02):
+                    last_scan = end
+                    self.cycle(scans[-1], now - start, scan_end=end, scan_index=self.lidar.decoder.last_index)
+                # early by one poll and a margin, so the stop reaches the robot by watchdog_s
+                elif now - last_scan >= self.robot.watchdog_s - getattr(self.lidar, "timeout", 0.01) \
+                        - WATCHDOG_MARGIN_S:
                     if not stopped:
                         self.stats.watchdog_stops += 1
                         self.stats.watchdog_delays_s.append(now - last_scan)
@@ -262,6 +303,22 @@ class RobotLink:
             if self.recorder is not None:
                 self.recorder.close()
         return self.stats.summary()
+
+    def close_lidar(self) -> None:
+        """STOP and motor off to the live lidar (whichever connection that is now), then close it."""
+        lidar, self.lidar = self.lidar, None
+        if lidar is not None:
+            lidar.close()
+            for k, v in lidar.decoder.stats.as_dict().items():
+                setattr(self._decoder_done, k, getattr(self._decoder_done, k) + v)
+
+    def decoder_stats(self) -> dict:
+        """The lidar decoder's counts over every connection of this link (closed ones and the live one)."""
+        out = self._decoder_done.as_dict()
+        if self.lidar is not None:
+            for k, v in self.lidar.decoder.stats.as_dict().items():
+                out[k] += v
+        return out
 
     def replay(self, path) -> dict:
         """Run a ``--record`` file through the pipeline (commands sent only if a sender was given)."""

@@ -242,6 +242,13 @@ class ScanDecoder:
     scan with fewer than ``min_samples`` samples (cut by a dropout or a
     resynchronisation) is dropped and counted rather than handed out. Nothing
     here raises on bad input.
+
+    After each :meth:`feed`, ``last_index`` is the rotation number (start flags
+    counted from 0 since :meth:`reset`, truncated rotations included) of the
+    newest scan handed out, and ``trailing_samples`` how many valid samples
+    arrived after that scan ended (its closing start flag included), or None
+    when the feed completed no scan: with the lidar's sample period this says
+    how old the scan already was when the bytes were read.
     """
 
     min_samples: int = 16
@@ -255,6 +262,9 @@ class ScanDecoder:
         self._bad_run = 0
         self._aligned = True
         self._last_angle = -1.0
+        self._index = -1
+        self.last_index = -1
+        self.trailing_samples: int | None = None
 
     def reset(self) -> None:
         """Forget any partial data (after a stop, a reconnect or a new descriptor)."""
@@ -262,6 +272,9 @@ class ScanDecoder:
         self._scan = None
         self._bad_run = 0
         self._aligned = True
+        self._index = -1
+        self.last_index = -1
+        self.trailing_samples = None
 
     def _valid(self, off: int) -> bool:
         buf = self._buf
@@ -276,6 +289,7 @@ class ScanDecoder:
         off = 0
         n = len(buf)
         stats = self.stats
+        since_end = None  # valid samples since the last scan handed out in this feed ended
         while n - off >= SAMPLE_LEN:
             if not self._aligned:
                 if n - off < SAMPLE_LEN * self.confirm:
@@ -302,13 +316,18 @@ class ScanDecoder:
             dist = (buf[off + 3] | (buf[off + 4] << 8)) / 4.0
             off += SAMPLE_LEN
             stats.samples += 1
+            if since_end is not None:
+                since_end += 1
             if b0 & 1:
                 if self._scan is not None:
                     if len(self._scan) >= self.min_samples:
                         out.append(self._scan)
                         stats.scans += 1
+                        self.last_index = self._index
+                        since_end = 1
                     else:
                         stats.truncated_scans += 1
+                self._index += 1
                 self._scan = []
             if self._scan is not None:
                 self._scan.append((b0 >> 2, angle, dist))
@@ -316,4 +335,5 @@ class ScanDecoder:
                     self._scan = None
                     stats.truncated_scans += 1
         del buf[:off]
+        self.trailing_samples = since_end
         return out

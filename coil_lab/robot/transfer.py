@@ -73,18 +73,23 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
 
     thread = threading.Thread(target=sim, name="virtual-robot", daemon=True)
     driver = load_policy(policy)
-    port = None
+    link = port = None
     try:
         thread.start()
         port = RPLidar(vr.lidar_url, timeout=0.02)
+        port.get_samplerate()
         port.start_scan()
         sender = CommandSender(f"udp://127.0.0.1:{vr.cmd_address[1]}", key)
+        if not sender.connect(timeout=5.0):
+            raise RuntimeError("the virtual robot did not answer the command handshake")
         link = RobotLink(driver, env_config, robot, sender, suggest=False)
         summary = link.run(port, max_time=wall_limit_s, stop_event=done)
     finally:
         done.set()
         thread.join(timeout=5)
-        if port is not None:
+        if link is not None:
+            link.close_lidar()
+        elif port is not None:
             port.close()
         vr.close()
     if error:
@@ -93,7 +98,7 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
     return {"policy": policy, "seed": seed, "laps": vr.laps, "lap_times": [round(t, 3) for t in vr.lap_times],
             "crash": vr.crash, "time": round(vr.time, 3), "complete": vr.laps >= laps,
             "smoothness": steering_smoothness(vr.steering_log, alpha), "link": summary,
-            "decoder": port.decoder.stats.as_dict(), "scale": robot.scale, "speed": robot.speed}
+            "decoder": link.decoder_stats(), "scale": robot.scale, "speed": robot.speed}
 
 
 def transfer(policies, track, noise_levels=(0.0,), attempts: int = 3, laps: int = 1, robot=None, lidar=None,
