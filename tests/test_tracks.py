@@ -197,17 +197,15 @@ def test_validation_narrower_than_car():
     problems = [p for p in check_track(t) if p.code == "too_narrow"]
     assert problems and "too narrow for the car" in problems[0].message and "0.80 m" in problems[0].message
     # the classic world's 1 m wide car needs more: the rule follows the car
-    from coil_lab.env.worlds import world_config
-    from coil_lab.tracks import TrackRules
+    from coil_lab.env.track_rules import world_track_rules
 
-    classic = TrackRules.for_config(world_config("classic"))
+    classic = world_track_rules("classic")
     assert check_track(_square_track(width=1.2)) == []
     assert "too_narrow" in {p.code for p in check_track(_square_track(width=1.2), classic)}
 
 
 def test_validation_corner_too_tight_for_the_cars_turning_circle():
-    from coil_lab.env.worlds import world_config
-    from coil_lab.tracks import TrackRules
+    from coil_lab.env.track_rules import world_track_rules
 
     # a square loop with one corner pulled into a 1 m radius kink
     pts = [(-15, -15), (0, -15), (15, -15), (15, 0), (15, 15), (0, 15), (-15, 15), (-15, 0)]
@@ -220,7 +218,7 @@ def test_validation_corner_too_tight_for_the_cars_turning_circle():
     assert problems[0].code == "too_tight"
     assert "tightest circle has a radius of 2.03 m" in problems[0].message
     # the classic car (rear axle, L = 1.4: a 0.25 m circle) takes it
-    classic = TrackRules.for_config(world_config("classic"))
+    classic = world_track_rules("classic")
     assert "too_tight" not in {p.code for p in check_track(tight, classic)}
 
 

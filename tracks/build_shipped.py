@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.env.worlds import world_config
-from coil_lab.tracks import TrackRules, save_track_json, track_from_centre_line, validate_track
+from coil_lab.env.track_rules import world_track_rules
+from coil_lab.tracks import save_track_json, track_from_centre_line, validate_track
 from coil_lab.tracks.generator import PAPER_KIND, generate_track
 
 HERE = Path(__file__).resolve().parent
@@ -154,7 +154,7 @@ def _report(track, which: str) -> None:
 
 def build() -> dict[str, list[str]]:
     sets: dict[str, list[str]] = {"train": [], "test": [], "classic-train": [], "classic-test": []}
-    paper_rules = TrackRules.for_config(world_config("paper"))
+    paper_rules = world_track_rules("paper")
     for name, (seed, which, description) in PAPER.items():
         track = generate_track(seed, PAPER_KIND, name=name, rules=paper_rules)
         track.description = description
@@ -164,7 +164,7 @@ def build() -> dict[str, list[str]]:
         save_track_json(track, HERE / f"{name}.json")
         sets[which].append(name)
         _report(track, which)
-    classic_rules = TrackRules.for_config(world_config("classic"))
+    classic_rules = world_track_rules("classic")
     for name, (make, which, reverse, description) in CLASSIC.items():
         centre = np.asarray(make(), dtype=float)
         if reverse:

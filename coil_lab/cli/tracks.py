@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_float, seed
@@ -36,7 +37,10 @@ def register(sub) -> None:
     q.add_argument("--scale", type=positive_float,
                    help="metres per unit (default 1: the original's units and FS metres are the paper world's)")
     q.add_argument("--densify", type=float, default=None, metavar="M",
-                   help="fs: add cones so no gap exceeds M metres (default 1.65, the original's spacing; 0: none)")
+                   help="fs: add cones so no gap exceeds M metres (default 1.65, the original's spacing; 0: none; "
+                        "otherwise 0.25 to 10)")
+    q.add_argument("--world", choices=["paper", "classic"], default="paper",
+                   help="check against this world's car and sensor (default paper)")
     q.add_argument("--name", help="track name (default: the file name)")
     q.add_argument("-o", "--output", required=True, help="JSON file to write")
     q.set_defaults(func=cmd_import)
@@ -98,20 +102,40 @@ def cmd_show(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from coil_lab.tracks import TrackError, check_track, read_track_file
+    from coil_lab.tracks import TrackError, inspect_track, read_track_file
 
     try:
         track = read_track_file(args.file, args.format, args.scale)
     except TrackError as exc:
         raise UserError(str(exc)) from None
-    problems = check_track(track, _rules(args.world))
+    problems, warnings = inspect_track(track, _rules(args.world))
     if not problems:
+        _warn(args.file, warnings)
         s = track.summary()
-        print(f"{args.file}: valid ({s['length_m']} m, {track.cone_count} cones, {s['direction']})")
+        note = f"; {len(warnings)} warning{'s' if len(warnings) != 1 else ''}" if warnings else ""
+        print(f"{args.file}: valid ({s['length_m']} m, {track.cone_count} cones, {s['direction']}{note})")
         return 0
     for p in problems:
         print(f"{args.file}: {p.location}: {p.message}")
     return 1
+
+
+def _warn(path, warnings) -> None:
+    """Each warning on one line of stderr, naming its place: the track is used all the same."""
+    for w in warnings:
+        print(f"warning: {path}: {w.location}: {w.message}", file=sys.stderr)
+
+
+def _name(name):
+    """``--name`` as given, or a one-line refusal: a track name is data, never a path."""
+    from coil_lab.tracks import TrackError, safe_name
+
+    if name is None:
+        return None
+    try:
+        return safe_name(name)
+    except TrackError as exc:
+        raise UserError(f"--name: {exc}") from None
 
 
 def _sniff_csv(path) -> str:
@@ -131,19 +155,26 @@ def _sniff_csv(path) -> str:
 
 
 def cmd_import(args) -> int:
-    from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, save_track_json, validate_track
+    from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, inspect_track, save_track_json
+    from coil_lab.tracks.densify import check_spacing
 
     check_output_file(args.output)
+    name = _name(args.name)
     try:
+        if args.densify is not None:
+            check_spacing(args.densify, args.file)
         fmt = args.format or _sniff_csv(args.file)
         if fmt == "original":
-            track = import_original_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name)
+            track = import_original_csv(args.file, 1.0 if args.scale is None else args.scale, name=name)
         else:
-            track = import_fs_csv(args.file, 1.0 if args.scale is None else args.scale, name=args.name,
+            track = import_fs_csv(args.file, 1.0 if args.scale is None else args.scale, name=name,
                                   densify_to=args.densify)
-        validate_track(track)
+        problems, warnings = inspect_track(track, _rules(args.world))
+        if problems:
+            raise problems[0].as_error(track.source or track.name)
     except TrackError as exc:
         raise UserError(str(exc)) from None
+    _warn(args.file, warnings)
     _write(save_track_json, track, args.output)
     print(f"wrote {args.output}: {track.name}, {track.length:.1f} m, {track.cone_count} cones")
     return 0
@@ -160,10 +191,9 @@ def cmd_export(args) -> int:
 
 
 def _rules(world: str):
-    from coil_lab.env.worlds import world_config
-    from coil_lab.tracks import TrackRules
+    from coil_lab.env.track_rules import world_track_rules
 
-    return TrackRules.for_config(world_config(world))
+    return world_track_rules(world)
 
 
 def cmd_generate(args) -> int:
@@ -171,8 +201,9 @@ def cmd_generate(args) -> int:
     from coil_lab.tracks.generator import KINDS
 
     check_output_file(args.output)
+    name = _name(args.name)
     try:
-        track = generate_track(args.seed, KINDS[args.world], name=args.name or f"generated-{args.seed}",
+        track = generate_track(args.seed, KINDS[args.world], name=name or f"generated-{args.seed}",
                                rules=_rules(args.world))
     except ValueError as exc:
         raise UserError(str(exc)) from None

@@ -10,12 +10,19 @@ from coil_lab.tracks.io import (
     save_track_json,
 )
 from coil_lab.tracks.library import load_track, resolve_tracks, track_names, track_sets, tracks_dir
-from coil_lab.tracks.model import Track, track_from_centre_line
-from coil_lab.tracks.validate import Problem, TrackError, TrackRules, check_track, validate_track
+from coil_lab.tracks.model import Track, TrackError, safe_name, track_from_centre_line
+from coil_lab.tracks.validate import (
+    Problem,
+    TrackRules,
+    check_track,
+    inspect_track,
+    track_warnings,
+    validate_track,
+)
 
 __all__ = [
     "GeneratorConfig", "Problem", "Track", "TrackError", "TrackRules", "check_track", "export_fs_csv",
-    "generate_track", "import_fs_csv", "import_original_csv", "load_track", "load_track_json",
-    "read_track_file", "resolve_tracks", "save_track_json", "track_from_centre_line", "track_names",
-    "track_sets", "tracks_dir", "validate_track",
+    "generate_track", "import_fs_csv", "import_original_csv", "inspect_track", "load_track", "load_track_json",
+    "read_track_file", "resolve_tracks", "safe_name", "save_track_json", "track_from_centre_line", "track_names",
+    "track_sets", "track_warnings", "tracks_dir", "validate_track",
 ]

@@ -12,7 +12,7 @@ JSON format, version 1 (metres, y up)::
       "right": [[x, y], ...]      # driving order
     }
 
-Every reader raises :class:`~coil_lab.tracks.validate.TrackError` naming the
+Every reader raises :class:`~coil_lab.tracks.model.TrackError` naming the
 file and the field or row at fault; none of them changes any file. Every
 reader also applies :func:`~coil_lab.tracks.sanity.check_sane` (cone limit,
 coordinate bound, no collapsed side, start between the boundaries, printable
@@ -34,8 +34,7 @@ import numpy as np
 from coil_lab import fileio
 from coil_lab.fileio import open_regular, read_limited
 from coil_lab.tracks import sanity
-from coil_lab.tracks.model import Track
-from coil_lab.tracks.validate import TrackError
+from coil_lab.tracks.model import Track, TrackError
 
 FORMAT_NAME = "coil-lab-track"
 FORMAT_VERSION = 1
@@ -188,7 +187,14 @@ def save_track_json(track: Track, path: str | os.PathLike) -> None:
 
 
 # ---------------------------------------------------------------------------- CSV helpers
-def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str) -> list[tuple[int, dict]]:
+def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str, optional: tuple[str, ...] = (),
+              headerless=None) -> list[tuple[int, dict]]:
+    """The rows of a CSV as dicts keyed by ``expected`` (and those of ``optional`` the file has), with row numbers.
+
+    The header is ``expected`` followed by the first few of ``optional``
+    (any case); ``headerless(first_row)`` true means the file has no header
+    and its first row is data (columns in the same order).
+    """
     source = str(path)
     text = _decode(_read_bytes(path), source)
     limit = 2 * sanity.MAX_CONES_PER_SIDE + 100  # a header, both sides and a few start cones
@@ -204,17 +210,40 @@ def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str) -> list[tu
     if not rows:
         raise TrackError(f"empty file; a {fmt} CSV starts with the header {','.join(expected)}", source, "row 1")
     header = [h.strip() for h in rows[0]]
-    if [h.lower() for h in header] != [h.lower() for h in expected]:
+    low, want = [h.lower() for h in header], [h.lower() for h in expected]
+    extra = len(header) - len(want)
+    if low[:len(want)] == want and 0 <= extra <= len(optional) and low[len(want):] == [
+            o.lower() for o in optional[:extra]]:
+        columns, body, first = list(expected) + list(optional[:extra]), rows[1:], 2
+    elif headerless is not None and headerless(header) and 0 <= extra <= len(optional):
+        columns, body, first = list(expected) + list(optional[:extra]), rows, 1
+    else:
         raise TrackError(
             f"header is {','.join(header)!r}; a {fmt} CSV starts with {','.join(expected)!r}", source, "row 1")
     out = []
-    for n, row in enumerate(rows[1:], start=2):
+    for n, row in enumerate(body, start=first):
         if not any(c.strip() for c in row):
             continue
-        if len(row) != len(expected):
-            raise TrackError(f"expected {len(expected)} columns, found {len(row)}", source, f"row {n}")
-        out.append((n, {k: v.strip() for k, v in zip(expected, row, strict=False)}))
+        if len(row) != len(columns):
+            raise TrackError(f"expected {len(columns)} columns, found {len(row)}", source, f"row {n}")
+        out.append((n, {k: v.strip() for k, v in zip(columns, row, strict=True)}))
     return out
+
+
+def drop_repeats(points, tolerance: float = 1e-3) -> tuple[np.ndarray, list[int]]:
+    """``points`` without the ones within ``tolerance`` metres of an earlier one, and the indices dropped.
+
+    A drawn loop is often closed by repeating its first cone as its last; the
+    repeat is the same cone, not a second one.
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 2:
+        return pts, []
+    pairs = cKDTree(pts).query_pairs(tolerance, output_type="ndarray")
+    dropped = sorted({int(max(i, j)) for i, j in pairs})
+    return np.delete(pts, dropped, axis=0), dropped
 
 
 def _csv_number(text: str, source: str, where: str) -> float:
@@ -261,17 +290,28 @@ def import_original_csv(path: str | os.PathLike, scale: float = ORIGINAL_SCALE, 
     for side, points in (("left", left), ("right", right)):
         sanity.check_cone_count(len(points), source, side)
         sanity.check_coordinates(points, source, f"{side} cone")
+    left, dropped_left = drop_repeats(left)
+    right, dropped_right = drop_repeats(right)
+    metadata = _dropped_metadata(dropped_left, dropped_right)
     track = Track(
         name=sanity.check_text(name or Path(source).stem, source, "name"),
-        left=np.array(left).reshape(-1, 2),
-        right=np.array(right).reshape(-1, 2),
+        left=left,
+        right=right,
         start_position=start,
         start_heading=0.0,
         description=f"imported from the original simulator's CSV {_printable(Path(source).name)} at {scale} m/unit",
         source=source,
+        metadata=metadata,
     )
     sanity.check_sane(track, source)
     return track
+
+
+def _dropped_metadata(dropped_left: list[int], dropped_right: list[int]) -> dict:
+    """The track metadata that records repeated cones dropped on reading (empty when none were)."""
+    if not (dropped_left or dropped_right):
+        return {}
+    return {"repeated_cones_dropped": {"left": dropped_left, "right": dropped_right}}
 
 
 def _printable(text: str) -> str:
@@ -280,7 +320,49 @@ def _printable(text: str) -> str:
 
 
 # ---------------------------------------------------------------------------- Formula Student tag,x,y
-FS_TAGS = {"blue": "left", "yellow": "right", "orange": "start_area", "big_orange": "start"}
+FS_TAGS = {"blue": "left", "yellow": "right", "orange": "start_area", "big_orange": "start",
+           "car_start": "car_start", "midpoint": None}
+# The FSDS and EUFS simulators write three more columns (and FSDS no header); direction is radians.
+FS_OPTIONAL = ("direction", "x_variance", "y_variance", "xy_covariance")
+
+
+def _fs_headerless(first_row: list[str]) -> bool:
+    """A Formula Student file without a header: its first row is a cone (``blue,1.0,2.0,...``)."""
+    return bool(first_row) and first_row[0].strip().lower() in FS_TAGS
+
+
+def clean_loop(points: np.ndarray, max_ratio: float = 4.0) -> bool:
+    """Is the closed line through ``points``, in their order, a clean loop?
+
+    Clean: it does not cross itself, goes round once, and no gap (the
+    closing one included) is more than ``max_ratio`` times the median gap.
+    A file's own order is kept when it is clean; only otherwise are the cones
+    put in order by a nearest-neighbour walk (:func:`_chain`).
+    """
+    from coil_lab.tracks import geometry as geo
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 4:
+        return False
+    gaps = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
+    if gaps.min() <= 0 or gaps.max() > max_ratio * float(np.median(gaps)):
+        return False
+    a0, a1 = geo.closed_segments(pts)
+    i, j = geo.segment_intersections_near(a0, a1, a0, a1)
+    if np.any(i < j):
+        return False
+    d = np.roll(pts, -1, axis=0) - pts
+    angles = np.arctan2(d[:, 1], d[:, 0])
+    turns = ((np.roll(angles, -1) - angles + math.pi) % (2 * math.pi) - math.pi).sum() / (2 * math.pi)
+    return abs(round(float(turns))) == 1
+
+
+def _insert_nearest(loop: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``loop`` with ``p`` inserted where it lengthens the closed line least (the loop's order kept)."""
+    nxt = np.roll(loop, -1, axis=0)
+    cost = np.hypot(*(loop - p).T) + np.hypot(*(nxt - p).T) - np.hypot(*(nxt - loop).T)
+    k = int(np.argmin(cost))
+    return np.vstack([loop[:k + 1], p, loop[k + 1:]])
 
 
 def _chain(points: np.ndarray, first: int) -> np.ndarray:
@@ -321,64 +403,94 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
                   densify_to: float | None = None) -> Track:
     """Read a Formula Student ``tag,x,y`` CSV (metres; blue = left, yellow = right, orange/big_orange = start).
 
+    Also read unchanged: the FSDS and EUFS simulators' seven columns
+    (``tag,x,y,direction,x_variance,y_variance,xy_covariance``; FSDS writes no
+    header), their ``car_start`` row (the car's start, ``direction`` its
+    heading in radians) and EUFS's ``midpoint`` rows (planner aids, skipped).
+
     ``big_orange`` cones mark the ends of the start/finish line; small
     ``orange`` cones are boundary cones of the start area and join the nearer
-    side. Each side is put in driving order by a nearest-neighbour walk from
-    the start, and the driving direction is the one that keeps blue on the left.
+    side. A cone repeated on a side (a loop closed by repeating its first cone
+    as its last) is read once. Each side keeps the file's order when that
+    order is a clean loop (:func:`clean_loop`); otherwise it is put in order
+    by a nearest-neighbour walk from the start. The driving direction is the
+    one that keeps blue on the left.
 
     The mapping to COIL Lab (see :mod:`coil_lab.tracks.densify`): metres stay
     metres (``scale`` 1), and each side gets extra cones on a spline through
     its own so no gap exceeds ``densify_to`` metres (default 1.65, the
     original simulator's spacing; 0 keeps the file's cones only): FS files
     place cones 3–5 m apart, too sparse for the paper world's 7 m sensor.
+    The cone limit is checked before any cone is added.
     """
+    from coil_lab.tracks.densify import DEFAULT_SPACING, check_spacing, densify
+
     source = str(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise TrackError(f"scale must be a positive number, got {scale!r}", source, "--scale")
-    rows = _read_csv(path, ["tag", "x", "y"], "Formula Student")
-    groups: dict[str, list] = {"left": [], "right": [], "start_area": [], "start": []}
+    spacing = check_spacing(DEFAULT_SPACING if densify_to is None else densify_to, source)
+    rows = _read_csv(path, ["tag", "x", "y"], "Formula Student", FS_OPTIONAL, _fs_headerless)
+    groups: dict[str, list] = {"left": [], "right": [], "start_area": [], "start": [], "car_start": []}
+    car_heading = None
     for n, row in rows:
         tag = row["tag"].lower()
         if tag not in FS_TAGS:
             raise TrackError(
                 f"unknown tag {row['tag']!r}; expected one of {', '.join(FS_TAGS)}", source, f"row {n}")
+        if FS_TAGS[tag] is None:
+            continue
         x = _csv_number(row["x"], source, f"row {n} x") * scale
         y = _csv_number(row["y"], source, f"row {n} y") * scale
         groups[FS_TAGS[tag]].append((x, y))
+        if tag == "car_start" and "direction" in row:
+            car_heading = _csv_number(row["direction"], source, f"row {n} direction")
+            if abs(car_heading) > 1e6:
+                raise TrackError(f"direction {car_heading:g} is not a sensible angle in radians", source,
+                                 f"row {n} direction")
     for side, points in groups.items():
         sanity.check_cone_count(len(points), source, {"left": "left (blue)", "right": "right (yellow)"}.get(side, side))
         sanity.check_coordinates(points, source, f"{side} cone")
-    left = np.array(groups["left"], dtype=float).reshape(-1, 2)
-    right = np.array(groups["right"], dtype=float).reshape(-1, 2)
+    if len(groups["car_start"]) > 1:
+        raise TrackError(f"{len(groups['car_start'])} car_start rows; a track has one start", source)
+    left, dropped_left = drop_repeats(groups["left"])
+    right, dropped_right = drop_repeats(groups["right"])
     if len(left) < 2 or len(right) < 2:
         raise TrackError(
             f"needs blue and yellow cones on both sides (found {len(left)} blue, {len(right)} yellow)", source)
     markers = np.array(groups["start"], dtype=float).reshape(-1, 2)
-    if len(markers):
+    if groups["car_start"]:
+        start = np.array(groups["car_start"][0], dtype=float)
+    elif len(markers):
         start = markers.mean(axis=0)
     elif groups["start_area"]:
         start = np.array(groups["start_area"]).mean(axis=0)
     else:
         start = (left[0] + right[np.argmin(np.hypot(*(right - left[0]).T))]) / 2
 
+    kept = {"left": clean_loop(left), "right": clean_loop(right)}
     # Small orange cones belong to whichever side they are closer to.
     for p in groups["start_area"]:
         p = np.array(p)
         dl = np.hypot(*(left - p).T).min()
         dr = np.hypot(*(right - p).T).min()
         if dl <= dr:
-            left = np.vstack([left, p])
+            left = _insert_nearest(left, p) if kept["left"] else np.vstack([left, p])
         else:
-            right = np.vstack([right, p])
+            right = _insert_nearest(right, p) if kept["right"] else np.vstack([right, p])
 
-    left = _chain(left, int(np.argmin(np.hypot(*(left - start).T))))
-    right = _chain(right, int(np.argmin(np.hypot(*(right - start).T))))
-    if len(markers) >= 2:
-        across = markers[-1] - markers[0]
+    def ordered(points, keep):
+        first = int(np.argmin(np.hypot(*(points - start).T)))
+        return np.roll(points, -first, axis=0) if keep else _chain(points, first)
+
+    left, right = ordered(left, kept["left"]), ordered(right, kept["right"])
+    if car_heading is not None:
+        heading_vec = np.array([math.cos(car_heading), math.sin(car_heading)])
+    elif len(markers) >= 2:
+        across = _start_line(markers)
         heading_vec = np.array([-across[1], across[0]])
     else:
         heading_vec = left[1] - left[-1]
-    # Each chain may run either way round: make both follow the heading.
+    # Each side may run either way round: make both follow the heading.
     if float((left[1] - left[-1]) @ heading_vec) < 0:
         left = np.vstack([left[:1], left[1:][::-1]])
     if float((right[1] - right[-1]) @ heading_vec) < 0:
@@ -389,6 +501,8 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         heading_vec = -heading_vec
         left = np.vstack([left[:1], left[1:][::-1]])
         right = np.vstack([right[:1], right[1:][::-1]])
+    metadata = _dropped_metadata(dropped_left, dropped_right)
+    metadata["cone_order"] = {side: "file" if kept[side] else "nearest-neighbour walk" for side in kept}
     track = Track(
         name=sanity.check_text(name or Path(source).stem, source, "name"),
         left=left,
@@ -397,18 +511,29 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         start_heading=math.atan2(heading_vec[1], heading_vec[0]),
         description=f"imported from the Formula Student CSV {_printable(Path(source).name)}",
         source=source,
+        metadata=metadata,
     )
     sanity.check_sane(track, source)
-    from coil_lab.tracks.densify import DEFAULT_SPACING, densify
-
-    spacing = DEFAULT_SPACING if densify_to is None else densify_to
-    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing >= 0):
-        raise TrackError(f"densify spacing must be a number of metres >= 0, got {spacing!r}", source, "--densify")
     if spacing > 0:
-        track = densify(track, spacing)
-        for side in ("left", "right"):
-            sanity.check_cone_count(len(getattr(track, side)), source, f"{side} side after densifying")
+        track = densify(track, spacing, max_cones=sanity.MAX_CONES_PER_SIDE)
     return track
+
+
+def _start_line(markers: np.ndarray) -> np.ndarray:
+    """The direction across the track of the start line through the ``big_orange`` cones.
+
+    Two cones: the line between them. Four (a pair each side, as FSDS and
+    EUFS place them): the principal axis of the four after each side's pair
+    is merged, i.e. the line between the two pairs' midpoints.
+    """
+    if len(markers) == 4:
+        # pair each cone with its nearest: the two pairs stand on the two sides of the track
+        d = np.hypot(*(markers[:, None] - markers[None]).T)
+        np.fill_diagonal(d, np.inf)
+        partner = int(np.argmin(d[0]))
+        others = [i for i in range(4) if i not in (0, partner)]
+        return markers[others].mean(axis=0) - markers[[0, partner]].mean(axis=0)
+    return markers[-1] - markers[0]
 
 
 def export_fs_csv(track: Track, path: str | os.PathLike, marker_offset: float = 0.5) -> None:
@@ -441,8 +566,11 @@ def csv_header(path: str | os.PathLike) -> str:
 
 
 def csv_format(header: str) -> str | None:
-    """``"fs"`` (``tag,x,y``) or ``"original"`` (``,Cone_Type,Cone_X,Cone_Y``) from a :func:`csv_header`, else None."""
-    return "fs" if header.startswith("tag") else "original" if "cone_type" in header else None
+    """``"fs"`` (``tag,x,y``, or a first row that is a cone) or ``"original"`` (``,Cone_Type,Cone_X,Cone_Y``) from a
+    :func:`csv_header`, else None."""
+    if header.startswith("tag") or _fs_headerless(header.split(",")):  # FSDS writes no header
+        return "fs"
+    return "original" if "cone_type" in header else None
 
 
 def track_file_kind(path) -> str | None:
@@ -465,7 +593,7 @@ def track_file_kind(path) -> str | None:
         return "json" if "coil-lab-track" in head or ('"left"' in head and '"start"' in head) else None
     if suffix == ".csv":
         first = head.splitlines()[0].strip().lower() if head.strip() else ""
-        if first.replace(" ", "").startswith("tag,x,y"):
+        if first.replace(" ", "").startswith("tag,x,y") or _fs_headerless(first.split(",")):
             return "fs"
         if "cone_type" in first:
             return "original"

@@ -13,8 +13,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from coil_lab.tracks.io import read_track_file
-from coil_lab.tracks.model import Track
-from coil_lab.tracks.validate import TrackError, validate_track
+from coil_lab.tracks.model import Track, TrackError
+from coil_lab.tracks.validate import validate_track
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 

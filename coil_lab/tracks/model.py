@@ -18,6 +18,51 @@ import numpy as np
 from coil_lab.tracks import geometry as geo
 
 
+class TrackError(ValueError):
+    """A track file or track that cannot be used; the message names the file and the spot."""
+
+    def __init__(self, message: str, source: str = "", location: str = "") -> None:
+        self.source = source
+        self.location = location
+        self.reason = message
+        where = ": ".join(p for p in (source, location) if p)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+MAX_NAME = 100  # characters of a track name
+_FORMULA_STARTS = "=+-@"  # a spreadsheet reads a cell starting with these as a formula
+
+
+def safe_name(name, what: str = "track name") -> str:
+    """``name`` unchanged if it is safe to use as data anywhere, including inside a file name; else :class:`TrackError`.
+
+    A track (or run) name is data, never a path: refused are empty names, names
+    longer than :data:`MAX_NAME`, names holding a path separator (``/``, ``\\``),
+    a NUL or another control character, the names ``.`` and ``..`` and any
+    name starting with ``.`` (a hidden file, or a way up), and names starting
+    with ``=``, ``+``, ``-`` or ``@`` (a spreadsheet would run them as a formula;
+    ``-`` also reads as an option). Spaces inside a name are fine.
+    """
+    if not isinstance(name, str):
+        raise TrackError(f"the {what} must be text, got {type(name).__name__}")
+    shown = repr(name) if len(name) <= 60 else repr(name[:60]) + "..."
+    if not name.strip():
+        raise TrackError(f"the {what} {shown} is empty")
+    if len(name) > MAX_NAME:
+        raise TrackError(f"the {what} {shown} is {len(name)} characters long (at most {MAX_NAME})")
+    if "/" in name or "\\" in name or ":" in name:
+        raise TrackError(f"the {what} {shown} holds a path separator; a name is data, never a path")
+    if any(not ch.isprintable() for ch in name):
+        raise TrackError(f"the {what} {shown} holds a control character")
+    if name.startswith("."):
+        raise TrackError(f"the {what} {shown} starts with '.'; a name is data, never a path")
+    if name[0] in _FORMULA_STARTS:
+        raise TrackError(f"the {what} {shown} starts with {name[0]!r}, which a spreadsheet reads as a formula")
+    if name != name.strip():
+        raise TrackError(f"the {what} {shown} starts or ends with white space")
+    return name
+
+
 @dataclass(eq=False)
 class Track:
     """A closed cone track. Arrays are ``(N, 2)`` float arrays in metres."""

@@ -16,7 +16,7 @@ being trustworthy:
 * names and descriptions that are text one can print: no lone surrogates, no
   control characters (a description may hold line breaks and tabs).
 
-:func:`check_sane` raises :class:`~coil_lab.tracks.validate.TrackError` for
+:func:`check_sane` raises :class:`~coil_lab.tracks.model.TrackError` for
 the first problem, naming the file and the field or cone.
 """
 
@@ -27,7 +27,7 @@ import unicodedata
 
 import numpy as np
 
-from coil_lab.tracks.validate import TrackError
+from coil_lab.tracks.model import TrackError
 
 MAX_CONES_PER_SIDE = 2000
 COORDINATE_LIMIT = 1.0e5  # metres from the origin

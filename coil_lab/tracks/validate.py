@@ -1,17 +1,26 @@
-"""Track validation: the rules a drivable cone track must satisfy.
+"""Track validation: the rules a drivable cone track must satisfy, and the warnings of thin stretches.
 
 ``check_track`` returns every problem found (the editor shows them live, each
 with the spot to highlight); ``validate_track`` raises the first as a
-:class:`TrackError` naming the file and the cone.
+:class:`TrackError` naming the file and the cone; ``track_warnings`` lists the
+stretches that are drivable but thin (the sensor sees only one cone of a side
+there), each naming the cone and the distance along the lap.
 
-The limits follow from the car and the sensor of a world
-(:meth:`TrackRules.for_config`), not from fixed metres: the track must be
-wide enough for the car's body to pass between the cones with its centre off
-the boundary margins, every corner must be one the car's tightest circle can
-take using the track's width, and from every point of the centre line the
-sensor must see at least ``min_visible`` cones on each side (a spline needs
-two). Neighbour queries use KD-trees, so a track of thousands of cones
-validates in well under a second.
+The limits follow from the car and the sensor of a world, passed in as a
+:class:`TrackRules` (:meth:`TrackRules.for_car` from the figures;
+:func:`coil_lab.env.track_rules` makes one from an environment config), not
+from fixed metres: the track must be wide enough for the car's body to pass
+between the cones with its centre off the boundary margins, every corner must
+be one the car's tightest circle can take using the track's width, the sensor
+must see at least one cone of each side from every point of the centre line
+(two give a good estimate; one is a warning), and the car must be able to
+start: the start inside both boundaries with the car's clearance, its heading
+within :attr:`TrackRules.max_start_heading_deg` of the track's direction, and
+each boundary going round exactly once. Neighbour queries use KD-trees, so a
+track of thousands of cones validates in well under a second.
+
+This module is the ground floor: it imports nothing from the floors above
+(the environment, the simulator); callers pass the figures it needs.
 """
 
 from __future__ import annotations
@@ -22,20 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from coil_lab.tracks import geometry as geo
-from coil_lab.tracks.model import Track
+from coil_lab.tracks.model import Track, TrackError
+from coil_lab.tracks.sanity import check_sane
 
 MIN_CONES_PER_SIDE = 6
-
-
-class TrackError(ValueError):
-    """A track file or track that cannot be used; the message names the file and the spot."""
-
-    def __init__(self, message: str, source: str = "", location: str = "") -> None:
-        self.source = source
-        self.location = location
-        self.reason = message
-        where = ": ".join(p for p in (source, location) if p)
-        super().__init__(f"{where}: {message}" if where else message)
 
 
 @dataclass(frozen=True)
@@ -43,10 +42,11 @@ class Problem:
     """One rule a track breaks."""
 
     code: str  # not_sane | too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen |
-    # wrong_order | wrong_side
+    # wrong_order | wrong_side | wound | start_off_track | start_heading | thin_view (a warning)
     message: str
     location: str  # e.g. "left cone 12"
     point: tuple[float, float]  # where to highlight, metres
+    severity: str = "error"  # "error": the track is refused; "warning": drivable, said so
 
     def as_error(self, source: str = "") -> TrackError:
         return TrackError(self.message, source=source, location=self.location)
@@ -54,7 +54,7 @@ class Problem:
 
 @dataclass(frozen=True)
 class TrackRules:
-    """Limits a track is checked against; defaults are the paper world's (see :meth:`for_config`)."""
+    """Limits a track is checked against; defaults are the paper world's (see :meth:`for_car`)."""
 
     min_width: float = 0.8  # metres between a cone and the other boundary: the car's body and its margins
     car_width: float = 0.41
@@ -66,23 +66,26 @@ class TrackRules:
     fov_deg: float = 60.0
     min_visible: int = 2  # cones each side the sensor must see from every point of the centre line
 
-    @classmethod
-    def for_config(cls, config=None) -> TrackRules:
-        """The rules for a world's car and sensor (an :class:`~coil_lab.env.EnvConfig`; default the paper's)."""
-        from coil_lab.env.config import EnvConfig
-        from coil_lab.sim.steering import min_turn_radius
+    max_start_heading_deg: float = 45.0  # the start heading within this of the track's direction there
 
-        config = config or EnvConfig()
-        sim, car = config.sim, config.sim.car
-        clearance = max(car.width / 2 + sim.cone_radius, sim.boundary_margin)
+    @classmethod
+    def for_car(cls, *, car_width: float, cone_radius: float, boundary_margin: float, min_turn_radius: float,
+                sensor_range: float, fov_deg: float) -> TrackRules:
+        """The rules for a car and a sensor, from their figures (metres, degrees).
+
+        The car's centre keeps ``max(car_width / 2 + cone_radius, boundary_margin)``
+        from a boundary; the track must be twice that plus 0.2 m wide; no gap
+        between consecutive cones may exceed half the sensor's range.
+        """
+        clearance = max(car_width / 2 + cone_radius, boundary_margin)
         return cls(
             min_width=round(2 * clearance + 0.2, 6),
-            car_width=car.width,
-            max_cone_gap=config.sensor.range / 2,
-            min_turn_radius=min_turn_radius(car),
+            car_width=car_width,
+            max_cone_gap=sensor_range / 2,
+            min_turn_radius=min_turn_radius,
             side_clearance=clearance,
-            sensor_range=config.sensor.range,
-            fov_deg=config.sensor.fov_deg,
+            sensor_range=sensor_range,
+            fov_deg=fov_deg,
         )
 
 
@@ -94,9 +97,32 @@ def _pt(a) -> tuple[float, float]:
 
 
 def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
-    """All problems of ``track`` under ``rules`` (default: the paper world's); empty means valid."""
-    from coil_lab.tracks.sanity import check_sane
+    """All problems of ``track`` under ``rules`` (default: the paper world's); empty means valid.
 
+    Errors only; the warnings of a valid track come from :func:`track_warnings`.
+    """
+    return [p for p in _inspect(track, rules) if p.severity == "error"]
+
+
+def track_warnings(track: Track, rules: TrackRules | None = None) -> list[Problem]:
+    """Stretches a car can drive but the sensor sees thinly (one cone of a side), each naming its place.
+
+    Empty for a track with errors (those come first: :func:`check_track`).
+    """
+    problems = _inspect(track, rules)
+    if any(p.severity == "error" for p in problems):
+        return []
+    return [p for p in problems if p.severity == "warning"]
+
+
+def inspect_track(track: Track, rules: TrackRules | None = None) -> tuple[list[Problem], list[Problem]]:
+    """``(errors, warnings)`` of ``track`` from one pass of the rules (warnings only when there are no errors)."""
+    problems = _inspect(track, rules)
+    errors = [p for p in problems if p.severity == "error"]
+    return errors, ([] if errors else [p for p in problems if p.severity == "warning"])
+
+
+def _inspect(track: Track, rules: TrackRules | None) -> list[Problem]:
     rules = rules or DEFAULT_RULES
     try:  # names, coordinate bound, cone limit, collapsed sides, a start between the boundaries
         check_sane(track)
@@ -112,6 +138,9 @@ def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
                 "too_few_cones",
                 f"the {side} side has {len(cones)} cones; a track needs at least {rules.min_cones} per side",
                 f"{side} side", _pt(where)))
+    if problems:
+        return problems
+    problems.extend(_check_winding(track))
     if problems:
         return problems
 
@@ -163,6 +192,8 @@ def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
     crossing = any(p.code == "crossing" for p in problems)
     if not crossing:
         problems.extend(_check_orientation(track))
+        if not any(p.code in ("wrong_side", "wrong_order") for p in problems):
+            problems.extend(_check_start(track, rules))
     if not problems:
         centre = geo.resample_closed(track.centre_line, CENTRE_SAMPLE)
         problems.extend(_check_corners(track, rules, centre))
@@ -193,29 +224,140 @@ def _check_corners(track: Track, rules: TrackRules, centre: np.ndarray) -> list[
 
 
 def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> list[Problem]:
-    """Places where the sensor sees too few cones on a side to estimate that boundary."""
+    """Where the sensor sees no cone at all (an error), or fewer than ``min_visible`` of a side (a warning a stretch).
+
+    A stretch where one side is seen thinly (one cone, or none for a moment at
+    a kink) is drivable: the original simulator's guide and ours drive it,
+    holding the boundary they saw last. Nothing in view is not.
+    """
     from scipy.spatial import cKDTree
 
     tangent = geo.tangents_closed(centre)
     cos_fov = math.cos(math.radians(rules.fov_deg))
+    trees, seen = {}, {}
     for side, cones in (("left", track.left), ("right", track.right)):
-        tree = cKDTree(cones)
+        trees[side] = tree = cKDTree(cones)
         near = tree.query_ball_point(centre, rules.sensor_range)
+        count = np.zeros(len(centre), dtype=int)
         for k, idx in enumerate(near):
-            if len(idx) < rules.min_visible:
-                seen = len(idx)
-            else:
+            if idx:
                 rel = cones[idx] - centre[k]
                 dist = np.maximum(np.hypot(*rel.T), 1e-9)
-                seen = int(((rel @ tangent[k]) / dist >= cos_fov - 1e-12).sum())
-            if seen < rules.min_visible:
-                return [Problem(
-                    "unseen",
-                    f"too few {side} cones in view near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): the sensor "
-                    f"({rules.sensor_range:.2f} m, ±{rules.fov_deg:g}°) sees {seen}, and a boundary estimate needs "
-                    f"{rules.min_visible} — add {side} cones there",
-                    f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]))]
-    return []
+                count[k] = int(((rel @ tangent[k]) / dist >= cos_fov - 1e-12).sum())
+        seen[side] = count
+    blind = np.nonzero((seen["left"] == 0) & (seen["right"] == 0))[0]
+    if len(blind):
+        k = int(blind[0])
+        return [Problem(
+            "unseen",
+            f"no cone in view near ({centre[k][0]:.1f}, {centre[k][1]:.1f}), {k * CENTRE_SAMPLE:.1f} m along the "
+            f"lap: the sensor ({rules.sensor_range:.2f} m, ±{rules.fov_deg:g}°) sees neither boundary there — add "
+            "cones there",
+            f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]))]
+    out: list[Problem] = []
+    for side in ("left", "right"):
+        count = seen[side]
+        for first, last in _runs(count < rules.min_visible)[:MAX_WARNINGS]:
+            span = (last - first) % len(centre)
+            k = (first + int(np.argmin(count[(first + np.arange(span + 1)) % len(centre)]))) % len(centre)
+            cone = int(trees[side].query(centre[k])[1])
+            start_m, end_m = first * CENTRE_SAMPLE, last * CENTRE_SAMPLE
+            stretch = (f"{start_m:.1f} m along the lap" if first == last
+                       else f"from {start_m:.1f} to {end_m:.1f} m along the lap")
+            n = int(count[k])
+            out.append(Problem(
+                "thin_view",
+                f"thin view {stretch}, near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): the sensor "
+                f"({rules.sensor_range:.2f} m, ±{rules.fov_deg:g}°) sees {'no' if n == 0 else 'only ' + str(n)} "
+                f"{side} cone{'' if n == 1 else 's'} there, and a boundary estimate is best from "
+                f"{rules.min_visible}; drivable, but add {side} cones there to be safe",
+                f"{side} cone {cone}", _pt(centre[k]), severity="warning"))
+    return out
+
+
+MAX_WARNINGS = 10  # thin stretches reported a side
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of True in a closed (wrapping) boolean sequence."""
+    n = len(mask)
+    if not mask.any():
+        return []
+    if mask.all():
+        return [(0, n - 1)]
+    shift = int(np.argmin(mask))  # start the scan at a False, so no run wraps past the end
+    rolled = np.roll(mask, -shift)
+    runs, k = [], 0
+    while k < n:
+        if rolled[k]:
+            j = k
+            while j + 1 < n and rolled[j + 1]:
+                j += 1
+            runs.append(((k + shift) % n, (j + shift) % n))
+            k = j + 1
+        else:
+            k += 1
+    return sorted(runs)
+
+
+def turning_number(points: np.ndarray) -> float:
+    """How many times a closed polyline turns round: the sum of its turning angles over 2π (±1 for a simple loop)."""
+    d = np.roll(points, -1, axis=0) - points
+    angles = np.arctan2(d[:, 1], d[:, 0])
+    turn = (np.roll(angles, -1) - angles + math.pi) % (2 * math.pi) - math.pi
+    return float(turn.sum() / (2 * math.pi))
+
+
+def _check_winding(track: Track) -> list[Problem]:
+    """Each boundary must go round exactly once: one traced two or three times makes one 'lap' several."""
+    out = []
+    for side, cones in (("left", track.left), ("right", track.right)):
+        turns = turning_number(cones)
+        if abs(round(turns)) != 1:
+            out.append(Problem(
+                "wound",
+                f"the {side} boundary winds round {abs(turns):.0f} times (it turns {abs(turns) * 360:.0f}°): "
+                "a boundary must go round the track exactly once — remove the repeated loops",
+                f"{side} side", _pt(cones[0])))
+    return out
+
+
+def _driving_direction(track: Track) -> np.ndarray:
+    """The track's direction at the start: the mean of both sides' unit directions at their cones nearest it."""
+    total = np.zeros(2)
+    for cones in (track.left, track.right):
+        k = int(np.argmin(np.hypot(*(cones - track.start_position).T)))
+        step = cones[(k + 1) % len(cones)] - cones[k - 1]
+        total += step / max(float(np.hypot(*step)), 1e-12)
+    return total / max(float(np.hypot(*total)), 1e-12)
+
+
+def _check_start(track: Track, rules: TrackRules) -> list[Problem]:
+    """The car can start: inside both boundaries with its clearance, facing along the track."""
+    out = []
+    x, y = track.start_position
+    for side, cones in (("left", track.left), ("right", track.right)):
+        gap = float(geo.distance_to_closed_polyline(track.start_position[None, :], cones)[0])
+        if gap < rules.side_clearance:
+            out.append(Problem(
+                "start_off_track",
+                f"the start ({x:.2f}, {y:.2f}) is {gap:.2f} m from the {side} boundary; the car "
+                f"({rules.car_width:.2f} m wide) needs its centre at least {rules.side_clearance:.2f} m from each "
+                "boundary — move the start towards the middle of the track",
+                "start.position", _pt(track.start_position)))
+    direction = _driving_direction(track)
+    heading = np.array([math.cos(track.start_heading), math.sin(track.start_heading)])
+    off = math.degrees(math.atan2(float(direction[0] * heading[1] - direction[1] * heading[0]),
+                                  float(direction @ heading)))
+    if abs(off) > rules.max_start_heading_deg:
+        along = math.degrees(math.atan2(direction[1], direction[0]))
+        out.append(Problem(
+            "start_heading",
+            f"the start heading {math.degrees(track.start_heading):.1f}° is {abs(off):.0f}° off the track's direction "
+            f"there ({along:.1f}°); the car would leave the track at once — it must be within "
+            f"{rules.max_start_heading_deg:g}°",
+            "start.heading_deg", _pt(track.start_position)))
+    return out
 
 
 def _check_orientation(track: Track) -> list[Problem]:
