@@ -3,8 +3,9 @@
 Run it on the robot's computer (``python main.py robot-bridge --topic cmd_vel``):
 each accepted frame is published as ``linear.x = v``, ``angular.z = ω``;
 forged, unsigned, replayed or out-of-limit frames are refused (counted, never
-published); with no accepted frame for ``timeout_s`` (0.3 s) it publishes a
-zero Twist every 0.1 s until frames resume. ``rclpy`` is imported only when
+published); with no accepted frame for ``timeout_s`` (0.5 s, as the virtual
+robot) it publishes a zero Twist every 0.1 s until frames resume; an ESTOP
+frame (``robot-estop``) latches zero until the bridge restarts. ``rclpy`` is imported only when
 the bridge runs, so nothing else needs ROS 2; without it the bridge says so
 in one line.
 """
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from coil_lab.robot.command import CommandReceiver
+from coil_lab.robot.command import DEFAULT_ROBOT_TIMEOUT_S, CommandReceiver
 
 
 class BridgeError(RuntimeError):
@@ -46,7 +47,8 @@ def make_ros_publisher(topic: str, node_name: str = "coil_lab_bridge"):
     return publish, shutdown
 
 
-def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = 0.3, duration: float = float("inf"),
+def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = DEFAULT_ROBOT_TIMEOUT_S,
+               duration: float = float("inf"),
                stop_event=None) -> dict:
     """Forward accepted commands to ``publish(v, omega)``; publish zero when they stop coming."""
     start = time.monotonic()
@@ -58,7 +60,7 @@ def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = 0.3, durat
         now = time.monotonic()
         if cmd is not None:
             last_ok = now
-            if cmd.stop:
+            if cmd.stop or receiver.estopped:
                 publish(0.0, 0.0)
                 zeros += 1
             else:
@@ -71,4 +73,4 @@ def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = 0.3, durat
         time.sleep(0.002)
     publish(0.0, 0.0)
     return {"published": published, "zeros": zeros, "accepted": receiver.verifier.accepted,
-            "refused": dict(receiver.verifier.refused)}
+            "refused": dict(receiver.verifier.refused), "estopped": receiver.estopped}

@@ -1,0 +1,409 @@
+"""The robot link in the field: full-rate reads on every transport, fresh data only, commands that cannot be
+replayed across restarts, the live lidar stopped on exit after reconnects, e-stops without a terminal, limits."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from coil_lab.robot.command import (
+    DEFAULT_MAX_SPEED,
+    DEFAULT_MAX_YAW_RATE,
+    FLAG_STOP,
+    CommandError,
+    CommandReceiver,
+    CommandSender,
+    encode_frame,
+    load_key,
+)
+from coil_lab.robot.emulator import LidarEmulator, encode_rotation, encode_samples
+from coil_lab.robot.lidar import RPLidar
+
+KEY = bytes(range(32))
+A1_MAX_SAMPLES_S = 8000  # the A1M8's datasheet sample rate
+
+
+class FakeSender:
+    """Records what the link would send."""
+
+    def __init__(self) -> None:
+        self.sent = []
+
+    def send(self, v, omega, flags=0, scan=0xFFFFFFFF):
+        self.sent.append(("move", v, omega, scan))
+        return b"x"
+
+    def stop(self, estop=False, scan=0xFFFFFFFF):
+        self.sent.append(("stop", 0.0, 0.0, scan))
+        return b"x"
+
+
+def _rot(n, dist=800.0):
+    return encode_rotation(360.0 * np.arange(n) / n, np.full(n, dist), 47)
+
+
+def _pace(write, n, hz, rotations):
+    """Write ``rotations`` rotations of ``n`` samples at ``hz`` (then the start sample that completes the last)."""
+    data = _rot(n)
+    t0 = time.monotonic()
+    for k in range(rotations):
+        lag = t0 + k / hz - time.monotonic()
+        if lag > 0:
+            time.sleep(lag)
+        write(data)
+    write(data[:5])
+
+
+# ---------------------------------------------------------------------- full-rate reads
+@pytest.mark.slow
+@pytest.mark.parametrize("transport", ["socket", "pty"])
+@pytest.mark.parametrize("factor", [1, 4])
+def test_reads_keep_up_at_the_a1_rate_and_four_times_it(transport, factor):
+    """The A1's highest sample rate (8000/s, 40 KB/s) and 4x that (160 KB/s): every rotation is decoded by the
+    time the last one is sent, and each read takes many bytes at once (never one byte per read)."""
+    hz = 10
+    n = A1_MAX_SAMPLES_S * factor // hz
+    rotations = 6
+    if transport == "socket":
+        emu = LidarEmulator("127.0.0.1", 0, samples_per_scan=n, scan_hz=hz)
+        lidar = RPLidar(emu.url, timeout=0.02)
+        lidar.start_scan()
+        deadline = time.monotonic() + 2
+        while not emu.wants_scan() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        writer = threading.Thread(target=_pace, args=(emu.publish_raw, n, hz, rotations))
+        cleanup = emu.close
+    else:
+        import tty
+
+        master, slave = os.openpty()
+        tty.setraw(slave)
+        lidar = RPLidar(os.ttyname(slave), timeout=0.02)
+
+        def write(data):
+            view = memoryview(data)
+            while view:
+                view = view[os.write(master, view):]
+
+        writer = threading.Thread(target=_pace, args=(write, n, hz, rotations))
+
+        def cleanup():
+            os.close(master)
+            os.close(slave)
+    try:
+        scans = []
+        writer.start()
+        t_end = time.monotonic() + rotations / hz + 1.0
+        while time.monotonic() < t_end and len(scans) < rotations:
+            scans += lidar.poll()
+        writer.join()
+        assert len(scans) == rotations and all(len(s) == n for s in scans)
+        assert lidar.decoder.stats.bad_samples == 0
+        assert lidar.bytes_read / lidar.reads > 100  # whole chunks, not bytes
+    finally:
+        lidar.port.close()
+        cleanup()
+
+
+# ---------------------------------------------------------------------- fresh data only
+@pytest.fixture(scope="module")
+def paper():
+    from coil_lab.env.worlds import world_config
+    from coil_lab.tracks import load_track
+
+    return world_config("paper"), load_track("lagoon")
+
+
+def _link(paper, sender):
+    from coil_lab.agents.loading import load_policy
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.link import RobotLink
+
+    return RobotLink(load_policy("guide:centre"), paper[0], RobotConfig(), sender, suggest=False)
+
+
+def test_a_backlog_is_read_at_once_and_only_its_newest_rotation_driven_on(paper):
+    emu = LidarEmulator("127.0.0.1", 0, samples_per_scan=360, scan_hz=10)
+    try:
+        lidar = RPLidar(emu.url, timeout=0.02)
+        lidar.start_scan()
+        deadline = time.monotonic() + 2
+        while not emu.wants_scan() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        for _ in range(12):  # 11 rotations complete while the link is not reading (a pause, a busy machine)
+            emu.publish(360.0 * np.arange(360) / 360, np.full(360, 900.0))
+        time.sleep(0.1)
+        sender = FakeSender()
+        link = _link(paper, sender)
+        link.run(lidar, max_time=0.15)
+        assert link.stats.cycles == 1 and link.stats.dropped_scans == 10
+        assert link.stats.cycles + link.stats.dropped_scans == lidar.decoder.stats.scans == 11
+        assert [s[0] for s in sender.sent[:1]] == ["move"] and sender.sent[0][3] == 10  # rotation 10, the newest
+        lidar.close()
+    finally:
+        emu.close()
+
+
+def test_a_rotation_older_than_the_watchdog_is_not_driven_on(paper):
+    """The newest complete rotation came with 0.5 s of the next one behind it: it is 0.5 s old, so stop."""
+    n, hz = 3000, 1.0  # 333 µs a sample
+    emu = LidarEmulator("127.0.0.1", 0, samples_per_scan=n, scan_hz=hz)
+    try:
+        lidar = RPLidar(emu.url, timeout=0.02)
+        assert lidar.get_samplerate()[0] == 333
+        lidar.start_scan()
+        deadline = time.monotonic() + 2
+        while not emu.wants_scan() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        rot = _rot(n)
+        emu.publish_raw(rot + rot[:5 * (n // 2)])  # rotation 0, then half of rotation 1
+        time.sleep(0.1)
+        sender = FakeSender()
+        link = _link(paper, sender)
+        link.run(lidar, max_time=0.1)
+        assert link.stats.cycles == 1 and link.stats.stale_scans == 1
+        assert all(s[0] == "stop" for s in sender.sent)
+        lidar.close()
+    finally:
+        emu.close()
+
+
+def test_every_sample_leaves_the_virtual_lidar_when_it_is_measured(paper):
+    """The virtual lidar spins: each sample, the 0° one included, is raycast within one control step of its
+    time and sent at once; a rotation completes with the next one's start sample."""
+    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
+
+    env, track = paper
+    vr = VirtualRobot(track, env, 0.15, KEY, LidarSimConfig(samples_per_scan=90, scan_hz=10), lidar_port=0,
+                      cmd_url="udp://127.0.0.1:0")
+    measured = []
+    inner = vr._measure
+
+    def spy(k):
+        measured.append((vr.time, vr._next_sample - len(k), len(k)))
+        return inner(k)
+
+    vr._measure = spy
+    try:
+        lidar = RPLidar(vr.lidar_url, timeout=0.02)
+        lidar.start_scan()
+        deadline = time.monotonic() + 2
+        while not vr.emulator.wants_scan() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        vr.v = 0.15
+        scans, completed = [], 0
+        for _ in range(40):
+            completed += vr.stream_lidar()
+            vr._step()
+            scans += lidar.poll()
+        time.sleep(0.05)
+        scans += lidar.poll()
+        period = 1.0 / (10 * 90)
+        dt = env.sim.control_dt
+        for t, first, count in measured:
+            due = (first + np.arange(count)) * period  # each sample's time on the lidar's clock
+            assert np.all(due <= t + 1e-6) and np.all(due > t - dt - 1e-6)
+        assert completed == len(scans) >= 3 and all(len(s) == 90 for s in scans)
+        assert all(s[0][1] == 0.0 for s in scans)  # each starts with its own 0° sample
+        lidar.close()
+    finally:
+        vr.close()
+
+
+def test_encode_samples_marks_start_flags():
+    data = encode_samples([0.0, 90.0, 0.0], [100.0, 200.0, 300.0], 47, [True, False, True])
+    assert [data[i] & 3 for i in (0, 5, 10)] == [1, 2, 1]
+
+
+# ---------------------------------------------------------------------- commands across restarts
+def test_a_captured_frame_replayed_to_a_restarted_receiver_is_refused():
+    rx = CommandReceiver("udp://127.0.0.1:0", KEY)
+    port = rx.address[1]
+    tx = CommandSender(f"udp://127.0.0.1:{port}", KEY)
+    stop = threading.Event()
+
+    def serve(r):
+        while not stop.is_set():
+            r.poll()
+            time.sleep(0.002)
+
+    th = threading.Thread(target=serve, args=(rx,), daemon=True)
+    th.start()
+    try:
+        assert tx.connect(timeout=2.0)
+        captured = [tx.send(0.1, 0.2, scan=k) for k in range(20)]
+        time.sleep(0.05)
+        assert rx.verifier.accepted == 20
+        stop.set()
+        th.join()
+        rx.close()
+        rx2 = CommandReceiver(f"udp://127.0.0.1:{port}", KEY)  # the robot restarts
+        attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for frame in captured:
+            attacker.sendto(frame, rx2.address)
+        time.sleep(0.05)
+        assert rx2.poll() is None and rx2.verifier.accepted == 0
+        assert sum(rx2.verifier.refused.values()) == 20
+        assert all("unknown session" in why for why in rx2.verifier.refused)
+        # the live sender is told (RESYNC), says HELLO again, and drives on in the new session
+        stop.clear()
+        th2 = threading.Thread(target=serve, args=(rx2,), daemon=True)
+        th2.start()
+        deadline = time.monotonic() + 3
+        while rx2.verifier.accepted == 0 and time.monotonic() < deadline:
+            tx.send(0.1, 0.0)
+            time.sleep(0.02)
+        assert rx2.verifier.accepted >= 1 and tx.sessions == 2
+        stop.set()
+        th2.join()
+        # a signed stop of an old session is still obeyed: a replay can only stop the robot
+        attacker.sendto(encode_frame(KEY, 3, 0.0, 0.0, FLAG_STOP, session=b"old sess"), rx2.address)
+        time.sleep(0.02)
+        got = rx2.poll()
+        assert got is not None and got.stop and (got.v, got.omega) == (0.0, 0.0)
+        rx2.close()
+        attacker.close()
+    finally:
+        stop.set()
+        tx.close()
+
+
+def test_different_keys_fail_at_start_up_in_one_line():
+    rx = CommandReceiver("udp://127.0.0.1:0", KEY)
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            rx.poll()
+            time.sleep(0.002)
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    try:
+        tx = CommandSender(f"udp://127.0.0.1:{rx.address[1]}", b"another key, 32 bytes long......")
+        with pytest.raises(CommandError, match="uses another key") as exc:
+            tx.connect(timeout=2.0)
+        assert "\n" not in str(exc.value) and "--key-file" in str(exc.value)
+        tx.close()
+        nobody = CommandSender("udp://127.0.0.1:9", KEY)  # the discard port: no answer, no error
+        assert nobody.connect(timeout=0.2) is False
+        assert nobody.send(0.1, 0.0) is None and nobody.unsent == 1  # no session: a moving command waits
+        assert nobody.stop() is not None  # a stop goes out regardless
+        nobody.close()
+    finally:
+        stop.set()
+        th.join()
+        rx.close()
+
+
+def test_limits_agree_on_both_sides():
+    import inspect
+
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.virtual import VirtualRobot
+
+    cfg = RobotConfig()
+    assert (cfg.max_speed, cfg.max_yaw_rate) == (DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE)
+    for fn in (CommandReceiver.__init__, VirtualRobot.__init__):
+        p = inspect.signature(fn).parameters
+        assert (p["max_speed"].default, p["max_yaw_rate"].default) == (DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE)
+
+
+def test_transfer_has_no_flags_that_do_nothing(capsys):
+    from coil_lab.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["transfer", "--key-file", "x"])
+    assert "unrecognized arguments" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["transfer", "--allow-remote"])
+
+
+# ---------------------------------------------------------------------- the stalled client
+def test_a_client_that_stops_reading_cannot_freeze_the_emulator():
+    emu = LidarEmulator("127.0.0.1", 0, max_pending=1 << 18)
+    raw = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    try:
+        raw.connect(emu.address)
+        raw.sendall(bytes([0xA5, 0x20]))  # SCAN, then never read
+        deadline = time.monotonic() + 2
+        while not emu.wants_scan() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        chunk = bytes(65536)
+        slowest = 0.0
+        for _ in range(400):
+            t = time.monotonic()
+            ok = emu.publish_raw(chunk)
+            slowest = max(slowest, time.monotonic() - t)
+            if not ok:
+                break
+        assert emu.slow_client_drops == 1 and emu.client is None
+        assert slowest < 0.5
+    finally:
+        raw.close()
+        emu.close()
+
+
+# ---------------------------------------------------------------------- the CLI, end to end
+@pytest.mark.slow
+def test_exit_after_a_reconnect_stops_the_live_lidar(tmp_path, capfd, paper):
+    """``robot`` against the virtual robot: the lidar connection is cut and reopened; SIGUSR1 e-stops; on exit
+    the live (second) connection gets STOP and motor-off, and the decoder counts cover both connections."""
+    import signal
+
+    from coil_lab.cli import main
+    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
+
+    env, track = paper
+    key_file = tmp_path / "robot.key"
+    vr = VirtualRobot(track, env, 0.15, load_key(key_file), LidarSimConfig(scan_hz=10), lidar_port=0,
+                      cmd_url="udp://127.0.0.1:0")
+    stop = threading.Event()
+    sim = threading.Thread(target=vr.run, kwargs={"stop_event": stop}, daemon=True)
+    sim.start()
+    state = {}
+
+    def operator():
+        time.sleep(1.2)
+        with vr.emulator._lock:
+            state["scans_before"] = vr.scans
+            vr.emulator._drop_client()  # the connection is lost
+        deadline = time.monotonic() + 3
+        while vr.emulator.connections < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.8)
+        state["moving_before_estop"] = vr.v > 0
+        os.kill(os.getpid(), signal.SIGUSR1)
+
+    op = threading.Thread(target=operator, daemon=True)
+    op.start()
+    try:
+        rc = main(["robot", "--lidar", vr.lidar_url, "--cmd", f"udp://127.0.0.1:{vr.cmd_address[1]}",
+                   "--key-file", str(key_file), "--duration", "3.5", "--log", str(tmp_path / "log.jsonl")])
+        op.join()
+        time.sleep(0.1)
+        assert rc == 0
+        out, err = capfd.readouterr()
+        summary = json.loads(out.strip().splitlines()[-1])
+        assert summary["reconnects"] == 1 and summary["lidar_lost"] == 1
+        assert vr.emulator.connections == 2
+        requests = vr.emulator.connection_requests  # the live connection's requests
+        assert requests[-2:] == ["STOP", "SET_MOTOR_PWM"] and not vr.emulator.motor_on
+        assert not vr.emulator.scanning
+        dec = summary["decoder"]
+        assert dec["scans"] > state["scans_before"] >= 1  # both connections counted
+        assert summary["cycles"] + summary["dropped_scans"] + summary["errors"] == dec["scans"]
+        assert "no terminal" in err and "E-STOP (SIGUSR1)" in err
+        assert state["moving_before_estop"] and vr.receiver.estopped and vr.v == 0.0
+        assert vr.latencies_ms and min(vr.latencies_ms) > 0
+    finally:
+        stop.set()
+        sim.join(timeout=3)
+        vr.close()
