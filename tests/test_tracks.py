@@ -1,5 +1,6 @@
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -352,3 +353,201 @@ def test_formula_student_file_imports_without_flags_densified_and_drives(tmp_pat
     run = subprocess.run([sys.executable, "main.py", "tracks", "import", str(tmp_path / "fs.csv"), "--densify", "0",
                           "-o", str(tmp_path / "raw.json")], capture_output=True, text=True)
     assert run.returncode != 0 and "cones too far apart" in run.stderr and len(run.stderr.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------- real files and their properties
+DATA = __import__("pathlib").Path(__file__).resolve().parent / "data" / "tracks"
+REAL_FILES = sorted(p.name for p in DATA.glob("*.csv"))
+
+
+def _cli(*argv):
+    """``python main.py ARGV`` in this process: (exit code, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from coil_lab.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(list(argv))
+        except SystemExit as exc:  # argparse
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def test_the_data_folder_holds_original_and_fs_files_with_a_readme():
+    assert {"orig-MAP_3.csv", "orig-MAP_test3.csv", "eufs-small_track.csv", "fsds-track_droneport.csv",
+            "orig-thin-corner.csv", "fs-closing-repeat.csv", "fs-hairpin-file-order.csv"} <= set(REAL_FILES)
+    readme = (DATA / "README.md").read_text(encoding="utf-8")
+    for name in REAL_FILES:
+        assert name in readme, name  # each file says where it came from
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", REAL_FILES)
+def test_every_real_and_synthetic_file_imports_with_no_flags_and_the_centre_guide_laps_it(tmp_path, name):
+    from coil_lab.agents.rollout import rollout
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.guides import make_guide
+
+    out = tmp_path / "t.json"
+    rc, stdout, stderr = _cli("tracks", "import", str(DATA / name), "-o", str(out))
+    assert rc == 0, stderr
+    assert all(line.startswith("warning: ") for line in stderr.splitlines()), stderr
+    track = load_track_json(out)
+    ep = rollout(ConeTrackEnv(tracks=[track], laps=3), make_guide("centre"), seed=0)
+    assert ep.info["laps"] == 3 and not ep.info["crash"], (name, ep.info["crash"])
+
+
+def test_a_thin_view_is_a_warning_naming_the_cone_and_the_distance_along_the_lap():
+    from coil_lab.tracks import inspect_track, read_track_file, track_warnings
+
+    track = read_track_file(DATA / "orig-thin-corner.csv")
+    errors, warnings = inspect_track(track)
+    assert errors == [] and check_track(track) == []
+    assert warnings and {w.code for w in warnings} == {"thin_view"} and all(w.severity == "warning" for w in warnings)
+    w = warnings[0]
+    assert re.fullmatch(r"right cone \d+", w.location)
+    assert re.search(r"\d+\.\d m along the lap", w.message) and "sees only 1 right cone" in w.message
+    assert track_warnings(track) == warnings
+    rc, stdout, stderr = _cli("tracks", "validate", str(DATA / "orig-thin-corner.csv"))
+    assert rc == 0 and "valid" in stdout and f"{len(warnings)} warnings" in stdout
+    lines = stderr.strip().splitlines()
+    assert len(lines) == len(warnings) and all(line.startswith("warning: ") and "along the lap" in line
+                                               for line in lines)
+
+
+def test_nothing_in_view_is_still_refused():
+    t = _square_track(spacing=1.6)
+    # both sides thinned on one stretch: from there the sensor sees neither boundary
+    keep_l = [i for i in range(len(t.left)) if not (20 <= i <= 27) or i in (20, 27)]
+    keep_r = [i for i in range(len(t.right)) if not (20 <= i <= 27) or i in (20, 27)]
+    problems = check_track(t.copy(left=t.left[keep_l], right=t.right[keep_r]))
+    assert {p.code for p in problems} & {"too_sparse", "unseen"}
+
+
+def test_a_closing_repeat_is_dropped_and_the_files_order_is_kept():
+    from coil_lab.tracks import read_track_file
+
+    track = read_track_file(DATA / "fs-closing-repeat.csv")
+    assert check_track(track) == []
+    dropped = track.metadata["repeated_cones_dropped"]
+    assert len(dropped["left"]) == 1 and len(dropped["right"]) == 1
+    assert track.metadata["cone_order"] == {"left": "file", "right": "file"}
+
+
+def test_a_clean_file_order_is_kept_where_a_nearest_neighbour_walk_would_scramble_it():
+    from coil_lab.tracks.io import _chain, clean_loop, read_track_file
+
+    rows = [line.split(",") for line in (DATA / "fs-hairpin-file-order.csv").read_text().splitlines()[1:]]
+    blue = np.array([(float(x), float(y)) for tag, x, y in rows if tag == "blue"])
+    assert clean_loop(blue)
+    walked = _chain(blue, 0)
+    forward, backward = walked, np.vstack([walked[:1], walked[1:][::-1]])
+    assert not (np.allclose(forward, blue) or np.allclose(backward, blue))  # the walk jumps across the hairpin
+    track = read_track_file(DATA / "fs-hairpin-file-order.csv")
+    assert track.metadata["cone_order"]["left"] == "file" and check_track(track) == []
+    # densifying never reorders: the file's cones come in the file's (cyclic) order, possibly reversed
+    idx = [int(np.argmin(np.hypot(*(track.left - p).T))) for p in blue]
+    steps = np.diff(idx + idx[:1]) % len(track.left)
+    assert np.all(steps < len(track.left) / 4) or np.all((-steps) % len(track.left) < len(track.left) / 4)
+
+
+def test_fsds_headerless_and_eufs_seven_column_files_are_read():
+    from coil_lab.tracks import read_track_file
+    from coil_lab.tracks.io import track_file_kind
+
+    eufs = read_track_file(DATA / "eufs-small_track.csv")
+    assert tuple(eufs.start_position) == (-13.0, 10.3) and eufs.start_heading == 0.0  # its car_start row
+    assert track_file_kind(DATA / "fsds-track_droneport.csv") == "fs"
+    fsds = read_track_file(DATA / "fsds-track_droneport.csv")
+    assert check_track(fsds) == [] and fsds.metadata["densified"]["original_left"] > 50
+
+
+# ---------------------------------------------------------------------------- a start a car can use
+def _start_shifted(track, metres):
+    h = np.array([math.cos(track.start_heading), math.sin(track.start_heading)])
+    return track.start_position + np.array([-h[1], h[0]]) * metres
+
+
+def test_a_start_too_near_a_boundary_is_refused_in_one_line():
+    from coil_lab.tracks import geometry as geo
+
+    t = load_track("lagoon")
+    gap = geo.distance_to_closed_polyline(t.start_position[None], t.left)[0]
+    problems = check_track(t.copy(start_position=_start_shifted(t, gap - 0.15)))
+    assert [p.code for p in problems] == ["start_off_track"]
+    assert "0.15 m from the left boundary" in problems[0].message and "\n" not in problems[0].message
+    assert check_track(t.copy(start_position=_start_shifted(t, gap - 0.4))) == []
+
+
+@pytest.mark.parametrize("turn", [70, 85, -70])
+def test_a_start_heading_turned_off_the_track_is_refused(turn):
+    t = load_track("lagoon")
+    problems = check_track(t.copy(start_heading=t.start_heading + math.radians(turn)))
+    assert [p.code for p in problems] == ["start_heading"]
+    assert f"{abs(turn)}° off the track's direction" in problems[0].message
+    assert check_track(t.copy(start_heading=t.start_heading + math.radians(30))) == []
+
+
+def test_a_boundary_traced_three_times_is_refused():
+    t = load_track("lagoon")
+    triple = t.copy(left=np.vstack([t.left] * 3), right=np.vstack([t.right] * 3))
+    problems = check_track(triple)
+    assert problems and problems[0].code == "wound" and "winds round 3 times" in problems[0].message
+    with pytest.raises(TrackError, match="winds round 3 times"):
+        validate_track(triple)
+
+
+def test_every_shipped_track_passes_the_start_rules_of_its_world():
+    from coil_lab.env.track_rules import world_track_rules
+
+    sets = track_sets()
+    for world, names in (("paper", sets["train"] + sets["test"]),
+                         ("classic", sets["classic-train"] + sets["classic-test"])):
+        for name in names:
+            assert check_track(load_track(name), world_track_rules(world)) == [], (world, name)
+
+
+# ---------------------------------------------------------------------------- hostile sizes and names
+@pytest.mark.parametrize("value", ["1e-7", "1e-300", "-1", "nan", "0.1", "1e9"])
+def test_densify_out_of_range_is_refused_in_one_line(tmp_path, value):
+    _fs_csv(tmp_path / "fs.csv")
+    rc, _, stderr = _cli("tracks", "import", str(tmp_path / "fs.csv"), "--densify", value, "-o",
+                         str(tmp_path / "o.json"))
+    assert rc == 2 and "densify spacing must be 0" in stderr and len(stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.json").exists()
+
+
+def test_fs_import_checks_the_cone_limit_before_densifying(tmp_path):
+    import time
+
+    ang = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    rows = ["tag,x,y"]
+    for r, tag in ((50_000, "blue"), (49_990, "yellow")):  # 2,000 cones a side, 157 m apart: a 107 KB file
+        rows += [f"{tag},{r * np.cos(a):.3f},{r * np.sin(a):.3f}" for a in ang]
+    (tmp_path / "big.csv").write_text("\n".join(rows) + "\n")
+    start = time.process_time()
+    with pytest.raises(TrackError, match=r"densifying to 1.65 m would give the left side \d+ cones; .* at most 2000"):
+        import_fs_csv(tmp_path / "big.csv")
+    assert time.process_time() - start < 5  # it took 25 s and 1 GB when the cones were made first
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/x", "a/b", "a\\b", "..", ".hidden", "=HYPERLINK(1)", "+1", "@x",
+                                  "", " ", "a" * 101, "tab\there"])
+def test_track_names_that_would_be_paths_or_formulas_are_refused(tmp_path, name):
+    from coil_lab.tracks import safe_name
+
+    with pytest.raises(TrackError):
+        safe_name(name)
+    rc, _, stderr = _cli("tracks", "generate", "--seed", "3", "--name", name, "-o", str(tmp_path / "g.json"))
+    assert rc == 2 and stderr.startswith("error: --name:") and len(stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "g.json").exists()
+
+
+def test_ordinary_names_are_safe():
+    from coil_lab.tracks import safe_name
+
+    for name in ["kidney", "generated-7", "my track 2", "café", "MAP_test1"] + track_names():
+        assert safe_name(name) == name

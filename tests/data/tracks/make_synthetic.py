@@ -1,0 +1,105 @@
+"""Write the synthetic track files of this folder (run from the repository root; deterministic).
+
+    python tests/data/tracks/make_synthetic.py
+
+Each has one property that real files have and that the importer must handle
+(see README.md here):
+
+* ``orig-thin-corner.csv``: an original-simulator CSV (its units, y down, the
+  car starting at (7, 10) facing +x) whose inside boundary is thinned at two
+  corners to cones 3.3 m apart, so the sensor sees only one cone of that side
+  there; the centre guide laps it.
+* ``fs-closing-repeat.csv``: a Formula Student ``tag,x,y`` file, cones in
+  driving order, each side closed by repeating its first cone as its last.
+* ``fs-hairpin-file-order.csv``: a Formula Student file whose cones, in the
+  file's order, form a clean loop with a narrow hairpin; a nearest-neighbour
+  walk jumps across the hairpin's two legs (its inside cones are 4.5 m apart
+  along the boundary and less than that across it), so the file's order must
+  be kept.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from coil_lab.tracks import track_from_centre_line
+
+HERE = Path(__file__).resolve().parent
+
+
+def _fs_rows(track, markers_half: float) -> list[str]:
+    h = np.array([math.cos(track.start_heading), math.sin(track.start_heading)])
+    n = np.array([-h[1], h[0]])
+    rows = ["tag,x,y"]
+    rows += [f"blue,{x:.4f},{y:.4f}" for x, y in track.left]
+    rows += [f"yellow,{x:.4f},{y:.4f}" for x, y in track.right]
+    for p in (track.start_position + n * markers_half, track.start_position - n * markers_half):
+        rows.append(f"big_orange,{p[0]:.4f},{p[1]:.4f}")
+    return rows
+
+
+def thin_corner() -> list[str]:
+    # the original's frame, flipped to y up: start at (7, -10) facing +x, a loop of about 100 units
+    pts = [(7, -10), (20, -10), (28, -13), (30, -20), (26, -26), (17, -24), (10, -28), (2, -27), (-3, -20),
+           (-2, -13)]
+    t = track_from_centre_line("thin", np.array(pts, float), width=2.4, spacing=1.65)
+    out = {}
+    for side in ("left", "right"):
+        cones = getattr(t, side)
+        # the inside of a corner is the side nearer the centre line's centre of curvature: thin the side with
+        # fewer cones (the inside of most corners) at two corners, to every second cone
+        out[side] = cones
+    inner = "left" if len(t.left) < len(t.right) else "right"
+    cones = out[inner]
+    curv = np.abs(_curvature(cones))
+    keep = np.ones(len(cones), dtype=bool)
+    for k in np.argsort(-curv)[:2]:
+        for j in range(k - 3, k + 4):
+            if (j - k) % 2:
+                keep[j % len(cones)] = False
+    out[inner] = cones[keep]
+    rows = [",Cone_Type,Cone_X,Cone_Y"]
+    i = 0
+    for kind, side in (("LEFT", "left"), ("RIGHT", "right")):
+        for x, y in out[side]:
+            rows.append(f"{i},{kind},{x:.5f},{-y:.5f}")
+            i += 1
+    return rows
+
+
+def _curvature(points: np.ndarray) -> np.ndarray:
+    prev, nxt = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+    a, b = points - prev, nxt - points
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return 2 * cross / np.maximum(np.hypot(*a.T) * np.hypot(*b.T) * np.hypot(*(nxt - prev).T), 1e-12)
+
+
+def closing_repeat() -> list[str]:
+    pts = [(0, 0), (25, 0), (45, 5), (55, 20), (50, 35), (35, 38), (25, 30), (15, 36), (0, 40), (-15, 32),
+           (-20, 15), (-12, 4)]
+    t = track_from_centre_line("fs", np.array(pts, float), width=3.2, spacing=4.5)
+    t = t.copy(left=np.vstack([t.left, t.left[:1]]), right=np.vstack([t.right, t.right[:1]]))
+    return _fs_rows(t, 2.1)
+
+
+def hairpin_file_order() -> list[str]:
+    pts = [(0, 0), (20, 0), (40, 0), (48, 6), (40, 12), (20, 12), (15.6, 14), (15.6, 26), (11.8, 33), (8.0, 26),
+           (8.0, 14), (0, 12), (-8, 6)]
+    t = track_from_centre_line("hairpin", np.array(pts, float), width=3.2, spacing=4.5)
+    # start the file's lists part way round, as a drawing tool that starts anywhere would
+    t = t.copy(left=np.roll(t.left, -7, axis=0), right=np.roll(t.right, -9, axis=0))
+    return _fs_rows(t, 2.1)
+
+
+def main() -> None:
+    for name, rows in (("orig-thin-corner.csv", thin_corner()), ("fs-closing-repeat.csv", closing_repeat()),
+                       ("fs-hairpin-file-order.csv", hairpin_file_order())):
+        (HERE / name).write_text("\n".join(rows) + "\n", encoding="utf-8")
+        print(f"wrote {name}: {len(rows) - 1} rows")
+
+
+if __name__ == "__main__":
+    main()
