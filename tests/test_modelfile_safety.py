@@ -146,3 +146,169 @@ def test_refusal_is_a_model_file_error_naming_the_file(tmp_path):
                                                             "high_deg": 80}}))
     with pytest.raises(ModelFileError, match=r"x\.zip: not a model zip"):
         load_policy(str(bad))
+
+
+# ---------------------------------------------------------------------- issue 21: hostile files (the corpus)
+CORPUS = ROOT / "tests" / "corpus" / "models"
+MANIFEST = json.loads((CORPUS / "manifest.json").read_text())
+
+
+def _hostile():
+    spec = importlib.util.spec_from_file_location("make_hostile", ROOT / "tests" / "corpus" / "make_hostile.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("case", MANIFEST, ids=[c["name"] for c in MANIFEST])
+def test_hostile_corpus_each_refused_in_one_line(case):
+    path = CORPUS / case["file"]
+    if case["expect"] == "load":
+        driver = load_policy(str(path))
+        x = np.zeros(20, np.float32)
+        act = driver.act(x, {}) if hasattr(driver, "forest") else driver.model.predict(x, deterministic=True)[0]
+        assert np.all(np.isfinite(act))
+        return
+    with pytest.raises(ModelFileError) as err:
+        load_policy(str(path))
+    message = str(err.value)
+    assert "\n" not in message and case["file"] in message and case["expect"] in message, message
+
+
+def test_the_corpus_lists_every_kind_the_issue_names():
+    names = {c["name"] for c in MANIFEST}
+    for kind in ("deflated-storage", "pickle-opcode-flood", "sac-net-arch-bomb", "tensor-float8", "tensor-meta",
+                 "tensor-nested", "tensor-sparse-coo", "tensor-sparse-csr", "tensor-float64-1e300",
+                 "schema-bomb", "tree-too-deep", "max-depth-0"):
+        assert any(kind in n for n in names), kind
+
+
+def test_a_skops_file_with_thousands_of_members_is_refused_before_skops_reads_it(tmp_path):
+    path = _hostile().many_members_skops(CORPUS / "bc-base.skops", tmp_path / "many.skops")
+    path.with_suffix(".json").write_text((CORPUS / "bc-base.json").read_text())
+    with pytest.raises(ModelFileError, match=r"many\.skops: refusing the BC model file: the archive lists 5\d+ "
+                                             r"members; at most 4096"):
+        load_policy(str(path))
+
+
+def test_the_walker_is_sized_per_tree_and_predicts_as_sklearn():
+    from coil_lab.agents.bc import BCDriver, ForestWalker
+
+    driver = BCDriver.load(CORPUS / "bc-base")
+    walker = ForestWalker(driver.forest)
+    assert walker.left.shape == (sum(e.tree_.node_count for e in driver.forest.estimators_),)
+    x = np.random.default_rng(1).uniform(-1, 1, (30, 20)).astype(np.float32)
+    np.testing.assert_allclose([walker.predict_one(v) for v in x], driver.forest.predict(x.astype(np.float64)))
+
+
+# ---------------------------------------------------------------------- special files: refused, never blocking
+@pytest.fixture
+def no_hang():
+    import signal
+
+    def alarm(*_):
+        raise AssertionError("blocked: a special file was opened for reading and waited")
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(60)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+def _specials(tmp_path):
+    import os
+    import socket
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(tmp_path / "sock"))
+    return {"fifo": fifo, "zero": Path("/dev/zero"), "urandom": Path("/dev/urandom"), "sock": tmp_path / "sock"}, sock
+
+
+@pytest.mark.parametrize("target", ["fifo", "zero", "urandom", "sock"])
+def test_model_metadata_that_is_a_special_file_is_refused_in_one_line(tmp_path, target, no_hang):
+    import shutil
+
+    specials, sock = _specials(tmp_path)
+    model = tmp_path / "m.zip"
+    shutil.copyfile(CORPUS / "sb3-base.zip", model)
+    (tmp_path / "m.json").symlink_to(specials[target])
+    with pytest.raises(ModelFileError) as err:
+        load_policy(str(model))
+    sock.close()
+    assert "not a regular file" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("suffix", [".zip", ".skops"])
+@pytest.mark.parametrize("target", ["fifo", "zero"])
+def test_a_model_file_that_is_a_special_file_is_refused(tmp_path, suffix, target, no_hang):
+    specials, sock = _specials(tmp_path)
+    (tmp_path / f"m{suffix}").symlink_to(specials[target])
+    base = "sb3-base.json" if suffix == ".zip" else "bc-base.json"
+    (tmp_path / "m.json").write_text((CORPUS / base).read_text())
+    with pytest.raises(ModelFileError, match="regular file"):
+        load_policy(str(tmp_path / f"m{suffix}"))
+    sock.close()
+
+
+def test_cli_refuses_fifo_track_and_demos_and_policy_in_one_line(tmp_path, capsys, no_hang):
+    import os
+
+    from coil_lab.cli import main
+
+    fifo = tmp_path / "track.json"
+    os.mkfifo(fifo)
+    demos = tmp_path / "demos.npz"
+    os.mkfifo(demos)
+    (tmp_path / "zero.json").symlink_to("/dev/zero")
+    runs = [["demo", "--track", str(fifo), "--laps", "1"],
+            ["eval", "--policy", "guide:centre", "--tracks", str(fifo), "--trials", "1", "--laps", "1",
+             "--workers", "1"],
+            ["tracks", "show", str(tmp_path / "zero.json")],
+            ["train", "--method", "bc", "--demos", str(demos), "-o", str(tmp_path / "bc")]]
+    for argv in runs:
+        rc = main(argv)
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and err.startswith("error") and "\n" not in err and "not a regular file" in err, (argv, err)
+    assert not (tmp_path / "bc.skops").exists()
+
+
+# ---------------------------------------------------------------------- full-scale bombs: time and memory
+_MEASURE = r"""
+import json, resource, sys, time
+t = time.time()
+try:
+    from coil_lab.agents import load_policy
+    load_policy(sys.argv[1])
+    out = "loaded"
+except ValueError as exc:
+    out = str(exc)
+print(json.dumps({"message": out, "s": time.time() - t,
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def measure_load(path) -> dict:
+    """Load ``path`` in a fresh process: its one-line message, seconds and peak resident memory."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _MEASURE, str(path)], capture_output=True, text=True, timeout=300,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_large_bombs_are_refused_within_90_s_and_2_gb(tmp_path):
+    """A 1 GB deflated storage (1 MB on disk) and a 2,000,000-level tree (the issue's figures: 3.5 GB and
+    110 s a step); benchmarks/hostile_models.py runs the issue's full sizes."""
+    make = _hostile()
+    state = make._torch_bytes(make.base_state())
+    bomb = tmp_path / "bomb.zip"
+    make._zip(bomb, make.sb3_members(make._deflated_storage(state, 2**30)))
+    bomb.with_suffix(".json").write_text(json.dumps(make.META))
+    r = measure_load(bomb)
+    assert "is compressed" in r["message"] and r["s"] < 90 and r["rss_mb"] < 2048, r

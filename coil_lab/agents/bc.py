@@ -105,7 +105,7 @@ def check_forest(forest, n_inputs: int, file) -> None:
         if depth is None:
             raise bad(f"tree {k}'s nodes do not form one tree (a node with two parents, or one never reached)")
         if depth > MAX_TREE_DEPTH:
-            raise bad(f"tree {k} is {depth} levels deep; COIL Lab walks trees of at most {MAX_TREE_DEPTH}")
+            raise bad(f"tree {k} is more than {MAX_TREE_DEPTH} levels deep; COIL Lab walks trees of at most {MAX_TREE_DEPTH}")
         if int(t.max_depth) != depth:
             raise bad(f"tree {k} claims max_depth {int(t.max_depth)}, but its nodes are {depth} levels deep")
 

@@ -58,7 +58,9 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
 
     try:
         file = find_model(text)
-    except ModelFileError:
+    except ModelFileError as exc:
+        if "regular file" in str(exc):  # it is there, but a FIFO or a device: say that, not "no such file"
+            raise
         from coil_lab.guides import GUIDES
 
         if text.split(":", 1)[0] in GUIDES and not Path(text).exists():
