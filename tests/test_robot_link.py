@@ -399,7 +399,8 @@ def test_exit_after_a_reconnect_stops_the_live_lidar(tmp_path, capfd, paper):
         assert not vr.emulator.scanning
         dec = summary["decoder"]
         assert dec["scans"] > state["scans_before"] >= 1  # both connections counted
-        assert summary["cycles"] + summary["dropped_scans"] + summary["errors"] == dec["scans"]
+        assert summary["cycles"] + summary["dropped_scans"] + summary["errors"] + summary["interrupted"] \
+            == dec["scans"]
         assert "no terminal" in err and "E-STOP (SIGUSR1)" in err
         assert state["moving_before_estop"] and vr.receiver.estopped and vr.v == 0.0
         assert vr.latencies_ms and min(vr.latencies_ms) > 0

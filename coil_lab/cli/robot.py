@@ -354,10 +354,15 @@ def cmd_virtual(args) -> int:
     old = signal.signal(signal.SIGTERM, _on_sigterm)
     last_laps = [0]
 
+    crashed = [False]
+
     def report(robot_):
         if robot_.laps > last_laps[0]:
             last_laps[0] = robot_.laps
             print(f"lap {robot_.laps}: {robot_.lap_times[-1]:.2f} s", file=sys.stderr)
+        if robot_.crash is not None and not crashed[0]:
+            crashed[0] = True
+            print(f"crash: {robot_.crash} at {robot_.time:.1f} s", file=sys.stderr)
 
     try:
         vr.run(max_time=args.duration, laps=args.laps or None, on_step=report)

@@ -118,6 +118,7 @@ class LinkStats:
     lidar_lost: int = 0  # lidar connections lost (the robot is stopped at once)
     errors: int = 0  # exceptions inside a cycle (logged; the robot is stopped for that cycle)
     unsent: int = 0  # moving commands held back: no session with the robot (yet)
+    interrupted: int = 0  # a rotation decoded but not driven on: the loop was stopped in its cycle
     latencies_ms: list = field(default_factory=list)  # scan's last bytes in -> command sent
     watchdog_delays_s: list = field(default_factory=list)  # last valid scan -> stop sent
 
@@ -126,7 +127,7 @@ class LinkStats:
         return {"cycles": self.cycles, "dropped_scans": self.dropped_scans, "stale_scans": self.stale_scans,
                 "watchdog_stops": self.watchdog_stops, "stops_sent": self.stops_sent,
                 "reconnects": self.reconnects, "lidar_lost": self.lidar_lost, "errors": self.errors,
-                "unsent": self.unsent,
+                "unsent": self.unsent, "interrupted": self.interrupted,
                 "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
                 "latency_ms_p99": round(float(np.percentile(lat, 99)), 3)}
 
@@ -246,6 +247,7 @@ class RobotLink:
         stopped = False
         last_stop = -math.inf
         next_reopen = -math.inf
+        in_cycle = False
         try:
             while not self.quit and time.monotonic() - start < max_time:
                 if stop_event is not None and stop_event.is_set():
@@ -285,7 +287,9 @@ class RobotLink:
                         self._emit({"event": "scans_resumed", "silent_s": round(now - last_scan, 3)})
                     stopped = False
                     last_scan = end
+                    in_cycle = True
                     self.cycle(scans[-1], now - start, scan_end=end, scan_index=self.lidar.decoder.last_index)
+                    in_cycle = False
                 # early by one poll and a margin, so the stop reaches the robot by watchdog_s
                 elif now - last_scan >= self.robot.watchdog_s - getattr(self.lidar, "timeout", 0.01) \
                         - WATCHDOG_MARGIN_S:
@@ -298,6 +302,7 @@ class RobotLink:
                         self._stop("watchdog", estop=self.estopped)
                         last_stop = now
         finally:
+            self.stats.interrupted += in_cycle
             for _ in range(3):  # UDP may drop one; the robot's own timeout is the last line
                 self._stop("exit", estop=self.estopped)
             if self.recorder is not None:
