@@ -38,7 +38,7 @@ def _same_run(a: Path, b: Path):
     assert _rows(ra / "episodes.csv") == _rows(rb / "episodes.csv")
     assert _rows(ra / "evals.csv") == _rows(rb / "evals.csv")
     sa, sb = (load_resume_state(r / "checkpoints" / "last.resume.pt") for r in (ra, rb))
-    for part in ("policy", "optimizer"):
+    for part in ("policy", "optimizers", "variables"):
         flat_a, flat_b = _flatten(sa[part]), _flatten(sb[part])
         assert flat_a.keys() == flat_b.keys()
         for k in flat_a:

@@ -349,7 +349,10 @@ def _torch_parts(model) -> tuple[dict, dict]:
             obj = getattr(obj, part)
         return obj
 
-    return ({n: attr(n) for n in names if n != "policy"}, {n: attr(n) for n in (variables or [])})
+    optimizers = {n: attr(n) for n in names if n != "policy"}
+    if not optimizers:  # SB3 lists PPO's and A2C's one optimizer with the policy
+        optimizers = {"policy.optimizer": model.policy.optimizer}
+    return optimizers, {n: attr(n) for n in (variables or [])}
 
 
 def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) -> None:
@@ -458,6 +461,7 @@ def restore_resume_state(model, data: dict) -> bool:
         exact = len(obs) == vec.num_envs and np.array_equal(np.stack(obs).reshape(last_obs.shape), last_obs)
     except RuntimeError:
         exact = False
+    if exact:
         model._last_obs = last_obs
         model._last_episode_starts = data["last_episode_starts"].numpy()
     else:
@@ -643,6 +647,19 @@ def _step_of(text: str) -> float:
 def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
           tensorboard: bool = True, command: str | None = None) -> TrainResult:
     """Train as ``config`` says, into ``out`` (see :func:`train_ppo` for what the settings mean).
+
+    The run folder is locked first (:mod:`coil_lab.agents.runlock`): a second training into it refuses
+    with :class:`~coil_lab.agents.runlock.RunLocked` before it touches anything.
+    """
+    from coil_lab.agents.runlock import RunLock
+
+    with RunLock(Path(str(model_stem(out)) + ".run")):
+        return _train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command)
+
+
+def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
+           tensorboard: bool = True, command: str | None = None) -> TrainResult:
+    """:func:`train`'s work, with the run folder's lock held.
 
     Resume is exact: checkpoints are written at rollout boundaries with the random generators and each
     environment's episode, so an interrupted and resumed run gives the numbers of an uninterrupted one
