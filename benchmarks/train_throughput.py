@@ -1,21 +1,25 @@
-"""Training throughput: PPO steps/s on CoilLab/ConeTrack-v1 against a zero-cost environment of the same shapes.
+"""Training throughput: PPO steps/s on CoilLab/ConeTrack-v1 against a zero-cost environment of the same spaces.
 
-    python benchmarks/train_throughput.py [--steps 20480] [--n-envs 2] [--vec auto] [--method coil] [--preset fast]
+    python benchmarks/train_throughput.py [--methods ppo,coil] [--steps 10240] [--repeats 2] [--n-envs 1]
 
-Both runs use the same PPO settings (the preset), the same vectorisation and
-the same wrappers (normalised steering, Monitor); the zero-cost environment
-returns a constant observation of the same shape, reward 0 and episodes of
-1000 steps, so the difference is what simulating, perceiving and (COIL)
-asking the guide cost. Each is timed after ``--warmup`` steps of training
-(torch start-up; perception caches its spline fits by the set of cones in
-view, so a track's first laps cost more than the rest of a run). Prints
-steps/s of each and their ratio (goal ≥ 0.8).
+For each method (RL: plain PPO; COIL: PPO with the centre guide in the
+observation), the same PPO (the preset's settings, one torch thread) trains on
+the real training stack (``make_vec_env``: the environment, the guide, the
+wrappers, Monitor) and on a zero-cost environment of the same spaces (a
+constant observation, reward 0, episodes of 1000 steps, under Monitor), so the
+difference is what simulating, perceiving and asking the guide cost. Each is
+timed after ``--warmup`` steps of training (torch start-up; perception caches
+its spline fits by the set of cones in view, so a track's first laps cost more
+than the rest of a run). Real and zero-cost runs alternate, ``--repeats``
+times each, so a change in the machine's load touches both; the ratio of the
+medians is printed with the load average before and after (goal >= 0.8).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import gymnasium as gym
@@ -66,40 +70,59 @@ def measure(vec_env, hp: dict, steps: int, seed: int, warmup: int) -> float:
     return steps / elapsed
 
 
+def load() -> str:
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
 def main() -> None:
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     import coil_lab  # noqa: F401
-    from coil_lab.agents.envs import make_vec_env
+    from coil_lab.agents.envs import make_vec_env, safe_start_method
     from coil_lab.agents.training import hyperparameters
     from coil_lab.env import EnvConfig
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--steps", type=int, default=20480)
-    p.add_argument("--n-envs", type=int, default=2)
+    p.add_argument("--methods", default="ppo,coil", help="comma-separated: ppo (RL), coil (default both)")
+    p.add_argument("--steps", type=int, default=10240, help="timed steps per measurement")
+    p.add_argument("--repeats", type=int, default=2, help="measurements of each (real, zero-cost), alternating")
+    p.add_argument("--n-envs", type=int, default=1)
     p.add_argument("--vec", default="auto", choices=["auto", "dummy", "subproc"])
-    p.add_argument("--method", default="coil", choices=["coil", "ppo"])
     p.add_argument("--preset", default="fast")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--warmup", type=int, default=10240, help="steps trained before timing (default 10240)")
+    p.add_argument("--warmup", type=int, default=4096, help="steps trained before timing (default 4096)")
     p.add_argument("--json", help="write the figures as JSON")
     args = p.parse_args()
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for m in methods:
+        if m not in ("ppo", "coil"):
+            p.error(f"--methods: unknown method {m!r} (ppo, coil)")
     torch.set_num_threads(1)
     hp = hyperparameters("ppo", args.preset)
-    guides = ["centre"] if args.method == "coil" else []
-    real = measure(make_vec_env(args.n_envs, "train", guides, EnvConfig(), None, args.vec), hp, args.steps, args.seed, args.warmup)
     use_sub = args.vec == "subproc" or (args.vec == "auto" and args.n_envs > 1)
-    fns = [ZeroFactory(20 + len(guides)) for _ in range(args.n_envs)]
-    zero_env = SubprocVecEnv(fns, start_method="fork") if use_sub else DummyVecEnv(fns)
-    zero = measure(zero_env, hp, args.steps, args.seed, args.warmup)
-    out = {"method": args.method, "preset": args.preset, "n_envs": args.n_envs,
-           "vec": "subproc" if use_sub else "dummy", "steps": args.steps, "cone_track_steps_per_s": round(real, 1),
-           "zero_cost_steps_per_s": round(zero, 1), "ratio": round(real / zero, 3)}
-    print(f"PPO ({args.preset} preset, {args.method}, {args.n_envs} env(s), {out['vec']}), {args.steps} steps each:")
-    print(f"  CoilLab/ConeTrack-v1  {real:8.0f} steps/s")
-    print(f"  zero-cost env         {zero:8.0f} steps/s")
-    print(f"  ratio                 {real / zero:8.3f}   (goal >= 0.8)")
+    out = {"preset": args.preset, "n_envs": args.n_envs, "vec": "subproc" if use_sub else "dummy",
+           "steps": args.steps, "repeats": args.repeats, "load_before": load(), "methods": {}}
+    for method in methods:
+        guides = ["centre"] if method == "coil" else []
+        real, zero = [], []
+        for _ in range(args.repeats):
+            real.append(measure(make_vec_env(args.n_envs, "train", guides, EnvConfig(), None, args.vec), hp,
+                                args.steps, args.seed, args.warmup))
+            fns = [ZeroFactory(20 + len(guides)) for _ in range(args.n_envs)]
+            zero_env = SubprocVecEnv(fns, start_method=safe_start_method()) if use_sub else DummyVecEnv(fns)
+            zero.append(measure(zero_env, hp, args.steps, args.seed, args.warmup))
+        r, z = float(np.median(real)), float(np.median(zero))
+        out["methods"][method] = {"cone_track_steps_per_s": round(r, 1), "zero_cost_steps_per_s": round(z, 1),
+                                  "ratio": round(r / z, 3), "cone_track_runs": [round(x, 1) for x in real],
+                                  "zero_cost_runs": [round(x, 1) for x in zero]}
+    out["load_after"] = load()
+    print(f"PPO ({args.preset} preset, {args.n_envs} env(s), {out['vec']}), {args.steps} steps x {args.repeats} "
+          f"each; load average {out['load_before']} before, {out['load_after']} after:")
+    for method, m in out["methods"].items():
+        name = "RL (PPO)" if method == "ppo" else "COIL (centre guide)"
+        print(f"  {name:20s} ConeTrack {m['cone_track_steps_per_s']:7.0f} steps/s, zero-cost "
+              f"{m['zero_cost_steps_per_s']:7.0f} steps/s, ratio {m['ratio']:.3f}   (goal >= 0.8)")
     if args.json:
         from coil_lab.tracks.io import atomic_write_text
 

@@ -162,18 +162,24 @@ class RunCallback(BaseCallback):
             self.checkpoint_steps = steps
 
     def _progress(self) -> None:
-        done = self.num_timesteps - (self._start_steps or 0)
-        elapsed = max(time.perf_counter() - self._t0, 1e-9)
-        mean = float(np.mean(self.recent)) if self.recent else float("nan")
-        if self._bar is not None and not self._bar.disable:
+        """The progress bar or line: once a second at most (this runs every step; nothing is computed between)."""
+        if not self.run.progress:
+            return
+        bar = self._bar is not None and not self._bar.disable
+        if bar:
             self._bar.n = self.num_timesteps
-            if time.perf_counter() - self._last_print > 1.0:
-                self._last_print = time.perf_counter()
-                self._bar.set_postfix_str(f"{done / elapsed:.0f} steps/s, mean reward {mean:.1f}, "
-                                          f"best {self.run.best_reward:.1f}", refresh=False)
-                self._bar.refresh()
-        elif self.run.progress and time.perf_counter() - self._last_print > self.run.print_every_s:
-            self._last_print = time.perf_counter()
+        now = time.perf_counter()
+        if now - self._last_print <= (1.0 if bar else self.run.print_every_s):
+            return
+        self._last_print = now
+        done = self.num_timesteps - (self._start_steps or 0)
+        elapsed = max(now - self._t0, 1e-9)
+        mean = float(np.mean(self.recent)) if self.recent else float("nan")
+        if bar:
+            self._bar.set_postfix_str(f"{done / elapsed:.0f} steps/s, mean reward {mean:.1f}, "
+                                      f"best {self.run.best_reward:.1f}", refresh=False)
+            self._bar.refresh()
+        else:
             print(f"step {self.num_timesteps}/{self.run.target_steps}  {done / elapsed:.0f} steps/s  "
                   f"mean reward (last {len(self.recent)}) {mean:.1f}  best {self.run.best_reward:.1f}  "
                   f"wall {self.wall_s() / 60:.1f} min", flush=True)

@@ -2,7 +2,7 @@
 
 ``CoilLab/ConeTrack-v1`` → (COIL) :class:`GuideObservation` with the guides →
 :class:`NormalizedSteering` ([-1, 1]) or :class:`DiscreteSteering` (DQN) →
-:class:`DropInfo` (training only: no perception objects between processes) →
+:class:`DropInfo` (training only: the info keeps only what the training logs read) →
 SB3 ``Monitor`` (training only: episode statistics) → :class:`Resumable`
 (training only: what an exact resume needs of each environment).
 """
@@ -18,9 +18,10 @@ import numpy as np
 
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
-# What training does not read: kept out of the per-step messages between SubprocVecEnv workers and the learner.
-TRAINING_DROPS = ("perception", "reward_terms", "lap_times", "guide_actions", "guide_names", "episode_return",
-                  "lap_progress", "progress", "distance", "steering_deg")
+# What training reads of each step's info (the episode log: coil_lab.agents.callbacks, and the Monitor's
+# episode record); the rest is dropped before SB3 copies the info every step (deepcopy in DummyVecEnv,
+# pickling between SubprocVecEnv workers and the learner).
+TRAINING_INFO = ("track", "laps", "crash", "is_success", "time")
 
 
 def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None = None, discrete: int | None = None,
@@ -33,7 +34,7 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     if training:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(DropInfo(env, TRAINING_DROPS), info_keywords=("track", "laps", "crash", "is_success", "time"))
+        env = Monitor(DropInfo(env, keep=TRAINING_INFO), info_keywords=TRAINING_INFO)
         env = Resumable(env)
     return env
 

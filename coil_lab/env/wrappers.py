@@ -78,7 +78,35 @@ def _guide_name(guide) -> str:
     return str(getattr(guide, "name", type(guide).__name__))
 
 
-class GuideObservation(gym.Wrapper):
+class CallableGuide:
+    """A guide from a plain function ``fn(observation, info) -> action`` (or an object's ``act`` without ``reset``)."""
+
+    def __init__(self, fn, name: str | None = None) -> None:
+        self.fn = fn
+        self.name = name or str(getattr(fn, "__name__", type(fn).__name__))
+
+    def act(self, observation, info):
+        return self.fn(observation, info)
+
+    def reset(self) -> None:
+        pass
+
+
+def as_guide(guide):
+    """A guide object (``act`` and ``reset``) from a spec string, a guide object or a callable."""
+    if isinstance(guide, str):
+        from coil_lab.guides import guide_from_spec
+
+        return guide_from_spec(guide)
+    if hasattr(guide, "act"):
+        return guide if hasattr(guide, "reset") else CallableGuide(guide.act, _guide_name(guide))
+    if callable(guide):
+        return CallableGuide(guide)
+    raise ValueError(f"a guide is a spec string, an object with act(obs, info) or a callable guide(obs, info); "
+                     f"got {type(guide).__name__}")
+
+
+class GuideObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Append each guide's suggested steering, normalised to [-1, 1], to the observation (COIL).
 
     ## Observation Space
@@ -90,22 +118,38 @@ class GuideObservation(gym.Wrapper):
     in the order of ``guides``, and ``guide_names``.
 
     ## Arguments
-    ``guides``: spec strings (see :func:`coil_lab.guides.guide_from_spec`) or
-    driver objects with ``act(observation, info)``. ``max_steer_deg``: the
-    normalisation (default: the environment's steering limit, else 80).
+    ``guides``: spec strings (see :func:`coil_lab.guides.guide_from_spec`),
+    objects with ``act(observation, info)`` or callables ``guide(observation, info)``.
+    ``max_steer_deg``: the normalisation (default: the environment's steering limit, else 80).
+
+    ## Any environment with a Box action space
+    On an environment that is not COIL Lab's (no ``config.sim``), with guides
+    that are all objects or callables (no spec strings) and no ``max_steer_deg``,
+    each guide returns an action of the environment's action space; it is
+    appended normalised to [-1, 1] by the action space's bounds (which must be
+    finite), one number per action component, guide after guide. The layout
+    names each number ``NAME[j]`` when the action has more than one component.
 
     Guides are reset at every ``reset``; a guide with a ``seed`` method (noisy,
     random) is reseeded from the reset seed, so a seeded run is reproducible.
     """
 
     def __init__(self, env: gym.Env, guides, max_steer_deg: float | None = None) -> None:
-        super().__init__(env)
+        # recorded (not copied) so that env.spec.make() rebuilds the wrapper, as Gymnasium's check_env asks
+        gym.utils.RecordConstructorArgs.__init__(self, guides=guides, max_steer_deg=max_steer_deg,
+                                                 _disable_deepcopy=True)
+        gym.Wrapper.__init__(self, env)
         from coil_lab.guides import guide_from_spec
 
-        guides = [guides] if isinstance(guides, str) else list(guides)
+        guides = list(guides) if isinstance(guides, (list, tuple)) else [guides]
         if not guides:
             raise ValueError("GuideObservation needs at least one guide")
-        self.guides = [guide_from_spec(g) if isinstance(g, str) else g for g in guides]
+        config = getattr(env.unwrapped, "config", None)
+        if (max_steer_deg is None and not hasattr(config, "sim")
+                and not any(isinstance(g, str) for g in guides)):
+            self._init_generic(env, guides)
+            return
+        self.guides = [guide_from_spec(g) if isinstance(g, str) else as_guide(g) for g in guides]
         self.guide_specs = tuple(g if isinstance(g, str) else _guide_name(g) for g in guides)
         if max_steer_deg is None:
             config = getattr(env.unwrapped, "config", None)
@@ -120,6 +164,38 @@ class GuideObservation(gym.Wrapper):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         inner = env_layout(env)
         self.layout = ObservationLayout(inner.base_size, inner.guides + self.guide_specs)
+
+    def _init_generic(self, env: gym.Env, guides) -> None:
+        """Any environment: each guide suggests an action of its Box action space (see the class docstring)."""
+        act, base = env.action_space, env.observation_space
+        if not isinstance(act, spaces.Box):
+            raise ValueError(f"GuideObservation needs a Box action space, got {act}")
+        if not (np.all(np.isfinite(act.low)) and np.all(np.isfinite(act.high))):
+            raise ValueError(f"GuideObservation needs a Box action space with finite bounds, got {act}")
+        if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+            raise ValueError(f"GuideObservation needs a flat Box observation, got {base}")
+        self.guides = [as_guide(g) for g in guides]
+        self.guide_specs = tuple(_guide_name(g) for g in self.guides)
+        self.max_steer_deg = None
+        self._shape = act.shape
+        self._low = act.low.astype(np.float64).reshape(-1)
+        self._span = np.maximum((act.high.astype(np.float64) - act.low).reshape(-1), 1e-12)
+        k = self._low.size
+        n = len(self.guides) * k
+        low = np.concatenate([base.low, -np.ones(n)]).astype(np.float32)
+        high = np.concatenate([base.high, np.ones(n)]).astype(np.float32)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        names = self.guide_specs if k == 1 else tuple(f"{g}[{j}]" for g in self.guide_specs for j in range(k))
+        self.layout = ObservationLayout(int(base.shape[0]), names)
+        self._augment = self._augment_actions
+
+    def _augment_actions(self, observation, info):
+        raw = np.stack([np.asarray(g.act(observation, info), dtype=np.float64).reshape(self._shape).reshape(-1)
+                        for g in self.guides])
+        info["guide_actions"] = raw.tolist()
+        info["guide_names"] = list(self.guide_specs)
+        norm = np.clip(2.0 * (raw - self._low) / self._span - 1.0, -1.0, 1.0).reshape(-1)
+        return np.concatenate([np.asarray(observation, dtype=np.float32).reshape(-1), norm.astype(np.float32)]), info
 
     def suggestions(self, observation, info) -> np.ndarray:
         """Each guide's suggestion in degrees for this step."""
@@ -157,8 +233,15 @@ def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
     model's :meth:`~coil_lab.agents.drivers.ModelDriver.model_input` (inference)
     both call it, so the network sees the same numbers in both (float32).
     """
-    norm = np.clip(np.asarray(suggestions_deg, dtype=np.float64) / float(max_steer_deg), -1.0, 1.0)
-    return np.concatenate([np.asarray(observation, dtype=np.float32).reshape(-1), norm.astype(np.float32)])
+    base = np.asarray(observation, dtype=np.float32).reshape(-1)
+    values = np.asarray(suggestions_deg, dtype=np.float64).reshape(-1)
+    out = np.empty(base.size + values.size, dtype=np.float32)
+    out[:base.size] = base
+    scale = float(max_steer_deg)
+    for i, deg in enumerate(values.tolist()):  # a handful of numbers: plain floats beat array calls here
+        v = deg / scale
+        out[base.size + i] = -1.0 if v < -1.0 else 1.0 if v > 1.0 else v  # NaN stays NaN, as np.clip leaves it
+    return out
 
 
 def seed_guides(guides, seed: int | None) -> None:
@@ -217,13 +300,23 @@ class DiscreteSteering(gym.ActionWrapper):
 
 
 class DropInfo(gym.Wrapper):
-    """Remove bulky info entries (``perception``) so vectorised workers send less between processes."""
+    """Remove info entries nobody downstream reads: ``keys`` (default ``perception``), or with ``keep`` every
+    entry but those.
 
-    def __init__(self, env: gym.Env, keys=("perception",)) -> None:
+    Training keeps only what its logs read: SB3's vectorised environments copy
+    every step's info (``DummyVecEnv`` deep-copies it, ``SubprocVecEnv`` pickles
+    it between processes), and the full info of ``CoilLab/ConeTrack-v1`` costs
+    more to copy than the environment's physics costs to step.
+    """
+
+    def __init__(self, env: gym.Env, keys=("perception",), keep=None) -> None:
         super().__init__(env)
         self.keys = tuple(keys)
+        self.keep = None if keep is None else tuple(keep)
 
     def _drop(self, info):
+        if self.keep is not None:
+            return {k: info[k] for k in self.keep if k in info}
         for k in self.keys:
             info.pop(k, None)
         return info
