@@ -349,10 +349,7 @@ def _torch_parts(model) -> tuple[dict, dict]:
             obj = getattr(obj, part)
         return obj
 
-    optimizers = {n: attr(n) for n in names if n != "policy"}
-    if not optimizers:  # SB3 lists PPO's and A2C's one optimizer with the policy
-        optimizers = {"policy.optimizer": model.policy.optimizer}
-    return optimizers, {n: attr(n) for n in (variables or [])}
+    return {n: attr(n) for n in names if n != "policy"}, {n: attr(n) for n in (variables or [])}
 
 
 def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) -> None:
@@ -647,6 +644,19 @@ def _step_of(text: str) -> float:
 def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
           tensorboard: bool = True, command: str | None = None) -> TrainResult:
     """Train as ``config`` says, into ``out`` (see :func:`train_ppo` for what the settings mean).
+
+    The run folder is locked first (:mod:`coil_lab.agents.runlock`): a second training into it refuses
+    with :class:`~coil_lab.agents.runlock.RunLocked` before it touches anything.
+    """
+    from coil_lab.agents.runlock import RunLock
+
+    with RunLock(Path(str(model_stem(out)) + ".run")):
+        return _train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command)
+
+
+def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
+           tensorboard: bool = True, command: str | None = None) -> TrainResult:
+    """:func:`train`'s work, with the run folder's lock held.
 
     The run folder is locked first (:mod:`coil_lab.agents.runlock`): a second training into it refuses
     with :class:`~coil_lab.agents.runlock.RunLocked` before it touches anything.
