@@ -658,19 +658,6 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
            tensorboard: bool = True, command: str | None = None) -> TrainResult:
     """:func:`train`'s work, with the run folder's lock held.
 
-    The run folder is locked first (:mod:`coil_lab.agents.runlock`): a second training into it refuses
-    with :class:`~coil_lab.agents.runlock.RunLocked` before it touches anything.
-    """
-    from coil_lab.agents.runlock import RunLock
-
-    with RunLock(Path(str(model_stem(out)) + ".run")):
-        return _train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command)
-
-
-def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
-           tensorboard: bool = True, command: str | None = None) -> TrainResult:
-    """:func:`train`'s work, with the run folder's lock held.
-
     Resume is exact: checkpoints are written at rollout boundaries with the random generators and each
     environment's episode, so an interrupted and resumed run gives the numbers of an uninterrupted one
     (docs/guarantees.md says what differs: wall-clock times and TensorBoard's event files).
