@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from coil_lab.tracks import geometry as geo
 from coil_lab.tracks.model import Track, TrackError
@@ -67,8 +68,6 @@ def densify_line(cones: np.ndarray, spacing: float = DEFAULT_SPACING,
     ``straight``: on the straight line between the two cones instead. Returns
     the new line and the number of cones added.
     """
-    from scipy.interpolate import CubicSpline
-
     if not (math.isfinite(spacing) and spacing > 0):
         raise ValueError(f"spacing must be a positive number of metres, got {spacing!r}")
     pts = np.asarray(cones, dtype=float).reshape(-1, 2)

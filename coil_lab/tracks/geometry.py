@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
 
 
 def closed_spline(points: np.ndarray, spacing: float) -> np.ndarray:
@@ -178,8 +179,6 @@ def segment_intersections_near(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray]:
     half lengths, so a KD-tree of midpoints gives the candidate pairs
     (O(N log N) for tracks whose cones are about evenly spaced).
     """
-    from scipy.spatial import cKDTree
-
     if not len(a0) or not len(b0):
         return np.empty(0, int), np.empty(0, int)
     ma, mb = (a0 + a1) / 2, (b0 + b1) / 2
@@ -204,8 +203,6 @@ def distance_to_closed_polyline(points: np.ndarray, line: np.ndarray, neighbours
     measured; that is the exact distance whenever the nearest segment has one
     of those vertices as an end (always, for cone lines of even spacing).
     """
-    from scipy.spatial import cKDTree
-
     points = np.asarray(points, float).reshape(-1, 2)
     n = len(line)
     if not len(points) or not n:

@@ -30,10 +30,13 @@ import os
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from coil_lab import fileio
 from coil_lab.fileio import open_regular, read_limited
+from coil_lab.tracks import geometry as geo
 from coil_lab.tracks import sanity
+from coil_lab.tracks.densify import DEFAULT_SPACING, check_spacing, densify
 from coil_lab.tracks.model import Track, TrackError
 
 FORMAT_NAME = "coil-lab-track"
@@ -236,8 +239,6 @@ def drop_repeats(points, tolerance: float = 1e-3) -> tuple[np.ndarray, list[int]
     A drawn loop is often closed by repeating its first cone as its last; the
     repeat is the same cone, not a second one.
     """
-    from scipy.spatial import cKDTree
-
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) < 2:
         return pts, []
@@ -339,8 +340,6 @@ def clean_loop(points: np.ndarray, max_ratio: float = 4.0) -> bool:
     A file's own order is kept when it is clean; only otherwise are the cones
     put in order by a nearest-neighbour walk (:func:`_chain`).
     """
-    from coil_lab.tracks import geometry as geo
-
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) < 4:
         return False
@@ -373,8 +372,6 @@ def _chain(points: np.ndarray, first: int) -> np.ndarray:
     asking for more of them only when every one returned is already visited,
     so a track's walk costs O(N log N) rather than O(N²).
     """
-    from scipy.spatial import cKDTree
-
     n = len(points)
     tree = cKDTree(points)
     visited = np.zeros(n, dtype=bool)
@@ -423,8 +420,6 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
     place cones 3–5 m apart, too sparse for the paper world's 7 m sensor.
     The cone limit is checked before any cone is added.
     """
-    from coil_lab.tracks.densify import DEFAULT_SPACING, check_spacing, densify
-
     source = str(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise TrackError(f"scale must be a positive number, got {scale!r}", source, "--scale")

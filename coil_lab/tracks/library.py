@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from functools import lru_cache
+from importlib.resources import files
 from pathlib import Path
 
 from coil_lab.tracks.io import read_track_file
@@ -34,13 +36,9 @@ def data_dir(kind: str) -> Path:
         return Path(override)
     candidates = []
     try:
-        from importlib.resources import files
-
         candidates.append(Path(str(files("coil_lab") / "data" / kind)))
     except (ImportError, TypeError):  # pragma: no cover - not a plain folder (a zip import)
         pass
-    import sys
-
     candidates += [PROJECT_ROOT / kind, Path(sys.prefix) / "share" / "coil-lab" / kind]
     for c in candidates:
         if c.is_dir():

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from coil_lab.tracks import geometry as geo
 from coil_lab.tracks.model import Track, TrackError
@@ -230,8 +231,6 @@ def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> li
     a kink) is drivable: the original simulator's guide and ours drive it,
     holding the boundary they saw last. Nothing in view is not.
     """
-    from scipy.spatial import cKDTree
-
     tangent = geo.tangents_closed(centre)
     cos_fov = math.cos(math.radians(rules.fov_deg))
     trees, seen = {}, {}
