@@ -103,11 +103,17 @@ def is_regular(path) -> bool:
 
 
 # ---------------------------------------------------------------------- writing
+SYSTEM_TREES = ("/dev/", "/proc/", "/sys/")
+
+
 def output_target(path) -> Path:
     """Where writing ``path`` puts the bytes: ``path`` itself, or a symbolic link's final target.
 
     Raises :class:`NotARegularFile` when what is there is not a regular file
-    (nothing is ever replaced but a regular file).
+    (nothing is ever replaced but a regular file), and for any path in or
+    through ``/dev``, ``/proc`` or ``/sys`` (``/dev/stdout`` is refused even
+    when the shell has pointed it at a regular file: that file is the
+    caller's stream, not a file to replace).
     """
     p = Path(path)
     if not str(path):
@@ -118,7 +124,33 @@ def output_target(path) -> Path:
         mode = None  # nothing there (or a dangling link: its target is created, as open() would)
     if mode is not None and not stat.S_ISREG(mode):
         raise NotARegularFile(p, kind_of(mode), "refusing to replace it")
-    return Path(os.path.realpath(p)) if p.is_symlink() else p
+    real = os.path.realpath(p)
+    for where in [os.path.abspath(p), real, *_hops(p)]:
+        if where.startswith(SYSTEM_TREES):  # /dev/stdout redirected to a file resolves to that file: not ours
+            raise NotARegularFile(p, f"path through /{where.split('/')[1]}",
+                                  "refusing to replace it (write to a file and redirect it instead)")
+    return Path(real) if p.is_symlink() else p
+
+
+def _hops(path, limit: int = 40) -> list[str]:
+    """Every place the symbolic links on the way to ``path`` point (absolute), in order."""
+    out: list[str] = []
+    pending = [c for c in os.path.abspath(path).split("/") if c]
+    here = "/"
+    while pending and len(out) < limit:
+        part = pending.pop(0)
+        if part == "..":
+            here = os.path.dirname(here)
+            continue
+        candidate = os.path.join(here, part)
+        if os.path.islink(candidate):
+            target = os.path.normpath(os.path.join(here, os.readlink(candidate)))
+            out.append(target)
+            pending = [c for c in target.split("/") if c] + pending
+            here = "/"
+        else:
+            here = candidate
+    return out
 
 
 def output_problem(path) -> str | None:
@@ -171,15 +203,15 @@ def atomic_write_text(path, text: str) -> None:
 
 
 # ---------------------------------------------------------------------- names
-_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+_UNSAFE = re.compile(r"[^\w.-]+|\.{2,}")  # \w: letters and digits of any script, and _
 MAX_NAME = 100
 
 
 def safe_filename(name, default: str = "unnamed") -> str:
     """``name`` as one harmless path component: only letters, digits, ``.``, ``_`` and ``-``; runs of
-    anything else (separators, spaces, control characters) become ``_``; no leading ``.`` or ``-``; at
-    most 100 characters; ``default`` when nothing is left (``..``, ``/``, an empty name)."""
-    text = _UNSAFE.sub("_", str(name)).lstrip(".-")[:MAX_NAME].strip("_")
+    anything else (separators, spaces, control characters, ``..``) become one ``_``; no leading ``.``,
+    ``_`` or ``-``; at most 100 characters; ``default`` when nothing is left (``..``, ``/``, "")."""
+    text = re.sub("_+", "_", _UNSAFE.sub("_", str(name))).lstrip("._-")[:MAX_NAME].rstrip("_")
     return text if text.strip(".") else default
 
 

@@ -35,13 +35,16 @@ EPISODE_FIELDS = ["step", "wall_s", "env", "track", "reward", "length", "laps", 
 
 
 def append_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
-    """Append rows (header first when the file is new); flushed so a killed run keeps its log."""
+    """Append rows (header first when the file is new); flushed so a killed run keeps its log. Text
+    cells that start like a spreadsheet formula (a track named ``=cmd``) are escaped (:func:`csv_cell`)."""
+    from coil_lab.fileio import csv_cell
+
     new = not path.exists() or path.stat().st_size == 0
     with open(path, "a", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         if new:
             w.writeheader()
-        w.writerows(rows)
+        w.writerows({k: csv_cell(v) for k, v in row.items()} for row in rows)
 
 
 def drive_model(model, env, track: str, deterministic: bool = True) -> dict:

@@ -222,10 +222,24 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
         ctx = mp.get_context(safe_start_method())  # never plain fork: this process may run threads
         with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
             records = pool.map(run_trial, tasks, chunksize=1)
-    per_track = {name: summarise([r for r in records if r["track"] == name]) for name in dict.fromkeys(names)}
+    names = track_labels(names)  # two tracks of one name are two rows, not one merged row
+    for task, record in zip(tasks, records, strict=True):
+        record["track"] = names[task[2]]
+    per_track = {name: summarise([r for r, t in zip(records, tasks, strict=True) if t[2] == i])
+                 for i, name in enumerate(names)}
     return {"policy": policy_spec, "tracks": names, "trials": trials, "laps": laps, "seed": seed,
             "world": env_cfg.world, "paper_clock": env_cfg.sim.paper_clock, "deterministic": deterministic, "start_noise": noise, "identical_trials": identical,
             "per_track": per_track, "overall": summarise(records), "records": records}
+
+
+def track_labels(names: list[str]) -> list[str]:
+    """One label per track: its name, and ``name#2``, ``name#3``... for later tracks of a name already used."""
+    seen: dict[str, int] = {}
+    out = []
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
+    return out
 
 
 def _is_random(driver) -> bool:

@@ -112,7 +112,9 @@ class Actions:
 
         if self.track.source and Path(self.track.source).exists():
             return Path(self.track.source)
-        candidate = tracks_dir() / f"{self.track.name}.json"
+        from coil_lab.fileio import safe_filename
+
+        candidate = tracks_dir() / f"{safe_filename(self.track.name, 'track')}.json"  # a name is not a path
         if candidate.exists() and not self.track.name.startswith("generated-"):
             return candidate
         save_track_json(self.track, candidate)

@@ -109,7 +109,15 @@ def output_problem(path, kind: str = "file") -> str | None:
     Nothing is created: missing parent folders are fine when the nearest
     existing one is a writable directory (the writers create the rest).
     """
+    if not str(path).strip():
+        return "an empty path names no file or folder"
     p = Path(path)
+    if kind == "file" and (p.exists() or p.is_symlink()):
+        from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
+
+        problem = _special(p)
+        if problem:
+            return problem
     if p.exists():
         if kind == "file" and p.is_dir():
             return f"{p} is a directory, not a file"

@@ -20,6 +20,14 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_demo)
 
 
+def frame_path(prefix: str, track_name: str) -> str:
+    """``--frame PREFIX``'s file for a track: the prefix, then the track's name made a safe file name
+    (a name is data: ``../../x`` or ``/etc/x`` become ``x`` and ``etc_x``, inside the prefix's folder)."""
+    from coil_lab.fileio import safe_filename
+
+    return f"{prefix}{safe_filename(track_name, 'track')}.png"
+
+
 def drive(track, laps: int = 3, frame: str | None = None) -> dict:
     import gymnasium as gym
 
@@ -35,7 +43,7 @@ def drive(track, laps: int = 3, frame: str | None = None) -> dict:
         import pygame
 
         image = env.render()
-        pygame.image.save(pygame.surfarray.make_surface(image.transpose(1, 0, 2)), f"{frame}{track.name}.png")
+        pygame.image.save(pygame.surfarray.make_surface(image.transpose(1, 0, 2)), frame_path(frame, track.name))
     env.close()
     return {"track": track.name, "laps": info["laps"], "crash": info["crash"], "lap_times": info["lap_times"],
             "return": ret}
@@ -50,7 +58,7 @@ def cmd_demo(args) -> int:
         raise UserError(str(exc)) from None
     if args.frame:
         for track in tracks:
-            check_output_file(f"{args.frame}{track.name}.png", "--frame")
+            check_output_file(frame_path(args.frame, track.name), "--frame")
     for track in tracks:
         r = drive(track, args.laps, args.frame)
         laps = ", ".join(f"{t:.1f}s" for t in r["lap_times"]) or "-"

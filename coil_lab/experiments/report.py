@@ -254,8 +254,10 @@ def _figure(curves: dict, path: Path, window: int | None) -> bool:
 
 
 def _csv(rows: list[list]) -> str:
+    from coil_lab.fileio import csv_cell  # a driver or track named "=cmd" stays text in a spreadsheet
+
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(rows)
+    csv.writer(buf, lineterminator="\n").writerows([csv_cell(c) for c in row] for row in rows)
     return buf.getvalue()
 
 
