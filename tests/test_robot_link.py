@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import socket
 import threading
 import time
@@ -408,3 +409,55 @@ def test_exit_after_a_reconnect_stops_the_live_lidar(tmp_path, capfd, paper):
         stop.set()
         sim.join(timeout=3)
         vr.close()
+
+
+# ---------------------------------------------------------------------- a serial command line
+def test_serial_command_line_handshake_and_write_timeout():
+    """``--cmd serial:PORT``: the handshake runs both ways on the line (here a pty, the robot's end played by a
+    verifier); once nobody reads the line, a send gives up after its write timeout instead of blocking."""
+    import tty
+
+    from coil_lab.robot.command import CommandVerifier, FrameStream
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    tty.setraw(master)
+    verifier = CommandVerifier(KEY)
+    serving = threading.Event()
+    serving.set()
+
+    def robot_end():
+        stream = FrameStream()
+        while serving.is_set():
+            if not select.select([master], [], [], 0.02)[0]:
+                continue
+            for frame in stream.feed(os.read(master, 4096)):
+                _, reply = verifier.handle(frame)
+                if reply is not None:
+                    os.write(master, reply)
+
+    th = threading.Thread(target=robot_end, daemon=True)
+    th.start()
+    tx = CommandSender(f"serial:{os.ttyname(slave)}", KEY)
+    try:
+        assert tx.connect(timeout=2.0)
+        for _ in range(5):
+            tx.send(0.1, 0.1)
+        deadline = time.monotonic() + 2
+        while verifier.accepted < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert verifier.accepted == 5
+        serving.clear()
+        th.join()
+        slowest = 0.0
+        for _ in range(4000):  # fills the pty's buffer: then each write times out
+            t = time.monotonic()
+            tx.send(0.1, 0.1)
+            slowest = max(slowest, time.monotonic() - t)
+            if tx.write_failures >= 2:
+                break
+        assert tx.write_failures >= 2 and slowest < 0.5
+    finally:
+        tx.close()
+        os.close(master)
+        os.close(slave)

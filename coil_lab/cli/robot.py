@@ -99,6 +99,8 @@ def register(sub) -> None:
     t.add_argument("--attempts", type=int, default=3)
     t.add_argument("--laps", type=int, default=1)
     t.add_argument("--scan-hz", type=float, default=5.5)
+    t.add_argument("--real-time", action="store_true",
+                   help="run the virtual robot in real time (a lap takes its lap time) instead of lockstep")
     t.add_argument("--out", default="runs/transfer", help="folder for report.md and transfer.json")
     _common(t, keys=False)  # each attempt makes its own random key and loopback ports
     t.set_defaults(func=cmd_transfer)
@@ -165,6 +167,19 @@ def _world(args, policy=None):
 
 def _on_sigterm(*_):
     raise KeyboardInterrupt
+
+
+def _real_time_process() -> None:
+    """Before a real-time loop: one thread for torch (one small forward pass a cycle; more threads only
+    contend on a busy machine), and everything allocated so far out of the garbage collector's full passes
+    (gc.freeze), so a collection never scans the libraries' objects in the middle of a cycle."""
+    import gc
+
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+    gc.collect()
+    gc.freeze()
 
 
 def _estop_on_signal(link):
@@ -278,6 +293,7 @@ def cmd_robot(args) -> int:
         raise UserError(str(exc)) from None
     old = signal.signal(signal.SIGTERM, _on_sigterm)
     old_usr1 = _estop_on_signal(link)
+    _real_time_process()
     console = _Console(link, args.estop)
     try:
         summary = link.run(lidar, max_time=args.duration, reopen=open_lidar)
@@ -364,6 +380,7 @@ def cmd_virtual(args) -> int:
             crashed[0] = True
             print(f"crash: {robot_.crash} at {robot_.time:.1f} s", file=sys.stderr)
 
+    _real_time_process()
     try:
         vr.run(max_time=args.duration, laps=args.laps or None, on_step=report)
     except KeyboardInterrupt:
@@ -398,10 +415,12 @@ def cmd_transfer(args) -> int:
     def show(row):
         lt = "-" if row["lap_time"] is None else f"{row['lap_time']:.2f} s"
         print(f"{row['policy']:8s} noise {row['noise_m']:g} m: {row['completed']}/{row['attempts']} complete, "
-              f"lap {lt}, smoothness {row['smoothness']:.3f}", file=sys.stderr)
+              f"lap {lt}, smoothness {row['smoothness']:.3f}, watchdog stops {row['watchdog_stops']}",
+              file=sys.stderr)
 
     try:
-        result = transfer(policies, track, noise, args.attempts, args.laps, robot, lidar, args.world, progress=show)
+        result = transfer(policies, track, noise, args.attempts, args.laps, robot, lidar, args.world, progress=show,
+                          real_time=args.real_time)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     os.makedirs(args.out, exist_ok=True)

@@ -378,10 +378,9 @@ class CommandSender:
 
     def _read(self) -> list[bytes]:
         out = []
-        if self._serial is not None:
+        if self._serial is not None:  # timeout=0: read() returns what has arrived (in_waiting is no count here)
             try:
-                n = self._serial.in_waiting
-                data = self._serial.read(n) if n else b""
+                data = self._serial.read(4096)
             except Exception:  # noqa: BLE001
                 data = b""
             return self._stream.feed(data) if data else []

@@ -1,7 +1,7 @@
 """The transfer experiment (the paper's Table 3): each driver drives the virtual robot through the real bytes.
 
 Every attempt starts a :class:`~coil_lab.robot.virtual.VirtualRobot` in
-lockstep on loopback ports and a :class:`~coil_lab.robot.link.RobotLink`
+lockstep (or, with ``real_time``, in real time) on loopback ports and a :class:`~coil_lab.robot.link.RobotLink`
 reading its emulated RPLidar and sending it authenticated UDP commands: the
 same code path as a real robot, only the physics are simulated. Lap time is
 in the robot's seconds; smoothness is the paper's robot measure (§3.2): the
@@ -41,8 +41,9 @@ def steering_smoothness(steering_deg, alpha: float) -> float:
 
 
 def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, laps: int = 1, seed: int = 0,
-                  max_time: float | None = None, wall_limit_s: float = 600.0) -> dict:
-    """One attempt: a fresh virtual robot (lockstep, loopback) driven by ``policy`` for ``laps`` laps."""
+                  max_time: float | None = None, wall_limit_s: float | None = None, real_time: bool = False) -> dict:
+    """One attempt: a fresh virtual robot (lockstep, or ``real_time``; loopback) driven by ``policy`` for
+    ``laps`` laps."""
     import dataclasses
 
     from coil_lab.agents.loading import load_policy
@@ -58,8 +59,10 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
     key = os.urandom(32)
     if max_time is None:
         max_time = 3.0 * laps * track.length / env_config.sim.speed
+    if wall_limit_s is None:
+        wall_limit_s = max_time + 30.0 if real_time else 600.0
     vr = VirtualRobot(track, env_config, robot.scale, key, lidar, lidar_port=0, cmd_url="udp://127.0.0.1:0",
-                      lockstep=True, max_speed=robot.max_speed, max_yaw_rate=robot.max_yaw_rate)
+                      lockstep=not real_time, max_speed=robot.max_speed, max_yaw_rate=robot.max_yaw_rate)
     done = threading.Event()
     error: list = []
 
@@ -102,7 +105,7 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
 
 
 def transfer(policies, track, noise_levels=(0.0,), attempts: int = 3, laps: int = 1, robot=None, lidar=None,
-             world: str | None = None, progress=None) -> dict:
+             world: str | None = None, progress=None, real_time: bool = False) -> dict:
     """Every policy x noise level x attempt; per (policy, noise) mean lap time and mean smoothness."""
     import dataclasses
 
@@ -115,26 +118,30 @@ def transfer(policies, track, noise_levels=(0.0,), attempts: int = 3, laps: int 
         env = world_for(world, spec)
         for noise in noise_levels:
             cfg = dataclasses.replace(lidar or LidarSimConfig(), noise_m=float(noise))
-            runs = [drive_attempt(spec, track, env, robot, cfg, laps, seed=k) for k in range(attempts)]
+            runs = [drive_attempt(spec, track, env, robot, cfg, laps, seed=k, real_time=real_time)
+                    for k in range(attempts)]
             laps_t = [t for r in runs for t in r["lap_times"]]
             row = {"policy": name, "spec": spec, "noise_m": float(noise), "attempts": attempts,
                    "completed": sum(r["complete"] for r in runs), "crashes": sum(r["crash"] is not None for r in runs),
                    "lap_time": float(np.mean(laps_t)) if laps_t else None,
                    "smoothness": float(np.nanmean([r["smoothness"] for r in runs])),
                    "latency_ms_p99": max(r["link"]["latency_ms_p99"] for r in runs),
+                   "watchdog_stops": sum(r["link"]["watchdog_stops"] for r in runs),
                    "bad_samples": sum(r["decoder"]["bad_samples"] for r in runs), "runs": runs}
             rows.append(row)
             if progress:
                 progress(row)
     return {"track": track.name, "attempts": attempts, "laps": laps, "noise_levels": list(noise_levels),
-            "rows": rows, "paper_table3": PAPER_TABLE3}
+            "real_time": real_time, "rows": rows, "paper_table3": PAPER_TABLE3}
 
 
 def format_report(result: dict) -> str:
     lines = [f"# Transfer: drivers on the virtual robot, track {result['track']}",
              "",
              f"{result['attempts']} attempts x {result['laps']} lap(s) per driver and lidar noise level, through "
-             "the RPLidar byte protocol and authenticated UDP commands on loopback. Paper: its Table 3 (real robot).",
+             "the RPLidar byte protocol and authenticated UDP commands on loopback, "
+             + ("in real time. " if result.get("real_time") else "in lockstep. ")
+             + "Paper: its Table 3 (real robot).",
              "",
              "| driver | lidar noise (m) | completed | crashes | mean lap time (s) | mean smoothness | "
              "paper lap time (s) | paper smoothness |",
