@@ -88,7 +88,7 @@ def track_from_dict(data: dict, source: str = "") -> Track:
     version = data.get("version")
     if version != FORMAT_VERSION:
         raise TrackError(
-            f"file version {version!r} is not supported; this COIL Lab reads version {FORMAT_VERSION}",
+            f"file version {_short(version)} is not supported; this COIL Lab reads version {FORMAT_VERSION}",
             source, "version")
     for key in ("left", "right", "start"):
         if key not in data:

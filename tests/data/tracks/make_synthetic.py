@@ -16,6 +16,11 @@ Each has one property that real files have and that the importer must handle
   walk jumps across the hairpin's two legs (its inside cones are 4.5 m apart
   along the boundary and less than that across it), so the file's order must
   be kept.
+
+It also writes four tracks no car can start on into ``tests/corpus/tracks/``
+(each must be refused in one line, ``tests/test_fuzz_tracks.py``): lagoon with
+its start 0.15 m from the left boundary, with its start heading turned 70° and
+85°, and with both boundaries traced three times.
 """
 
 from __future__ import annotations
@@ -25,9 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.tracks import track_from_centre_line
+from coil_lab.tracks import geometry as geo
+from coil_lab.tracks import load_track, save_track_json, track_from_centre_line
 
 HERE = Path(__file__).resolve().parent
+CORPUS = HERE.parents[1] / "corpus" / "tracks"
 
 
 def _fs_rows(track, markers_half: float) -> list[str]:
@@ -94,11 +101,29 @@ def hairpin_file_order() -> list[str]:
     return _fs_rows(t, 2.1)
 
 
+def unstartable() -> dict:
+    t = load_track("lagoon")
+    h = np.array([math.cos(t.start_heading), math.sin(t.start_heading)])
+    gap = float(geo.distance_to_closed_polyline(t.start_position[None], t.left)[0])
+    near = t.start_position + np.array([-h[1], h[0]]) * (gap - 0.15)
+    return {
+        "refuse--json-start-0.15m-from-boundary.json": t.copy(start_position=near),
+        "refuse--json-start-heading-70deg.json": t.copy(start_heading=t.start_heading + math.radians(70)),
+        "refuse--json-start-heading-85deg.json": t.copy(start_heading=t.start_heading + math.radians(85)),
+        "refuse--json-boundary-traced-3-times.json": t.copy(left=np.vstack([t.left] * 3),
+                                                            right=np.vstack([t.right] * 3)),
+    }
+
+
 def main() -> None:
     for name, rows in (("orig-thin-corner.csv", thin_corner()), ("fs-closing-repeat.csv", closing_repeat()),
                        ("fs-hairpin-file-order.csv", hairpin_file_order())):
         (HERE / name).write_text("\n".join(rows) + "\n", encoding="utf-8")
         print(f"wrote {name}: {len(rows) - 1} rows")
+    for name, track in unstartable().items():
+        track.name, track.metadata = name.split("--")[1].rsplit(".", 1)[0], {}
+        save_track_json(track, CORPUS / name)
+        print(f"wrote {CORPUS.name}/{name}")
 
 
 if __name__ == "__main__":
