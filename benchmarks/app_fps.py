@@ -1,7 +1,7 @@
 """Frame time of the desktop app with every overlay on and 4 ghost cars (SDL's dummy video driver).
 
-    python benchmarks/app_fps.py [--frames 900] [--speed 1] [--cars 4] [--mode compare] [--size 1280x720]
-                                 [--drivers coil,guide:racing,ppo,bc] [--track NAME]
+    python benchmarks/app_fps.py [--frames 900] [--speed 2] [--cars 4] [--mode compare] [--size 1280x720]
+                                 [--drivers coil,guide:racing,ppo,bc] [--track NAME] [--real-time] [--no-adaptive]
 
 Runs the app frame by frame with a fixed 1/60 s frame (so the simulation owes
 the same steps as at 60 fps) and measures the wall time of each whole frame:
@@ -36,18 +36,23 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=900)
     ap.add_argument("--warmup", type=int, default=60)
-    ap.add_argument("--speed", type=float, default=1.0)
+    ap.add_argument("--speed", type=float, default=2.0, help="the chosen speed (default x2, the paper's rate)")
     ap.add_argument("--cars", type=int, default=4)
     ap.add_argument("--mode", default="compare", choices=["compare", "watch", "drive"])
     ap.add_argument("--track", default=None, help="default: a test track of the drivers' world")
     ap.add_argument("--drivers", default=",".join(DRIVERS), help="comma list (compare mode takes the first --cars)")
     ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--no-adaptive", dest="adaptive", action="store_false",
+                    help="keep full detail (the app drops optional detail when frames cost too much)")
+    ap.add_argument("--real-time", action="store_true",
+                    help="run as the app does: each frame owes the wall time it really took (60 fps cap); "
+                         "reports the simulated speed the app held against the chosen one")
     args = ap.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
     pool = [d.strip() for d in args.drivers.split(",") if d.strip()]
     drivers = (pool * 6)[:args.cars] if args.mode == "compare" else pool[:1]
     app = App(AppOptions(mode=args.mode, drivers=drivers, track=args.track, speed=args.speed, size=size,
-                         fixed_dt=1.0 / 60.0, remember=False))
+                         fixed_dt=None if args.real_time else 1.0 / 60.0, remember=False, adaptive=args.adaptive))
     assert all(app.overlays.enabled.values())
     dt = 1.0 / 60.0
     frame_ms, sim_ms = [], []
@@ -59,12 +64,21 @@ def main(argv=None) -> int:
         sim_ms.append((time.perf_counter() - t) * 1e3)
 
     app.simulate = timed
+    pg_clock = app._pg_clock
+    start_steps = start_wall = None
     for i in range(args.warmup + args.frames):
+        if i == args.warmup:
+            start_steps, start_wall = app.clock.steps, time.perf_counter()
+        if args.real_time:
+            dt = pg_clock.tick(60) / 1000.0
         t = time.perf_counter()
         app.frame(dt)
         if i >= args.warmup:
             frame_ms.append((time.perf_counter() - t) * 1e3)
+    wall = time.perf_counter() - start_wall
+    held = (app.clock.steps - start_steps) * app.clock.control_dt / wall
     steps = app.clock.steps
+    levels = app.detail.changes
     notes = app.notes
     app.close()
     f = np.array(frame_ms)
@@ -77,7 +91,15 @@ def main(argv=None) -> int:
         print(f"  p{q:<3d} {v:6.2f} ms   ({1000 / v:6.1f} fps)")
     print(f"  max  {f.max():6.2f} ms   mean {f.mean():.2f} ms ({1000 / f.mean():.1f} fps)")
     print(f"  simulation {s.mean():.2f} ms/frame, drawing + widgets + flip {f.mean() - s.mean():.2f} ms/frame; "
-          f"{steps} control steps per car in {(args.warmup + args.frames) / 60:.1f} s of app time")
+          f"{steps} control steps per car")
+    print(f"  detail level changes (frame, level): {levels or 'none'}; adaptive {app.detail.adaptive}")
+    if args.real_time:
+        print(f"  real time: {args.frames / wall:.1f} fps over {wall:.1f} s; simulated speed held "
+              f"x{held:.2f} of x{args.speed:g} chosen")
+    try:
+        print(f"  load average {', '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    except OSError:
+        pass
     for n in notes:
         print(f"  note: {n}")
     return 0

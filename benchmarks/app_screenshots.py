@@ -38,7 +38,12 @@ def key(k, down=True, mod=0, unicode=""):
                                          unicode=unicode, scancode=0))
 
 
-def shoot(out: Path, name: str, options: AppOptions, frames: int, script=None) -> Path:
+ONLY: set = set()  # --only: the scenes to shoot (empty: all)
+
+
+def shoot(out: Path, name: str, options: AppOptions, frames: int, script=None) -> Path | None:
+    if ONLY and name not in ONLY:
+        return None
     app = App(options)
     try:
         for i in range(frames):
@@ -47,7 +52,8 @@ def shoot(out: Path, name: str, options: AppOptions, frames: int, script=None) -
             app.frame(DT)
         app.toasts = [t for t in app.toasts if "saved" not in t[0]]
         app.frame(0.0)
-        path = out / f"app-{name}-{options.size[0]}x{options.size[1]}.png"
+        scale = f"-ui{options.ui_scale:g}" if options.ui_scale not in (None, 1.0) else ""
+        path = out / f"app-{name}-{options.size[0]}x{options.size[1]}{scale}.png"
         pygame.image.save(app.screen, str(path))
     finally:
         app.close()
@@ -109,18 +115,25 @@ def scenes_middle_size(out, base) -> list[Path]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="docs/screenshots")
-    ap.add_argument("--sizes", default="1024x600,1600x900,3840x2160")
+    ap.add_argument("--sizes", default="1024x600,1920x1080,1920x1080@2,3840x2160",
+                    help="WxH, or WxH@X for UI scale X (default: %(default)s)")
+    ap.add_argument("--middle", default="1920x1080", help="the size of the one-size scenes")
+    ap.add_argument("--only", default="", help="comma list of scene names (default: every scene)")
     args = ap.parse_args(argv)
+    ONLY.update(n for n in args.only.split(",") if n)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     t0 = time.perf_counter()
     shots = []
-    for size in sizes:
-        base = dict(size=size, fixed_dt=DT, output_dir=str(out), remember=False)
+    for spec in args.sizes.split(","):
+        dims, _, scale = spec.partition("@")
+        size = tuple(int(v) for v in dims.split("x"))
+        base = dict(size=size, fixed_dt=DT, output_dir=str(out), remember=False,
+                    ui_scale=float(scale) if scale else None)
         shots += scenes_every_size(out, base)
-    middle = sizes[len(sizes) // 2]
+    middle = tuple(int(v) for v in args.middle.split("x"))
     shots += scenes_middle_size(out, dict(size=middle, fixed_dt=DT, output_dir=str(out), remember=False))
+    shots = [p for p in shots if p is not None]
     for p in shots:
         print(p)
     print(f"{len(shots)} screenshots in {time.perf_counter() - t0:.1f} s")

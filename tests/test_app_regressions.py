@@ -106,7 +106,7 @@ def _on_a_curve(app, run, limit=4000):
     return until(app, lambda: run.last is not None and abs(run.last.applied) > 12.0, limit)
 
 
-def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_and_a_released_key_holds_it():
+def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_until_you_steer():
     app = make(mode="watch", track="summit")
     run = app.run
     _on_a_curve(app, run)
@@ -125,9 +125,10 @@ def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_and_a_released_key_h
     frames(app, 1)
     held = run.last.human
     assert held > angle
-    frames(app, 15)
-    assert run.last.human == pytest.approx(held)  # releasing the key does not re-centre the wheel
-    tap(app, pygame.K_DOWN, n=30)  # Down straightens it
+    frames(app, 5)
+    assert abs(run.last.human) < abs(held)  # once you steered, a released wheel returns towards the centre
+    tap(app, pygame.K_LEFT, n=1)
+    tap(app, pygame.K_DOWN, n=2)  # Down straightens it at once
     assert run.last.human == pytest.approx(0.0)
 
 

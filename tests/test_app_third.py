@@ -139,3 +139,156 @@ def test_fit_to_screen():
     assert fit_to_screen((1280, 720), (1024, 600)) == (983, 540)
     assert fit_to_screen((1280, 720), (3840, 2160)) == (1280, 720)
     assert fit_to_screen((1280, 720), (640, 480)) == (640, 480)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("size, factor", [((1920, 1080), 2.0), ((1024, 600), 1.0), ((1024, 600), 2.0),
+                                          ((3840, 2160), 1.0)])
+def test_at_any_scale_the_sidebar_scrolls_to_its_last_widget_and_the_strip_does_not_overlap(size, factor):
+    from coil_lab.app.app import max_scale
+    from coil_lab.ui import text
+
+    app = make(mode="watch", drivers=["guide:racing"], track="summit", size=size, ui_scale=factor)
+    frames(app, 3)
+    side = app.sidebar
+    assert side.width <= 0.4 * size[0] + 1 and text.get_scale() <= max_scale(size) + 1e-9
+    help_button = side._by_id["help"]
+    if help_button.rect.bottom > size[1]:  # cut off: the wheel over the sidebar brings it into view
+        click((side.rect.centerx, size[1] // 2), button=0)
+        for _ in range(40):
+            pygame.event.post(pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=-1, flipped=False))
+        frames(app, 2)
+        assert side.scroll == side.max_scroll > 0
+    help_button = side._by_id["help"]
+    assert 0 <= help_button.rect.top and help_button.rect.bottom <= size[1]
+    # the strip's top row: the chart's title never runs into the rates, the dial's rows never into each other
+    frames(app, 30)
+    plan = app.painter.plan
+    if plan.bottom is not None:
+        rates, title = app.painter.shown["rates"], app.painter.chart.title
+        chart_w = plan.bottom.width - text.px(170) - text.px(8)  # the dial's width and the gap
+        assert text.width(title, 12, True) + text.width(rates, 11) + text.px(32) <= chart_w, (title, rates)
+
+
+def test_the_dial_shows_every_guide_and_names_you_y_when_you_drive():
+    app = make(mode="watch", drivers=["guide:centre"], guides=["centre", "racing"], track="summit")
+    frames(app, 20)
+    assert [n for n, _ in app.dial_shown["guides"]] == ["centre", "racing"]
+    tap(app, pygame.K_LEFT, n=5)
+    assert app.run.human_driving and app.dial_shown["driver"] is not None and "delta" in app.dial_shown
+    app.close()
+
+
+def test_the_rates_say_when_the_simulation_falls_behind_the_chosen_speed():
+    app = make(mode="watch")
+    for _ in range(40):  # frames of 0.4 s: more than a frame may owe, so the simulation runs slower than ×2
+        app.frame(0.4)
+    assert app.clock_behind() and app.real_speed() < 1.8
+    assert "real ×" in app.rates_text() and "can't keep up" in app.rates_text()
+    assert "real ×" in app.painter.shown["rates"]
+    fast = make(mode="watch")
+    for _ in range(60):
+        fast.frame(1 / 60)
+    assert not fast.clock_behind() and "real" not in fast.rates_text()
+
+
+def _drive(app):
+    frames(app, 2)
+    tap(app, pygame.K_UP, n=30)  # drive mode waits for the first key
+    return app.run
+
+
+def test_keyboard_steering_a_student_can_hold():
+    app = make(mode="drive", drivers=["human"], track="summit")  # the paper's rate, x2: 60 steps a second
+    run = _drive(app)
+    assert app.clock.speed == 2.0 and run.last.human == 0.0
+    tap(app, pygame.K_LEFT, n=1)  # a tap (down and up in one frame) still turns the wheel
+    assert run.last.human >= 3.0
+    frames(app, 30)  # and then the wheel comes back to the centre
+    assert run.last.human == pytest.approx(0.0)
+    key(pygame.K_LEFT)
+    frames(app, 9)  # a hold of 0.15 s: a small correction, not 30 degrees
+    short = run.last.human
+    assert 5.0 <= short <= 18.0, short
+    frames(app, 51)  # a one-second hold: full lock
+    assert run.last.human == pytest.approx(run.config.sim.car.max_steer_deg)
+    key(pygame.K_LEFT, down=False)
+    frames(app, 30)
+    half = run.human.steering
+    assert 0.0 < half < 80.0  # returning smoothly, not snapping
+    frames(app, 120)
+    assert run.human.steering == pytest.approx(0.0)
+    app.close()
+
+
+@pytest.fixture
+def other_editor(tmp_path):
+    """A live process that claims a copy of lagoon.json, as a second editor window would."""
+    import json
+    import subprocess
+    import sys
+
+    from coil_lab.tracks.library import PROJECT_ROOT
+    from track_editor import locks
+
+    path = tmp_path / "lagoon.json"
+    path.write_bytes((PROJECT_ROOT / "tracks" / "lagoon.json").read_bytes())
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    claim = locks._claim_file(path)
+    claim.parent.mkdir(parents=True, exist_ok=True)
+    claim.write_text(json.dumps({"pid": proc.pid, "path": str(path)}))
+    yield path, proc.pid
+    proc.kill()
+    proc.wait()
+
+
+def test_e_refuses_a_second_editor_on_a_file_already_open(other_editor):
+    path, pid = other_editor
+    app = make(mode="watch", track=str(path))
+    started = []
+    app.launch = started.append
+    frames(app, 2)
+    tap(app, pygame.K_e, "e")
+    assert not started and any(f"process {pid}" in t[0] and "already open" in t[0] for t in app.toasts)
+
+
+def test_e_twice_from_one_app_starts_one_editor(tmp_path, monkeypatch):
+    import subprocess
+
+    from coil_lab.tracks.library import PROJECT_ROOT
+
+    path = tmp_path / "summit.json"
+    path.write_bytes((PROJECT_ROOT / "tracks" / "summit.json").read_bytes())
+    started = []
+
+    class Running:
+        def __init__(self, cmd):
+            started.append(cmd)
+
+        def poll(self):
+            return None
+
+    monkeypatch.setattr(subprocess, "Popen", Running)
+    app = make(mode="watch", track=str(path))
+    frames(app, 2)
+    tap(app, pygame.K_e, "e")
+    tap(app, pygame.K_e, "e")
+    assert len(started) == 1 and any("already open in the track editor" in t[0] for t in app.toasts)
+
+
+def test_an_editor_will_not_open_or_save_over_a_file_another_editor_has_open(other_editor, tmp_path):
+    from track_editor import locks
+    from track_editor.app import EditorApp
+
+    path, pid = other_editor
+    editor = EditorApp(size=(1200, 800))
+    assert not editor.open_path(str(path)) and editor.status_error and f"process {pid}" in editor.status
+    assert not editor.save_to(str(path)) and "not saved" in editor.status
+    mine = tmp_path / "mine.json"
+    mine.write_bytes(path.read_bytes())
+    assert editor.open_path(str(mine))
+    editor.step()
+    assert locks.holder(mine) is None and locks._claim_file(mine).exists()  # claimed, by this process
+    editor.release_claims()
+    assert not locks._claim_file(mine).exists()
+    pygame.display.quit()

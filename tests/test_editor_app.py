@@ -18,6 +18,12 @@ from track_editor.drive import test_drive
 SHIPPED = tracks_dir()
 
 
+@pytest.fixture(autouse=True)
+def _settings_in_tmp(tmp_path, monkeypatch):
+    """The settings file and the editors' file claims (track_editor.locks) in a temporary folder."""
+    monkeypatch.setenv("COIL_LAB_CONFIG_DIR", str(tmp_path / "config"))
+
+
 @pytest.fixture
 def tracks_copy(tmp_path, monkeypatch):
     """A private copy of the tracks folder, so nothing here can touch the shipped tracks."""

@@ -32,6 +32,7 @@ from coil_lab.env import EnvConfig
 from coil_lab.ui import text
 from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.theme import gui_theme
+from track_editor import locks
 from track_editor.callouts import Callouts
 from track_editor.canvas import Canvas
 from track_editor.dialogs import Dialogs
@@ -142,10 +143,22 @@ class EditorApp(EditCommands, FileCommands):
         if self.app_process is not None and self.app_process.poll() is not None:
             self.app_process = None  # the app was closed: reap it
         self.prune_selection()
+        self._claim_file()
         self.panel.sync(self)
         pygame.display.set_caption(f"COIL Lab — track editor — {self.doc.state.name}{' *' if self.doc.dirty else ''}")
         self.manager.update(dt)
         self.draw()
+
+    def _claim_file(self) -> None:
+        """Hold the claim on the file being edited (track_editor.locks), and only on it."""
+        path = self.doc.path
+        if path != getattr(self, "_claimed", None):
+            locks.release(getattr(self, "_claimed", None))
+            self._claimed = path if path is not None and locks.claim(path) else None
+
+    def release_claims(self) -> None:
+        locks.release(getattr(self, "_claimed", None))
+        self._claimed = None
 
     def handle_event(self, event: pygame.event.Event) -> None:
         if event.type == pygame.QUIT:
@@ -322,9 +335,12 @@ def run(path: str | None = None, size: tuple[int, int] = (1360, 860), screenshot
         app.screenshot(screenshot)
         pygame.display.quit()  # (fonts stay: the shared text layer caches them)
         return 0
-    while app.running:
-        app.step(clock.tick(60) / 1000.0)
-        pygame.display.flip()
+    try:
+        while app.running:
+            app.step(clock.tick(60) / 1000.0)
+            pygame.display.flip()
+    finally:
+        app.release_claims()
     pygame.display.quit()
     return 0
 

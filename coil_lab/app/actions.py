@@ -93,6 +93,11 @@ class Actions:
     def edit_track(self) -> None:
         """Open the track editor on this track (a generated one is saved to the tracks folder first)."""
         path = self.track_file()
+        other = self._editor_on(path)
+        if other is not None:
+            self.toast(f"{path.name} is already open in the track editor{other}: switch to its window "
+                       "(one editor per file, so neither overwrites the other's saves)", COLOURS["warn"], 8.0)
+            return
         cmd = [sys.executable, str(Path(__file__).resolve().parents[2] / "main.py"), "editor", str(path)]
         try:
             self.launch(cmd)
@@ -101,9 +106,24 @@ class Actions:
             return
         self.toast(f"opening the track editor on {path.name}", COLOURS["good"])
 
+    def _editor_on(self, path) -> str | None:
+        """Who has ``path`` open in an editor: " (process N)", "" for one this app started, None for nobody."""
+        from track_editor import locks
+
+        pid = locks.holder(path)
+        if pid is not None:
+            return f" (process {pid})"
+        proc = self._editors.get(str(Path(path).resolve()))
+        if proc is not None and (not hasattr(proc, "poll") or proc.poll() is None):
+            return ""  # started a moment ago, not yet claimed it
+        return None
+
     def launch(self, cmd):
-        """Start a program beside the app (tests replace this)."""
-        return subprocess.Popen(cmd)
+        """Start a program beside the app (tests replace this); an editor is remembered by its file."""
+        proc = subprocess.Popen(cmd)
+        if "editor" in cmd[2:3]:
+            self._editors[str(Path(cmd[3]).resolve())] = proc
+        return proc
 
     def track_file(self) -> Path:
         """The file of the current track (saving a generated track to the tracks folder first)."""
@@ -147,12 +167,15 @@ class Actions:
         self.toast(f"speed {speed_label(self.clock.speed)}: the paper's rate")
 
     # ------------------------------------------------------------------ the wheel
-    def steer_key(self) -> None:
-        """A steering key went down: you have the wheel (it starts where the driver had it)."""
+    def steer_key(self, direction: float = 0.0) -> None:
+        """A steering key went down: you have the wheel (it starts where the driver had it) and it turns a
+        tap's worth that way (left +1, right −1)."""
         run = self.run
         if not run.human_driving:
             run.take_wheel()
         run.waiting = False
+        if direction:
+            run.human.nudge(direction)
 
     def straighten(self) -> None:
         self.run.human.centre()

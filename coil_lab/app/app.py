@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import random
+import time
 from dataclasses import dataclass, field
 
 import pygame
@@ -33,6 +34,7 @@ from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, speed_label
 from coil_lab.app.commands import build_keymap, value_actions
+from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.human import key_input, stick_input
 from coil_lab.app.recorder import Recorder
@@ -71,6 +73,7 @@ class AppOptions:
     remember: bool = True  # save the UI scale to the settings file when it changes
     fit_screen: bool = False  # shrink ``size`` to fit the screen (the command line's default window)
     fullscreen: bool = False  # open full screen (F11 toggles)
+    adaptive: bool | None = None  # drop optional detail when frames cost too much; None: unless fixed_dt is set
 
 
 def default_track(config) -> str:
@@ -94,6 +97,13 @@ def fit_to_screen(size, desktop=None) -> tuple[int, int]:
     return max(640, w), max(480, h)
 
 
+def max_scale(size) -> float:
+    """The largest UI scale a window of ``size`` holds: the sidebar at most 40 % of the width, and the view's
+    panels room for the road (any factor above it is clipped to it)."""
+    w, h = size
+    return max(0.85, min(0.40 * w / 286.0, h / 400.0))
+
+
 def auto_scale(size) -> float:
     """The UI scale a window of ``size`` gets before the user's factor: 1 at 1280×720, 1.5 at 1920×1080."""
     w, h = size
@@ -112,6 +122,8 @@ class App(Actions):
         self.ui_factor = float(o.ui_scale if o.ui_scale is not None else saved.get("ui_scale", 1.0))
         pygame.font.init()
         self._open_window(o)
+        text.set_scale(self.ui_scale_for(self.screen.get_size()))
+        self.loading("starting: loading the drivers (the first start imports torch and can take a minute)")
         self.mode = o.mode
         self.driver_specs = list(o.drivers) or ["coil"]
         self.guides = list(o.guides) if o.guides else None
@@ -125,6 +137,9 @@ class App(Actions):
         self.camera = Camera(o.size, o.zoom or 40.0)
         self.camera.follow = o.follow
         self.painter = ViewPainter()
+        self.detail = Detail(o.fps, o.fixed_dt is None if o.adaptive is None else o.adaptive)
+        self.painter.detail = self.detail
+        self._widget_dt = 0.0
         self.overlays = self.painter.overlays
         self.keymap = build_keymap(self)
         self._values = value_actions(self)
@@ -140,6 +155,7 @@ class App(Actions):
         self.toasts: list[list] = []
         self.recorder: Recorder | None = None
         self._writers: list = []  # GIFs being written in the background
+        self._editors: dict = {}  # resolved track path -> the editor process this app started on it
         self.t = 0.0  # wall time the app has run (sum of frame dts)
         self.frames = 0
         self.dragging = False
@@ -186,6 +202,13 @@ class App(Actions):
         if layout:
             self.layout()
 
+    def loading(self, message: str, step: int = 0, steps: int = 0) -> None:
+        """The loading screen while the app starts or loads drivers (nothing headless)."""
+        if not self.headless and pygame.display.get_surface() is not None and getattr(self, "frames", 0) == 0:
+            from coil_lab.app import loading
+
+            loading.show(self.screen, message, step, steps)
+
     def _make_sidebar(self, visible: bool) -> None:
         if self.headless:
             return
@@ -210,9 +233,11 @@ class App(Actions):
         """The environment config: the options', else the first model driver's own world, else the world the
         track was built for (its metadata), else the paper's."""
         if o.config is not None:
-            return EnvConfig.from_dict(o.config) if isinstance(o.config, dict) else o.config
+            return EnvConfig.coerce(o.config)
         if self.mode != "drive":
-            for spec in self.driver_specs[:1] if self.mode == "watch" else self.driver_specs:
+            specs = self.driver_specs[:1] if self.mode == "watch" else self.driver_specs
+            for i, spec in enumerate(specs):
+                self.loading(f"loading {spec} ({i + 1} of {len(specs)})", i, len(specs))
                 choice = self._preloaded[spec] = load_driver(spec)  # build_runs uses it, not a second load
                 world = model_world(choice)
                 if world is not None:
@@ -223,7 +248,7 @@ class App(Actions):
         return world_config(name) if name in WORLDS else EnvConfig()
 
     def ui_scale_for(self, size) -> float:
-        return auto_scale(size) * self.ui_factor
+        return min(auto_scale(size) * self.ui_factor, max_scale(size))
 
     def build_runs(self) -> None:
         """Cars for the current mode, driver(s) and track."""
@@ -236,7 +261,8 @@ class App(Actions):
         else:
             choices = [self._choice(s) for s in self.driver_specs[:MAX_CARS]]
         self.runs, taken = [], []
-        for choice in choices:
+        for i, choice in enumerate(choices):
+            self.loading(f"setting up {choice.label} on {self.track.name}", i, len(choices))
             run = CarRun(self.track, choice, laps=self.options.laps, guides=self.guides, config=self.config,
                          seed=self.options.seed)
             run.colour = driver_colour(run.choice.kind, run.choice.guide, taken)
@@ -292,10 +318,10 @@ class App(Actions):
         free = plan.free
         self.camera.anchor = (float(free.centerx), float(free.centery))
         if self.options.zoom is None and not getattr(self, "_user_zoomed", False):
-            reach = 1.5 * self.config.sensor.range  # the car a quarter of the range behind, the arc ahead
-            scale = 0.92 * min(free.width, free.height) / reach
-            car_px = text.px(34) / self.config.sim.car.length
-            self.camera.follow_scale = max(scale, min(car_px, 2.2 * scale))
+            # the car a quarter of the range behind the middle of the free area, the sensor's whole reach
+            # ahead inside it, whichever way the car heads (so no panel ever covers the road ahead)
+            reach = 1.5 * self.config.sensor.range
+            self.camera.follow_scale = 0.92 * min(free.width, free.height) / reach
             if self.camera.follow:
                 self.camera.scale = self.camera.follow_scale
         if not self.camera.follow:
@@ -385,6 +411,7 @@ class App(Actions):
     # ------------------------------------------------------------------ one frame
     def frame(self, dt: float) -> None:
         """Events, simulation, drawing and display for one frame that lasted ``dt`` seconds."""
+        started = time.perf_counter()  # what the frame's work costs (the detail level; never the physics)
         self.t += dt
         self.frames += 1
         if not self.headless:
@@ -406,6 +433,7 @@ class App(Actions):
         self._draw_widgets(dt)
         if not self.headless:
             pygame.display.flip()
+        self.detail.record(time.perf_counter() - started)
 
     def _sync_if_changed(self) -> None:
         """Widgets follow state the app changed by itself (a new episode hands the wheel back)."""
@@ -427,26 +455,52 @@ class App(Actions):
     def _draw_widgets(self, dt) -> None:
         if self.manager is None or not self.sidebar.visible:
             return
+        self._widget_dt += dt
+        if not self.detail.due(WIDGETS_EVERY, 1):  # a slow machine redraws the widgets less often
+            return
+        dt, self._widget_dt = self._widget_dt, 0.0
         self.screen.fill(COLOURS["panel"], self.sidebar.rect)  # no leftovers of a closed list or tooltip
         if self.frames % 10 == 0:
             self.sidebar.set_log(self.log_lines())
         self.manager.update(dt)
         self.manager.draw_ui(self.screen)
+        self.sidebar.draw_scrollbar(self.screen)
 
-    def rates_text(self) -> str:
-        """Frames and control steps per second over the last second (nominal until there is a second)."""
+    def measured_rates(self) -> tuple[float, float, bool]:
+        """(frames per second, control steps per second, measured) over the last second of wall time."""
         times = self._frame_times
         span = times[-1][0] - times[0][0] if len(times) > 1 else 0.0
         if span >= 0.5:
-            fps = (len(times) - 1) / span
-            steps = sum(n for _, n in times[1:]) / span
-        else:
-            fps = 1.0 / (self.options.fixed_dt or 1.0 / self.options.fps)
-            steps = self.clock.speed / self.clock.control_dt
+            return (len(times) - 1) / span, sum(n for _, n in times[1:]) / span, True
+        return 1.0 / (self.options.fixed_dt or 1.0 / self.options.fps), self.clock.speed / self.clock.control_dt, False
+
+    def real_speed(self) -> float | None:
+        """Simulated seconds per wall second over the last second (None while paused or not yet measured)."""
+        _, steps, measured = self.measured_rates()
+        if not measured or self.clock.paused or self.ui_pauses:
+            return None
+        return steps * self.clock.control_dt
+
+    def clock_behind(self) -> bool:
+        """The simulation runs visibly slower than the chosen speed (this computer cannot keep up)."""
+        real = self.real_speed()
+        return real is not None and real < 0.9 * self.clock.speed
+
+    def rates_text(self, short: bool = False) -> str:
+        """Frames and control steps per second over the last second, the chosen speed, and the real one when
+        the simulation falls behind it (nominal until there is a second)."""
+        fps, steps, _ = self.measured_rates()
         paper = paper_rate(self.config.sim.paper_clock)
-        rate = speed_label(self.clock.speed) + (" (paper's rate)" if self.clock.speed == paper else "")
-        msg = f"{fps:.0f} fps · {steps:.0f} steps/s · {rate} · F1 help"
-        return msg + (" (simulation can't keep up)" if self.clock.lagging else "")
+        rate = speed_label(self.clock.speed)
+        if self.clock_behind():
+            real = f"real ×{self.real_speed():.2g} of {rate}"
+            return (f"{fps:.0f} fps · {real}" if short else
+                    f"{fps:.0f} fps · {steps:.0f} steps/s · {real} chosen (this computer can't keep up) · F1 help")
+        if short:
+            return f"{fps:.0f} fps · {rate}"
+        rate += " (paper's rate)" if self.clock.speed == paper else ""
+        lighter = f" · {self.detail.label()}" if self.detail.level else ""
+        return f"{fps:.0f} fps · {steps:.0f} steps/s · {rate}{lighter} · F1 help"
 
     def run_loop(self, max_frames: int | None = None) -> int:
         """The main loop; returns 0 when the window is closed (or after ``max_frames`` frames)."""

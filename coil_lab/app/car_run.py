@@ -165,6 +165,8 @@ class CarRun:
             return False
         self.human_driving = True
         self.human.steering = float(self.world.steering_deg)
+        self.human.self_centring = False  # it stays at the driver's angle until you steer
+        self.human.held_s = 0.0
         self.waiting = False
         self._note("you took the wheel")
         return True

@@ -25,12 +25,16 @@ class StripChart:
         self._calls = 0
         self._drawn_at = -10
 
-    def draw(self, surf: pygame.Surface, rect: pygame.Rect, run) -> None:
-        """Blit the chart; it is redrawn when a step arrived, at most every other call (30 Hz at 60 fps)."""
+    def draw(self, surf: pygame.Surface, rect: pygame.Rect, run, title_room: int | None = None,
+             every: int = 2) -> None:
+        """Blit the chart; it is redrawn when a step arrived, at most every ``every`` calls (30 Hz at 60 fps).
+        ``title_room``: the pixels its title may take (the rest of the top row is someone else's)."""
         self._calls += 1
-        key = (rect.size, id(run), run.total_steps, run.episodes, len(run.history), text.get_scale())
+        self._title_room = rect.width if title_room is None else title_room
+        key = (rect.size, id(run), run.total_steps, run.episodes, len(run.history), text.get_scale(),
+               self._title_room)
         stale = key != self._key
-        if self._surf is None or (stale and (self._calls - self._drawn_at >= 2 or key[:2] != self._key[:2])):
+        if self._surf is None or (stale and (self._calls - self._drawn_at >= every or key[:2] != self._key[:2])):
             self._surf = draw.fast(self._render(rect.size, run))
             self._key = key
             self._drawn_at = self._calls
@@ -42,7 +46,10 @@ class StripChart:
         out = pygame.Surface(size, pygame.SRCALPHA)
         draw.panel(out, out.get_rect())
         left, right, top, bottom = px(40), w - px(10), px(22), h - px(16)
-        title = "Steering (°): guide suggestion vs driver, last 20 s" if w >= px(620) else "Steering (°), last 20 s"
+        room = getattr(self, "_title_room", w) - px(20)
+        title = next((t for t in ("Steering (°): guide suggestion vs driver, last 20 s", "Steering (°), last 20 s",
+                                  "Steering (°)") if text.width(t, 12, True) <= room), "")
+        self.title = title
         text.blit(out, title, (px(10), px(4)), 12, COLOURS["muted"], bold=True)
         ph = bottom - top
         mid = top + ph / 2

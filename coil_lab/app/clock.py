@@ -31,7 +31,7 @@ class SimClock:
     """Turns frame time into control steps. ``alpha`` is how far the next step is (for drawing in between)."""
 
     def __init__(self, control_dt: float, speed: float = 1.0, max_steps_per_frame: int = 48,
-                 max_frame_dt: float = 0.1) -> None:
+                 max_frame_dt: float = 0.25) -> None:  # a 4 fps machine still runs at the chosen speed
         self.control_dt = float(control_dt)
         self.speed = float(speed)
         self.max_steps_per_frame = int(max_steps_per_frame)

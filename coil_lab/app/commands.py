@@ -28,12 +28,11 @@ def build_keymap(app) -> KeyMap:
         return a is None or not a.help_visible
 
     s = "Driving"
-    km.add("steer_left", ["Left", "A"], "steer left (takes the wheel from the driver)", h("steer_key"),
-           section=s, when=not_helping, label="Left / A")
-    km.add("steer_right", ["Right", "D"], "steer right (takes the wheel)", h("steer_key"), section=s,
-           when=not_helping, label="Right / D")
-    km.add("straighten", ["Down", "S"], "straighten the wheel (it stays where you leave it)", h("straighten"),
-           section=s)
+    km.add("steer_left", ["Left", "A"], "steer left: a tap nudges, holding turns further (takes the wheel)",
+           h("steer_key", 1), section=s, when=not_helping, label="Left / A")
+    km.add("steer_right", ["Right", "D"], "steer right (let go: the wheel returns to the centre)",
+           h("steer_key", -1), section=s, when=not_helping, label="Right / D")
+    km.add("straighten", ["Down", "S"], "straighten the wheel at once", h("straighten"), section=s)
     km.add("start", ["Up", "W", "Return"], "start driving (Drive mode waits for you)", h("start_driving"), section=s)
     km.add("wheel", "H", "take the wheel / hand it back to the driver", h("take_or_hand_back"), section=s)
     km.note("gamepad", "stick steers, button A takes / hands back the wheel", section=s)

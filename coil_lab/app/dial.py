@@ -18,12 +18,25 @@ def dial_width() -> int:
 
 
 def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0) -> dict:
-    """Draw the dial in ``rect``; returns the values drawn (degrees)."""
+    """Draw the dial in ``rect``; returns the values drawn (degrees).
+
+    Rows from the top: the title; the arc with its L / R ends; a row per guide
+    (G1, G2 ... on the left; the driver's A, or Y for you, on the right of the
+    first); Δ against the first guide. The arc gets what the rows leave, so
+    nothing overlaps at any UI scale or strip height.
+    """
     draw.panel(surf, rect)
     px = text.px
     rec = run.last
-    cx, cy = rect.centerx, rect.top + rect.height * 0.56
-    radius = min(rect.width * 0.40, rect.height * 0.40)
+    guides = list(rec.guides if rec is not None else run.current_suggestions)[:3]
+    human = rec is not None and rec.human is not None
+    colour = COLOURS["human"] if human else run.colour
+    value_h, small_h = text.line_height(13, True), text.line_height(11)
+    rows_top = rect.bottom - px(5) - small_h - value_h * max(1, len(guides))
+    arc_top = rect.top + px(6) + text.line_height(12, True)
+    cy = rows_top - px(3) - small_h  # the L / R labels sit under the arc's ends, above the rows
+    radius = max(px(8), min(rect.width * 0.40, cy - arc_top - px(2)))
+    cx = rect.centerx
     pts = []
     for i in range(33):  # an arc from full right (-80°) to full left (+80°), straight ahead up
         a = math.radians(-limit + 2 * limit * i / 32)
@@ -34,33 +47,33 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0)
         p0 = (cx - math.sin(a) * (radius - px(6)), cy - math.cos(a) * (radius - px(6)))
         p1 = (cx - math.sin(a) * (radius + px(3)), cy - math.cos(a) * (radius + px(3)))
         draw.thick_line(surf, (130, 138, 156), p0, p1, 2)
-    text.blit(surf, "L", (cx - radius - px(4), cy + 2), 11, COLOURS["muted"], anchor="topright")
-    text.blit(surf, "R", (cx + radius + px(4), cy + 2), 11, COLOURS["muted"], anchor="topleft")
-    guides = rec.guides if rec is not None else run.current_suggestions
+    text.blit(surf, "L", (cx - radius, cy + px(1)), 11, COLOURS["muted"], anchor="midtop")
+    text.blit(surf, "R", (cx + radius, cy + px(1)), 11, COLOURS["muted"], anchor="midtop")
     shown = {"guides": [], "driver": None}
     for i, (name, deg) in enumerate(guides):
         a = math.radians(max(-limit, min(limit, deg)))
         draw.arrow(surf, guide_colour(i), (cx, cy), -math.pi / 2 - a, radius * 0.95, width=2, head=px(9),
                    hollow=True)
         shown["guides"].append((name, float(deg)))
-    human = rec is not None and rec.human is not None
-    colour = COLOURS["human"] if human else run.colour
     if rec is not None:
         value = rec.driver
         a = math.radians(max(-limit, min(limit, value)))
         draw.arrow(surf, colour, (cx, cy), -math.pi / 2 - a, radius * 0.8, width=px(4), head=px(10))
         shown["driver"] = float(value)
     draw.disc(surf, (220, 224, 232), (cx, cy), px(4))
-    y = rect.bottom - px(5) - text.line_height(13) - text.line_height(11)
-    if guides:
-        text.blit(surf, f"G {guides[0][1]:+5.1f}°", (rect.left + px(8), y), 13, guide_colour(0), bold=True)
+    y = rows_top
+    many = len(guides) > 1
+    for i, (_, deg) in enumerate(guides):
+        text.blit(surf, f"G{i + 1 if many else ''} {deg:+5.1f}°", (rect.left + px(8), y + i * value_h), 13,
+                  guide_colour(i), bold=True)
+    me = "Y" if human else "A"
     if shown["driver"] is not None:
-        text.blit(surf, f"{'Y' if human else 'A'} {shown['driver']:+5.1f}°", (rect.right - px(8), y), 13, colour,
+        text.blit(surf, f"{me} {shown['driver']:+5.1f}°", (rect.right - px(8), y), 13, colour,
                   bold=True, anchor="topright")
         if guides:
             d = shown["driver"] - guides[0][1]
             shown["delta"] = d
-            text.blit(surf, f"Δ = A − G  {d:+.1f}°", (rect.centerx, y + text.line_height(13)), 11, COLOURS["muted"],
-                      anchor="midtop")
+            text.blit(surf, f"Δ = {me} − G{'1' if many else ''}  {d:+.1f}°",
+                      (rect.centerx, y + value_h * max(1, len(guides))), 11, COLOURS["muted"], anchor="midtop")
     text.blit(surf, "Steering", (rect.left + px(8), rect.top + px(4)), 12, COLOURS["muted"], bold=True)
     return shown

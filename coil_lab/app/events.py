@@ -91,6 +91,7 @@ def _mouse_up(app, event) -> None:
 
 
 def _mouse_move(app, event) -> None:
+    app.mouse_pos = event.pos
     if app.dragging:
         dx, dy = event.rel
         if dx or dy:
@@ -99,7 +100,12 @@ def _mouse_move(app, event) -> None:
 
 
 def _wheel(app, event) -> None:
-    pos = pygame.mouse.get_pos()
+    pos = getattr(app, "mouse_pos", None) or pygame.mouse.get_pos()  # the last motion seen (posted ones too)
+    side = app.sidebar
+    if side is not None and side.visible and side.rect.collidepoint(pos):
+        if side.scroll_by(-event.y * side.width // 6):
+            app.sync_ui(rebuild=True)
+        return
     if app.view_rect.collidepoint(pos):
         app._user_zoomed = True
         app.camera.zoom(1.15 ** event.y, about=(pos[0] - app.view_rect.left, pos[1] - app.view_rect.top))

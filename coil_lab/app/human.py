@@ -1,11 +1,18 @@
 """The human driver: arrow keys / A-D (or a gamepad's stick) turn the wheel.
 
-Holding a key turns the wheel towards full lock at ``rate`` degrees per
-second of *simulated* time; letting go leaves the wheel where it is, so a
-steady turn is held without tapping (``centre()`` — the ↓ / S key —
-straightens it at ``return_rate``, or at once). So the feel is the same at
-any simulation speed, and a run is reproducible from the key timeline. When
-you take the wheel it starts at the angle the driver was steering, so a
+Keyboard steering a student can hold, at any simulation speed (every rate is
+in *simulated* seconds, so a run is reproducible from the key timeline):
+
+* a **tap** turns the wheel ``tap_deg`` at once (the key went down and up
+  between two steps and still did something);
+* **holding** a key turns it towards full lock, slowly at first (``rate``)
+  and faster the longer it is held (up to ``max_rate`` after ``ramp_s``), so
+  a short hold is a small correction and a long one a hairpin;
+* **letting go** returns the wheel to the centre at ``return_rate``, as a
+  car's wheel does; ``centre()`` (↓ / S) straightens it at once.
+
+When you take the wheel (H, or the sidebar's button) it starts at the angle
+the driver was steering and stays there until you use a steering key, so a
 takeover in a curve goes on turning. A gamepad's first axis sets the angle
 directly.
 """
@@ -14,49 +21,70 @@ from __future__ import annotations
 
 
 class HumanDriver:
-    """A Driver whose steering comes from :meth:`set_input` (−1 right … +1 left)."""
+    """A Driver whose steering comes from :meth:`set_input` (−1 right … +1 left) and :meth:`nudge`."""
 
     name = "you"
 
-    def __init__(self, max_steer_deg: float = 80.0, rate: float = 150.0, return_rate: float = 300.0,
+    def __init__(self, max_steer_deg: float = 80.0, rate: float = 20.0, max_rate: float = 100.0,
+                 ramp_s: float = 1.0, return_rate: float = 30.0, tap_deg: float = 5.0,
                  control_dt: float = 0.1) -> None:
         self.max_steer_deg = max_steer_deg
-        self.rate = rate
+        self.rate, self.max_rate, self.ramp_s = rate, max_rate, ramp_s
         self.return_rate = return_rate
+        self.tap_deg = tap_deg
         self.control_dt = control_dt
         self.input = 0.0  # -1 .. 1, from keys
         self.analog: float | None = None  # -1 .. 1, from a gamepad (overrides keys)
         self.steering = 0.0
         self.centring = False
+        self.self_centring = False  # after a steering key: a released wheel returns to the centre
+        self.held_s = 0.0  # simulated seconds the current key has been held
 
     def reset(self) -> None:
         self.steering = 0.0
         self.centring = False
+        self.self_centring = False
+        self.held_s = 0.0
 
     def set_input(self, value: float, analog: float | None = None) -> None:
-        self.input = max(-1.0, min(1.0, float(value)))
+        value = max(-1.0, min(1.0, float(value)))
+        if value != self.input:
+            self.held_s = 0.0
+        self.input = value
         self.analog = analog
         if self.input != 0.0:
             self.centring = False
+            self.self_centring = True
+
+    def nudge(self, direction: float) -> None:
+        """A steering key went down: the wheel turns ``tap_deg`` that way at once."""
+        limit = self.max_steer_deg
+        self.steering = max(-limit, min(limit, self.steering + (1.0 if direction > 0 else -1.0) * self.tap_deg))
+        self.self_centring = True
+        self.centring = False
 
     def centre(self) -> None:
-        """Straighten the wheel (over the next steps, at ``return_rate``)."""
-        self.centring = True
+        """Straighten the wheel at once (↓ / S)."""
+        self.steering = 0.0
+        self.centring = False
 
     def act(self, observation=None, info=None) -> float:
         if self.analog is not None:
             self.steering = self.analog * self.max_steer_deg
             return self.steering
+        dt = self.control_dt
         if self.input != 0.0:
-            target, rate = self.input * self.max_steer_deg, self.rate
-        elif self.centring:
+            self.held_s += dt
+            target = self.input * self.max_steer_deg
+            rate = self.rate + (self.max_rate - self.rate) * min(1.0, self.held_s / self.ramp_s)
+            if self.steering * self.input < 0:  # counter-steering: at least as fast as the wheel returns
+                rate = max(rate, self.return_rate)
+        elif self.self_centring:
             target, rate = 0.0, self.return_rate
         else:
-            return self.steering  # no key: the wheel stays where it is
-        step = rate * self.control_dt
+            return self.steering  # taken over and not yet steered: the wheel stays where the driver had it
+        step = rate * dt
         self.steering += max(-step, min(step, target - self.steering))
-        if self.centring and self.steering == 0.0:
-            self.centring = False
         return self.steering
 
 

@@ -61,6 +61,7 @@ class OverlayRenderer:
 
     def __init__(self) -> None:
         self.enabled = {layer.key: True for layer in LAYERS}
+        self.lite = False  # detail level 2 (coil_lab.app.detail): no translucent fill, no sample labels
         self.shown: dict = {}
         self._centre_key = None
         self._centre_value = None
@@ -105,7 +106,8 @@ class OverlayRenderer:
         angles = np.linspace(h - fov, h + fov, 25)
         arc = np.column_stack([x + sensor.range * np.cos(angles), y + sensor.range * np.sin(angles)])
         pts = cam.to_screen(np.vstack([[x, y], arc]))
-        draw.translucent_polygon(surf, COLOURS["fov_fill"], 34, pts)
+        if not self.lite:  # the translucent fill is the first detail a slow machine drops
+            draw.translucent_polygon(surf, COLOURS["fov_fill"], 34, pts)
         draw.polyline(surf, COLOURS["fov"], pts, closed=True)
 
     def _centre_path(self, surf, cam, run) -> None:
@@ -153,10 +155,10 @@ class OverlayRenderer:
         pts = cam.to_screen(p.samples_world)
         car = cam.point(pose[0], pose[1])
         n = len(pts) // 2
-        labels = cam.scale * run.config.sensor.range / max(1, n) >= text.px(34)
+        labels = cam.scale * run.config.sensor.range / max(1, n) >= text.px(34) and not self.lite
         h = pose[2]
         out = np.array([-math.sin(h), -math.cos(h)])  # the car's left normal on screen (y down)
-        for sx, sy in pts.tolist():
+        for sx, sy in ([] if self.lite else pts.tolist()):
             draw.thick_line(surf, (96, 104, 122), car, (sx, sy), 1)
         taken: list = []
         r_dot = text.px(5)
@@ -170,6 +172,27 @@ class OverlayRenderer:
                 label = f"{float(p.r[i]):.1f} m {math.degrees(float(p.theta[i])):+.0f}°"
                 text.blit_free(surf, label, (lx, ly), taken, 12, COLOURS["left" if left else "right"],
                                anchor=anchor)
+
+    def needle_boxes(self, cam, run, pose) -> list:
+        """Screen rectangles the needles of ``run`` will cover (car labels keep out of them)."""
+        import pygame
+
+        if not self.on("needles"):
+            return []
+        rec, car, h = run.last, run.config.sim.car, pose[2]
+        start = cam.point(*front_axle(pose, car, cam))
+        length = max(text.px(48), 1.5 * drawn_size(cam, car.length, car.width, text.px(30))[0] * cam.scale)
+        degs = [d for _, d in (rec.guides if rec is not None else run.current_suggestions)]
+        if rec is not None and rec.driver is not None:
+            degs.append(rec.driver)
+        boxes, pad = [], text.px(12)
+        for deg in degs:
+            angle = -(h + math.radians(_clip(deg, car.max_steer_deg)))
+            tip = (start[0] + math.cos(angle) * (length + pad), start[1] + math.sin(angle) * (length + pad))
+            box = pygame.Rect(min(start[0], tip[0]), min(start[1], tip[1]), abs(tip[0] - start[0]) + 1,
+                              abs(tip[1] - start[1]) + 1)
+            boxes.append(box.inflate(pad, pad))
+        return boxes
 
     def _needles(self, surf, cam, run, pose) -> None:
         rec = run.last

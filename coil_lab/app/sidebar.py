@@ -5,7 +5,8 @@ the :class:`~coil_lab.app.app.App` carries out (the same actions as the keys,
 :mod:`coil_lab.app.commands`); the app's state is the truth and
 :meth:`Sidebar.sync` makes the widgets show it. The sidebar is rebuilt from
 that state when the window or the UI scale changes; its width and rows
-follow the UI scale, and what does not fit (the event log first) is left out.
+follow the UI scale, and when they are taller than the window the mouse
+wheel over the sidebar scrolls them (a bar at its right edge shows where).
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ class Sidebar:
         self._log_text = None
         self.file_dialog = None
         self._file_purpose = None
+        self.scroll = 0  # pixels the widgets are scrolled up (the mouse wheel over the sidebar)
+        self.content_h = 0
+        self.max_scroll = 0
 
     @property
     def width(self) -> int:
@@ -63,7 +67,7 @@ class Sidebar:
         w, h = screen_size
         self.rect = pygame.Rect(w - self.width, 0, self.width, h)
         self._x0, self._inner = self.rect.left + text.px(12), self.width - 2 * text.px(12)
-        self._y = text.px(8)
+        self._y = text.px(8) - self.scroll
         self._rowh = text.px(28)
         self._add(UILabel(self._r(0, text.px(34)), "COIL Lab", self.manager, object_id="@title"))
         self._y += text.px(32)
@@ -73,12 +77,33 @@ class Sidebar:
         self._sim_rows()
         self._layer_rows(state)
         self._record_rows()
-        log_h = h - self._y - text.px(8)
-        if log_h >= text.px(60):
-            self.log_box = self._add(UITextBox("", pygame.Rect(self._x0, self._y, self._inner, log_h), self.manager),
-                                     "log")
-            self._log_text = None
+        log_h = max(h - self._y - text.px(8), text.px(140))  # what does not fit scrolls (the wheel)
+        self.log_box = self._add(UITextBox("", pygame.Rect(self._x0, self._y, self._inner, log_h), self.manager),
+                                 "log")
+        self._log_text = None
+        self.content_h = self._y + self.scroll + log_h + text.px(8)
+        self.max_scroll = max(0, self.content_h - h)
+        if self.scroll > self.max_scroll:  # a bigger window or a smaller scale: less to scroll
+            self.scroll = self.max_scroll
+            self.build(screen_size, state)
+            return
         self.sync(state)
+
+    def scroll_by(self, pixels: int) -> bool:
+        """Scroll the widgets by ``pixels`` (positive: down the list); True when the position changed."""
+        new = max(0, min(self.max_scroll, self.scroll + int(pixels)))
+        changed, self.scroll = new != self.scroll, new
+        return changed
+
+    def draw_scrollbar(self, surf: pygame.Surface) -> None:
+        """A thin bar at the sidebar's right edge when its widgets are taller than the window."""
+        if self.max_scroll <= 0:
+            return
+        h = self.rect.height
+        bar_h = max(text.px(30), h * h // self.content_h)
+        y = (h - bar_h) * self.scroll // self.max_scroll
+        pygame.draw.rect(surf, (110, 118, 136), (self.rect.right - text.px(6), y, text.px(4), bar_h),
+                         border_radius=text.px(2))
 
     def _r(self, x, h, w=None) -> pygame.Rect:
         return pygame.Rect(self._x0 + x, self._y, self._inner - x if w is None else w, h)

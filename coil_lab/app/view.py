@@ -7,6 +7,7 @@ import pygame
 
 from coil_lab.app import layout
 from coil_lab.app.chart import StripChart
+from coil_lab.app.detail import CHART_EVERY, PANEL_EVERY
 from coil_lab.app.dial import dial_width, draw_dial
 from coil_lab.app.helpscreen import draw_help
 from coil_lab.app.hud import draw_hud, draw_leaderboard, hud_height, hud_width, leaderboard_height
@@ -23,6 +24,7 @@ from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
 
 STRIP_H = 132
+KEY = (1, 2, 3)  # the colour key of cached panels' corners
 CHIPS = {"hud": "HUD (8)", "leaderboard": "Leaderboard", "observation": "Observation (4)",
          "minimap": "Minimap (0)", "legend": "Legend (9)", "listening": "Listening (L)"}
 
@@ -39,6 +41,8 @@ class ViewPainter:
         self.listening = ListeningMap()
         self.plan = layout.Plan()
         self.pins: set = set()
+        self.detail = None  # the app's coil_lab.app.detail.Detail (None: full detail)
+        self._cache: dict = {}  # panel name -> its cached picture (detail level 1 and up)
         self.shown: dict = {}
         self.labels: list = []
 
@@ -87,6 +91,7 @@ class ViewPainter:
     # ------------------------------------------------------------------ the world
     def draw(self, app, view: pygame.Surface) -> None:
         cam, run, ov = app.camera, app.run, self.overlays
+        ov.lite = self.detail is not None and self.detail.lite
         alpha = app.clock.alpha
         pose = run.drawn_pose(alpha)
         self.ground.draw(view, cam, app.track)
@@ -116,7 +121,7 @@ class ViewPainter:
                            alpha=255 if i == app.focus else 150, crashed=other.state == "crashed")
             if box is not None:
                 boxes.append((i, box))
-        taken += [b for _, b in boxes]
+        taken += [b for _, b in boxes] + self.overlays.needle_boxes(cam, app.run, pose)  # A and G stay readable
         self.labels = []
         if len(app.runs) > 1:
             for i, box in sorted(boxes, key=lambda b: b[0] != app.focus):
@@ -134,22 +139,20 @@ class ViewPainter:
     def _draw_panels(self, app, view) -> None:
         plan, run, ov = self.plan, app.run, self.overlays
         rects = plan.rects
-        self.shown = {}
-        if "hud" in rects:
-            draw_hud(view, rects["hud"].topleft, run, app.clock)
-        if "leaderboard" in rects:
-            _, self.shown["leaderboard"] = draw_leaderboard(view, rects["leaderboard"].topleft, app.runs, app.focus)
-        if "observation" in rects:
-            _, self.shown["observation"] = draw_observation(view, rects["observation"].topleft, run,
-                                                            app.obs_normalised)
-        if "minimap" in rects:
-            self.minimap.draw(view, rects["minimap"].topleft, self.ground.geometry(app.track), app.runs, app.focus,
-                              app.camera)
-        if "listening" in rects:
-            self.listening.draw_panel(view, rects["listening"].topleft, run, rects["listening"].width)
-        if "legend" in rects:
-            self.legend.draw(view, rects["legend"].topleft, ov.enabled, self._guide_names(app),
-                             {layer.key: layer.hotkey for layer in LAYERS}, self._drivers(app))
+        self.shown = {k: v for k, v in self.shown.items() if k in ("leaderboard", "observation")}
+        painters = {
+            "hud": lambda s, p: draw_hud(s, p, run, app.clock),
+            "leaderboard": lambda s, p: self._keep("leaderboard", draw_leaderboard(s, p, app.runs, app.focus)),
+            "observation": lambda s, p: self._keep("observation", draw_observation(s, p, run, app.obs_normalised)),
+            "minimap": lambda s, p: self.minimap.draw(s, p, self.ground.geometry(app.track), app.runs, app.focus,
+                                                      app.camera),
+            "listening": lambda s, p: self.listening.draw_panel(s, p, run, rects["listening"].width),
+            "legend": lambda s, p: self.legend.draw(s, p, ov.enabled, self._guide_names(app),
+                                                    {layer.key: layer.hotkey for layer in LAYERS}, self._drivers(app)),
+        }
+        for i, (name, paint) in enumerate(painters.items()):
+            if name in rects:
+                self._panel(view, name, rects[name], paint, i)
         for name, rect in plan.chips.items():
             draw.panel(view, rect, alpha=200)
             text.blit(view, CHIPS[name], rect.center, 12, COLOURS["muted"], bold=True, anchor="center")
@@ -161,6 +164,28 @@ class ViewPainter:
         if app.quit_question is not None:
             self.shown["quit_question"] = draw_question(view, view.get_rect(), app.quit_question)
 
+    def _keep(self, name, result) -> None:
+        self.shown[name] = result[1]
+
+    def _panel(self, view, name, rect, paint, offset) -> None:
+        """Draw a panel, or (above detail level 0) blit its cached picture, refreshed every few frames.
+
+        A cached panel is opaque (drawn over a near-black colour key, which its corners keep transparent):
+        blitting it costs little, where a translucent panel is blended pixel by pixel every frame."""
+        detail = self.detail
+        if detail is None or detail.level == 0:
+            self._cache.pop(name, None)
+            paint(view, rect.topleft)
+            return
+        entry = self._cache.get(name)
+        if entry is None or entry.get_size() != rect.size or detail.due(PANEL_EVERY, offset):
+            entry = pygame.Surface(rect.size).convert() if pygame.display.get_surface() else pygame.Surface(rect.size)
+            entry.fill(KEY)
+            entry.set_colorkey(KEY)
+            paint(entry, (0, 0))
+            self._cache[name] = entry
+        view.blit(entry, rect.topleft)
+
     def _draw_strip(self, app, view, strip) -> None:
         ov, run = self.overlays, app.run
         x = strip.left
@@ -170,9 +195,14 @@ class ViewPainter:
             x = dial.right + text.px(8)
         if ov.on("chart") and strip.right - x > text.px(120):
             chart = pygame.Rect(x, strip.top, strip.right - x, strip.height)
-            self.chart.draw(view, chart, run)
-            text.blit(view, app.rates_text(), (chart.right - text.px(10), chart.top + text.px(5)), 11,
-                      COLOURS["muted"], anchor="topright")
+            room = chart.width - text.px(20)
+            rates = next((r for r in (app.rates_text(), app.rates_text(short=True))
+                          if text.width(r, 11) <= room), app.rates_text(short=True))
+            every = CHART_EVERY[self.detail.level] if self.detail is not None else 2
+            self.chart.draw(view, chart, run, title_room=room - text.width(rates, 11) - text.px(12), every=every)
+            self.shown["rates"] = rates
+            text.blit(view, rates, (chart.right - text.px(10), chart.top + text.px(5)), 11,
+                      COLOURS["warn"] if app.clock_behind() else COLOURS["muted"], anchor="topright")
 
     def _draw_notes(self, app, view) -> None:
         """Passing messages (saved files, speed, notes), stacked upwards from the bottom of the free area."""

@@ -61,7 +61,7 @@ COLOURS = {
 
 # The guides' greens, in order (the first is the guide green). Used by index for a car's
 # suggestions (G1, G2 ...) and by name for a guide driving a car of its own.
-GUIDE_COLOURS = [(60, 220, 120), (40, 205, 150), (170, 225, 60), (140, 240, 190)]
+GUIDE_COLOURS = [(60, 220, 120), (175, 235, 40), (120, 250, 220), (20, 160, 70)]  # green, lime, mint, deep: apart
 GUIDE_COLOUR_BY_NAME = {"centre": GUIDE_COLOURS[0], "racing": GUIDE_COLOURS[1], "straights": GUIDE_COLOURS[2],
                         "noisy": GUIDE_COLOURS[3], "random": (120, 170, 90)}
 
@@ -77,7 +77,7 @@ EXTRA_DRIVER_COLOURS = [(245, 235, 90), (255, 120, 120), (230, 230, 240), (255, 
 
 
 def guide_colour(index: int) -> tuple:
-    """The colour of a car's ``index``-th guide suggestion (G1 green, G2 teal, ...)."""
+    """The colour of a car's ``index``-th guide suggestion (G1 green, G2 lime, G3 mint, G4 deep green)."""
     return GUIDE_COLOURS[index % len(GUIDE_COLOURS)]
 
 
