@@ -217,6 +217,39 @@ def test_every_sample_leaves_the_virtual_lidar_when_it_is_measured(paper):
         vr.close()
 
 
+@pytest.mark.slow
+def test_the_vectorised_decoder_decodes_as_the_per_sample_loop():
+    """Runs of valid samples are decoded with numpy; on damaged, cut and re-chunked streams the result (scans,
+    counts, rotation number, samples after the newest scan) is the per-sample loop's."""
+    from coil_lab.robot import protocol as P
+
+    rng = np.random.default_rng(0)
+
+    def rot(n):
+        return encode_rotation(np.arange(n) * 360.0 / n, rng.uniform(0, 5000, n), rng.integers(0, 64, n))
+
+    for trial in range(60):
+        parts = []
+        for _ in range(int(rng.integers(1, 6))):
+            r = bytearray(rot(int(rng.integers(5, 200))))
+            if rng.random() < 0.3:
+                for _ in range(int(rng.integers(1, 4))):
+                    r[int(rng.integers(0, len(r)))] = int(rng.integers(0, 256))
+            if rng.random() < 0.2:
+                r = r[:int(rng.integers(0, len(r)))]
+            if rng.random() < 0.2:
+                r += rng.integers(0, 256, int(rng.integers(1, 9)), dtype=np.uint8).tobytes()
+            parts.append(bytes(r))
+        data = b"".join(parts)
+        cuts = sorted(rng.integers(0, len(data) + 1, int(rng.integers(0, 5))).tolist())
+        fast, slow = P.ScanDecoder(), P.ScanDecoder()
+        slow.FAST_MIN = 10 ** 9
+        for a, b in zip([0] + cuts, cuts + [len(data)], strict=True):
+            assert fast.feed(data[a:b]) == slow.feed(data[a:b]), trial
+            assert (fast.last_index, fast.trailing_samples) == (slow.last_index, slow.trailing_samples), trial
+        assert fast.stats == slow.stats, trial
+
+
 def test_encode_samples_marks_start_flags():
     data = encode_samples([0.0, 90.0, 0.0], [100.0, 200.0, 300.0], 47, [True, False, True])
     assert [data[i] & 3 for i in (0, 5, 10)] == [1, 2, 1]

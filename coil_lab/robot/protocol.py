@@ -37,6 +37,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass, field
 
+import numpy as np
+
 SYNC = 0xA5
 SYNC2 = 0x5A
 
@@ -281,6 +283,58 @@ class ScanDecoder:
         return ((buf[off] & 1) != ((buf[off] >> 1) & 1)) and bool(buf[off + 1] & 1) and \
             ((buf[off + 1] | (buf[off + 2] << 8)) >> 1) < 360 * 64
 
+    FAST_MIN = 8  # samples: from this many on, a run of valid samples is decoded with numpy
+
+    def _block(self, off: int, n: int, out: list, since_end):
+        """The valid samples from ``off`` on, decoded at once (what the per-sample loop would do, vectorised);
+        stops before the first invalid one. Returns (new offset, since_end, samples taken)."""
+        m = (n - off) // SAMPLE_LEN
+        a = np.frombuffer(self._buf, dtype=np.uint8, count=m * SAMPLE_LEN, offset=off).reshape(m, SAMPLE_LEN).copy()
+        b0 = a[:, 0]
+        aq = (a[:, 1].astype(np.int64) | (a[:, 2].astype(np.int64) << 8)) >> 1
+        valid = ((b0 & 1) != ((b0 >> 1) & 1)) & ((a[:, 1] & 1) == 1) & (aq < 360 * 64)
+        bad = np.flatnonzero(~valid)
+        k = int(bad[0]) if len(bad) else m
+        if k == 0:
+            return off, since_end, 0
+        self._bad_run = 0
+        stats = self.stats
+        stats.samples += k
+        samples = list(zip((b0[:k] >> 2).tolist(), (aq[:k] / 64.0).tolist(),
+                           ((a[:k, 3].astype(np.int64) | (a[:k, 4].astype(np.int64) << 8)) / 4.0).tolist(),
+                           strict=True))
+        starts = np.flatnonzero(b0[:k] & 1).tolist()
+        bounds = starts + [k]
+        first = bounds[0]
+        if self._scan is not None and first:
+            if len(self._scan) + first > 20000:  # a stream with no start flag at all: do not grow forever
+                self._scan = None
+                stats.truncated_scans += 1
+            else:
+                self._scan.extend(samples[:first])
+        end_at = None
+        for i, s0 in enumerate(starts):
+            if self._scan is not None:
+                if len(self._scan) >= self.min_samples:
+                    out.append(self._scan)
+                    stats.scans += 1
+                    self.last_index = self._index
+                    end_at = s0
+                else:
+                    stats.truncated_scans += 1
+            self._index += 1
+            seg = samples[s0:bounds[i + 1]]
+            if len(seg) > 20000:
+                self._scan = None
+                stats.truncated_scans += 1
+            else:
+                self._scan = seg
+        if end_at is not None:
+            since_end = k - end_at
+        elif since_end is not None:
+            since_end += k
+        return off + k * SAMPLE_LEN, since_end, k
+
     def feed(self, data: bytes) -> list[list[tuple[int, float, float]]]:
         """Add bytes; return the scans they completed, each a list of (quality, angle_deg, distance_mm)."""
         self._buf += data
@@ -291,6 +345,10 @@ class ScanDecoder:
         stats = self.stats
         since_end = None  # valid samples since the last scan handed out in this feed ended
         while n - off >= SAMPLE_LEN:
+            if self._aligned and n - off >= SAMPLE_LEN * self.FAST_MIN:
+                off, since_end, took = self._block(off, n, out, since_end)
+                if took:
+                    continue
             if not self._aligned:
                 if n - off < SAMPLE_LEN * self.confirm:
                     break
