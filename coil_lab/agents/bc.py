@@ -144,7 +144,7 @@ def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, 
     from coil_lab.guides import guide_from_spec
     from coil_lab.seeding import derive_seed
 
-    cfg = EnvConfig.from_dict(config) if isinstance(config, dict) else (config or EnvConfig())
+    cfg = EnvConfig.coerce(config)
     cfg = dc.replace(cfg, laps=int(laps))
     max_steer = cfg.sim.car.max_steer_deg
     env = ConeTrackEnv(tracks=tracks, config=cfg)

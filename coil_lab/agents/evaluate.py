@@ -34,6 +34,8 @@ import os
 
 import numpy as np
 
+from coil_lab.agents.modelfile import check_world, trained_config
+
 # Evaluation trials start from slightly perturbed poses so that the paper's 10 trials per track differ.
 EVAL_START_NOISE = {"start_noise_m": 0.3, "start_noise_deg": 4.0}
 
@@ -195,17 +197,12 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     names = [t.name for t in paths]
     cfg = config.to_dict() if hasattr(config, "to_dict") else dict(config or {})
     meta = getattr(driver, "meta", None)
-    trained = (meta.get("env") or {}).get("config") if isinstance(meta, dict) else None
-    if "world" not in cfg and isinstance(trained, dict):
-        # no world asked for: a model drives in the world it was trained in
-        cfg = {"world": EnvConfig.from_dict(trained).world, **cfg}
+    trained = trained_config(meta, f"model {policy_spec}") if isinstance(meta, dict) else None
+    if "world" not in cfg and trained is not None:
+        cfg = {"world": trained.world, **cfg}  # no world asked for: a model drives in the world it was trained in
     env_cfg = EnvConfig.from_dict(cfg)
     if isinstance(meta, dict):
-        from types import SimpleNamespace
-
-        from coil_lab.agents.modelfile import check_world
-
-        check_world(meta, SimpleNamespace(config=env_cfg), what=f"model {policy_spec}")
+        check_world(meta, env_cfg, what=f"model {policy_spec}")
     noise = {"start_noise_m": env_cfg.start_noise_m, "start_noise_deg": env_cfg.start_noise_deg}
     if start_noise and trials > 1 and not any(noise.values()):
         cfg = {**cfg, **EVAL_START_NOISE}

@@ -34,6 +34,9 @@ import math
 import platform
 from pathlib import Path
 
+from coil_lab.env.config import EnvConfig
+from coil_lab.env.worlds import world_mismatch
+
 FORMAT = "coil-lab-model"
 VERSION = 1
 MODEL_SUFFIXES = (".zip", ".skops")
@@ -259,31 +262,38 @@ def validate_metadata(data, path) -> None:
     env = data.get("env") or {}
     if "config" in env and env["config"] is not None and not isinstance(env["config"], dict):
         raise bad("env.config must be an object")
+    trained_config(data, f"{path}: model metadata")  # every physical and sensor setting in its range
 
 
-def check_world(meta: dict, env, what: str = "the model") -> None:
-    """Refuse a model trained in another world than ``env``'s (car, dynamics or sensor differ).
+def trained_config(meta: dict, what: str = "the model") -> EnvConfig | None:
+    """The world a model was trained in: its metadata's ``env.config`` read by the strict loader
+    (:meth:`EnvConfig.from_dict`: older files without a ``world`` are read as the world they were),
+    or None when the metadata holds none. Every consumer (eval, the app, the robot, the lessons) asks
+    here, and :func:`validate_metadata` calls it, so a setting out of its range (``sim.ground_damping
+    = -0.5``, ``sensor.spline_resolution = 1e8``) is refused in one :class:`ModelFileError` line
+    before anything is built."""
+    saved = (meta.get("env") or {}).get("config") if isinstance(meta, dict) else None
+    if saved is None:
+        return None
+    try:
+        return EnvConfig.from_dict(saved)
+    except ValueError as exc:
+        raise ModelFileError(f"{what}: env.config: {exc}") from None
 
-    Uses :func:`coil_lab.env.worlds.world_mismatch` on the metadata's
-    ``env.config`` and the environment's config; metadata without an
-    ``env.config`` (or an environment without a config) is accepted. Raises
+
+def check_world(meta: dict, target, what: str = "the model") -> None:
+    """Refuse a model trained in another world than ``target``'s (car, dynamics or sensor differ).
+
+    ``target`` is an :class:`EnvConfig` or an environment (its ``unwrapped.config``). Uses
+    :func:`coil_lab.env.worlds.world_mismatch` on :func:`trained_config` and the target's config;
+    metadata without an ``env.config`` (or an environment without a config) is accepted. Raises
     :class:`ModelFileError` naming both worlds.
     """
-    saved = (meta.get("env") or {}).get("config")
-    config = getattr(getattr(env, "unwrapped", env), "config", None)
-    if not isinstance(saved, dict) or config is None:
+    config = target if isinstance(target, EnvConfig) else getattr(getattr(target, "unwrapped", target), "config",
+                                                                    None)
+    trained = trained_config(meta, what)
+    if trained is None or config is None:
         return
-    try:
-        from coil_lab.env.worlds import world_mismatch
-    except ImportError:  # pragma: no cover - a COIL Lab without named worlds
-        return
-    from coil_lab.env import EnvConfig
-
-    try:
-        trained = EnvConfig.from_dict(saved)
-    except Exception:  # noqa: BLE001 - metadata from an unknown world: say so, one line
-        raise ModelFileError(f"{what}: its metadata's env.config is not an environment config this COIL Lab "
-                             "knows") from None
     problem = world_mismatch(trained, config)
     if problem:
         raise ModelFileError(f"{what}: {problem}")

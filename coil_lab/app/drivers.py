@@ -30,6 +30,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from coil_lab.agents.modelfile import ModelFileError, trained_config
 from coil_lab.tracks.library import PROJECT_ROOT
 
 # Short name -> (kind, candidate specs tried in order).
@@ -210,14 +211,9 @@ def _load(spec: str):
 def model_world(choice: DriverChoice):
     """The environment config a loaded model was trained with (None for guides, BC without one, humans)."""
     meta = getattr(choice.driver, "meta", None) or {}
-    saved = (meta.get("env") or {}).get("config")
-    if not isinstance(saved, dict):
-        return None
-    from coil_lab.env import EnvConfig
-
     try:
-        return EnvConfig.from_dict(saved)
-    except (ValueError, TypeError):
+        return trained_config(meta)  # the one reading of a model's world (checked when the model loaded)
+    except ModelFileError:
         return None
 
 

@@ -116,14 +116,9 @@ class ConeTrackEnv(gym.Env):
     ) -> None:
         from coil_lab.env.worlds import world_config
 
-        if isinstance(config, dict):
-            if world is not None:
-                config = {"world": world, **config}
-            config = EnvConfig.from_dict(config)
-        elif config is None:
-            config = world_config(world or "paper")
-        elif not isinstance(config, EnvConfig):
-            raise ValueError(f"config must be an EnvConfig or a dict, got {type(config).__name__}")
+        if isinstance(config, dict) and world is not None:
+            config = {"world": world, **config}
+        config = world_config(world or "paper") if config is None else EnvConfig.coerce(config)
         if world is not None and config.world != world:
             raise ValueError(f"world={world!r} but the config is the {config.world!r} world's")
         if laps is not None:

@@ -26,27 +26,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from coil_lab.configs import check_ranges, choice, ranged
+
 
 @dataclass(frozen=True)
 class RewardConfig:
-    finish_bonus: float = 70.0
-    crash_penalty: float = 100.0
-    new_cone_bonus: float = 2.5
-    time_cost: float = 0.8
-    c1: float = 1.0  # survival
-    c2: float = 1.0  # speed
-    c3: float = 1.0  # smoothness
-    finish: str = "episode"  # "episode" | "lap"
-    smoothness: str = "heading"  # "heading" | "steering"
-    ewma_alpha: float = 0.2
+    finish_bonus: float = ranged(70.0, -1e6, 1e6)
+    crash_penalty: float = ranged(100.0, -1e6, 1e6)
+    new_cone_bonus: float = ranged(2.5, -1e6, 1e6)
+    time_cost: float = ranged(0.8, -1e6, 1e6)
+    c1: float = ranged(1.0, -1e6, 1e6)  # survival
+    c2: float = ranged(1.0, -1e6, 1e6)  # speed
+    c3: float = ranged(1.0, -1e6, 1e6)  # smoothness
+    finish: str = choice("episode", "episode", "lap")
+    smoothness: str = choice("heading", "heading", "steering")
+    ewma_alpha: float = ranged(0.2, 0, 1, lo_open=True)
 
     def __post_init__(self) -> None:
-        if self.finish not in ("episode", "lap"):
-            raise ValueError(f"RewardConfig.finish must be 'episode' or 'lap', got {self.finish!r}")
-        if self.smoothness not in ("heading", "steering"):
-            raise ValueError(f"RewardConfig.smoothness must be 'heading' or 'steering', got {self.smoothness!r}")
-        if not 0.0 < self.ewma_alpha <= 1.0:
-            raise ValueError(f"RewardConfig.ewma_alpha must be in (0, 1], got {self.ewma_alpha!r}")
+        check_ranges(self, "reward")  # the ranges beside the fields (coil_lab.configs)
 
 
 class Reward:

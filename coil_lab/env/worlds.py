@@ -22,19 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from coil_lab.env.config import EnvConfig
-from coil_lab.perception import SensorConfig
-from coil_lab.sim import CarSpec, SimConfig
-
-WORLDS: dict[str, EnvConfig] = {
-    "paper": EnvConfig(),
-    "classic": EnvConfig(
-        sim=SimConfig(
-            car=CarSpec(length=2.0, width=1.0, wheelbase=1.4, max_steer_deg=80.0, steering="rear", mass=150.0),
-            speed=5.0, substeps=6, cone_radius=0.15, cone_mass=0.75, boundary_margin=0.07, paper_clock=1.0),
-        sensor=SensorConfig(range=7.0),
-        world="classic"),
-}
+from coil_lab.env.config import WORLDS, EnvConfig, world_config  # the worlds are configs: defined there
 
 # The track sets each world was built with (names in tracks/sets.json).
 WORLD_TRACKS = {"paper": ("train", "test"), "classic": ("classic-train", "classic-test")}
@@ -42,15 +30,6 @@ WORLD_TRACKS = {"paper": ("train", "test"), "classic": ("classic-train", "classi
 
 def world_names() -> list[str]:
     return list(WORLDS)
-
-
-def world_config(name: str = "paper", **overrides) -> EnvConfig:
-    """The named world's environment config, with top-level fields replaced by ``overrides``."""
-    try:
-        config = WORLDS[name]
-    except KeyError:
-        raise ValueError(f"unknown world {name!r}; known worlds: {', '.join(WORLDS)}") from None
-    return dataclasses.replace(config, **overrides) if overrides else config
 
 
 def physics_of(config: EnvConfig) -> dict:

@@ -10,12 +10,12 @@ to type.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.modelfile import ModelFileError, read_metadata, trained_config
 from coil_lab.lessons.checks import _drive, _env
 
 
@@ -52,13 +52,13 @@ def _student(lesson: int, name: str):
 
 
 def world_of_model(path: str) -> str | None:
-    """The world a shipped model was trained in (its metadata's env.config.world; older files: classic)."""
-    meta = Path(path).with_suffix(".json")
+    """The world a shipped model was trained in (:func:`~coil_lab.agents.modelfile.trained_config`), or None
+    when its metadata is missing, holds no world or is refused."""
     try:
-        cfg = json.loads(meta.read_text())["env"]["config"]
-    except (OSError, ValueError, KeyError, TypeError):
+        config = trained_config(read_metadata(path))
+    except ModelFileError:
         return None
-    return cfg.get("world", "classic")
+    return None if config is None else config.world
 
 
 def _load(spec: str):

@@ -43,6 +43,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from coil_lab.configs import check_ranges, ranged
 from coil_lab.perception.spline import natural_cubic_curve
 
 OBS_SIZE = 20  # the paper's layout (5 samples a side); a sensor config's own size is observation_size
@@ -52,19 +53,14 @@ OBS_SIZE = 20  # the paper's layout (5 samples a side); a sensor config's own si
 class SensorConfig:
     """Field of view and sampling; defaults are the original simulator's (225 px at 32 px/unit, ±60°, n = 5)."""
 
-    range: float = 225.0 / 32.0  # 7.03
-    fov_deg: float = 60.0
-    samples_per_side: int = 5
-    theta_scale_deg: float = 90.0
-    spline_resolution: int = 8  # spline evaluations per gap between cones (drawing and arc length)
+    range: float = ranged(225.0 / 32.0, 0, 100, lo_open=True)  # 7.03
+    fov_deg: float = ranged(60.0, 0, 180, lo_open=True)
+    samples_per_side: int = ranged(5, 1, 64, integer=True)
+    theta_scale_deg: float = ranged(90.0, 0, 360, lo_open=True)
+    spline_resolution: int = ranged(8, 1, 256, integer=True)  # spline evaluations per gap between cones
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.samples_per_side, int) and self.samples_per_side >= 1):
-            raise ValueError(f"sensor.samples_per_side must be a whole number >= 1, got {self.samples_per_side!r}")
-        if not (self.range > 0 and 0 < self.fov_deg <= 180 and self.theta_scale_deg > 0):
-            raise ValueError("sensor.range, fov_deg (at most 180) and theta_scale_deg must be positive")
-        if not (isinstance(self.spline_resolution, int) and self.spline_resolution >= 1):
-            raise ValueError(f"sensor.spline_resolution must be a whole number >= 1, got {self.spline_resolution!r}")
+        check_ranges(self, "sensor")  # the ranges beside the fields (coil_lab.configs)
 
     @property
     def observation_size(self) -> int:

@@ -99,16 +99,14 @@ def world_for(world: str | None = None, policy: str | None = None):
     if world:
         return world_config(world)
     if policy and not policy.startswith("guide:"):
-        try:
-            from coil_lab.agents.modelfile import find_model, read_metadata
-            from coil_lab.env.config import EnvConfig
+        from coil_lab.agents.modelfile import ModelFileError, find_model, read_metadata, trained_config
 
-            spec = policy[3:] if policy.startswith("bc:") else policy
-            spec = spec[len("model:"):] if spec.startswith("model:") else spec
-            meta = read_metadata(find_model(spec))
-            env = (meta.get("env") or {}).get("config")
-            if env:
-                return EnvConfig.from_dict(env)
-        except Exception:  # noqa: BLE001 - load_policy reports a bad model itself, clearly
-            pass
+        spec = policy[3:] if policy.startswith("bc:") else policy
+        spec = spec[len("model:"):] if spec.startswith("model:") else spec
+        try:
+            trained = trained_config(read_metadata(find_model(spec)))  # the one reading of a model's world
+        except (ModelFileError, OSError):  # load_policy reports a bad or missing model itself, in one line
+            trained = None
+        if trained is not None:
+            return trained
     return world_config()

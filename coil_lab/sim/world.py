@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
+from coil_lab.configs import ConfigError, check_ranges, choice, ranged
 from coil_lab.sim import fastpath
 from coil_lab.sim.steering import STEERING_MODELS, lateral_offset, yaw_rate
 from coil_lab.tracks.model import Track
@@ -49,22 +50,16 @@ class CarSpec:
     circle has a radius of 2 / sin 80° = 2.03.
     """
 
-    length: float = 0.94
-    width: float = 0.41
-    wheelbase: float = 2.0
-    max_steer_deg: float = 80.0
-    steering: str = "front"  # "front": R = L / sin(delta); "rear": R = L / tan(delta) for the rear axle
-    mass: float = 20.0
+    # Each figure's range sits beside it (coil_lab.configs): a file or a caller outside it is refused in one line.
+    length: float = ranged(0.94, 0, 50, lo_open=True)
+    width: float = ranged(0.41, 0, 50, lo_open=True)
+    wheelbase: float = ranged(2.0, 0, 50, lo_open=True)
+    max_steer_deg: float = ranged(80.0, 0, 90, lo_open=True, hi_open=True)  # the steering limit, ± degrees
+    steering: str = choice("front", *STEERING_MODELS)  # "front": R = L / sin(delta); "rear": R = L / tan(delta)
+    mass: float = ranged(20.0, 0, 1e6, lo_open=True)
 
     def __post_init__(self) -> None:
-        if self.steering not in STEERING_MODELS:
-            raise ValueError(f"car.steering must be one of {', '.join(STEERING_MODELS)}, got {self.steering!r}")
-        for name in ("length", "width", "wheelbase", "max_steer_deg", "mass"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"car.{name} must be a positive number, got {value!r}")
-        if self.max_steer_deg >= 90:
-            raise ValueError(f"car.max_steer_deg must be below 90, got {self.max_steer_deg!r}")
+        check_ranges(self, "sim.car")
 
 
 @dataclass(frozen=True)
@@ -80,24 +75,19 @@ class SimConfig:
     """
 
     car: CarSpec = field(default_factory=CarSpec)
-    speed: float = 1.0  # constant cruise speed, m/s
-    physics_dt: float = 1.0 / 60.0
-    substeps: int = 2  # physics steps per control step: a 1/30 s control period
-    cone_radius: float = 0.095
-    cone_mass: float = 0.1
-    boundary_margin: float = 0.25  # the car's centre this close to a boundary line is off the track
-    ground_damping: float = 0.25  # fraction of its velocity a free body keeps after one second
-    paper_clock: float = 0.5  # the paper's (wall-clock) seconds per simulated second
+    speed: float = ranged(1.0, 0, 100, lo_open=True)  # constant cruise speed, m/s
+    physics_dt: float = ranged(1.0 / 60.0, 1e-4, 0.5)  # s
+    substeps: int = ranged(2, 1, 100, integer=True)  # physics steps per control step: a 1/30 s control period
+    cone_radius: float = ranged(0.095, 0, 10, lo_open=True)
+    cone_mass: float = ranged(0.1, 0, 1e6, lo_open=True)
+    boundary_margin: float = ranged(0.25, 0, 10)  # the car's centre this close to a boundary line is off the track
+    ground_damping: float = ranged(0.25, 0, 1)  # fraction of its velocity a free body keeps after one second
+    paper_clock: float = ranged(0.5, 0, 100, lo_open=True)  # the paper's (wall-clock) seconds per simulated second
 
     def __post_init__(self) -> None:
-        for name in ("speed", "physics_dt", "cone_radius", "cone_mass", "paper_clock"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"sim.{name} must be a positive number, got {value!r}")
-        if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise ValueError(f"sim.substeps must be a whole number >= 1, got {self.substeps!r}")
-        if not (math.isfinite(self.boundary_margin) and self.boundary_margin >= 0):
-            raise ValueError(f"sim.boundary_margin must be >= 0, got {self.boundary_margin!r}")
+        check_ranges(self, "sim")
+        if not isinstance(self.car, CarSpec):
+            raise ConfigError(f"sim.car must be a CarSpec, got {type(self.car).__name__}")
 
     @property
     def control_dt(self) -> float:
