@@ -599,7 +599,15 @@ def read_track_file(path: str | os.PathLike, fmt: str | None = None, scale: floa
     """Read a track from ``path``: ``fmt`` is ``json``, ``original`` or ``fs`` (default: from the extension/header)."""
     source = str(path)
     if fmt is None:
-        fmt = "json" if source.lower().endswith(".json") else (csv_format(csv_header(path)) or "json")
+        if source.lower().endswith(".json"):
+            fmt = "json"
+        else:
+            head = csv_header(path)
+            fmt = csv_format(head)
+            if fmt is None and source.lower().endswith(".csv"):
+                raise TrackError(f"not a track CSV I know (header {head[:40]!r}); expected ',Cone_Type,Cone_X,Cone_Y' "
+                                 "(original), 'tag,x,y' or an FSDS row such as 'blue,1.0,2.0' (fs)", source, "row 1")
+            fmt = fmt or "json"
     if fmt == "json":
         return load_track_json(path)
     if fmt == "original":
