@@ -87,18 +87,28 @@ def _config_fields(cls) -> dict[str, dataclasses.Field]:
     return {f.name: f for f in dataclasses.fields(cls)}
 
 
-def load(cls: type[C], data, where: str, base: C | None = None) -> C:
+def load(cls: type[C], data, where: str = "", base: C | None = None, source: str = "") -> C:
     """``data`` (a mapping) as a ``cls`` config: ``base`` (default ``cls()``) with the given settings replaced.
 
     Nested config fields (a dataclass value in ``base``) are read from nested mappings the same way.
+    ``where`` is the dotted name of the config's place (``"sim"``); ``source`` (a file) starts each message.
     Raises one-line :class:`ConfigError` for a non-mapping, an unknown key, or a value the config refuses.
     """
+    if not source:
+        return _load(cls, data, where, base)
+    try:
+        return _load(cls, data, where, base)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _load(cls, data, where: str, base):
     if base is None:
         base = cls()
     if data is None:
         return base
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{where or 'config'}: settings must be a mapping (a JSON object), "
+        raise ConfigError(f"{where + ' ' if where else ''}settings must be a mapping (a JSON object), "
                           f"got {type(data).__name__}")
     known = _config_fields(cls)
     unknown = sorted(str(k) for k in data if k not in known)
@@ -109,7 +119,7 @@ def load(cls: type[C], data, where: str, base: C | None = None) -> C:
     for key, value in data.items():
         current = getattr(base, key)
         if dataclasses.is_dataclass(current) and not isinstance(current, type):
-            values[key] = load(type(current), value, _join(where, key), current)
+            values[key] = _load(type(current), value, _join(where, key), current)
         else:
             values[key] = value
     try:

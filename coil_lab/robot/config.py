@@ -19,6 +19,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from coil_lab.configs import load
 from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
 from coil_lab.robot.cones import LidarMount
 
@@ -73,20 +74,9 @@ def load_robot_config(path: str | None, **overrides) -> RobotConfig:
             raise ValueError(f"robot config {path}: {exc}") from None
         if not isinstance(data, dict):
             raise ValueError(f"robot config {path}: expected a JSON object")
-    names = {f.name for f in dataclasses.fields(RobotConfig)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"robot config {path}: unknown setting(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}")
-    mount = data.pop("mount", None)
-    if isinstance(mount, dict):
-        mnames = {f.name for f in dataclasses.fields(LidarMount)}
-        bad = sorted(set(mount) - mnames)
-        if bad:
-            raise ValueError(f"robot config {path}: unknown mount setting(s) {', '.join(bad)}")
-        data["mount"] = LidarMount(**mount)
-    data.update({k: v for k, v in overrides.items() if v is not None})
+    config = load(RobotConfig, data, source=f"robot config {path}")  # the one strict loader (coil_lab.configs)
     try:
-        return RobotConfig(**data)
+        return dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
     except TypeError as exc:
         raise ValueError(f"robot config: {exc}") from None
 
