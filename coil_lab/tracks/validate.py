@@ -141,9 +141,6 @@ def _inspect(track: Track, rules: TrackRules | None) -> list[Problem]:
                 f"{side} side", _pt(where)))
     if problems:
         return problems
-    problems.extend(_check_winding(track))
-    if problems:
-        return problems
 
     for side, cones in sides.items():
         gaps = np.hypot(*(np.roll(cones, -1, axis=0) - cones).T)
@@ -172,11 +169,14 @@ def _inspect(track: Track, rules: TrackRules | None) -> list[Problem]:
             f"left cone {i}", _pt((l0[i] + l1[i]) / 2)))
     for side, (a0, a1) in (("left", (l0, l1)), ("right", (r0, r1))):
         si, sj = geo.segment_intersections_near(a0, a1, a0, a1)
-        for i, j in [(i, j) for i, j in zip(si, sj, strict=False) if i < j][:5]:
+        pairs = [(i, j) for i, j in zip(si, sj, strict=False) if i < j]
+        for i, j in pairs[:5]:
             problems.append(Problem(
                 "crossing",
                 f"the {side} boundary crosses itself: the segment after {side} cone {i} crosses the one after cone {j}",
                 f"{side} cone {i}", _pt((a0[i] + a1[i]) / 2)))
+        if not pairs:  # a side that does not cross itself can still go round several times over its own line
+            problems.extend(_check_winding(side, a0))
 
     dist_l = geo.distance_to_closed_polyline(track.left, track.right)
     dist_r = geo.distance_to_closed_polyline(track.right, track.left)
@@ -190,7 +190,7 @@ def _inspect(track: Track, rules: TrackRules | None) -> list[Problem]:
                 f"({rules.car_width:.2f} m wide) needs at least {rules.min_width:.2f} m",
                 f"{side} cone {k}", _pt(cones[k])))
 
-    crossing = any(p.code == "crossing" for p in problems)
+    crossing = any(p.code in ("crossing", "wound") for p in problems)
     if not crossing:
         problems.extend(_check_orientation(track))
         if not any(p.code in ("wrong_side", "wrong_order") for p in problems):
@@ -307,18 +307,16 @@ def turning_number(points: np.ndarray) -> float:
     return float(turn.sum() / (2 * math.pi))
 
 
-def _check_winding(track: Track) -> list[Problem]:
-    """Each boundary must go round exactly once: one traced two or three times makes one 'lap' several."""
-    out = []
-    for side, cones in (("left", track.left), ("right", track.right)):
-        turns = turning_number(cones)
-        if abs(round(turns)) != 1:
-            out.append(Problem(
-                "wound",
-                f"the {side} boundary winds round {abs(turns):.0f} times (it turns {abs(turns) * 360:.0f}°): "
-                "a boundary must go round the track exactly once — remove the repeated loops",
-                f"{side} side", _pt(cones[0])))
-    return out
+def _check_winding(side: str, cones: np.ndarray) -> list[Problem]:
+    """A boundary must go round exactly once: one traced two or three times makes one 'lap' several."""
+    turns = turning_number(cones)
+    if abs(round(turns)) == 1:
+        return []
+    return [Problem(
+        "wound",
+        f"the {side} boundary winds round {abs(turns):.0f} times (it turns {abs(turns) * 360:.0f}°): "
+        "a boundary must go round the track exactly once — remove the repeated loops",
+        f"{side} side", _pt(cones[0]))]
 
 
 def _driving_direction(track: Track) -> np.ndarray:
