@@ -49,6 +49,22 @@ from track_editor.tools import Pan, make_tools
 HELP_KEYS = (pygame.K_ESCAPE, pygame.K_F1, pygame.K_h, pygame.K_QUESTION, pygame.K_SLASH)
 
 
+def editor_scale(size, factor: float | None = None) -> int:
+    """The editor's UI scale for a window of ``size``: a whole number (each pixel shown n × n, crisp), from the
+    app's automatic size times ``factor`` (None: the app's saved setting, so one Ctrl +/- serves both), and
+    never so large that the editor would have less than 1024 × 640 pixels to draw in."""
+    from coil_lab.app.app import auto_scale
+    from coil_lab.ui import settings
+
+    if factor is None:
+        try:
+            factor = float(settings.load("app").get("ui_scale", 1.0))
+        except (TypeError, ValueError):
+            factor = 1.0
+    n = int(auto_scale(size) * factor + 1e-6)
+    return max(1, min(n, size[0] // 1024, size[1] // 640))
+
+
 def editor_theme() -> dict:
     """The shared widget theme in the editor's accent (the left-cone blue), with its two extra styles."""
     theme = gui_theme(text.get_scale(), accent=COLOURS["left"])
@@ -61,13 +77,15 @@ class EditorApp(EditCommands, FileCommands):
     """The editor: a window, a document, the tools, the canvas, the panel and the dialogs."""
 
     def __init__(self, path: str | None = None, size: tuple[int, int] = (1360, 860),
-                 document: Document | None = None, driver: str = DEFAULT_DRIVER, laps: int = 1) -> None:
+                 document: Document | None = None, driver: str = DEFAULT_DRIVER, laps: int = 1,
+                 ui_scale: float | None = None) -> None:
         pygame.display.init()
         pygame.font.init()
         pygame.display.set_caption("COIL Lab — track editor")
-        self.size = size
-        self.screen = pygame.display.set_mode(size, pygame.RESIZABLE)
-        self.manager = pygame_gui.UIManager(size, editor_theme())
+        self.ui_factor = ui_scale  # None: the app's saved setting (one settings file for both)
+        self._open_window(size)
+        self.manager = pygame_gui.UIManager(self.size, editor_theme())
+        self.manager.mouse_pos_scale_factor = [1.0 / self.ui, 1.0 / self.ui]
         self.world = EnvConfig()  # the default world: its car and cone sizes are what the editor draws
         self.doc = document or Document()
         self.tools = make_tools()
@@ -75,7 +93,7 @@ class EditorApp(EditCommands, FileCommands):
         self.canvas = Canvas(self.canvas_rect)
         self.testdrive = DriveView()
         self.callouts = Callouts()
-        self.dialogs = Dialogs(self.manager, size)
+        self.dialogs = Dialogs(self.manager, self.size)
         self.keymap = build_keymap(self)
         self.panel = SidePanel(self.manager, self.keymap)
         self.show_help = False
@@ -92,7 +110,7 @@ class EditorApp(EditCommands, FileCommands):
         self.seed = 1
         self.import_scale = 1.0
         self._time = 0.0
-        self.panel.build(size, self)
+        self.panel.build(self.size, self)
         if path is not None:
             self.open_path(path)
         elif self.doc.state.cone_count:
@@ -108,10 +126,18 @@ class EditorApp(EditCommands, FileCommands):
     def cone_radius(self) -> float:
         return float(self.world.sim.cone_radius)
 
+    def _open_window(self, size) -> None:
+        """The window at ``size``; the editor draws at ``size / ui`` and each pixel is shown ``ui`` × ``ui``."""
+        self.window = pygame.display.set_mode(size, pygame.RESIZABLE)
+        self.ui = editor_scale(size, self.ui_factor)
+        self.size = (size[0] // self.ui, size[1] // self.ui)
+        self.screen = self.window if self.ui == 1 else pygame.Surface(self.size).convert()
+
     def resize(self, size: tuple[int, int]) -> None:
-        self.size = size = (max(900, size[0]), max(640, size[1]))
-        self.screen = pygame.display.set_mode(size, pygame.RESIZABLE)
+        self._open_window((max(900, size[0]), max(640, size[1])))
+        size = self.size
         self.manager.set_window_resolution(size)
+        self.manager.mouse_pos_scale_factor = [1.0 / self.ui, 1.0 / self.ui]
         self.manager.clear_and_reset()
         self.dialogs.forget()
         self.dialogs.size = size
@@ -148,6 +174,7 @@ class EditorApp(EditCommands, FileCommands):
         pygame.display.set_caption(f"COIL Lab — track editor — {self.doc.state.name}{' *' if self.doc.dirty else ''}")
         self.manager.update(dt)
         self.draw()
+        self.present()
 
     def _claim_file(self) -> None:
         """Hold the claim on the file being edited (track_editor.locks), and only on it."""
@@ -167,19 +194,35 @@ class EditorApp(EditCommands, FileCommands):
         if event.type == pygame.VIDEORESIZE:
             self.resize(event.size)
             return
+        window_event, event = event, self._logical(event)
         if event.type in (pygame.MOUSEMOTION, pygame.MOUSEBUTTONDOWN, pygame.MOUSEBUTTONUP):
             self.mouse_px = event.pos
         if self.show_help and event.type in (pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN):
             if event.type == pygame.MOUSEBUTTONDOWN or event.key in HELP_KEYS:
                 self.show_help = False
             return
-        consumed = self.manager.process_events(event)
+        consumed = self.manager.process_events(window_event)  # the widgets scale window positions themselves
         if self.dialogs.handle(event) or self._widget_event(event):
             return
         if event.type == pygame.KEYDOWN:
             self._key(event)
         elif event.type in (pygame.MOUSEBUTTONDOWN, pygame.MOUSEBUTTONUP, pygame.MOUSEMOTION, pygame.MOUSEWHEEL):
             self._mouse(event, consumed)
+
+    def _logical(self, event):
+        """A mouse event in the editor's own pixels (the window's divided by the UI scale)."""
+        if self.ui == 1 or not hasattr(event, "pos"):
+            return event
+        attrs = dict(event.dict)
+        attrs["pos"] = (event.pos[0] // self.ui, event.pos[1] // self.ui)
+        if "rel" in attrs:
+            attrs["rel"] = (event.rel[0] / self.ui, event.rel[1] / self.ui)
+        return pygame.event.Event(event.type, attrs)
+
+    def present(self) -> None:
+        """Show the drawn frame in the window (enlarged ``ui`` times, pixel for pixel, when the scale is above 1)."""
+        if self.ui > 1:
+            pygame.transform.scale(self.screen, self.window.get_size(), self.window)
 
     def _key(self, event) -> None:
         if self.dialogs.modal:
@@ -321,13 +364,14 @@ class EditorApp(EditCommands, FileCommands):
 
     def screenshot(self, path: str) -> None:
         self.draw()
-        pygame.image.save(self.screen, path)
+        self.present()
+        pygame.image.save(self.window, path)
 
 
 def run(path: str | None = None, size: tuple[int, int] = (1360, 860), screenshot: str | None = None,
-        driver: str = DEFAULT_DRIVER) -> int:
+        driver: str = DEFAULT_DRIVER, ui_scale: float | None = None) -> int:
     """Open the editor window and run it until the user quits."""
-    app = EditorApp(path, size=size, driver=driver)
+    app = EditorApp(path, size=size, driver=driver, ui_scale=ui_scale)
     clock = pygame.time.Clock()
     if screenshot:
         for _ in range(3):

@@ -146,6 +146,9 @@ class Dialogs:
             self.close_prompt()
             action()
             return True
+        if t == pygame_gui.UI_TEXT_ENTRY_FINISHED and el is not None and \
+                el is getattr(self.current, "file_path_text_line", None):
+            return self._return_in_file_field(getattr(event, "text", "") or el.get_text())
         if t in (pygame_gui.UI_FILE_DIALOG_PATH_PICKED, pygame_gui.UI_CONFIRMATION_DIALOG_CONFIRMED) and \
                 el is self.current and el is not None:
             action, self.current, self.action = self.action, None, None
@@ -158,6 +161,20 @@ class Dialogs:
             elif el is self.prompt:
                 self.prompt, self.buttons = None, {}
         return False
+
+
+    def _return_in_file_field(self, typed: str) -> bool:
+        """Return in a file dialog's path field: a file name there is picked, as OK would (a folder is opened)."""
+        path = Path(typed).expanduser().absolute()
+        dialog = self.current
+        only_existing = getattr(dialog, "allow_existing_files_only", False)
+        if not path.name or path.is_dir() or not path.parent.is_dir() or (only_existing and not path.is_file()):
+            return False  # the dialog itself goes to the folder
+        action, self.current, self.action = self.action, None, None
+        dialog.kill()
+        if action is not None:
+            action(str(path))
+        return True
 
 
 __all__ = ["Dialogs", "EditorFileDialog", "KINDS"]

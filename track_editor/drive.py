@@ -30,6 +30,16 @@ class DriveResult:
     progress: float = 0.0  # laps driven, fractional
     timed_out: bool = False
     error: str = ""  # the track or driver could not be used at all
+    label: str = ""  # the driver's name as the app shows it ("Guide (centre)", "COIL")
+    paper_clock: float | None = None  # the paper's seconds per simulated second (its lap times' clock)
+
+    @property
+    def name(self) -> str:
+        return self.label or self.driver
+
+    def lap_text(self, t: float) -> str:
+        """A lap time as the app's HUD gives it: simulated seconds, and the paper's clock beside them."""
+        return f"{t:.2f} s" + (f" (paper {t * self.paper_clock:.2f})" if self.paper_clock else "")
 
     @property
     def finished(self) -> bool:
@@ -38,15 +48,15 @@ class DriveResult:
     def summary(self) -> str:
         if self.error:
             return f"test-drive failed: {self.error}"
-        laps = ", ".join(f"{t:.2f} s" for t in self.lap_times)
+        laps = ", ".join(self.lap_text(t) for t in self.lap_times)
         if self.finished:
-            return f"{self.driver} lapped: {self.laps} lap{'s' if self.laps != 1 else ''} ({laps})"
+            return f"{self.name} lapped: {self.laps} lap{'s' if self.laps != 1 else ''} ({laps})"
         if self.crash:
             what = "hit a cone" if self.crash == "cone" else "left the track"
             x, y = self.crash_point or (0.0, 0.0)
-            return (f"{self.driver} {what} at ({x:.1f}, {y:.1f}) m after {self.time:.1f} s, "
+            return (f"{self.name} {what} at ({x:.1f}, {y:.1f}) m after {self.time:.1f} s, "
                     f"{self.progress * 100:.0f}% of a lap" + (f"; laps {laps}" if laps else ""))
-        return f"{self.driver} timed out after {self.time:.1f} s ({self.progress * 100:.0f}% of a lap)"
+        return f"{self.name} timed out after {self.time:.1f} s ({self.progress * 100:.0f}% of a lap)"
 
 
 def make_driver(spec: str, env=None):
@@ -62,6 +72,27 @@ def make_driver(spec: str, env=None):
         raise ValueError(f"cannot load driver {spec!r}: {exc}") from None
 
 
+def driver_label(spec: str) -> str:
+    """The name the desktop app gives ``spec`` ("Guide (centre)", "COIL", a model file's name)."""
+    from coil_lab.app.drivers import menu_label  # the app's naming, without its window
+
+    try:
+        return menu_label(spec)
+    except Exception:  # noqa: BLE001 - a name is never worth a failed drive
+        return spec
+
+
+def driver_colour_of(spec: str) -> tuple:
+    """The colour the desktop app gives ``spec``'s car (a guide's green, COIL's orange ...)."""
+    from coil_lab.app.drivers import SHORT
+    from coil_lab.ui.palette import driver_colour
+
+    low = spec.lower()
+    if low.startswith("guide:"):
+        return driver_colour("guide", low.split(":", 1)[1])
+    return driver_colour(SHORT[low][0] if low in SHORT else "model")
+
+
 class TestDrive:
     """One test-drive in progress: call :meth:`step` until :attr:`done`."""
 
@@ -73,7 +104,7 @@ class TestDrive:
         import coil_lab  # noqa: F401  (registers the environment)
 
         self.track = track
-        self.result = DriveResult(driver=driver_spec, laps_wanted=int(laps))
+        self.result = DriveResult(driver=driver_spec, laps_wanted=int(laps), label=driver_label(driver_spec))
         self.path: list[tuple[float, float]] = []
         self.done = False
         self.env = None
@@ -86,6 +117,7 @@ class TestDrive:
 
             self.rollout = Rollout(self.env, self.driver)
             self.obs, self.info = self.rollout.reset(seed=0)
+            self.result.paper_clock = float(getattr(self.config.sim, "paper_clock", 0.0)) or None
         except Exception as exc:  # noqa: BLE001 - any failure here is reported in the editor, not raised
             self.result.error = str(exc)
             self.done = True

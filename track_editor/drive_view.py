@@ -18,9 +18,10 @@ from coil_lab.ui import text
 from coil_lab.ui import track as track_draw
 from coil_lab.ui.car import draw_car
 from coil_lab.ui.palette import COLOURS
-from track_editor.drive import DEFAULT_DRIVER, TestDrive
+from track_editor.drive import DEFAULT_DRIVER, TestDrive, driver_colour_of
 
 PLAYBACK = 4.0  # simulated seconds per second on screen: a 100 m lap at 1 m/s takes 25 s to watch
+BANNER_S = 6.0  # screen seconds the LAPPED / CRASHED banner stays after a drive
 EDITOR_LAYERS = ("fov", "cones", "splines", "centre")  # the app's overlay layers a test-drive shows
 
 
@@ -46,6 +47,8 @@ class DriveView:
         self._acc = 0.0
         self._renderer = None
         self._guides = None
+        self.done_for = 0.0  # screen seconds since the drive ended (its banner shows for BANNER_S)
+        self._driver = DEFAULT_DRIVER
 
     @property
     def driving(self) -> bool:
@@ -56,6 +59,7 @@ class DriveView:
         self.made_for = state
         self.drive = TestDrive(state.to_track(), driver, laps)
         self._acc = 0.0
+        self.done_for = 0.0
         self._guides = None
         self._driver = driver
         return self.drive
@@ -81,6 +85,7 @@ class DriveView:
             self.stop()
             return False
         if d.done:
+            self.done_for += dt
             return False
         self._acc += dt * self.speed
         n = int(self._acc / d.control_dt)
@@ -132,10 +137,10 @@ class DriveView:
         if len(d.path) >= 2:
             import pygame
 
-            pygame.draw.aalines(surf, COLOURS["guide"] if self._driver.startswith("guide:") else COLOURS["agent"],
-                                False, cam.to_screen(d.path).tolist())
+            pygame.draw.aalines(surf, driver_colour_of(self._driver), False, cam.to_screen(d.path).tolist())
         if d.world is not None:
-            draw_car(surf, cam, d.pose, d.config.sim.car, 0.0, COLOURS["car"], crashed=d.result.crash is not None)
+            draw_car(surf, cam, d.pose, d.config.sim.car, 0.0, driver_colour_of(self._driver),
+                     crashed=d.result.crash is not None)
         if d.result.crash_point is not None:
             self._draw_crash(surf, cam, d.result.crash_point)
         return run is not None
@@ -165,12 +170,15 @@ class DriveView:
         if d is None:
             return None
         r = d.result
+        if d.done and self.done_for > BANNER_S:
+            return None  # the result stays in the status line; the banner leaves the canvas to the track
         if d.done:
             head = "LAPPED" if r.finished else ("CRASHED" if r.crash else ("TIMED OUT" if r.timed_out else "FAILED"))
             return head, r.summary(), (32, 92, 58) if r.finished else (110, 36, 36)
         lap = min(r.laps + 1, r.laps_wanted)
         what = "O: hide what it sees" if self.overlays else "O: show what it sees"
-        return ("DRIVING", f"{r.driver}: lap {lap}/{r.laps_wanted}  {r.time:5.1f} s  {(r.progress % 1) * 100:3.0f}% "
+        clock = f" (paper {r.time * r.paper_clock:5.1f})" if r.paper_clock else ""
+        return ("DRIVING", f"{r.name}: lap {lap}/{r.laps_wanted}  {r.time:5.1f} s{clock}  {(r.progress % 1) * 100:3.0f}% "
                 f"of the lap   (Space: skip to the end, Esc: stop, {what})", (40, 48, 62))
 
 

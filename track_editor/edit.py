@@ -167,7 +167,7 @@ class EditCommands:
         if drive.done:
             self.set_status(drive.result.summary(), error=True)
         else:
-            self.set_status(f"test-drive: {self.driver_spec}, {self.drive_laps} lap(s) — Space skips to the end, "
+            self.set_status(f"test-drive: {drive.result.name}, {self.drive_laps} lap(s) — Space skips to the end, "
                             "Esc stops, O shows or hides what it sees")
 
     def finish_drive(self) -> None:

@@ -29,11 +29,12 @@ def _observation_lines(run) -> list[str]:
     n = s.samples_per_side
     limit = run.config.sim.car.max_steer_deg
     return [
-        f"The car sees only the cones within {s.range:g} m and ±{s.fov_deg:g}° of its heading (key 1). Through the "
+        f"The car sees only the cones within {s.range:.3g} m and ±{s.fov_deg:g}° of its heading (key 1). Through the "
         "cones of each side it fits a cubic spline, its estimate of that boundary (key 3).",
         f"Along each spline it takes {n} equally spaced samples (key 4); each is a distance r (metres) and an "
         f"angle θ from the heading: {2 * n} numbers a side, {4 * n} in all, left side first (numbers 1 to {2 * n}).",
-        f"The network reads them normalised to −1 … 1: r as 2r/{s.range:g} − 1 and θ as θ/{s.theta_scale_deg:g}°. "
+        f"The network reads them normalised to −1 … 1: r as 2r / range − 1 (range {s.range:.3g} m) and θ as "
+        f"θ/{s.theta_scale_deg:.3g}°. "
         "O switches the observation panel between raw and normalised values.",
         f"A COIL driver gets one more number per guide ({4 * n + 1} and on): the guide's suggestion / {limit:g}°.",
         "A side with no cone in view is reported at the edge of the view: r = range, θ = ± the half-angle of the view.",
