@@ -551,3 +551,21 @@ def test_ordinary_names_are_safe():
 
     for name in ["kidney", "generated-7", "my track 2", "café", "MAP_test1"] + track_names():
         assert safe_name(name) == name
+
+
+def test_densify_falls_back_to_straight_lines_where_the_spline_would_cross_the_other_side():
+    from coil_lab.tracks import Track
+    from coil_lab.tracks import geometry as geo
+    from coil_lab.tracks.densify import densify
+
+    inner = np.array([(-9.0, -9.0), (9.0, -9.0), (9.0, 9.0), (-9.0, 9.0)])  # a spline through 4 corners is ~round
+    outer = geo.resample_closed(np.array([(-10.6, -10.6), (10.6, -10.6), (10.6, 10.6), (-10.6, 10.6)]), 1.0)
+    track = Track("square", inner, outer, (0.0, -9.8), 0.0)
+    out = densify(track, 1.65)
+    assert out.metadata["densified"]["straight"] == ["left"]
+    a0, a1 = geo.closed_segments(out.left)
+    b0, b1 = geo.closed_segments(out.right)
+    assert not len(geo.segment_intersections_near(a0, a1, b0, b1)[0])
+    for corner in inner:  # the file's cones kept, in order, with the added ones between them
+        assert np.hypot(*(out.left - corner).T).min() < 1e-9
+    assert geo.closed_length(out.left) == pytest.approx(72.0)
