@@ -25,11 +25,16 @@ TRAINING_INFO = ("track", "laps", "crash", "is_success", "time")
 
 
 def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None = None, discrete: int | None = None,
-                    training: bool = False, render_mode: str | None = None):
-    """One environment as a policy of this layout sees it (observation with guides, normalised steering)."""
+                    training: bool = False, render_mode: str | None = None, wrap=None):
+    """One environment as a policy of this layout sees it (observation with guides, normalised steering).
+
+    ``wrap``: a callable applied between the guide observation and the steering (the way a method other
+    than COIL uses its guide: :mod:`coil_lab.agents.methods`)."""
     env = ConeTrackEnv(tracks=tracks, config=config, render_mode=render_mode)
     if guides:
         env = GuideObservation(env, list(guides))
+    if wrap is not None:
+        env = wrap(env)
     env = DiscreteSteering(env, discrete) if discrete else NormalizedSteering(env)
     if training:
         from stable_baselines3.common.monitor import Monitor
@@ -159,7 +164,9 @@ def exit_with_parent() -> None:
 class EnvFactory:
     """A picklable ``() -> env`` for ``SubprocVecEnv``; workers ignore Ctrl-C so the trainer can checkpoint."""
 
-    def __init__(self, tracks, guides, config_dict: dict, discrete: int | None, subprocess: bool) -> None:
+    def __init__(self, tracks, guides, config_dict: dict, discrete: int | None, subprocess: bool,
+                 wrap=None) -> None:
+        self.wrap = wrap
         self.tracks = tracks
         self.guides = list(guides)
         self.config_dict = config_dict
@@ -176,17 +183,18 @@ class EnvFactory:
                 torch.set_num_threads(1)
             except ImportError:  # pragma: no cover
                 pass
-        return make_policy_env(self.tracks, self.guides, self.config_dict, self.discrete, training=True)
+        return make_policy_env(self.tracks, self.guides, self.config_dict, self.discrete, training=True, wrap=self.wrap)
 
 
-def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int | None = None, vec: str = "auto"):
+def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int | None = None, vec: str = "auto",
+                 wrap=None):
     """``n_envs`` training environments: ``SubprocVecEnv`` when ``vec="subproc"`` (or auto with n_envs > 1)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if vec not in ("auto", "dummy", "subproc"):
         raise ValueError(f"vec must be auto, dummy or subproc, got {vec!r}")
     use_sub = vec == "subproc" or (vec == "auto" and n_envs > 1)
-    fns = [EnvFactory(tracks, guides, config.to_dict(), discrete, use_sub) for _ in range(n_envs)]
+    fns = [EnvFactory(tracks, guides, config.to_dict(), discrete, use_sub, wrap) for _ in range(n_envs)]
     if use_sub:
         return SubprocVecEnv(fns, start_method=safe_start_method())
     return DummyVecEnv(fns)

@@ -76,7 +76,12 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
         return driver
     from coil_lab.agents.drivers import ModelDriver
 
-    return ModelDriver.load(file, deterministic=deterministic, env=env)
+    driver = ModelDriver.load(file, deterministic=deterministic, env=env)
+    if isinstance(meta.get("residual"), dict):  # residual RL: the guide's suggestion + the model's correction
+        from coil_lab.agents.residual import ResidualDriver
+
+        return ResidualDriver.of(driver, meta["residual"], file)
+    return driver
 
 
 def _check(driver, env, what) -> None:

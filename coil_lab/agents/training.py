@@ -42,11 +42,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coil_lab.agents.hyperparams import ALGOS, POLICY_KEYS, check_overrides
+from coil_lab.agents import methods
 from coil_lab.agents.modelfile import box_action, library_versions, model_stem, write_metadata
 from coil_lab.env import EnvConfig, ObservationLayout, check_layout
 from coil_lab.tracks.io import atomic_write_text
 
-METHODS = ("ppo", "coil")
+METHODS = ("ppo", "coil", "bc-ppo", "jsrl", "residual")  # coil_lab.agents.methods says how each uses its guide
 
 
 @dataclass(frozen=True)
@@ -252,8 +253,9 @@ class Run:
     def metadata(self, steps: int, checkpoint: str, wall_s: float) -> dict:
         c, d = self.config, self.derived
         return {
-            "name": self.stem.name, "method": c.method, "algorithm": c.algo.upper(),
-            "observation": ObservationLayout(d["observation_size"], tuple(c.guides)).to_dict(),
+            "name": self.stem.name, **methods.metadata(c.method), "algorithm": c.algo.upper(),
+            "observation": ObservationLayout(d["observation_size"], methods.observation_guides(c.method, c.guides))
+            .to_dict(),
             "action": d["action"], "preset": c.preset, "hyperparameters": d["hyperparameters"],
             "seed": c.seed, "steps": steps, "checkpoint": checkpoint, "wall_s": round(wall_s, 2),
             "best_reward": self.best_reward if math.isfinite(self.best_reward) else None,
@@ -302,7 +304,8 @@ class Run:
         c, d = self.config, self.derived
         if self._eval_env is None:
             cfg = dict(d["env_config"], laps=self.eval_laps)
-            self._eval_env = make_policy_env(self.eval_tracks, c.guides, cfg, c.discrete)
+            self._eval_env = make_policy_env(self.eval_tracks, methods.observation_guides(c.method, c.guides), cfg,
+                                             c.discrete, wrap=methods.evaluation_wrap(c.method))
         swap = self.best_step != step and self.best_policy is not None
         if swap:  # the in-memory weights moved on since the best was saved: drive the best's weights
             current = {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
@@ -476,7 +479,7 @@ def _guides_for(method: str, guides) -> list[str]:
     guides = [g.strip() for g in (guides.split(",") if isinstance(guides, str) else (guides or [])) if g.strip()]
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; training methods: {', '.join(METHODS)} (and bc)")
-    if method == "coil":
+    if method in methods.GUIDED:
         return guides or ["centre"]
     if guides:
         raise ValueError(f"method ppo trains without a guide (RL); got guides {guides} — use --method coil")
@@ -694,14 +697,19 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
     atomic_write_text(run.dir / "config.json", json.dumps(run.file_config(), indent=1, default=str) + "\n")
 
     torch.set_num_threads(max(1, int(config.threads)))
-    vec_env = make_vec_env(config.n_envs, config.tracks, config.guides, EnvConfig.from_dict(config.env_config),
-                           config.discrete, config.vec)
+    vec_env = make_vec_env(config.n_envs, config.tracks, methods.observation_guides(config.method, config.guides),
+                           EnvConfig.from_dict(config.env_config), config.discrete, config.vec,
+                           wrap=methods.training_wrap(config.method, config.guides))
     cls = algorithm_class(config.algo)
     tb = str(run.dir / "tb") if tensorboard else None
     try:
         model = cls("MlpPolicy", vec_env, seed=int(config.seed), device="cpu", tensorboard_log=tb, verbose=0,
                     **_sb3_kwargs(derived["hyperparameters"]))
         run.model = model
+        if state is None:  # a method's preparation of the fresh model (BC pre-training); a resume has it already
+            prepared = methods.before_learning(model, config)
+            if prepared is not None:
+                atomic_write_text(run.dir / "pretrain.json", json.dumps(prepared, indent=1) + "\n")
         stop = StopFlag()
         callback = RunCallback(run, stop)
         if state is not None:

@@ -210,7 +210,7 @@ def check_train_args(args) -> None:
     stem = Path(args.output)
     if stem.suffix in (".zip", ".skops", ".json"):
         stem = stem.with_suffix("")
-    for suffix in ((".skops", ".json") if args.method == "bc" else (".zip", ".json")):
+    for suffix in ((".skops", ".json") if args.method in ("bc", "dagger") else (".zip", ".json")):
         check_output_file(str(stem) + suffix)
-    if args.method != "bc":
+    if args.method not in ("bc", "dagger"):
         check_output_dir(str(stem) + ".run", "run folder")

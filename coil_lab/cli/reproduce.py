@@ -21,6 +21,8 @@ def register(sub) -> None:
                    help="the car, dynamics and sensor (default paper: the original simulator's); classic also "
                         "needs --train-tracks classic-train --test-tracks classic-test")
     p.add_argument("--guides", help="COIL guides, comma-separated (default: centre)")
+    p.add_argument("--methods", help="drivers to train and test beside the guide, comma-separated, of rl, coil, oil, "
+                                     "bc-ppo, jsrl, residual, dagger (default rl,coil,oil)")
     p.add_argument("--trials", type=positive_int, help="evaluation trials per track")
     p.add_argument("--laps", type=positive_int, help="laps per evaluation trial")
     p.add_argument("--train-tracks", dest="train_tracks", type=track_spec, help="training track set or names")
@@ -44,7 +46,7 @@ def cmd_reproduce(args) -> int:
     from coil_lab.experiments.sweep import run_sweep
 
     overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "world", "guides", "trials", "laps",
-                                               "train_tracks", "test_tracks")}
+                                               "train_tracks", "test_tracks", "methods")}
     check_output_dir(args.out, "--out")  # before any run starts
     try:
         cfg = build_config(args.scale, overrides, args.config)

@@ -10,8 +10,13 @@ from coil_lab.cli.args import check_train_args, parse_overrides
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train a driver: bc (Random Forest), ppo (RL) or coil (PPO with guides)")
-    p.add_argument("--method", required=True, choices=["bc", "ppo", "coil"])
+    p = sub.add_parser("train", help="train a driver: bc (Random Forest), ppo (RL), coil (PPO with guides), or "
+                                     "another way to use a guide: bc-ppo, jsrl, residual, dagger")
+    p.add_argument("--method", required=True, choices=["bc", "ppo", "coil", "bc-ppo", "jsrl", "residual", "dagger"],
+                   help="bc-ppo: PPO's actor pre-trained on the guide's demonstrations; jsrl: the guide drives the "
+                        "start of each episode, less as the agent improves; residual: the guide's action + a "
+                        "learned correction; dagger: the Random Forest retrained on the learner's states, labelled "
+                        "by the guide (the guide: the first of --guides, default centre)")
     p.add_argument("-o", "--output", required=True,
                    help="model path without extension: models/coil -> models/coil.zip + .json (+ models/coil.run/)")
     g = p.add_argument_group("bc")
@@ -64,13 +69,15 @@ def cmd_train(args) -> int:
     command = "python main.py " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if args.method == "bc":
         return _train_bc(args, command)
+    if args.method == "dagger":
+        return _train_dagger(args, command)
     from coil_lab.agents.modelfile import ModelFileError
     from coil_lab.agents.training import TrainConfig, train
     from coil_lab.tracks import TrackError
 
     if args.demos:
         raise UserError("--demos is for --method bc")
-    guides = args.guides if args.guides is not None else ("centre" if args.method == "coil" else "")
+    guides = args.guides if args.guides is not None else ("" if args.method == "ppo" else "centre")
     try:
         config = TrainConfig(
             method=args.method, guides=tuple(g for g in guides.split(",")), steps=args.steps, seed=args.seed,
@@ -114,4 +121,23 @@ def _train_bc(args, command) -> int:
     print(f"held-out MSE {r.mse_test:.6f} (normalised action units; {r.mse_test_deg:.3f} deg²), "
           f"train MSE {r.mse_train:.6f}, predicting 0 would give {r.mse_zero:.6f}")
     print(f"model {r.model_path}")
+    return 0
+
+
+def _train_dagger(args, command) -> int:
+    from coil_lab.agents.dagger import train_dagger
+    from coil_lab.agents.modelfile import ModelFileError
+    from coil_lab.tracks import TrackError
+
+    guide = (args.guides or "centre").split(",")[0].strip() or "centre"
+    try:
+        r = train_dagger(guide=guide, tracks=args.tracks, steps=args.steps, seed=args.seed, out=args.output,
+                         command=command)
+    except (ValueError, ModelFileError, TrackError) as exc:
+        raise UserError(str(exc)) from None
+    print(f"DAgger with guide {guide}: {len(r.iterations)} iterations after BC, {r.steps} steps, {r.pairs} labelled "
+          f"states; held-out MSE {r.mse_test:.6f}; "
+          + (f"first forest-driven episode with every lap at step {r.first_success_step}"
+             if r.first_success_step else "no forest-driven episode completed its laps")
+          + f"; model {r.model_path}")
     return 0

@@ -28,6 +28,11 @@ PAPER = {
 }
 
 
+# reproduce --methods: the paper's three, then the other ways to use a guide (coil_lab.agents.methods, dagger)
+METHODS = ("rl", "coil", "oil", "bc-ppo", "jsrl", "residual", "dagger")
+DEFAULT_METHODS = ("rl", "coil", "oil")
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     """Every choice of a sweep. Defaults are the paper's (scale "paper")."""
@@ -48,10 +53,15 @@ class SweepConfig:
     checkpoint_every: int = 50_000
     eval_on_train: bool = True  # also evaluate on the training tracks (generalisation gap)
     ppo_overrides: dict = field(default_factory=dict)  # single PPO hyperparameters over the preset's
+    methods: tuple[str, ...] = DEFAULT_METHODS  # the drivers trained or evaluated beside the guide (METHODS)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["guides"] = list(self.guides)
+        if tuple(self.methods) == DEFAULT_METHODS:  # folders started before --methods existed continue unchanged
+            d.pop("methods")
+        else:
+            d["methods"] = list(self.methods)
         return d
 
     @property
@@ -89,6 +99,14 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     unknown = sorted(set(values) - names)
     if unknown:
         raise ValueError(f"unknown sweep setting(s): {', '.join(unknown)}; known: {', '.join(sorted(names))}")
+    if isinstance(values.get("methods"), str):
+        values["methods"] = tuple(m.strip() for m in values["methods"].split(",") if m.strip())
+    if "methods" in values:
+        values["methods"] = tuple(values["methods"])
+        unknown_methods = [m for m in values["methods"] if m not in METHODS]
+        if unknown_methods or not values["methods"]:
+            raise ValueError(f"--methods {','.join(values['methods'])!r}: expected a comma-separated list of "
+                             f"{', '.join(METHODS)}")
     if isinstance(values.get("guides"), str):
         values["guides"] = tuple(g for g in values["guides"].split(",") if g)
     elif "guides" in values:
@@ -108,4 +126,5 @@ def config_from_dict(data: dict) -> SweepConfig:
     data = dict(data)
     data.setdefault("world", "classic")  # a sweep recorded before worlds were named ran in the classic world
     data["guides"] = tuple(data.get("guides", ("centre",)))
+    data["methods"] = tuple(data.get("methods", DEFAULT_METHODS))
     return SweepConfig(**data)

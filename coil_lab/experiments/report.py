@@ -30,8 +30,10 @@ from coil_lab.experiments.manifest import read_result, write_json
 from coil_lab.experiments.stats import Summary, fmt_p, paired_greater, summarise, welch_greater
 from coil_lab.tracks.io import atomic_write_text
 
-DRIVERS = ("guide", "oil", "rl", "coil")
-DRIVER_NAMES = {"guide": "Guide policy", "oil": "OIL (BC)", "rl": "RL (PPO)", "coil": "COIL"}
+DRIVERS = ("guide", "oil", "rl", "coil", "bc-ppo", "jsrl", "residual", "dagger")  # reproduce --methods adds the last 4
+DRIVER_NAMES = {"guide": "Guide policy", "oil": "OIL (BC)", "rl": "RL (PPO)", "coil": "COIL",
+                "bc-ppo": "BC-initialised PPO", "jsrl": "Jump-start RL", "residual": "Residual RL",
+                "dagger": "DAgger (RF)"}
 ALPHA = 0.05
 
 
@@ -50,7 +52,7 @@ def collect(root: str | Path) -> dict:
         if result is None:
             continue
         kind = result.get("kind")
-        if kind == "train":
+        if kind in ("train", "dagger"):
             out["training"].setdefault(result["label"], []).append(result)
         elif kind == "eval":
             _backfill_trial_seeds(result, run_dir)
@@ -284,8 +286,9 @@ def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
         row = (f"| {DRIVER_NAMES[d]} | {lap.fmt(2)} | {on_clock.fmt(2)} | {m['smoothness'].fmt(3)} | "
                f"{m['reward'].fmt(1)} | {m['crash_rate'].fmt(2)} | {m['completion'].fmt(2)} |")
         if paper:
-            p = PAPER["table2"][d]
-            row += f" {p['lap_time']:.2f} | {p['smoothness']:.3f} | {p['reward']:.1f} |"
+            p = PAPER["table2"].get(d)
+            row += (f" {p['lap_time']:.2f} | {p['smoothness']:.3f} | {p['reward']:.1f} |" if p
+                    else " – | – | – |")
         lines.append(row)
     n_trials = sum(len(v) for v in t2["trials"].values())
     lines.append("")
@@ -305,14 +308,14 @@ def _first_success_md(data: dict) -> list[str]:
     if not fs:
         return ["No training runs yet."]
     lines = ["| method | per seed | median | seeds that got there |", "| --- | --- | --- | --- |"]
-    for label in ("rl", "coil"):
+    for label in DRIVERS:
         steps = fs.get(label)
-        if steps is None:
+        if not steps:
             continue
         done = [s for s in steps if s is not None]
         med = f"{int(np.median(done)):,}" if done else "never"
         per = ", ".join(f"{s:,}" if s is not None else "never" for s in steps)
-        lines.append(f"| {'COIL' if label == 'coil' else 'RL (PPO)'} | {per} | {med} | {len(done)} of {len(steps)} |")
+        lines.append(f"| {DRIVER_NAMES[label]} | {per} | {med} | {len(done)} of {len(steps)} |")
     rl = [s for s in fs.get("rl", []) if s is not None]
     coil = [s for s in fs.get("coil", []) if s is not None]
     if rl and coil:

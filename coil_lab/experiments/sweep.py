@@ -19,20 +19,31 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
     ]
     eval_sets = [("test", cfg.test_tracks)] + ([("train", cfg.train_tracks)] if cfg.eval_on_train else [])
     eval_params = {"trials": cfg.trials, "laps": cfg.laps, "world": cfg.world}
+    methods = tuple(getattr(cfg, "methods", ("rl", "coil", "oil")))
     for split, tracks in eval_sets:
         runs.append(RunSpec(f"eval-guide-{split}", "eval",
                             {"driver": "guide", "policy": "guide:centre", "tracks": tracks, "split": split,
                              **eval_params}))
-        runs.append(RunSpec(f"eval-oil-{split}", "eval",
-                            {"driver": "oil", "from_run": "bc", "tracks": tracks, "split": split, **eval_params},
-                            depends=("bc",)))
-    for method in ("rl", "coil"):
+        if "oil" in methods:
+            runs.append(RunSpec(f"eval-oil-{split}", "eval",
+                                {"driver": "oil", "from_run": "bc", "tracks": tracks, "split": split, **eval_params},
+                                depends=("bc",)))
+    for method in (m for m in methods if m != "oil"):
         for seed in cfg.seed_list:
             train_id = f"train-{method}-s{seed}"
+            if method == "dagger":  # the Random Forest retrained on the learner's states (coil_lab.agents.dagger)
+                runs.append(RunSpec(train_id, "dagger", {
+                    "label": method, "guide": cfg.guides[0], "steps": cfg.steps, "seed": seed,
+                    "tracks": cfg.train_tracks, "world": cfg.world}, steps=cfg.steps))
+                for split, tracks in eval_sets:
+                    runs.append(RunSpec(f"eval-{method}-s{seed}-{split}", "eval",
+                                        {"driver": method, "from_run": train_id, "seed": seed, "tracks": tracks,
+                                         "split": split, **eval_params}, depends=(train_id,)))
+                continue
             runs.append(RunSpec(train_id, "train", {
-                "method": "ppo" if method == "rl" else "coil",
+                "method": {"rl": "ppo"}.get(method, method),
                 "label": method,
-                "guides": list(cfg.guides) if method == "coil" else [],
+                "guides": list(cfg.guides) if method != "rl" else [],
                 "steps": cfg.steps,
                 "seed": seed,
                 "preset": cfg.preset,

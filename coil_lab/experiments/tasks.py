@@ -39,6 +39,8 @@ def run_task(spec: dict, root: str) -> dict:
         result = _train(spec["params"], run_dir)
     elif kind == "eval":
         result = _eval(spec["params"], run_dir, Path(root))
+    elif kind == "dagger":
+        result = _dagger(spec["params"], run_dir)
     else:
         raise ValueError(f"unknown run kind {kind!r}")
     result = {"kind": kind, "id": spec["id"], "params": spec["params"], **result}
@@ -130,12 +132,25 @@ def _train(params: dict, run_dir: Path) -> dict:
             "curve_t": t, "curve_r": r, "model": "model.zip"}
 
 
+def _dagger(params: dict, run_dir: Path) -> dict:
+    from coil_lab.agents.dagger import train_dagger
+
+    r = train_dagger(guide=params["guide"], tracks=params["tracks"], steps=int(params["steps"]),
+                     seed=int(params["seed"]), out=run_dir / "dagger", env_config={"world": params.get("world", "paper")},
+                     command=f"python main.py reproduce (run {run_dir.name})")
+    return {"label": params["label"], "seed": params["seed"], "steps": r.steps, "first_success_step":
+            r.first_success_step, "wall_s": r.wall_s, "max_avg_reward": None, "curve_t": [], "curve_r": [],
+            "mse": r.mse_test, "iterations": r.iterations, "model": "dagger.skops"}
+
+
 def _policy_spec(params: dict, root: Path) -> str:
     if params["driver"] == "guide":
         return params["policy"]
     source = root / "runs" / params["from_run"]
     if params["driver"] == "oil":
         return f"bc:{source / 'bc.skops'}"
+    if params["driver"] == "dagger":
+        return f"bc:{source / 'dagger.skops'}"
     return str(source / "model.zip")
 
 

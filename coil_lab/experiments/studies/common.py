@@ -28,7 +28,7 @@ import numpy as np
 from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, read_result, write_json
 from coil_lab.tracks.io import atomic_write_text
 
-SWEEP_KINDS = ("demos", "bc", "train", "eval")
+SWEEP_KINDS = ("demos", "bc", "train", "eval", "dagger")
 
 
 def call(function: str) -> str:
