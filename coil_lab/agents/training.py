@@ -41,8 +41,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coil_lab.agents.hyperparams import ALGOS, POLICY_KEYS, check_overrides
 from coil_lab.agents import methods
+from coil_lab.agents.hyperparams import ALGOS, POLICY_KEYS, check_overrides
 from coil_lab.agents.modelfile import box_action, library_versions, model_stem, write_metadata
 from coil_lab.env import EnvConfig, ObservationLayout, check_layout
 from coil_lab.tracks.io import atomic_write_text
