@@ -143,23 +143,23 @@ def watchdog(track: str, silences: int, key_file: str) -> None:
         for kind in ("stream paused", "connection lost"):
             delays, stopped = [], []
             for _ in range(silences):
-                deadline = time.monotonic() + 5
+                deadline = time.monotonic() + 30  # the link's start-up (imports) can take seconds under load
                 while vr.v == 0 and time.monotonic() < deadline:
                     time.sleep(0.005)
                 time.sleep(0.4)
-                n = len(vr.stop_delays)
+                t = time.monotonic()
                 if kind == "stream paused":
                     vr.emulator.silent = True
                 else:
                     with vr.emulator._lock:
                         vr.emulator._drop_client()
-                t = time.monotonic()
-                while len(vr.stop_delays) == n and time.monotonic() < t + 2:
+                first = None
+                while first is None and time.monotonic() < t + 2:
                     time.sleep(0.001)
+                    first = next((a for a in list(vr.stop_arrivals) if a > t), None)
                 stopped.append(vr.v == 0)
-                if len(vr.stop_delays) > n:
-                    arrival, last_bytes = vr.stop_delays[n]
-                    delays.append((arrival - last_bytes) * 1000.0)
+                if first is not None:  # no lidar bytes go out meanwhile: the last ones are the last before it
+                    delays.append((first - vr.last_lidar_send) * 1000.0)
                 time.sleep(0.3)
                 vr.emulator.silent = False
             results[kind] = delays

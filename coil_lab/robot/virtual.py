@@ -144,6 +144,7 @@ class VirtualRobot:
         self.timeout_stops = 0  # the car stopped itself: no valid command for command_timeout_s
         self.latencies_ms: list[float] = []  # rotation's last sample sent -> command computed from it arrives
         self.stop_delays: list[tuple[float, float]] = []  # (stop arrival, lidar's last bytes), after moving
+        self.stop_arrivals: list[float] = []  # time.monotonic() of every stop frame's arrival (the last 1000)
         self.last_lidar_send = -math.inf  # time.monotonic() of the last lidar bytes sent
         self._moving = False  # the last accepted command moved the car
         self._stream_gen = None  # the emulator's scan generation being streamed
@@ -255,8 +256,12 @@ class VirtualRobot:
             sent = self._rotation_sent.get(c.scan) if c.scan != NO_SCAN else None
             if sent is not None and not c.stop:
                 self.latencies_ms.append((t - sent) * 1000.0)
-            if c.stop and self._moving:
-                self.stop_delays.append((t, self.last_lidar_send))
+            if c.stop:
+                if self._moving:
+                    self.stop_delays.append((t, self.last_lidar_send))
+                self.stop_arrivals.append(t)
+                if len(self.stop_arrivals) > 2000:
+                    del self.stop_arrivals[:1000]
             self._moving = not c.stop
         self.receiver.arrivals.clear()
         if cmd is not None:
