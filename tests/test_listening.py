@@ -80,8 +80,173 @@ def test_eval_json_reports_the_listening_figures(tmp_path):
     assert main(["eval", "--policy", "guide:centre", "--tracks", "lagoon", "--trials", "1", "--laps", "1",
                  "--workers", "1", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
-    ls = data["overall"]["listening"]
+    ls = data["overall"]["listening"]["agreement"]
     assert ls["guides"] == ["centre"] and ls["tolerance_deg"] == 2.0
     assert ls["within"] > 0.99 and ls["straights"]["within"] > 0.99 and ls["corners"]["within"] > 0.99
-    assert data["records"][0]["listening"]["steps"] == data["records"][0]["steps"]
-    assert data["per_track"]["lagoon"]["listening"]["steps"] == ls["steps"]
+    assert data["records"][0]["listening"]["agreement"]["steps"] == data["records"][0]["steps"]
+    assert data["per_track"]["lagoon"]["listening"]["agreement"]["steps"] == ls["steps"]
+    assert data["overall"]["listening"]["influence"]["applicable"] is False
+
+
+# ---------------------------------------------------------------- influence (coil_lab.agents.influence)
+def _linear_coil(guide_weight: float, obs_weight: float = 0.0):
+    """A real COIL-shaped PPO policy, one linear layer: action = guide_weight × guide input + obs_weight × obs[1].
+
+    With guide_weight 1 its steering *is* its guide input (the centre guide's suggestion, in degrees); with
+    0 it never looks at it.
+    """
+    import copy
+
+    import torch
+
+    from coil_lab.agents.drivers import ModelDriver
+    from coil_lab.agents.modelfile import read_metadata
+    from coil_lab.agents.safe_load import build_policy
+
+    meta = copy.deepcopy(read_metadata("models/coil.zip"))
+    meta["hyperparameters"]["policy_kwargs"]["net_arch"] = {"pi": [], "vf": []}
+    policy = build_policy(meta, "linear")
+    with torch.no_grad():
+        w = torch.zeros_like(policy.action_net.weight)
+        w[0, 20] = guide_weight
+        w[0, 1] = obs_weight
+        policy.action_net.weight.copy_(w)
+        policy.action_net.bias.zero_()
+    return ModelDriver(policy, meta, "linear.zip")
+
+
+@pytest.mark.slow
+def test_influence_is_one_degree_per_degree_for_a_driver_whose_action_is_its_guide_input_and_0_if_ignored():
+    from coil_lab.agents.influence import InfluenceProbe
+
+    x = np.zeros(21, dtype=np.float32)
+    x[1], x[20] = 0.3, 0.2  # the guide suggests 16°
+    a, sens, neutral = InfluenceProbe(_linear_coil(1.0)).measure(x)
+    assert a == pytest.approx(16.0, abs=1e-4) and sens[0] == pytest.approx(1.0, abs=1e-3)
+    assert neutral[0] == pytest.approx(16.0, abs=1e-4)  # the suggestion replaced by 0: straight ahead
+    a, sens, neutral = InfluenceProbe(_linear_coil(0.0, obs_weight=0.5)).measure(x)
+    assert a == pytest.approx(12.0, abs=1e-4) and sens[0] == 0.0 and neutral[0] == 0.0
+    # half the weight, half the influence; the action saturated at the limit moves with nothing
+    assert InfluenceProbe(_linear_coil(0.5)).measure(x)[1][0] == pytest.approx(0.5, abs=1e-3)
+    x[1] = 1.0
+    assert InfluenceProbe(_linear_coil(1.0, obs_weight=1.0)).measure(x)[1][0] == 0.0
+
+
+def _drive_listening(driver, track="lagoon", steps=400):
+    """Up to ``steps`` control steps of one episode, measured (agreement and influence)."""
+    from coil_lab.agents.listening import EpisodeListener
+    from coil_lab.agents.rollout import Rollout
+    from coil_lab.env import ConeTrackEnv
+
+    env = ConeTrackEnv(tracks=track, laps=1)
+    listener = EpisodeListener(env.tracks[0], ["centre"], seed=0, driver=driver)
+    run = Rollout(env, driver, on_step=listener.on_step)
+    listener.start(*run.reset(seed=0, options={"track": env.tracks[0].name}))
+    for _ in range(steps):
+        if run.done:
+            break
+        run.step()
+    return listener.report()
+
+
+@pytest.mark.slow
+def test_influence_over_a_real_drive_copying_ignoring_and_no_guide_input():
+    from coil_lab.guides import guide_from_spec
+
+    copy = _drive_listening(_linear_coil(1.0))
+    inf = copy["influence"]["per_guide"]["centre"]
+    assert copy["influence"]["applicable"] and copy["influence"]["steps"] == 400  # it drives like its guide
+    assert inf["mean_abs_deg_per_deg"] > 0.95 and inf["uses"] > 0.95
+    assert copy["agreement"]["within"] > 0.99  # it copies, so it agrees too
+    ignore = _drive_listening(_linear_coil(0.0, obs_weight=0.2))
+    assert ignore["influence"]["steps"] > 10
+    assert ignore["influence"]["per_guide"]["centre"]["mean_abs_deg_per_deg"] == 0.0
+    assert ignore["influence"]["per_guide"]["centre"]["neutral_mean_abs_deg"] == 0.0
+    none = _drive_listening(guide_from_spec("centre"), steps=20)
+    assert none["influence"]["applicable"] is False and "not applicable" in none["influence"]["reason"]
+
+
+def test_influence_summaries_merge_exactly():
+    from coil_lab.agents.influence import InfluenceMeter, merge
+
+    a, b = InfluenceMeter(["centre"]), InfluenceMeter(["centre"])
+    a.add([1.0], [4.0], corner=True)
+    a.add([0.0], [0.0], corner=False)
+    b.add([-0.5], [1.0], corner=True)
+    m = merge([a.summary(), b.summary()])
+    g = m["per_guide"]["centre"]
+    assert m["steps"] == 3 and g["mean_abs_deg_per_deg"] == pytest.approx(0.5)
+    assert g["mean_deg_per_deg"] == pytest.approx(0.5 / 3) and g["uses"] == pytest.approx(2 / 3)
+    assert g["neutral_moves"] == pytest.approx(1 / 3) and m["corners"]["centre"]["steps"] == 2
+    assert merge([]) is None
+
+
+# ---------------------------------------------------------------- guide ablation (coil_lab.agents.guide_input)
+def test_guide_inputs_replace_the_suggestion_and_nothing_else():
+    from coil_lab.agents.guide_input import parse_guide_input, parse_guide_inputs
+
+    g = np.array([0.25, -0.9], dtype=np.float32)
+    assert parse_guide_input("real")(g, 80.0).tolist() == pytest.approx([0.25, -0.9])
+    assert parse_guide_input("zero")(g, 80.0).tolist() == [0.0, 0.0]
+    assert parse_guide_input("flip")(g, 80.0).tolist() == pytest.approx([-0.25, 0.9])
+    assert parse_guide_input("offset:-20")(g, 80.0).tolist() == pytest.approx([0.0, -1.0])  # clipped
+    noisy = parse_guide_input("noise:8")
+    noisy.seed(3)
+    first = noisy(g, 80.0)
+    noisy.seed(3)
+    assert np.array_equal(first, noisy(g, 80.0)) and not np.allclose(first, g)
+    rnd = parse_guide_input("random")
+    rnd.seed(1)
+    draws = np.concatenate([rnd(g, 80.0) for _ in range(200)])
+    assert draws.min() < -0.8 and draws.max() > 0.8 and np.abs(draws).max() <= 1.0
+    assert [x.spec for x in parse_guide_inputs("real, zero,noise:5,offset:+20")] == \
+        ["real", "zero", "noise:5", "offset:20"]
+    for bad, word in [("bogus", "unknown"), ("noise", "needs a number"), ("noise:0", "> 0"), ("zero:1", "no value"),
+                      ("offset:nan", "finite"), ("flip,flip", "twice"), (",", "empty")]:
+        with pytest.raises(ValueError, match=word):
+            parse_guide_inputs(bad)
+
+
+@pytest.mark.slow
+def test_a_driver_with_its_guide_input_flipped_steers_the_other_way():
+    driver = _linear_coil(1.0)
+    from coil_lab.agents.guide_input import parse_guide_input
+    from coil_lab.env import ConeTrackEnv
+
+    env = ConeTrackEnv(tracks="lagoon")
+    obs, info = env.reset(seed=0)
+    for _ in range(30):
+        obs, *_, info = env.step([0.0])
+    real = driver.act(obs, info)
+    driver.guide_input = parse_guide_input("flip")
+    assert driver.act(obs, info) == pytest.approx(-real) and abs(real) > 0.1
+    assert driver.last_suggestions_deg[0] == pytest.approx(real, abs=1e-4)  # what the guide said stays the real one
+    assert driver.last_input[:20].tolist() == pytest.approx(np.asarray(obs).tolist())  # the rest is untouched
+
+
+@pytest.mark.slow
+def test_guide_input_is_refused_for_a_driver_without_one():
+    from coil_lab.agents.evaluate import evaluate
+
+    with pytest.raises(ValueError, match="no guide input"):
+        evaluate("models/ppo.zip", "oval", trials=1, laps=1, guide_input="flip")
+
+
+@pytest.mark.slow
+def test_eval_guide_input_table_and_json_on_the_shipped_coil(tmp_path, capsys):
+    from coil_lab.cli import main
+
+    out = tmp_path / "abl.json"
+    assert main(["eval", "--policy", "models/coil.zip", "--tracks", "lagoon", "--trials", "1", "--laps", "1",
+                 "--workers", "1", "--guide-input", "zero,flip", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "the real suggestion" in text and "sign flipped" in text and "zero (straight ahead)" in text
+    data = json.loads(out.read_text())
+    assert data["guide_inputs"] == ["real", "zero", "flip"]
+    real, flip = data["results"]["real"], data["results"]["flip"]
+    assert real["guide_input"] == "real" and flip["guide_input"] == "flip"
+    assert real["records"][0]["guide_input"] == "real"
+    assert real["overall"]["reward"]["mean"] != flip["overall"]["reward"]["mean"]
+    inf = real["overall"]["listening"]["influence"]
+    assert inf["applicable"] and inf["per_guide"]["centre"]["mean_abs_deg_per_deg"] > 0.05
+    assert real["per_track"]["lagoon"]["listening"]["agreement"]["steps"] == real["records"][0]["steps"]

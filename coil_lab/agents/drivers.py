@@ -58,6 +58,8 @@ class ModelDriver:
         self.guides = [guide_from_spec(resolve_guide_spec(s, self.path)) for s in self.layout.guides]
         self.name = meta.get("name") or f"{meta['method']}:{self.path.stem}"
         self.last_suggestions_deg: list[float] = []
+        self.last_input: np.ndarray | None = None  # what the network saw at the last act (agents.influence)
+        self.guide_input = None  # a test-time replacement of the guide inputs (agents.guide_input), None = real
         shape = getattr(model.observation_space, "shape", None)
         if shape is not None and tuple(shape) != (self.layout.size,):
             raise ModelFileError(f"{self.path}: the network takes {shape[0]} inputs but its metadata says "
@@ -109,10 +111,15 @@ class ModelDriver:
                 f"but it was given {got.describe().split(' = ')[1]} (pass the plain environment observation)")
         if not self.guides:
             self.last_suggestions_deg = []
+            self.last_input = obs
             return obs
         raw = suggest(self.guides, obs, info)  # the same two steps as GuideObservation (training)
         full = augment(obs, raw, self.max_steer_deg)
-        self.last_suggestions_deg = [float(v) * self.max_steer_deg for v in full[self.layout.base_size:]]
+        base = self.layout.base_size
+        self.last_suggestions_deg = [float(v) * self.max_steer_deg for v in full[base:]]
+        if self.guide_input is not None:  # eval --guide-input: only the guide inputs change
+            full[base:] = self.guide_input(full[base:], self.max_steer_deg)
+        self.last_input = full
         return full
 
     def act(self, observation, info) -> float:

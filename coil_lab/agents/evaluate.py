@@ -20,10 +20,19 @@ a track cannot differ (a deterministic driver from a fixed start).
 Per track and overall (the paper's Table 2): completion rate (3 laps without
 crash or time-out), crash rate, lap time (mean ± std over completed laps),
 smoothness (mean |r_Ω3| over the trial's steps, then mean ± std over
-trials), episode reward (mean ± std over trials). And ``listening``: how
-closely the driver follows its guide (a COIL model's own guides, else the
-centre guide) — the share of steps within 2° of it, on straights and in
-corners (:mod:`coil_lab.agents.listening`, the app's listening map).
+trials), episode reward (mean ± std over trials). And ``listening``, two
+separate figures on straights and in corners: ``listening.agreement``, how
+closely the driver's steering matches its guide's suggestion (a COIL model's
+own guides, else the centre guide; the share of steps within 2°,
+:mod:`coil_lab.agents.listening`), and ``listening.influence``, how much its
+steering depends on the suggestion (degrees per degree, and the change when
+the suggestion is replaced by 0; :mod:`coil_lab.agents.influence`) — not
+applicable, in words, for a driver that has no guide input.
+
+``guide_input`` (``eval --guide-input``): what a COIL model's guide inputs
+hold during the trials — the real suggestion, or a replacement
+(:mod:`coil_lab.agents.guide_input`): the ablation that asks whether the
+model uses its guide.
 """
 
 from __future__ import annotations
@@ -89,19 +98,22 @@ def trial_seed(seed: int, track_index: int, trial: int) -> int:
 
 
 def run_trial(task: tuple) -> dict:
-    """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic)`` → its record."""
+    """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic[, guide_input])``
+    → its record."""
     import dataclasses
 
     from coil_lab.agents.listening import EpisodeListener, guide_specs_of
     from coil_lab.agents.rollout import Rollout
     from coil_lab.env import ConeTrackEnv, EnvConfig
 
-    spec, track, ti, trial, seed, laps, config, deterministic = task
+    spec, track, ti, trial, seed, laps, config, deterministic = task[:8]
+    guide_input = task[8] if len(task) > 8 else "real"
     cfg = EnvConfig.from_dict(config) if config else EnvConfig()
     cfg = dataclasses.replace(cfg, laps=int(laps))
     env = ConeTrackEnv(tracks=[track], config=cfg)
     driver = _driver(spec, deterministic)
     s = trial_seed(seed, ti, trial)
+    _set_guide_input(driver, guide_input, s)
     if not deterministic:  # a model's sampling draws from torch's global generator: seed it per trial
         import torch
 
@@ -109,7 +121,7 @@ def run_trial(task: tuple) -> dict:
 
         torch.manual_seed(derive_seed(s, "sampling"))
     smooth = [0.0]
-    listener = EpisodeListener(env.tracks[0], guide_specs_of(driver), seed=s)  # agents.listening
+    listener = EpisodeListener(env.tracks[0], guide_specs_of(driver), seed=s, driver=driver)  # agents.listening
 
     def on_step(obs, action, reward, info):
         smooth[0] += abs(info["reward_terms"]["omega3"])
@@ -117,13 +129,31 @@ def run_trial(task: tuple) -> dict:
 
     run = Rollout(env, driver, on_step=on_step)
     listener.start(*run.reset(seed=s, options={"track": env.tracks[0].name}))
-    ep = run.run()
+    try:
+        ep = run.run()
+    finally:
+        _set_guide_input(driver, "real", s)  # the cached driver drives the next trial with its real input
     info, steps = ep.info, ep.steps
     return {"track": env.tracks[0].name, "trial": trial, "seed": s, "success": bool(info["is_success"]),
             "crash": info["crash"], "truncated": bool(ep.truncated), "laps": int(info["laps"]),
             "lap_times": [round(t, 4) for t in info["lap_times"]], "reward": float(ep.reward),
             "smoothness": smooth[0] / max(steps, 1), "steps": steps, "time": float(info["time"]),
-            "listening": listener.summary()}
+            "guide_input": guide_input, "listening": listener.report()}
+
+
+def _set_guide_input(driver, spec: str, trial_seed_: int) -> None:
+    """Give a model's guide inputs ``spec`` (agents.guide_input), seeded from the trial; "real" = unchanged."""
+    if not hasattr(driver, "guide_input"):
+        return
+    if spec == "real":
+        driver.guide_input = None
+        return
+    from coil_lab.agents.guide_input import parse_guide_input
+    from coil_lab.seeding import derive_seed
+
+    g = parse_guide_input(spec)
+    g.seed(derive_seed(trial_seed_, "guide-input"))
+    driver.guide_input = g
 
 
 def _stat(values) -> dict:
@@ -147,14 +177,19 @@ def summarise(records: list[dict]) -> dict:
     }
 
 
-def _listening(summaries):
-    """The trials' listening figures merged (see :mod:`coil_lab.agents.listening`), None without any."""
-    from coil_lab.agents.listening import merge
+def _listening(reports):
+    """The trials' listening figures merged: ``{"agreement", "influence"}`` (each None where they do not merge)."""
+    from coil_lab.agents import influence, listening
 
-    try:
-        return merge(summaries)
-    except ValueError:  # trials that listened to different guides
-        return None
+    reports = [r for r in reports if r]
+
+    def merged(fn, key):
+        try:
+            return fn([r.get(key) for r in reports])
+        except ValueError:  # trials that listened to different guides
+            return None
+
+    return {"agreement": merged(listening.merge, "agreement"), "influence": merged(influence.merge, "influence")}
 
 
 def _init_worker() -> None:
@@ -171,7 +206,7 @@ def _init_worker() -> None:
 
 
 def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, seed: int = 0, workers: int = 1,
-             config=None, deterministic: bool = True, start_noise: bool = True) -> dict:
+             config=None, deterministic: bool = True, start_noise: bool = True, guide_input: str = "real") -> dict:
     """Drive ``trials`` seeded episodes of ``laps`` laps on each track; per-track and overall statistics.
 
     ``policy_spec``: anything :func:`~coil_lab.agents.loading.load_policy` takes.
@@ -180,7 +215,9 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     :class:`~coil_lab.env.EnvConfig`). ``start_noise``: with more than one
     trial and a config without start noise of its own, trials start from
     seeded perturbed poses (:data:`EVAL_START_NOISE`); False keeps the
-    config's start.
+    config's start. ``guide_input``: one of :mod:`coil_lab.agents.guide_input`'s
+    replacements (``"real"``, ``"zero"``, ``"flip"``, ``"noise:5"``, ``"random"``,
+    ``"offset:20"``), for a model with guide inputs only.
     A model file drives in its own world unless ``config`` names one; a model
     asked to drive in another world is refused (the message names both).
     Returns ``{"policy", "tracks", "trials", "laps", "seed", "world", "paper_clock", "start_noise", "identical_trials",
@@ -193,6 +230,7 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     if trials < 1 or laps < 1:
         raise ValueError(f"trials and laps must be >= 1 (got trials={trials}, laps={laps})")
     driver = _driver(policy_spec, deterministic)  # fail here, clearly, on a bad spec
+    guide_input = _check_guide_input(driver, policy_spec, guide_input)
     paths = resolve_tracks(tracks)
     names = [t.name for t in paths]
     cfg = config.to_dict() if hasattr(config, "to_dict") else dict(config or {})
@@ -207,9 +245,9 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     if start_noise and trials > 1 and not any(noise.values()):
         cfg = {**cfg, **EVAL_START_NOISE}
         noise = dict(EVAL_START_NOISE)
-    random_driver = (not deterministic) or _is_random(driver)
+    random_driver = (not deterministic) or _is_random(driver) or guide_input.split(":")[0] in ("noise", "random")
     identical = trials > 1 and not any(noise.values()) and not random_driver
-    tasks = [(policy_spec, paths[i], i, k, seed, laps, cfg, deterministic)
+    tasks = [(policy_spec, paths[i], i, k, seed, laps, cfg, deterministic, guide_input)
              for i in range(len(paths)) for k in range(trials)]
     if workers <= 1 or len(tasks) == 1:
         records = [run_trial(t) for t in tasks]
@@ -225,7 +263,8 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     per_track = {name: summarise([r for r, t in zip(records, tasks, strict=True) if t[2] == i])
                  for i, name in enumerate(names)}
     return {"policy": policy_spec, "tracks": names, "trials": trials, "laps": laps, "seed": seed,
-            "world": env_cfg.world, "paper_clock": env_cfg.sim.paper_clock, "deterministic": deterministic, "start_noise": noise, "identical_trials": identical,
+            "world": env_cfg.world, "paper_clock": env_cfg.sim.paper_clock, "deterministic": deterministic,
+            "start_noise": noise, "identical_trials": identical, "guide_input": guide_input,
             "per_track": per_track, "overall": summarise(records), "records": records}
 
 
@@ -237,6 +276,18 @@ def track_labels(names: list[str]) -> list[str]:
         seen[name] = seen.get(name, 0) + 1
         out.append(name if seen[name] == 1 else f"{name}#{seen[name]}")
     return out
+
+
+def _check_guide_input(driver, spec: str, guide_input: str) -> str:
+    """The canonical guide-input spec; a one-line ValueError for a bad one or a driver without guide inputs."""
+    from coil_lab.agents.guide_input import parse_guide_input
+    from coil_lab.agents.influence import has_guide_input
+
+    g = parse_guide_input(guide_input)
+    if g.kind != "real" and not has_guide_input(driver):
+        raise ValueError(f"--guide-input {g.spec}: {spec} has no guide input to replace "
+                         "(only a COIL model's network reads guide suggestions)")
+    return g.spec
 
 
 def _is_random(driver) -> bool:

@@ -178,9 +178,13 @@ class EpisodeListener:
     The guides are fresh instances of ``guide_specs`` (seeded with ``seed``
     when they can be); each step they judge the observation the action was
     chosen on, so :meth:`start` must be given the episode's first info.
+    Given the ``driver``, it also measures the driver's influence
+    (:mod:`coil_lab.agents.influence`) at the input its network saw; :meth:`report`
+    gives both figures, ``{"agreement": ..., "influence": ...}``.
     """
 
-    def __init__(self, track, guide_specs, seed: int | None = None, tolerance_deg: float = TOLERANCE_DEG) -> None:
+    def __init__(self, track, guide_specs, seed: int | None = None, tolerance_deg: float = TOLERANCE_DEG,
+                 driver=None) -> None:
         from coil_lab.guides import guide_from_spec
 
         self.specs = list(guide_specs)
@@ -194,6 +198,15 @@ class EpisodeListener:
                 g.reset()
         self.meter = ListeningMeter(self.specs, tolerance_deg, CornerMap(track))
         self._info = None
+        self.probe = self.influence = self.not_applicable = None
+        if driver is not None:
+            from coil_lab.agents.influence import InfluenceMeter, InfluenceProbe, has_guide_input, not_applicable
+
+            if has_guide_input(driver):
+                self.probe = InfluenceProbe(driver)
+                self.influence = InfluenceMeter(self.probe.guides, self.meter.corners)
+            else:
+                self.not_applicable = not_applicable(driver)
 
     def start(self, observation, info) -> None:
         """The episode's first observation and info (after ``env.reset``)."""
@@ -205,10 +218,19 @@ class EpisodeListener:
             suggestions = [float(g.act(observation, self._info)) for g in self.guides]
             agent = float(np.asarray(action, dtype=float).reshape(-1)[0])
             self.meter.add(agent, suggestions, position=_position(self._info))
+            if self.influence is not None:
+                _, sensitivity, neutral = self.probe.measure_step()
+                self.influence.add(sensitivity, neutral, position=_position(self._info))
         self._info = info
 
     def summary(self) -> dict:
+        """The agreement figures (:func:`summarise_counts`)."""
         return self.meter.summary()
+
+    def report(self) -> dict:
+        """``{"agreement": summary, "influence": summary, or a not-applicable entry, or None without a driver}``."""
+        influence = self.influence.summary() if self.influence is not None else self.not_applicable
+        return {"agreement": self.summary(), "influence": influence}
 
 
 def _position(info):

@@ -1,7 +1,14 @@
-"""``python main.py eval``: seeded trials of a driver on tracks; the paper's Table 2 figures, ± std."""
+"""``python main.py eval``: seeded trials of a driver on tracks; the paper's Table 2 figures, ± std.
+
+Beside them, the two listening figures in words (agreement and influence,
+:mod:`coil_lab.agents.listening` and :mod:`coil_lab.agents.influence`); with
+``--guide-input`` a COIL model's guide inputs are replaced at test time and
+one table sets each replacement's completion and reward beside the real input's.
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from coil_lab.cli import UserError
@@ -20,8 +27,22 @@ def register(sub) -> None:
     p.add_argument("--stochastic", action="store_true", help="sample a model's actions instead of its mean")
     p.add_argument("--world", choices=["paper", "classic"],
                    help="the world to drive in (default: a model's own world; guides: paper)")
+    p.add_argument("--guide-input", type=guide_inputs, default=None, metavar="LIST",
+                   help="replace a COIL model's guide inputs at test time: a comma-separated list of "
+                        "real, zero, flip, noise:SIGMA, random, offset:DEG (degrees); one table of completion "
+                        "and reward beside the real input's")
     p.add_argument("--json", metavar="OUT.json", help="also write the full result (every trial) as JSON")
     p.set_defaults(func=cmd_eval)
+
+
+def guide_inputs(text: str) -> list[str]:
+    """``--guide-input``'s argparse type: the canonical specs, in order."""
+    from coil_lab.agents.guide_input import parse_guide_inputs
+
+    try:
+        return [g.spec for g in parse_guide_inputs(text)]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--guide-input ")) from None
 
 
 def _pm(stat, fmt="{:.2f}") -> str:
@@ -56,18 +77,81 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def listening_line(result: dict) -> str:
-    """How closely the driver followed its guide overall (the listening figures of ``--json``)."""
-    ls = result["overall"].get("listening")
+def _pct(v) -> str:
+    return "-" if v is None else f"{100 * v:.0f}%"
+
+
+def _num(v, fmt="{:.2f}") -> str:
+    return "-" if v is None else fmt.format(v)
+
+
+def agreement_line(ls: dict | None) -> str:
+    """Agreement in words: how often the steering is within the tolerance of the guide's suggestion."""
     if not ls or not ls["steps"]:
-        return "listening: no steps"
+        return "agreement: no steps"
+    guides = ", ".join(ls["guides"])
+    return (f"agreement (steering within {ls['tolerance_deg']:g}° of the {guides} guide's suggestion; it says "
+            f"whether the driver copies it): straights {_pct(ls['straights']['within'])}, "
+            f"corners {_pct(ls['corners']['within'])}, all {_pct(ls['within'])}; "
+            f"mean gap {_num(ls['mean_abs_deg'], '{:.1f}')}°")
 
-    def pct(v):
-        return "-" if v is None else f"{100 * v:.0f}%"
 
-    return (f"listening (within {ls['tolerance_deg']:g}° of {', '.join(ls['guides'])}): "
-            f"straights {pct(ls['straights']['within'])}, corners {pct(ls['corners']['within'])}, "
-            f"all {pct(ls['within'])}")
+def influence_lines(inf: dict | None) -> list[str]:
+    """Influence in words: how much the steering depends on each guide's suggestion (or why it cannot)."""
+    if not inf:
+        return ["influence: no steps"]
+    if not inf.get("applicable"):
+        return [f"influence: not applicable — {inf['reason']}"]
+    if not inf["steps"]:
+        return ["influence: no steps"]
+    out = []
+    for g in inf["guides"]:
+        a, s, c = inf["per_guide"][g], inf["straights"][g], inf["corners"][g]
+        out.append(
+            f"influence of the {g} guide (how far the steering moves when its suggestion moves; it says whether "
+            f"the driver uses it): {_num(a['mean_abs_deg_per_deg'])}° per degree on average (straights "
+            f"{_num(s['mean_abs_deg_per_deg'])}, corners {_num(c['mean_abs_deg_per_deg'])}); the steering depends "
+            f"on it (≥ {inf['uses_threshold_deg_per_deg']:g}°/°) on {_pct(a['uses'])} of steps; replacing the "
+            f"suggestion by 0 moves the steering {_num(a['neutral_mean_abs_deg'], '{:.1f}')}° on average "
+            f"(more than {inf['moves_threshold_deg']:g}° on {_pct(a['neutral_moves'])} of steps)")
+    return out
+
+
+def listening_line(result: dict) -> str:
+    """Both listening figures of the overall result (``listening.agreement`` and ``.influence`` of ``--json``)."""
+    ls = result["overall"].get("listening") or {}
+    return "\n".join([agreement_line(ls.get("agreement")), *influence_lines(ls.get("influence"))])
+
+
+def ablation_table(results: dict) -> str:
+    """One table: each guide input's completion and mean reward per track and overall, beside the real input's."""
+    from coil_lab.agents.guide_input import parse_guide_input
+
+    first = next(iter(results.values()))
+    tracks = list(first["per_track"])
+    real = results.get("real")
+    lines = [f"{first['policy']}: the guide's input replaced at test time, {first['trials']} trials x "
+             f"{first['laps']} laps a track, seed {first['seed']} (completion, mean reward; crash causes)"]
+    head = f"{'guide input':22s}" + "".join(f" {t:>22s}" for t in tracks) + f" {'overall':>22s} {'reward vs real':>15s}"
+    lines.append(head)
+    for spec, r in results.items():
+        row = f"{parse_guide_input(spec).words:22s}"
+        for t in tracks:
+            row += f" {_cell(r['per_track'][t], [x for x in r['records'] if x['track'] == t]):>22s}"
+        o = r["overall"]
+        row += f" {_cell(o, r['records']):>22s}"
+        if real is not None and spec != "real" and o["reward"]["mean"] is not None:
+            row += f" {o['reward']['mean'] - real['overall']['reward']['mean']:>+15.1f}"
+        else:
+            row += f" {'':>15s}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def _cell(summary: dict, records: list[dict]) -> str:
+    crashes = sorted({r["crash"] for r in records if r["crash"]})
+    why = f" ({'/'.join(c.replace('_', ' ') for c in crashes)})" if crashes else ""
+    return f"{_pct(summary['completion_rate'])} {_num(summary['reward']['mean'], '{:.1f}')}{why}"
 
 
 def cmd_eval(args) -> int:
@@ -77,14 +161,28 @@ def cmd_eval(args) -> int:
 
     if args.json:
         check_output_file(args.json, "--json")  # before the trials, not after
+    specs = args.guide_input or ["real"]
+    if len(specs) > 1 and "real" not in specs:
+        specs = ["real", *specs]  # the reference every replacement is set beside
+    results = {}
     try:
-        result = evaluate(args.policy, args.tracks, trials=args.trials, laps=args.laps, seed=args.seed,
-                          workers=args.workers, deterministic=not args.stochastic,
-                          config={"world": args.world} if args.world else None)
+        for spec in specs:
+            results[spec] = evaluate(args.policy, args.tracks, trials=args.trials, laps=args.laps, seed=args.seed,
+                                     workers=args.workers, deterministic=not args.stochastic,
+                                     config={"world": args.world} if args.world else None, guide_input=spec)
     except (ValueError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None
-    print(format_table(result))
-    print(listening_line(result))
+    if len(results) == 1:
+        result = results[specs[0]]
+        if specs[0] != "real":
+            from coil_lab.agents.guide_input import parse_guide_input
+
+            print(f"guide input replaced at test time: {parse_guide_input(specs[0]).words}")
+        print(format_table(result))
+        print(listening_line(result))
+    else:
+        print(ablation_table(results))
+        result = {"policy": args.policy, "guide_inputs": list(results), "results": results}
     if args.json:
         from coil_lab.tracks.io import atomic_write_text
 
