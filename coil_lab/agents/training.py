@@ -355,6 +355,27 @@ def _torch_parts(model) -> tuple[dict, dict]:
     return {n: attr(n) for n in names if n != "policy"}, {n: attr(n) for n in (variables or [])}
 
 
+def torch_save(data, path) -> None:
+    """``torch.save(data, path)``, its write failures as :class:`OSError` (torch's zip writer reports a full
+    disk as a ``RuntimeError`` such as "unexpected pos 704 vs 598"), so callers say it in one line."""
+    import errno
+    import shutil
+
+    import torch
+
+    try:
+        torch.save(data, path)
+    except RuntimeError as exc:
+        try:
+            full = shutil.disk_usage(Path(path).parent).free < 2**20
+        except OSError:
+            full = False
+        detail = " ".join(str(exc).split())[:120]
+        if full:
+            raise OSError(errno.ENOSPC, f"No space left on device (torch: {detail})", str(path)) from None
+        raise OSError(errno.EIO, f"torch could not write the file ({detail})", str(path)) from None
+
+
 def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) -> None:
     """Everything an exact resume needs, as one file (tensors and JSON text only: it loads weights-only).
 
@@ -394,7 +415,7 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
     }
     tmp = path.with_name(f".{path.name}.tmp")
     try:
-        torch.save(data, tmp)
+        torch_save(data, tmp)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

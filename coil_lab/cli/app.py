@@ -9,8 +9,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_float, positive_int, seed
+
+MAX_RECORD_FPS = 120
 
 POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGMA, random), human, "
                "or a model file (models/coil.zip, bc:models/bc.skops)")
@@ -124,6 +128,8 @@ def cmd_app(args) -> int:
         if not str(args.record).lower().endswith((".gif", ".mp4")):
             raise UserError(f"--record {args.record}: the file must end in .gif or .mp4")
         check_output_file(args.record, "--record")  # before the first frame
+        if args.fps is not None and not 1 <= args.fps <= MAX_RECORD_FPS:
+            raise UserError(f"--fps {args.fps:g}: a recording's frame rate is 1..{MAX_RECORD_FPS} frames a second")
         if args.screenshot:
             check_output_file(args.screenshot, "--screenshot")
         try:
@@ -131,6 +137,8 @@ def cmd_app(args) -> int:
                              screenshot=args.screenshot)
         except ValueError as exc:  # a driver that could not be loaded (RecordRefused), a bad format
             raise UserError(str(exc)) from None
+        if not Path(args.record).is_file() or Path(args.record).stat().st_size == 0:
+            raise UserError(f"--record {args.record}: the recording was not written")  # never claim a file
         print(summary_line(summary))
         return 0
     from coil_lab.app.main import run_app

@@ -207,6 +207,9 @@ def check_train_args(args) -> None:
                 track_spec(value)
             except argparse.ArgumentTypeError as exc:
                 raise UserError(f"{flag}: {exc}") from None
+    if not str(args.output).strip() or Path(str(args.output).strip()).name in ("", ".", ".."):
+        raise UserError(f"-o {args.output!r}: name the model, for example -o models/coil (an empty name would "
+                        "train into '..run' and lose the model)")
     stem = Path(args.output)
     if stem.suffix in (".zip", ".skops", ".json"):
         stem = stem.with_suffix("")

@@ -62,9 +62,12 @@ def cmd_reproduce(args) -> int:
           f"{backend.workers} {backend.name} workers -> {args.out}")
     try:
         manifest = run_sweep(cfg, args.out, backend, progress=not args.quiet)
+        report = build_report(args.out)
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    report = build_report(args.out)
+    except OSError as exc:  # a full disk while a run or the report is written
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        raise UserError(f"--out {args.out}: cannot write the results{where}: {exc.strerror or exc}") from None
     failed = {k: v for k, v in manifest.state.items() if v["state"] == FAILED}
     for run_id, entry in failed.items():
         print(f"run {run_id} failed: {entry.get('error')}")

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 PAPER = {
     # Table 1: mean over 6 runs of the max average episode reward during training (2M steps each).
@@ -87,10 +86,18 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     values = dict(SCALES[scale])
     values["scale"] = scale
     if config_file:
+        from coil_lab.fileio import read_limited
+
         try:
-            data = json.loads(Path(config_file).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{config_file}: cannot read the sweep config ({exc})") from None
+            blob = read_limited(config_file, 1 << 20)  # a regular file, never a FIFO or /dev/zero
+            if len(blob) > 1 << 20:
+                raise ValueError("over 1 MiB; a sweep config is a few lines")
+            data = json.loads(blob.decode("utf-8"))
+        except OSError as exc:
+            raise ValueError(f"{config_file}: cannot read the sweep config ({exc.strerror or exc})") from None
+        except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, the size
+            raise ValueError(f"{config_file}: cannot read the sweep config ({' '.join(str(exc).split())[:160]})"
+                             ) from None
         if not isinstance(data, dict):
             raise ValueError(f"{config_file}: a sweep config is a JSON object of settings")
         values.update(data)
@@ -107,6 +114,7 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
         if unknown_methods or not values["methods"]:
             raise ValueError(f"--methods {','.join(values['methods'])!r}: expected a comma-separated list of "
                              f"{', '.join(METHODS)}")
+    check_types(values, config_file or "the sweep settings")
     if isinstance(values.get("guides"), str):
         values["guides"] = tuple(g for g in values["guides"].split(",") if g)
     elif "guides" in values:
@@ -120,6 +128,48 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
         if int(getattr(cfg, name)) < 1:
             raise ValueError(f"sweep setting {name} must be at least 1, got {getattr(cfg, name)!r}")
     return cfg
+
+
+# every setting's kind and range: a config file is data, checked before anything runs
+INTS = {"seeds": (1, 1000), "first_seed": (0, 2**31 - 1), "steps": (1, 10**10), "trials": (1, 10_000),
+        "laps": (1, 1000), "demo_laps": (1, 1000), "curve_steps": (1, 10**10), "checkpoint_every": (0, 10**10)}
+STRS = ("scale", "world", "preset", "train_tracks", "test_tracks")
+BOOLS = ("eval_on_train",)
+
+
+def check_types(values: dict, source) -> None:
+    """A one-line ``ValueError`` naming ``source``, the setting and its value unless every setting has
+    its kind (integers in range, strings, booleans, guides as a string or a list of strings,
+    ppo_overrides as an object of hyperparameters train accepts)."""
+    def bad(key, want):
+        return ValueError(f"{source}: sweep setting {key} = {str(values[key])[:60]!r} is not {want}")
+
+    for key, (lo, hi) in INTS.items():
+        v = values.get(key)
+        if key in values and (isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi):
+            raise bad(key, f"an integer {lo}..{hi}")
+    for key in STRS:
+        if key in values and not isinstance(values[key], str):
+            raise bad(key, "a string")
+    for key in BOOLS:
+        if key in values and not isinstance(values[key], bool):
+            raise bad(key, "true or false")
+    if "preset" in values and values["preset"] not in ("paper", "fast"):
+        raise bad("preset", "paper or fast")
+    g = values.get("guides")
+    if "guides" in values and not (isinstance(g, str) or (isinstance(g, (list, tuple)) and g
+                                                          and all(isinstance(x, str) and x for x in g))):
+        raise bad("guides", "a guide spec or a list of guide specs")
+    over = values.get("ppo_overrides")
+    if "ppo_overrides" in values:
+        if not isinstance(over, dict):
+            raise bad("ppo_overrides", "an object of PPO hyperparameters")
+        from coil_lab.agents.hyperparams import check_overrides
+
+        try:
+            check_overrides(over, "ppo")
+        except ValueError as exc:
+            raise ValueError(f"{source}: ppo_overrides: {exc}") from None
 
 
 def config_from_dict(data: dict) -> SweepConfig:
