@@ -90,3 +90,16 @@ def test_training_onto_a_full_disk_stops_in_one_line(full_disk):
            and not line.startswith(" ")]
     assert proc.returncode == 2 and len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
     assert "no space left" in err[0].lower() or "cannot write" in err[0], err
+
+
+@pytest.mark.parametrize("special", ["/dev/zero", "/dev/urandom", "fifo"])
+def test_config_files_that_are_special_files_are_refused_without_blocking(tmp_path, special):
+    from coil_lab.experiments.config import build_config
+    from coil_lab.robot.config import load_robot_config
+
+    if special == "fifo":
+        special = str(tmp_path / "fifo.json")
+        os.mkfifo(special)
+    for load in (lambda p: build_config("smoke", None, p), load_robot_config):
+        with pytest.raises(ValueError, match="not a regular file"):
+            load(special)
