@@ -292,3 +292,54 @@ def test_an_editor_will_not_open_or_save_over_a_file_another_editor_has_open(oth
     editor.release_claims()
     assert not locks._claim_file(mine).exists()
     pygame.display.quit()
+
+
+def test_the_lesson_menu_shows_a_lessons_steps_runs_them_and_checks_the_exercise():
+    import sys
+
+    app = make(mode="watch", track="lagoon")
+    frames(app, 2)
+    tap(app, pygame.K_F3, n=2)
+    menu = app.lessons
+    assert menu.visible and menu.lesson is None and "lesson_menu" in app.painter.shown
+    steps = app.clock.steps
+    tap(app, pygame.K_3, "3", n=2)  # lesson 3: its goals and steps from its README
+    assert menu.lesson == 3 and menu.commands()[0] == (1, ["lesson", "3"])
+    assert app.clock.steps == steps  # the app waits while the menu is open
+    tap(app, pygame.K_RETURN, n=3)  # step 1 sets the app up as `lesson 3` opens it: three guides on harbour
+    assert not menu.visible and app.mode == "compare" and app.track.name == "harbour"
+    assert [r.choice.label for r in app.runs] == ["Guide (centre)", "Guide (racing)", "Guide (straights)"]
+    assert menu.current == 3 and any("lesson 3" in t[0] for t in app.toasts)
+    frames(app, 5)
+    assert app.clock.steps > steps
+    menu.command_for = lambda argv: [sys.executable, "-c", f"print('ran', {' '.join(argv)!r})"]
+    tap(app, pygame.K_F3, n=2)
+    assert menu.visible and menu.lesson == 3
+    tap(app, pygame.K_DOWN, n=1)
+    assert menu.commands()[menu.choice][1] == ["lesson", "3", "--headless"]
+    tap(app, pygame.K_RETURN, n=1)  # a headless step runs beside the app, its output in the panel
+    assert menu.job.wait(60) == 0
+    frames(app, 2)
+    assert menu.job.lines == ["ran lesson 3 --headless"] and menu.visible
+    tap(app, pygame.K_c, "c", n=1)  # C: the exercise's check
+    assert menu.job.wait(60) == 0 and menu.job.argv == ["lesson", "check", "3"]
+    tap(app, pygame.K_ESCAPE, n=1)
+    tap(app, pygame.K_ESCAPE, n=1)
+    assert not menu.visible and app.running and app.quit_question is None
+    app.close()
+
+
+def test_lesson_n_opens_the_app_with_its_menu(monkeypatch):
+    import coil_lab.app.app as app_module
+    from coil_lab.cli import main
+
+    seen = {}
+    original = app_module.App.run_loop
+
+    def spy(self, max_frames=None):
+        seen["menu"] = (self.lessons.visible, self.lessons.lesson, self.mode, self.track.name)
+        return original(self, 2)
+
+    monkeypatch.setattr(app_module.App, "run_loop", spy)
+    assert main(["lesson", "3", "--app"]) == 0
+    assert seen["menu"] == (True, 3, "compare", "harbour")

@@ -148,18 +148,20 @@ def test_every_readme_command_exists(file, command, capsys):
 
 @pytest.mark.parametrize("n", NUMBERS)
 def test_lesson_opens_the_app_with_a_real_command_line(n, monkeypatch, capsys):
-    """`lesson N` with a display hands the lesson's app command (which the real parser accepts) to the CLI."""
-    import coil_lab.cli
+    """`lesson N` with a display opens the app as the lesson's app command (which the real parser accepts) would,
+    with the lesson menu open on lesson N."""
+    import coil_lab.app.main
 
     lesson = get_lesson(n)
     if not lesson.app:
         pytest.skip(f"lesson {n} has no app setting (terminal only)")
-    args = build_parser().parse_args(list(lesson.app))
+    args = build_parser().parse_args(list(lesson.app_command()))
     assert args.command in ("watch", "drive", "compare")
     called = []
-    monkeypatch.setattr(coil_lab.cli, "main", lambda argv: called.append(argv) or 0)
+    monkeypatch.setattr(coil_lab.app.main, "run_app", lambda options, frames=None: called.append(options) or 0)
     from coil_lab.cli.lesson import cmd_lesson
 
     assert cmd_lesson(build_parser().parse_args(["lesson", str(n), "--app"])) == 0
-    assert called == [lesson.app_command()]
+    (options,) = called
+    assert options.lesson == n and options.mode == args.command
     assert "Opening the app" in capsys.readouterr().out

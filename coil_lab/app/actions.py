@@ -224,6 +224,13 @@ class Actions:
         else:
             self.help_visible = False
 
+    def toggle_lessons(self) -> None:
+        """F3: the lesson menu (on the lesson the app is set up for), or closed."""
+        if self.lessons.visible:
+            self.lessons.visible = False
+        else:
+            self.lessons.open(self.lessons.current)
+
     def help_flip(self) -> None:
         self.help_page = 1 - self.help_page
 

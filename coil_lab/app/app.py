@@ -37,6 +37,7 @@ from coil_lab.app.commands import build_keymap, value_actions
 from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.human import key_input, stick_input
+from coil_lab.app.lesson_menu import LessonMenu
 from coil_lab.app.recorder import Recorder
 from coil_lab.app.view import ViewPainter
 from coil_lab.env import EnvConfig
@@ -74,6 +75,7 @@ class AppOptions:
     fit_screen: bool = False  # shrink ``size`` to fit the screen (the command line's default window)
     fullscreen: bool = False  # open full screen (F11 toggles)
     adaptive: bool | None = None  # drop optional detail when frames cost too much; None: unless fixed_dt is set
+    lesson: int | None = None  # open the lesson menu on this lesson (``python main.py lesson N``)
 
 
 def default_track(config) -> str:
@@ -148,6 +150,10 @@ class App(Actions):
         self.help_visible = False
         self.help_page = 0
         self.quit_question: list | None = None  # what a quit would lose, while the quit question is up
+        self.lessons = LessonMenu()
+        if o.lesson is not None:
+            self.lessons.current = o.lesson
+            self.lessons.open(o.lesson)
         self.obs_normalised = False
         self.running = True
         self.held: set[int] = set()
@@ -297,7 +303,7 @@ class App(Actions):
     @property
     def ui_pauses(self) -> bool:
         """The simulation waits while the help, the quit question or a file dialog is open."""
-        return (self.help_visible or self.quit_question is not None
+        return (self.help_visible or self.quit_question is not None or self.lessons.visible
                 or (self.sidebar is not None and self.sidebar.file_dialog is not None))
 
     def layout(self) -> None:
@@ -368,6 +374,30 @@ class App(Actions):
         else:
             self.keymap.run(name)
         self.sync_ui()
+
+    def apply_command(self, argv: list[str]) -> bool:
+        """Set the app up as ``python main.py ARGV`` would open it (a watch, drive or compare command; the lesson
+        menu's steps); False, with a message, when the command is not one the app can take."""
+        from coil_lab.cli import UserError, build_parser
+        from coil_lab.cli.app import options_from_args
+
+        try:
+            args = build_parser().parse_args(list(argv))
+            o = options_from_args(args)
+        except (UserError, SystemExit) as exc:
+            self.toast(f"python main.py {' '.join(argv)}: {exc or 'not a command the app can run'}", COLOURS["bad"])
+            return False
+        self.mode, self.driver_specs, self.guides = o.mode, list(o.drivers), o.guides
+        self.options.laps = o.laps
+        self.focus = 0
+        self.config = self._world(o, o.track)
+        self.track = o.track if o.track is not None else self._load_track(default_track(self.config))
+        self.clock.set_speed(o.speed or paper_rate(self.config.sim.paper_clock))
+        self.clock.control_dt = self.config.sim.control_dt
+        self.build_runs()
+        self.layout()
+        self.sync_ui(rebuild=True)
+        return True
 
     def set_ui_factor(self, factor: float) -> None:
         self.ui_factor = min(UI_STEPS, key=lambda s: abs(s - factor)) if factor > 0 else 1.0
@@ -524,6 +554,7 @@ class App(Actions):
         self._writers = []
         for run in self.runs:
             run.close()
+        self.lessons.close()
         if not self.headless:
             pygame.display.quit()
 

@@ -69,6 +69,8 @@ def _view_and_window(km: KeyMap, h, helping) -> None:
            section=s)
     km.add("help_page", ["Left", "Right", "PageDown", "PageUp"], "(in the help) other page", h("help_flip"),
            section=s, when=helping, in_help=False)
+    km.add("lessons", "F3", "the lessons: goals, steps to run, your exercise's check", h("toggle_lessons"),
+           section=s)
     km.add("close", "Escape", "close what is open (a list, a file dialog, the help); else ask to quit",
            h("escape"), section=s, label="Esc")
     km.add("quit", "Q", "quit (asks first when a recording or your drive would be lost)", h("quit"), section=s)

@@ -59,6 +59,9 @@ def _key_down(app, event) -> None:
         elif event.key in STAY_KEYS:
             app.quit_question = None
         return
+    if app.lessons.visible:  # the lesson menu takes the keys while it is open
+        app.lessons.key(app, event)
+        return
     if event.key == pygame.K_ESCAPE:  # Esc closes what is open, even from a text field
         app.escape()
         app.sync_ui()

@@ -33,6 +33,9 @@ def losses(app) -> list[str]:
             out.append(f"your drive on {run.track.name} ({seconds:.0f} s at the wheel, "
                        f"{laps} lap{'s' if laps != 1 else ''} in all) and its event log")
             break
+    job = app.lessons.job
+    if job is not None and job.code is None:
+        out.append(f"`python main.py {' '.join(job.argv)}`, still running (the lesson menu started it)")
     if app.track.name.startswith("generated-") and not app.track.source:
         out.append(f"the generated track {app.track.name} (E saves it and opens it in the editor)")
     return out

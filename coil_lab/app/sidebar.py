@@ -195,7 +195,9 @@ class Sidebar:
         self._heading("Record")
         self._buttons([("PNG", "shot", "P: save a screenshot (PNG)"), ("GIF", "gif", "V: start / stop a GIF"),
                        ("MP4", "mp4", "Shift+V: start / stop an MP4")])
-        self._buttons([("Help (F1)", "help", "keys, and what is on screen")], h=text.px(26))
+        self._buttons([("Help (F1)", "help", "keys, and what is on screen"),
+                       ("Lessons (F3)", "lessons", "the lessons: goals, steps, your exercise's check")],
+                      h=text.px(26))
 
     def clear(self) -> None:
         for el in self.elements:

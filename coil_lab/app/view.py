@@ -161,6 +161,9 @@ class ViewPainter:
         self._draw_notes(app, view)
         if app.help_visible:
             draw_help(view, view.get_rect(), app.help_page, app.keymap, run)
+        app.lessons.draw_badge(view, self.plan.free)
+        if app.lessons.visible:
+            self.shown["lesson_menu"] = app.lessons.draw(view, view.get_rect())
         if app.quit_question is not None:
             self.shown["quit_question"] = draw_question(view, view.get_rect(), app.quit_question)
 

@@ -66,7 +66,6 @@ def has_display() -> bool:
 
 
 def run_lesson(n: int, args) -> int:
-    from coil_lab.cli import main
     from coil_lab.lessons import get_lesson
     from coil_lab.lessons.steps import STEPS
 
@@ -75,8 +74,8 @@ def run_lesson(n: int, args) -> int:
     print(f"Read lessons/{lesson.slug}/README.md; your exercise is lessons/{lesson.slug}/{lesson.exercise}.\n")
     if lesson.app and not args.headless and (args.app or has_display()):
         argv = lesson.app_command()
-        print("Opening the app: $ python main.py " + " ".join(argv))
-        return main(argv)
+        print("Opening the app: $ python main.py " + " ".join(argv) + f"  (with lesson {n}'s menu: F3)")
+        return open_in_app(argv, n)
     if lesson.app and not args.headless:
         print("(No display found, so here are the lesson's headless steps; on a desktop this opens "
               f"`python main.py {' '.join(lesson.app)}`.)\n")
@@ -87,6 +86,18 @@ def run_lesson(n: int, args) -> int:
     print(f"\nLesson {n}'s headless steps finished in {time.monotonic() - t0:.0f} s. "
           f"Next: edit lessons/{lesson.slug}/{lesson.exercise}, then python main.py lesson check {n}")
     return 0
+
+
+def open_in_app(argv: list[str], n: int) -> int:
+    """The app as ``python main.py ARGV`` opens it, with the lesson menu open on lesson ``n``."""
+    from coil_lab.app.main import run_app
+    from coil_lab.cli import build_parser
+    from coil_lab.cli.app import options_from_args
+
+    args = build_parser().parse_args(argv)
+    options = options_from_args(args)
+    options.lesson = n
+    return run_app(options, getattr(args, "frames", None))
 
 
 def check_lesson(n: int, file: str | None) -> int:
