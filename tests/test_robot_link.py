@@ -121,14 +121,15 @@ def paper():
     return world_config("paper"), load_track("lagoon")
 
 
-def _link(paper, sender):
+def _link(paper, sender, **robot):
     from coil_lab.agents.loading import load_policy
     from coil_lab.robot.config import RobotConfig
     from coil_lab.robot.link import RobotLink
 
-    return RobotLink(load_policy("guide:centre"), paper[0], RobotConfig(), sender, suggest=False)
+    return RobotLink(load_policy("guide:centre"), paper[0], RobotConfig(**robot), sender, suggest=False)
 
 
+@pytest.mark.slow  # the paper world and lagoon load in about 2 s on a busy machine
 def test_a_backlog_is_read_at_once_and_only_its_newest_rotation_driven_on(paper):
     emu = LidarEmulator("127.0.0.1", 0, samples_per_scan=360, scan_hz=10)
     try:
@@ -141,7 +142,7 @@ def test_a_backlog_is_read_at_once_and_only_its_newest_rotation_driven_on(paper)
             emu.publish(360.0 * np.arange(360) / 360, np.full(360, 900.0))
         time.sleep(0.1)
         sender = FakeSender()
-        link = _link(paper, sender)
+        link = _link(paper, sender, watchdog_s=5.0)  # a slow first cycle on a busy machine is not the point here
         link.run(lidar, max_time=0.15)
         assert link.stats.cycles == 1 and link.stats.dropped_scans == 10
         assert link.stats.cycles + link.stats.dropped_scans == lidar.decoder.stats.scans == 11
@@ -151,6 +152,7 @@ def test_a_backlog_is_read_at_once_and_only_its_newest_rotation_driven_on(paper)
         emu.close()
 
 
+@pytest.mark.slow  # the paper world and lagoon load in about 2 s on a busy machine
 def test_a_rotation_older_than_the_watchdog_is_not_driven_on(paper):
     """The newest complete rotation came with 0.5 s of the next one behind it: it is 0.5 s old, so stop."""
     n, hz = 3000, 1.0  # 333 µs a sample
@@ -175,6 +177,7 @@ def test_a_rotation_older_than_the_watchdog_is_not_driven_on(paper):
         emu.close()
 
 
+@pytest.mark.slow  # the paper world and lagoon load in about 2 s on a busy machine
 def test_every_sample_leaves_the_virtual_lidar_when_it_is_measured(paper):
     """The virtual lidar spins: each sample, the 0° one included, is raycast within one control step of its
     time and sent at once; a rotation completes with the next one's start sample."""
