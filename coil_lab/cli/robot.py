@@ -338,6 +338,8 @@ def cmd_virtual(args) -> int:
 
     env = _world(args)
     robot = _robot_config(args, env)
+    if args.timeout is not None and not args.timeout > 0:
+        raise UserError(f"--timeout must be > 0 s, got {args.timeout:g}")
     try:
         track = load_track(args.track)
     except TrackError as exc:
