@@ -78,3 +78,13 @@ def test_two_trainings_into_one_folder_the_second_refuses_and_the_first_finishes
     header = (run / "episodes.csv").read_text().splitlines()[0]
     assert (run / "episodes.csv").read_text().count(header) == 1  # one writer: one header, no interleaving
     assert not lock.exists()
+
+
+def test_a_folder_made_for_the_lock_goes_again_when_nothing_was_written(tmp_path):
+    with RunLock(tmp_path / "m.run"):
+        assert (tmp_path / "m.run").is_dir()
+    assert not (tmp_path / "m.run").exists()
+    (tmp_path / "kept.run").mkdir()
+    with RunLock(tmp_path / "kept.run"):
+        pass
+    assert (tmp_path / "kept.run").is_dir()  # a folder that was there stays

@@ -50,6 +50,7 @@ class RunLock:
         self.dir = Path(run_dir)
         self.path = self.dir / LOCK_NAME
         self.fd: int | None = None
+        self.created = False
 
     def _open_locked(self) -> int:
         """A descriptor of the lock file, flock-ed, that is still the file at :attr:`path` (a holder that
@@ -74,6 +75,7 @@ class RunLock:
         raise RunLocked(f"{self.path}: the lock file keeps changing; is another training starting there?")
 
     def acquire(self) -> RunLock:
+        self.created = not self.dir.exists()  # made for the lock: removed again if the run writes nothing
         self.dir.mkdir(parents=True, exist_ok=True)
         try:
             fd = self._open_locked()
@@ -111,6 +113,11 @@ class RunLock:
         finally:
             os.close(self.fd)  # closing drops the flock
             self.fd = None
+        if self.created:
+            try:
+                self.dir.rmdir()  # only if empty: a run refused before it wrote anything leaves no folder
+            except OSError:
+                pass
 
     def __enter__(self) -> RunLock:
         return self.acquire()
