@@ -36,7 +36,7 @@ import zipfile
 from coil_lab.agents.modelfile import ModelFileError
 
 MAX_FILE_BYTES = 256 * 2**20  # the whole .zip
-MAX_DATA_BYTES = 16 * 2**20  # the `data` JSON
+MAX_DATA_BYTES = 4 * 2**20  # the `data` JSON (SB3 writes about 20 KB; 4 MiB of hostile JSON: 118 MB)
 MAX_POLICY_BYTES = 128 * 2**20  # policy.pth
 MAX_OTHER_BYTES = 256 * 2**20  # members we never read are only size-checked
 MAX_MEMBERS = 32  # entries in the model zip's directory (SB3 writes 6)
