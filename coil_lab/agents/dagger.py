@@ -56,8 +56,8 @@ def train_dagger(guide: str = "centre", tracks="train", steps: int = 20_000, ite
     cfg = EnvConfig.from_dict(env_config) if env_config else EnvConfig()
     demos = collect_demos(guide=guide, tracks=tracks, laps=1, seed=seed, config=cfg.to_dict())
     max_steer = cfg.sim.car.max_steer_deg
-    X, y = [demos["observations"]], [demos["actions"]]
-    used = len(demos["actions"])
+    used = min(len(demos["actions"]), steps)  # within the budget, the demonstrations' steps included
+    X, y = [demos["observations"][:used]], [demos["actions"][:used]]
     stem = model_stem(out)
     work = Path(str(stem) + ".dagger")
     work.mkdir(parents=True, exist_ok=True)
