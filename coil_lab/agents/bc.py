@@ -40,6 +40,7 @@ from coil_lab.agents.modelfile import (
     to_degrees,
     write_metadata,
 )
+from coil_lab.env.config import EnvConfig
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
 MAX_SKOPS_BYTES = 256 * 2**20  # the file, and all its members decompressed together
@@ -140,7 +141,7 @@ def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, 
     import dataclasses as dc
 
     from coil_lab.agents.rollout import rollout
-    from coil_lab.env import ConeTrackEnv, EnvConfig
+    from coil_lab.env import ConeTrackEnv
     from coil_lab.guides import guide_from_spec
     from coil_lab.seeding import derive_seed
 
@@ -399,7 +400,8 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     else:
         mse_test = mse_zero = float("nan")
     forest.n_jobs = 1
-    max_steer = float(data["meta"].get("max_steer_deg", 80.0))
+    meta = data["meta"]  # older demo files name no limit: their world's car's
+    max_steer = float(meta.get("max_steer_deg") or EnvConfig.coerce(meta.get("env_config")).sim.car.max_steer_deg)
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     file = stem.with_suffix(".skops")
@@ -416,7 +418,7 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
 
     write_metadata(file, {
         "name": stem.name, "method": "bc", "algorithm": "RandomForest",
-        "observation": ObservationLayout(X.shape[1], ()).to_dict(), "action": box_action(-max_steer, max_steer),
+        "observation": ObservationLayout(X.shape[1], ()).to_dict(), "action": box_action(max_steer),
         "hyperparameters": {"n_estimators": n_estimators, "min_samples_leaf": min_samples_leaf,
                             "max_depth": max_depth, "test_fraction": test_fraction},
         "seed": int(seed), "demos": {"file": source, "guide": data["meta"].get("guide"),

@@ -52,9 +52,10 @@ class ModelDriver:
         self.deterministic = deterministic
         self.layout: ObservationLayout = layout_of(meta)
         self.action_meta = meta["action"]
-        self.max_steer_deg = float(max(abs(self.action_meta.get("low_deg", -80.0)),
-                                       abs(self.action_meta.get("high_deg", 80.0)),
-                                       *[abs(v) for v in self.action_meta.get("values_deg", [0.0])]))
+        # validate_metadata made sure a box action has both ends and a discrete one its angles
+        ends = (self.action_meta["low_deg"], self.action_meta["high_deg"]) if self.action_meta["kind"] == "box" \
+            else self.action_meta["values_deg"]
+        self.max_steer_deg = float(max(abs(v) for v in ends))
         self.guides = [guide_from_spec(resolve_guide_spec(s, self.path)) for s in self.layout.guides]
         self.name = meta.get("name") or f"{meta['method']}:{self.path.stem}"
         self.last_suggestions_deg: list[float] = []

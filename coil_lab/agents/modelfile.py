@@ -91,9 +91,11 @@ def library_versions() -> dict:
     return out
 
 
-def box_action(low_deg: float = -80.0, high_deg: float = 80.0) -> dict:
-    """Action metadata of a model that outputs normalised steering in [-1, 1]."""
-    return {"kind": "box", "low": -1.0, "high": 1.0, "low_deg": float(low_deg), "high_deg": float(high_deg)}
+def box_action(max_steer_deg: float) -> dict:
+    """Action metadata of a model that outputs normalised steering in [-1, 1] = ±``max_steer_deg``
+    (the car's steering limit, from the environment's config)."""
+    return {"kind": "box", "low": -1.0, "high": 1.0, "low_deg": -float(max_steer_deg),
+            "high_deg": float(max_steer_deg)}
 
 
 def to_degrees(action_meta: dict, output) -> float:

@@ -606,7 +606,7 @@ def normalise(config: TrainConfig) -> tuple[TrainConfig, dict]:
 
         action = {"kind": "discrete", "values_deg": np.linspace(-max_steer, max_steer, discrete).tolist()}
     else:
-        action = box_action(-max_steer, max_steer)
+        action = box_action(max_steer)
     config = dataclasses.replace(config, algo=algo, guides=tuple(guide_list), eval_tracks=eval_tracks,
                                  discrete=discrete, env_config=env_cfg.to_dict())
     derived = {"hyperparameters": hp, "action": action, "eval_laps": config.eval_laps or env_cfg.laps,

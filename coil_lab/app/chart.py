@@ -18,8 +18,8 @@ WINDOW_S = 20.0
 
 
 class StripChart:
-    def __init__(self, limit_deg: float = 80.0) -> None:
-        self.limit = limit_deg
+    def __init__(self, limit_deg: float | None = None) -> None:
+        self.limit = limit_deg  # None: the steering limit of the run's car (its world's config)
         self._key = None
         self._surf: pygame.Surface | None = None
         self._calls = 0
@@ -57,7 +57,8 @@ class StripChart:
         recs = list(run.history)[-window:]
         # the scale zooms to the signal (±20°, ±40° or the full ±80°), so small deviations show
         peak = max([abs(v) for r in recs for v in ([r.applied] + [g for _, g in r.guides])] or [0.0])
-        limit = next((x for x in (20.0, 40.0) if peak <= x * 0.95), self.limit)
+        full = self.limit if self.limit is not None else run.config.sim.car.max_steer_deg
+        limit = next((x for x in (20.0, 40.0) if peak <= x * 0.95 and x < full), full)
 
         def ypix(v):
             return mid - np.clip(v, -limit, limit) / limit * (ph / 2)

@@ -17,7 +17,7 @@ def dial_width() -> int:
     return text.px(W)
 
 
-def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0) -> dict:
+def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float | None = None) -> dict:
     """Draw the dial in ``rect``; returns the values drawn (degrees).
 
     Rows from the top: the title; the arc with its L / R ends; a row per guide
@@ -25,6 +25,8 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0)
     first); Δ against the first guide. The arc gets what the rows leave, so
     nothing overlaps at any UI scale or strip height.
     """
+    if limit is None:
+        limit = run.config.sim.car.max_steer_deg  # the steering limit of the run's car
     draw.panel(surf, rect)
     px = text.px
     rec = run.last
@@ -38,12 +40,12 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float = 80.0)
     radius = max(px(8), min(rect.width * 0.40, cy - arc_top - px(2)))
     cx = rect.centerx
     pts = []
-    for i in range(33):  # an arc from full right (-80°) to full left (+80°), straight ahead up
+    for i in range(33):  # an arc from full right (-limit) to full left (+limit), straight ahead up
         a = math.radians(-limit + 2 * limit * i / 32)
         pts.append((cx - math.sin(a) * radius, cy - math.cos(a) * radius))
     draw.polyline(surf, (90, 98, 116), pts, width=3)
-    for v in (-80, -40, 0, 40, 80):
-        a = math.radians(v)
+    for v in (-1.0, -0.5, 0.0, 0.5, 1.0):  # ticks at full lock, half and straight ahead
+        a = math.radians(v * limit)
         p0 = (cx - math.sin(a) * (radius - px(6)), cy - math.cos(a) * (radius - px(6)))
         p1 = (cx - math.sin(a) * (radius + px(3)), cy - math.cos(a) * (radius + px(3)))
         draw.thick_line(surf, (130, 138, 156), p0, p1, 2)

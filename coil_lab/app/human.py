@@ -25,7 +25,7 @@ class HumanDriver:
 
     name = "you"
 
-    def __init__(self, max_steer_deg: float = 80.0, rate: float = 20.0, max_rate: float = 100.0,
+    def __init__(self, max_steer_deg: float, rate: float = 20.0, max_rate: float = 100.0,
                  ramp_s: float = 1.0, return_rate: float = 30.0, tap_deg: float = 5.0,
                  control_dt: float = 0.1) -> None:
         self.max_steer_deg = max_steer_deg

@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from coil_lab.env.config import EnvConfig
 from coil_lab.perception import OBS_SIZE
 
 
@@ -153,7 +154,7 @@ class GuideObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.guide_specs = tuple(g if isinstance(g, str) else _guide_name(g) for g in guides)
         if max_steer_deg is None:
             config = getattr(env.unwrapped, "config", None)
-            max_steer_deg = config.sim.car.max_steer_deg if config is not None else 80.0
+            max_steer_deg = (config if config is not None else EnvConfig()).sim.car.max_steer_deg
         self.max_steer_deg = float(max_steer_deg)
         base = env.observation_space
         if not isinstance(base, spaces.Box) or len(base.shape) != 1:

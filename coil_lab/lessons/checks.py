@@ -14,7 +14,10 @@ import math
 
 import numpy as np
 
+from coil_lab.env.config import world_config
 from coil_lab.lessons.student import NotYet, as_float, call, function_of
+
+MAX_STEER_DEG = world_config("paper").sim.car.max_steer_deg  # the lessons' world's steering limit (80)
 
 
 def _env(track: str, laps: int = 1):
@@ -46,7 +49,7 @@ class _Fn:
 
     def act(self, observation, info):
         value = as_float(call(self.fn, observation, what=self.what), self.what)
-        return float(np.clip(value, -80.0, 80.0))
+        return float(np.clip(value, -MAX_STEER_DEG, MAX_STEER_DEG))
 
 
 # ---------------------------------------------------------------- lesson 1: survival and speed
@@ -185,7 +188,7 @@ def _describe_crash(ep, env, steers) -> str:
     if np.abs(s).max() < 1e-9:
         habit = "It steered 0° at every step, so it never turned: it still returns the untouched value."
     elif np.abs(s).max() >= 79.9 and np.mean(np.abs(s) >= 79.9) > 0.5:
-        habit = "It was at full lock (±80°) most of the time: the gain is too big, so it zig-zags."
+        habit = f"It was at full lock (±{MAX_STEER_DEG:g}°) most of the time: the gain is too big, so it zig-zags."
     else:
         habit = f"Its steering ranged from {s.min():.0f}° to {s.max():.0f}°."
     return f"it {kind} {where} ({ep.steps} steps). {habit}"
@@ -251,7 +254,7 @@ def check_4(module, report) -> None:
         name = "your clone"
 
         def act(self, observation, info):
-            return 80.0 * walker.predict_one(np.asarray(features(observation), dtype=float))
+            return MAX_STEER_DEG * walker.predict_one(np.asarray(features(observation), dtype=float))
 
     env = _env("lagoon")
     ep = _drive(env, Clone())
@@ -354,10 +357,10 @@ def check_6(module, report) -> None:
         if err > 1e-5:
             if np.abs(obs[:20] - want[:20]).max() > 1e-5:
                 raise NotYet("the first 20 numbers must be the environment's observation, unchanged")
-            g = want[20] * 80.0
+            g = want[20] * MAX_STEER_DEG
             hint = ""
             if abs(obs[20] - g) < 1e-3:
-                hint = ": divide the suggestion by MAX_STEER_DEG (80)"
+                hint = f": divide the suggestion by MAX_STEER_DEG ({MAX_STEER_DEG:g})"
             elif abs(obs[20] + want[20]) < 1e-5:
                 hint = ": the sign is flipped"
             raise NotYet(f"at step {steps + 1} the guide suggested {g:.2f}°, so the last number should be "
@@ -371,7 +374,7 @@ def check_6(module, report) -> None:
                      dtype=float)
     if abs(big[-1] - 1.0) > 1e-6:
         raise NotYet(f"a suggestion of 200° must give 1.0 after clipping to [-1, 1]; yours gives {big[-1]:.3f}")
-    report.lines.append("a suggestion beyond ±80° is clipped to [-1, 1]")
+    report.lines.append(f"a suggestion beyond ±{MAX_STEER_DEG:g}° is clipped to [-1, 1]")
 
 
 class _Fixed:
