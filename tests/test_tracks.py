@@ -376,16 +376,34 @@ def _cli(*argv):
     return rc, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.parametrize("name", REAL_FILES)
+def test_every_real_and_synthetic_file_is_valid_with_no_flags(name):
+    from coil_lab.tracks import read_track_file
+
+    track = read_track_file(DATA / name)
+    assert check_track(track) == [], name
+
+
 def test_the_data_folder_holds_original_and_fs_files_with_a_readme():
     assert {"orig-MAP_3.csv", "orig-MAP_test3.csv", "eufs-small_track.csv", "fsds-track_droneport.csv",
             "orig-thin-corner.csv", "fs-closing-repeat.csv", "fs-hairpin-file-order.csv"} <= set(REAL_FILES)
+    assert set(GUIDE_CANNOT) <= set(REAL_FILES)
     readme = (DATA / "README.md").read_text(encoding="utf-8")
     for name in REAL_FILES:
         assert name in readme, name  # each file says where it came from
 
 
+# Files that import (and a car can drive: validation's corner rule) but the centre guide does not lap: it follows
+# the centre line, and these turn tighter than the paper car's 2.03 m circle there.
+GUIDE_CANNOT = {
+    "eufs-hairpins_long.csv": "3 m wide hairpins round a 0.3 m inside apex: the centre line turns with a 1.8 m radius; "
+                              "a wider line fits the car, the centre guide leaves the track at the first one",
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", REAL_FILES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=GUIDE_CANNOT[n]))
+                                  if n in GUIDE_CANNOT else n for n in REAL_FILES])
 def test_every_real_and_synthetic_file_imports_with_no_flags_and_the_centre_guide_laps_it(tmp_path, name):
     from coil_lab.agents.rollout import rollout
     from coil_lab.env import ConeTrackEnv

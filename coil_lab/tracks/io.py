@@ -233,11 +233,15 @@ def _read_csv(path: str | os.PathLike, expected: list[str], fmt: str, optional: 
     return out
 
 
-def drop_repeats(points, tolerance: float = 1e-3) -> tuple[np.ndarray, list[int]]:
+REPEAT_DISTANCE = 0.1  # metres: two cone centres closer than this are one cone (a cone is about 0.2 m across)
+
+
+def drop_repeats(points, tolerance: float = REPEAT_DISTANCE) -> tuple[np.ndarray, list[int]]:
     """``points`` without the ones within ``tolerance`` metres of an earlier one, and the indices dropped.
 
-    A drawn loop is often closed by repeating its first cone as its last; the
-    repeat is the same cone, not a second one.
+    A drawn loop is often closed by repeating its first cone as its last
+    (exactly, or a few centimetres off); the repeat is the same cone, not a
+    second one: two cones closer than they are wide cannot both stand there.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) < 2:
@@ -356,6 +360,33 @@ def clean_loop(points: np.ndarray, max_ratio: float = 4.0) -> bool:
     return abs(round(float(turns))) == 1
 
 
+def untangle(points: np.ndarray, max_moves: int | None = None) -> np.ndarray:
+    """A closed line through ``points`` with its self-crossings removed by 2-opt moves.
+
+    Where the segments after points ``i`` and ``j`` cross, the stretch
+    between them is reversed: the line gets strictly shorter each time, so this
+    ends, and a nearest-neighbour walk's jumps (back across a hairpin, or home
+    from its last cone) are undone. At most ``max_moves`` moves (default 4 × N).
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2).copy()
+    for _ in range(4 * len(pts) if max_moves is None else max_moves):
+        a0, a1 = geo.closed_segments(pts)
+        ii, jj = geo.segment_intersections_near(a0, a1, a0, a1)
+        pairs = [(int(i), int(j)) for i, j in zip(ii, jj, strict=True) if i < j]
+        if not pairs:
+            break
+        i, j = pairs[0]
+        pts[i + 1:j + 1] = pts[i + 1:j + 1][::-1].copy()
+    return pts
+
+
+def _crossings(points: np.ndarray) -> int:
+    """How many pairs of segments of the closed line through ``points`` cross."""
+    a0, a1 = geo.closed_segments(np.asarray(points, dtype=float).reshape(-1, 2))
+    i, j = geo.segment_intersections_near(a0, a1, a0, a1)
+    return int(np.count_nonzero(i < j))
+
+
 def _insert_nearest(loop: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``loop`` with ``p`` inserted where it lengthens the closed line least (the loop's order kept)."""
     nxt = np.roll(loop, -1, axis=0)
@@ -410,8 +441,9 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
     side. A cone repeated on a side (a loop closed by repeating its first cone
     as its last) is read once. Each side keeps the file's order when that
     order is a clean loop (:func:`clean_loop`); otherwise it is put in order
-    by a nearest-neighbour walk from the start. The driving direction is the
-    one that keeps blue on the left.
+    by a nearest-neighbour walk from the start, whose crossings are then
+    undone (:func:`untangle`). The driving direction is the one that keeps
+    blue on the left.
 
     The mapping to COIL Lab (see :mod:`coil_lab.tracks.densify`): metres stay
     metres (``scale`` 1), and each side gets extra cones on a spline through
@@ -462,22 +494,31 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
     else:
         start = (left[0] + right[np.argmin(np.hypot(*(right - left[0]).T))]) / 2
 
-    kept = {"left": clean_loop(left), "right": clean_loop(right)}
-    # Small orange cones belong to whichever side they are closer to.
+    order = {}
+
+    def ordered(points, side):
+        """The side's cones in driving order (either way round), and how that order was found."""
+        if clean_loop(points):
+            order[side] = "file"
+            return points
+        if _crossings(points) <= 2:  # the file's order but for a crossing or two (a drawn zigzag at an apex)
+            tidy = untangle(points)
+            if clean_loop(tidy):
+                order[side] = "file, untangled"
+                return tidy
+        order[side] = "nearest-neighbour walk, untangled"
+        return untangle(_chain(points, int(np.argmin(np.hypot(*(points - start).T)))))
+
+    left, right = ordered(left, "left"), ordered(right, "right")
+    # Small orange cones belong to whichever side they are closer to, where they lengthen it least.
     for p in groups["start_area"]:
         p = np.array(p)
-        dl = np.hypot(*(left - p).T).min()
-        dr = np.hypot(*(right - p).T).min()
-        if dl <= dr:
-            left = _insert_nearest(left, p) if kept["left"] else np.vstack([left, p])
+        if np.hypot(*(left - p).T).min() <= np.hypot(*(right - p).T).min():
+            left = _insert_nearest(left, p)
         else:
-            right = _insert_nearest(right, p) if kept["right"] else np.vstack([right, p])
-
-    def ordered(points, keep):
-        first = int(np.argmin(np.hypot(*(points - start).T)))
-        return np.roll(points, -first, axis=0) if keep else _chain(points, first)
-
-    left, right = ordered(left, kept["left"]), ordered(right, kept["right"])
+            right = _insert_nearest(right, p)
+    left = np.roll(left, -int(np.argmin(np.hypot(*(left - start).T))), axis=0)
+    right = np.roll(right, -int(np.argmin(np.hypot(*(right - start).T))), axis=0)
     if car_heading is not None:
         heading_vec = np.array([math.cos(car_heading), math.sin(car_heading)])
     elif len(markers) >= 2:
@@ -497,7 +538,7 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         left = np.vstack([left[:1], left[1:][::-1]])
         right = np.vstack([right[:1], right[1:][::-1]])
     metadata = _dropped_metadata(dropped_left, dropped_right)
-    metadata["cone_order"] = {side: "file" if kept[side] else "nearest-neighbour walk" for side in kept}
+    metadata["cone_order"] = order
     track = Track(
         name=sanity.check_text(name or Path(source).stem, source, "name"),
         left=left,
