@@ -277,21 +277,23 @@ def test_cli_refuses_fifo_track_and_demos_and_policy_in_one_line(tmp_path, capsy
 
 # ---------------------------------------------------------------------- full-scale bombs: time and memory
 _MEASURE = r"""
-import json, resource, sys, time
+import json, sys, time
+import stable_baselines3, torch  # noqa: the imports are timed apart (minutes on a loaded machine)
+from coil_lab.agents import load_policy
 t = time.time()
 try:
-    from coil_lab.agents import load_policy
     load_policy(sys.argv[1])
     out = "loaded"
 except ValueError as exc:
     out = str(exc)
-print(json.dumps({"message": out, "s": time.time() - t,
-                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+hwm = [int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:")][0]
+print(json.dumps({"message": out, "s": time.time() - t, "rss_mb": hwm / 1024}))
 """
 
 
 def measure_load(path) -> dict:
-    """Load ``path`` in a fresh process: its one-line message, seconds and peak resident memory."""
+    """Load ``path`` in a fresh process: its one-line message, seconds and peak resident memory (VmHWM:
+    ``ru_maxrss`` would carry the parent's peak across fork and exec)."""
     import subprocess
     import sys
 
@@ -303,8 +305,8 @@ def measure_load(path) -> dict:
 
 @pytest.mark.slow
 def test_large_bombs_are_refused_within_90_s_and_2_gb(tmp_path):
-    """A 1 GB deflated storage (1 MB on disk) and a 2,000,000-level tree (the issue's figures: 3.5 GB and
-    110 s a step); benchmarks/hostile_models.py runs the issue's full sizes."""
+    """A 1 GiB deflated storage in policy.pth (a few KB on disk; the issue's 3.5 GB one took 52 s and 3.5 GB
+    before); benchmarks/hostile_models.py runs every kind at the issue's full sizes."""
     make = _hostile()
     state = make._torch_bytes(make.base_state())
     bomb = tmp_path / "bomb.zip"
