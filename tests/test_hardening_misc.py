@@ -103,3 +103,19 @@ def test_config_files_that_are_special_files_are_refused_without_blocking(tmp_pa
     for load in (lambda p: build_config("smoke", None, p), load_robot_config):
         with pytest.raises(ValueError, match="not a regular file"):
             load(special)
+
+
+def test_reproduce_on_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
+    """The sweep's writers raise OSError(ENOSPC) on a full disk (a real one: the tmpfs test above for
+    train); reproduce turns it into one line rather than a traceback."""
+    import errno
+
+    import coil_lab.experiments.sweep as sweep
+    from coil_lab.cli import main
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "out" / "manifest.json"))
+
+    monkeypatch.setattr(sweep, "run_sweep", full)
+    rc = main(["reproduce", "--scale", "smoke", "--out", str(tmp_path / "out"), "--quiet"])
+    assert "No space left on device" in _one_line_error(capsys, rc)
