@@ -8,7 +8,8 @@ tensor kinds, each beside what COIL Lab must say about it.
 (or ``"load"`` for the base files, which must load). The small corpus holds every kind at a size that
 commits in a few kilobytes (the limits refuse them for their *kind* or *declared* size, not for their
 bytes); ``--full`` writes the kinds whose damage grows with size (a 3.5 GB deflated storage, a 262 KB
-pickle flood, an 8 MB schema bomb, a tree 2,000,000 levels deep) for ``benchmarks/hostile_models.py``.
+pickle flood, a 200 MB schema bomb, a tree 2,000,000 levels deep) and the largest legal forest (one tree
+of 2,097,151 nodes, which must load) for ``benchmarks/hostile_models.py``.
 
 Nothing here is ever unpickled or run by COIL Lab; the files are built with torch, zipfile and skops
 the way an attacker would build them.
@@ -233,6 +234,13 @@ def bc_cases(outdir: Path, full: bool) -> list[tuple[str, Path, str]]:
     left, right = chain(200_000 if full else 300)
     _set_tree(f.estimators_[0], left, right, max_depth=0)
     save("bc-tree-claims-depth-0", f, "levels deep" if full else "levels deep")
+    if full:  # the largest legal forest: one complete tree of 2,097,151 nodes (depth 20); it must load
+        f = _forest()
+        n = 2**21 - 1
+        idx = np.arange(n)
+        inner = idx < n // 2
+        _set_tree(f.estimators_[0], np.where(inner, 2 * idx + 1, -1), np.where(inner, 2 * idx + 2, -1), 20)
+        save("bc-largest-legal", f, "load")
     f = _forest()
     left, right = chain(3)
     _set_tree(f.estimators_[0], left, right, max_depth=0)
