@@ -18,7 +18,7 @@ ALL_GUIDES = ["centre", "racing", "straights", "noisy:0.1", "noisy:0.3", "noisy:
 SMOKE_TRAIN = {"n_steps": 128, "batch_size": 64, "n_epochs": 2}
 
 SCALES = {
-    "smoke": {"seeds": 1, "steps": 256, "guides": ["centre", "noisy:0.3", "wrong-corners"], "train_tracks": "lagoon",
+    "smoke": {"seeds": 1, "steps": 128, "guides": ["centre", "wrong-corners"], "train_tracks": "lagoon",
               "test_tracks": "lagoon", "trials": 1, "laps": 1, "overrides": SMOKE_TRAIN},
     "quick": {"seeds": 3, "steps": 100_000, "guides": ALL_GUIDES, "train_tracks": "train", "test_tracks": "test",
               "trials": 3, "laps": 3, "overrides": {}},

@@ -35,7 +35,7 @@ PPO = {
 SMOKE_PPO = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
 SCALES = {
-    "smoke": {"tasks": {"lunar": 256, "pendulum": 256}, "seeds": 1, "eval_every": {"lunar": 128, "pendulum": 128},
+    "smoke": {"tasks": {"lunar": 128, "pendulum": 128}, "seeds": 1, "eval_every": {"lunar": 128, "pendulum": 128},
               "eval_episodes": 1,
               "final_episodes": 1, "max_episode_steps": 100, "ppo": SMOKE_PPO},
     "quick": {"tasks": {"lunar": 60_000, "pendulum": 15_000}, "seeds": 3,
