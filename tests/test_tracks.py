@@ -587,3 +587,32 @@ def test_densify_falls_back_to_straight_lines_where_the_spline_would_cross_the_o
     for corner in inner:  # the file's cones kept, in order, with the added ones between them
         assert np.hypot(*(out.left - corner).T).min() < 1e-9
     assert geo.closed_length(out.left) == pytest.approx(72.0)
+
+
+def test_a_file_of_cones_in_no_order_is_refused_quickly(tmp_path):
+    import time
+
+    rng = np.random.default_rng(0)
+    rows = ["tag,x,y"]
+    for tag in ("blue", "yellow"):  # 2,000 cones a side scattered over 200 x 200 m: no order a walk can find
+        rows += [f"{tag},{x:.3f},{y:.3f}" for x, y in rng.uniform(-100, 100, (2000, 2))]
+    (tmp_path / "scatter.csv").write_text("\n".join(rows) + "\n")
+    start = time.process_time()
+    with pytest.raises(TrackError):
+        validate_track(import_fs_csv(tmp_path / "scatter.csv"))
+    assert time.process_time() - start < 10  # a crossing count over every pair of such segments took 10 s a side
+
+
+def test_crossing_search_matches_the_all_pairs_test_with_long_segments_among_short_ones():
+    from coil_lab.tracks import geometry as geo
+
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        a = np.cumsum(rng.normal(0, 1, (int(rng.integers(4, 40)), 2)), axis=0)
+        a[rng.integers(0, len(a))] += rng.normal(0, 15, 2)  # one jump across
+        b = rng.uniform(-10, 10, (int(rng.integers(3, 30)), 2))
+        for p, q in ((a, b), (a, a)):
+            p0, p1 = geo.closed_segments(p)
+            q0, q1 = geo.closed_segments(q)
+            assert set(zip(*geo.segment_intersections_near(p0, p1, q0, q1), strict=True)) == set(
+                zip(*geo.segment_intersections(p0, p1, q0, q1), strict=True)), trial

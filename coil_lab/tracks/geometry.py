@@ -176,19 +176,45 @@ def segment_intersections_near(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray]:
     """:func:`segment_intersections` for long polylines: only segments near each other are compared.
 
     Two segments can cross only if their midpoints are within the sum of their
-    half lengths, so a KD-tree of midpoints gives the candidate pairs
-    (O(N log N) for tracks whose cones are about evenly spaced).
+    half lengths, so a KD-tree of midpoints gives the candidate pairs among the
+    segments of ordinary length (O(N log N) for tracks whose cones are about
+    evenly spaced). The few long ones (over twice the median length: a jump
+    across the track) are compared with every segment whose bounding box
+    meets theirs, so one long segment does not widen every query.
     """
     if not len(a0) or not len(b0):
         return np.empty(0, int), np.empty(0, int)
-    ma, mb = (a0 + a1) / 2, (b0 + b1) / 2
     ha = np.hypot(*(a1 - a0).T) / 2
     hb = np.hypot(*(b1 - b0).T) / 2
-    tree = cKDTree(mb)
-    reach = float(hb.max())
-    lists = tree.query_ball_point(ma, ha + reach + 1e-9)
-    i = np.repeat(np.arange(len(ma)), [len(x) for x in lists])
-    j = np.fromiter((k for x in lists for k in x), dtype=int, count=len(i))
+    cut = 2.0 * float(np.median(np.concatenate([ha, hb])))
+    long_a, long_b = ha > cut, hb > cut
+    ia, ib = np.nonzero(~long_a)[0], np.nonzero(~long_b)[0]
+    parts_i, parts_j = [], []
+    if len(ia) and len(ib):
+        ma, mb = (a0[ia] + a1[ia]) / 2, (b0[ib] + b1[ib]) / 2
+        reach = float(hb[ib].max())
+        lists = cKDTree(mb).query_ball_point(ma, ha[ia] + reach + 1e-9)
+        counts = np.fromiter((len(x) for x in lists), dtype=int, count=len(lists))
+        if counts.sum():
+            parts_i.append(np.repeat(ia, counts))
+            parts_j.append(ib[np.concatenate([np.asarray(x, dtype=int) for x in lists if x])])
+    lo_a, hi_a = np.minimum(a0, a1), np.maximum(a0, a1)
+    lo_b, hi_b = np.minimum(b0, b1), np.maximum(b0, b1)
+    for rows, lo, hi, other_lo, other_hi, swap in ((np.nonzero(long_a)[0], lo_a, hi_a, lo_b, hi_b, False),
+                                                   (np.nonzero(long_b)[0], lo_b, hi_b, lo_a, hi_a, True)):
+        for k in rows:  # a long segment against every segment whose box meets its box
+            meet = np.all((other_lo <= hi[k]) & (other_hi >= lo[k]), axis=1)
+            others = np.nonzero(meet)[0]
+            if swap:
+                others = others[long_a[others] == False]  # noqa: E712  (long-long pairs came in the first pass)
+                parts_i.append(others)
+                parts_j.append(np.full(len(others), k))
+            else:
+                parts_i.append(np.full(len(others), k))
+                parts_j.append(others)
+    if not parts_i:
+        return np.empty(0, int), np.empty(0, int)
+    i, j = np.concatenate(parts_i).astype(int), np.concatenate(parts_j).astype(int)
     if not len(i):
         return i, j
     hit = _pair_intersections(a0, a1, b0, b1, i, j)

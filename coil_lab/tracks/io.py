@@ -30,7 +30,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from coil_lab import fileio
 from coil_lab.fileio import open_regular, read_limited
@@ -345,10 +345,7 @@ def clean_loop(points: np.ndarray, max_ratio: float = 4.0) -> bool:
     put in order by a nearest-neighbour walk (:func:`_chain`).
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(pts) < 4:
-        return False
-    gaps = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
-    if gaps.min() <= 0 or gaps.max() > max_ratio * float(np.median(gaps)):
+    if not _plausible_order(pts, max_ratio):
         return False
     a0, a1 = geo.closed_segments(pts)
     i, j = geo.segment_intersections_near(a0, a1, a0, a1)
@@ -360,31 +357,62 @@ def clean_loop(points: np.ndarray, max_ratio: float = 4.0) -> bool:
     return abs(round(float(turns))) == 1
 
 
-def untangle(points: np.ndarray, max_moves: int | None = None) -> np.ndarray:
+def _plausible_order(pts: np.ndarray, max_ratio: float = 4.0) -> bool:
+    """A cheap first test of an order: even gaps, and a line no longer than 10 times its convex hull's perimeter.
+
+    Cones listed in no order zigzag across the track, their line many times
+    the length of the loop they stand on; a drawn loop, hairpins and all, is
+    a few times its hull at most. This spares the crossing count (quadratic
+    for such a line) on a file of cones in no order.
+    """
+    if len(pts) < 4:
+        return False
+    gaps = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
+    if gaps.min() <= 0 or gaps.max() > max_ratio * float(np.median(gaps)):
+        return False
+    try:
+        hull = pts[ConvexHull(pts).vertices]
+    except QhullError:  # all on a line
+        return False
+    return float(gaps.sum()) <= 10.0 * geo.closed_length(hull)
+
+
+MAX_UNTANGLE = 20  # crossings a side may have for untangling to be tried: more means cones in no order a walk fits
+
+
+def untangle(points: np.ndarray) -> np.ndarray:
     """A closed line through ``points`` with its self-crossings removed by 2-opt moves.
 
     Where the segments after points ``i`` and ``j`` cross, the stretch
-    between them is reversed: the line gets strictly shorter each time, so this
-    ends, and a nearest-neighbour walk's jumps (back across a hairpin, or home
-    from its last cone) are undone. At most ``max_moves`` moves (default 4 × N).
+    between them is reversed: the line gets strictly shorter each time, and a
+    nearest-neighbour walk's jumps (back across a hairpin, or home from its
+    last cone) are undone. Tried only on a line with at most
+    :data:`MAX_UNTANGLE` crossings, for at most four moves a crossing (each
+    move counts the crossings again), so a file of cones in no order costs
+    no more than a few counts; what is left crossing, validation reports.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2).copy()
-    for _ in range(4 * len(pts) if max_moves is None else max_moves):
-        a0, a1 = geo.closed_segments(pts)
-        ii, jj = geo.segment_intersections_near(a0, a1, a0, a1)
-        pairs = [(int(i), int(j)) for i, j in zip(ii, jj, strict=True) if i < j]
+    pairs = _crossing_pairs(pts)
+    if len(pairs) > MAX_UNTANGLE:
+        return pts
+    for _ in range(4 * len(pairs)):
         if not pairs:
             break
         i, j = pairs[0]
         pts[i + 1:j + 1] = pts[i + 1:j + 1][::-1].copy()
+        pairs = _crossing_pairs(pts)
     return pts
+
+
+def _crossing_pairs(pts: np.ndarray) -> list[tuple[int, int]]:
+    a0, a1 = geo.closed_segments(pts)
+    ii, jj = geo.segment_intersections_near(a0, a1, a0, a1)
+    return [(int(i), int(j)) for i, j in zip(ii, jj, strict=True) if i < j]
 
 
 def _crossings(points: np.ndarray) -> int:
     """How many pairs of segments of the closed line through ``points`` cross."""
-    a0, a1 = geo.closed_segments(np.asarray(points, dtype=float).reshape(-1, 2))
-    i, j = geo.segment_intersections_near(a0, a1, a0, a1)
-    return int(np.count_nonzero(i < j))
+    return len(_crossing_pairs(np.asarray(points, dtype=float).reshape(-1, 2)))
 
 
 def _insert_nearest(loop: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -501,7 +529,7 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         if clean_loop(points):
             order[side] = "file"
             return points
-        if _crossings(points) <= 2:  # the file's order but for a crossing or two (a drawn zigzag at an apex)
+        if _plausible_order(points) and _crossings(points) <= 2:  # the file's order but for a crossing or two (a drawn zigzag at an apex)
             tidy = untangle(points)
             if clean_loop(tidy):
                 order[side] = "file, untangled"
