@@ -165,3 +165,43 @@ def test_lesson_opens_the_app_with_a_real_command_line(n, monkeypatch, capsys):
     (options,) = called
     assert options.lesson == n and options.mode == args.command
     assert "Opening the app" in capsys.readouterr().out
+
+
+def _check_variant(n, old, new):
+    from coil_lab.lessons.checks import CHECKS
+    from coil_lab.lessons.student import run_check
+
+    sol = get_lesson(n).solution_path.read_text()
+    assert old in sol, old
+    path = ROOT / "runs" / f"test_lessons_variant_{n}_{abs(hash(new)) % 10**8}.py"
+    path.parent.mkdir(exist_ok=True)
+    try:
+        path.write_text(sol.replace(old, new))
+        return run_check(n, path, CHECKS[n])
+    finally:
+        path.unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("np.arctan2(points[:, 1], points[:, 0])", "np.arctan(points[:, 1] / points[:, 0])", "arctan2"),
+    ("np.arctan2(points[:, 1], points[:, 0])", "np.arctan2(-points[:, 1], points[:, 0])", "wrong sign"),
+    ("np.column_stack([r_n, theta_n]).ravel()", "np.concatenate([r_n, theta_n])", "wrong order"),
+    ("np.degrees(np.arctan2(points[:, 1], points[:, 0]))", "np.arctan2(points[:, 1], points[:, 0])", "radians"),
+    ("return np.clip(np.column_stack([r_n, theta_n]).ravel(), -1.0, 1.0)",
+     "return np.column_stack([r_n, theta_n]).ravel()", "clip"),
+])
+def test_lesson_2_names_each_typical_mistake(old, new, words):
+    report = _check_variant(2, old, new)
+    assert not report.passed and words in report.problem, report.problem
+
+
+@pytest.mark.slow
+def test_lesson_4_fails_a_clone_that_sees_one_side_only_and_says_so():
+    report = _check_variant(4, "return np.concatenate([theta, middle])", "return theta[:5]")
+    assert not report.passed and "ignore the right side" in report.problem, report.problem
+    assert "summit" in report.problem and "it lapped lagoon" in report.problem
+
+
+def test_lesson_7_counts_a_gap_of_exactly_the_tolerance():
+    report = _check_variant(7, "<= tolerance", "< tolerance")
+    assert not report.passed and "use <=" in report.problem, report.problem

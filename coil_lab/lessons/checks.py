@@ -122,34 +122,52 @@ def check_2(module, report) -> None:
             raise NotYet(f"{what} returned {arr.size} numbers; the observation has 20 (10 samples × (r, θ))")
         return arr
 
-    ahead = np.tile([[VIEW / 2, 0.0]], (10, 1))
-    got = run(ahead, "encode(10 points 3.5 m straight ahead)")
-    if not np.allclose(got, 0.0, atol=1e-3):
-        raise NotYet(f"10 points straight ahead at half the view range should all give r_n = 0 and θ_n = 0, "
-                     f"you returned {np.round(got[:4], 3).tolist()}...: check r_n = 2r/VIEW_RANGE − 1 and θ_n = θ/90°")
-    left = np.tile([[0.0, 2.0]], (10, 1))
-    got = run(left, "encode(10 points 2 m to the left)")
-    if abs(got[1] - 1.0) > 1e-3:
-        hint = " (it looks like radians: convert θ to degrees first)" if abs(got[1] - math.pi / 2 / 90) < 1e-3 or \
-            abs(got[1] - math.pi / 2) < 1e-3 else ""
-        raise NotYet(f"a point 2 m to the left is at θ = +90°, so θ_n should be 1.0; you gave {got[1]:.3f}{hint}. "
-                     "Is θ the second number of each pair?")
-    far = np.tile([[-20.0, 0.0]], (10, 1))
-    got = run(far, "encode(10 points 20 m behind)")
-    if np.abs(got).max() > 1.0 + 1e-6:
-        raise NotYet(f"a point 20 m behind gives numbers outside [-1, 1] ({np.round(got[:2], 2).tolist()}): "
-                     "clip every number to [-1, 1]")
-    mixed = np.array([[1.0 * k, 0.5 * k] for k in range(1, 11)])
-    got = run(mixed, "encode(10 different points)")
-    want = np.clip(np.column_stack([2 * np.hypot(mixed[:, 0], mixed[:, 1]) / VIEW - 1,
-                                    np.degrees(np.arctan2(mixed[:, 1], mixed[:, 0])) / 90]).ravel(), -1, 1)
-    if not np.allclose(got, want, atol=1e-3):
+    def want_for(points, theta=np.arctan2, clip=True):
+        r = 2 * np.hypot(points[:, 0], points[:, 1]) / VIEW - 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.degrees(theta(points[:, 1], points[:, 0]) if theta is np.arctan2 else theta(points[:, 1] / points[:, 0]))
+        out = np.column_stack([r, t / 90]).ravel()
+        return np.clip(out, -1, 1) if clip else out
+
+    def diagnose(got, points, what) -> str | None:
+        """None when ``got`` is right for ``points``, else the mistake in plain words."""
+        want = want_for(points)
+        if np.allclose(got, want, atol=1e-3):
+            return None
         if np.allclose(got, np.concatenate([want[0::2], want[1::2]]), atol=1e-3):
-            raise NotYet("your numbers are right but in the wrong order: the observation interleaves them, "
-                         "[r1, θ1, r2, θ2, ...], not all the r's and then all the θ's")
-        raise NotYet(f"for 10 different points you returned {np.round(got[:4], 3).tolist()}..., expected "
-                     f"{np.round(want[:4], 3).tolist()}...")
-    report.lines.append("encode() is right on 4 worked cases (ahead, to the left, far behind, mixed)")
+            return ("your numbers are right but in the wrong order: the observation interleaves them, "
+                    "[r1, θ1, r2, θ2, ...], not all the r's and then all the θ's")
+        flipped = want.copy()
+        flipped[1::2] *= -1
+        if np.allclose(got, flipped, atol=1e-3) and np.abs(want[1::2]).max() > 1e-3:
+            return (f"for {what} your θ has the wrong sign: θ is positive to the LEFT (y points left), "
+                    f"so θ = degrees(arctan2(y, x)), not arctan2(−y, x)")
+        radians = want_for(points).copy()
+        radians[1::2] = np.clip(np.arctan2(points[:, 1], points[:, 0]) / 90, -1, 1)
+        if np.allclose(got, radians, atol=1e-3):
+            return f"for {what} your θ looks like radians: convert it to degrees before dividing by 90"
+        arctan = want_for(points, theta=np.arctan)
+        if np.allclose(got[0::2], want[0::2], atol=1e-3) and np.allclose(np.nan_to_num(got[1::2]),
+                                                                          np.nan_to_num(arctan[1::2]), atol=1e-3):
+            return (f"for {what} your θ is wrong behind the car: np.arctan(y / x) cannot tell a point behind "
+                    "from one ahead (and divides by zero beside the car); use np.arctan2(y, x)")
+        if np.allclose(got, want_for(points, clip=False), atol=1e-3):
+            return f"for {what} some numbers are outside [-1, 1]: clip every number to [-1, 1] (np.clip)"
+        return (f"for {what} you returned {np.round(got[:4], 3).tolist()}..., expected {np.round(want[:4], 3).tolist()}"
+                "...: check r_n = 2r/VIEW_RANGE − 1 and θ_n = θ/90°")
+
+    cases = [(np.tile([[VIEW / 2, 0.0]], (10, 1)), "10 points 3.5 m straight ahead"),
+             (np.tile([[0.0, 2.0]], (10, 1)), "10 points 2 m to the left (θ = +90°)"),
+             (np.tile([[0.5, -1.5]], (10, 1)), "10 points ahead and to the right"),
+             (np.tile([[-20.0, 0.0]], (10, 1)), "10 points 20 m behind"),
+             (np.array([[-1.0, 1.0]] * 5 + [[-0.5, -2.0]] * 5), "points behind the car, left and right"),
+             (np.array([[1.0 * k, 0.5 * k] for k in range(1, 11)]), "10 different points")]
+    for points, what in cases:
+        mistake = diagnose(run(points, f"encode({what})"), points, what)
+        if mistake:
+            raise NotYet(mistake)
+    report.lines.append(f"encode() is right on {len(cases)} worked cases (ahead, left, right, far behind, "
+                        "behind the car, mixed)")
 
     from coil_lab.guides import CentreGuide
 
@@ -256,16 +274,53 @@ def check_4(module, report) -> None:
         def act(self, observation, info):
             return MAX_STEER_DEG * walker.predict_one(np.asarray(features(observation), dtype=float))
 
-    env = _env("lagoon")
-    ep = _drive(env, Clone())
-    if not ep.info["is_success"]:
-        kind = "touched a cone" if ep.info["crash"] == "cone" else "left the track"
-        raise NotYet(f"the clone trained on your features {kind} after {ep.info['distance']:.1f} m of lagoon "
-                     f"(training error {fit * 6400:.1f} deg² per step). With these numbers the forest cannot tell a "
-                     "left bend from a right one: give it the angles (θ) of the boundary samples, or a number you "
-                     "compute from them.")
-    report.lines.append(f"the clone laps the unseen track lagoon in {ep.info['paper_lap_times'][0]:.1f} s "
-                        f"(training error {fit * 6400:.2f} deg²)")
+    obs = np.asarray(demos["observations"], dtype=float)
+    lapped = []
+    for track in ("lagoon", "summit"):  # two unseen tracks: lagoon turns mostly one way, summit both ways
+        env = _env(track)
+        ep = _drive(env, Clone())
+        if not ep.info["is_success"]:
+            kind = "touched a cone" if ep.info["crash"] == "cone" else "left the track"
+            where = (f"the clone trained on your features {kind} after {ep.info['distance']:.1f} m of the "
+                     f"{env.track.length:.0f} m of {track}" + (f" (it lapped {lapped[0]})" if lapped else "")
+                     + f"; training error {fit * 6400:.1f} deg² per step. ")
+            raise NotYet(where + _clone_hint(features, obs, ep.info["distance"] / env.track.length))
+        lapped.append(f"{track} in {ep.info['paper_lap_times'][0]:.1f} s")
+    report.lines.append(f"the clone laps the unseen tracks {' and '.join(lapped)} (paper's clock; training error "
+                        f"{fit * 6400:.2f} deg²)")
+
+
+def _mirror(o: np.ndarray) -> np.ndarray:
+    """The observation of the mirror-image scene: left and right swapped, every angle negated."""
+    o = np.asarray(o, dtype=float).copy()
+    left, right = o[:10].copy(), o[10:].copy()
+    left[1::2] *= -1
+    right[1::2] *= -1
+    return np.concatenate([right, left])
+
+
+def _clone_hint(features, obs, share: float) -> str:
+    """What the student's features miss, from how they respond to the observations (not from the crash alone)."""
+    sample = obs[:: max(1, len(obs) // 60)]
+    f = [np.asarray(features(o), dtype=float).reshape(-1) for o in sample]
+    same_mirrored = np.mean([np.allclose(a, np.asarray(features(_mirror(o)), dtype=float).reshape(-1), atol=1e-6)
+                             for a, o in zip(f, sample, strict=True)])
+    if same_mirrored > 0.9:
+        return ("Your numbers are the same for a bend and its mirror image, so the forest cannot tell a left bend "
+                "from a right one: give it the angles (θ) of the boundary samples, or a number you compute from them.")
+    for side, cols in (("right", slice(10, 20)), ("left", slice(0, 10))):
+        moved = sample.copy()
+        moved[:, cols] = np.clip(moved[:, cols] + 0.3, -1, 1)
+        if all(np.allclose(a, np.asarray(features(o), dtype=float).reshape(-1)) for a, o in zip(f, moved,
+                                                                                               strict=True)):
+            return (f"Your numbers ignore the {side} side's samples: a bend shows on both sides, and the clone "
+                    "meets it on the side you dropped. Use both sides' angles (θ).")
+    if share >= 0.75:
+        return (f"It drove {share:.0%} of the lap before it drifted off: close. A clone drifts off the states it "
+                "was shown (compounding error); numbers that say where the middle of the track is (both sides' "
+                "angles θ, or their average) keep it nearer those states.")
+    return ("Your numbers do not tell it enough about where the track goes: the angles (θ) of both sides' "
+            "boundary samples do.")
 
 
 # ---------------------------------------------------------------- lesson 5: the smoothness term
@@ -418,14 +473,18 @@ def check_7(module, report) -> None:
     if abs(got["a"] - 0.5) > 1e-9 or abs(got["b"] - 0.5) > 1e-9:
         raise NotYet(f"agent [5, 5], a [5, 0], b [5, 5]: step 1 is a tie (count a, the first), step 2 is b; "
                      f"expected a 0.5, b 0.5, you gave a {got['a']:.2f}, b {got['b']:.2f}")
-    report.lines.append("right on the exercise's example and on a tie")
+    got = run([2.0, 0.0], {"a": [0.0, 5.0]}, 2.0, "a gap of exactly the tolerance")
+    if abs(got["a"] - 0.5) > 1e-9:
+        raise NotYet(f"agent [2, 0], a [0, 5], tolerance 2: at step 1 a is exactly 2° away, which is within the "
+                     f"tolerance (use <=, not <), so a gets 0.5; you gave {got['a']:.2f}")
+    report.lines.append("right on the exercise's example, on a tie and at the tolerance's edge")
 
     from coil_lab.agents.listening import ListeningMeter
     from coil_lab.guides import guide_from_spec
 
     guides = {"centre": guide_from_spec("centre"), "racing": guide_from_spec("racing"),
               "noisy:0.1": guide_from_spec("noisy:0.1:3")}
-    driver = guide_from_spec("racing")
+    driver = guide_from_spec("noisy:0.3:7")  # none of the three: it agrees with each of them only some of the time
     env = _env("harbour")
     agent, table = [], {k: [] for k in guides}
     meter = ListeningMeter(list(guides))
@@ -440,7 +499,7 @@ def check_7(module, report) -> None:
         return a
 
     class Logged:
-        name = "racing"
+        name = "noisy 0.3"
 
         def act(self, observation, info):
             return log(observation, info)
@@ -451,11 +510,12 @@ def check_7(module, report) -> None:
     want = dict(zip(guides, _shares(np.asarray(agent), np.array([table[k] for k in guides]), tol), strict=False))
     for k in guides:
         if abs(got[k] - want[k]) > 1e-6:
-            raise NotYet(f"on 600 steps of the racing guide driving harbour, with guides {list(guides)}: "
+            raise NotYet(f"on {len(agent)} steps of a noisy guide driving harbour, with guides {list(guides)}: "
                          f"{k} should get {want[k]:.3f}, you gave {got[k]:.3f}")
     within = meter.summary()["within"]
-    report.lines.append(f"right on 600 steps of a real drive (racing {got['racing']:.2f}, centre {got['centre']:.2f}, "
-                        f"noisy {got['noisy:0.1']:.2f}; COIL Lab's meter: {within:.2f} within 2° of the nearest)")
+    report.lines.append(f"right on {len(agent)} steps of a real drive by a guide none of them is (racing "
+                        f"{got['racing']:.2f}, centre {got['centre']:.2f}, noisy 0.1 {got['noisy:0.1']:.2f}; "
+                        f"COIL Lab's meter: {within:.2f} within 2° of the nearest)")
 
 
 # ---------------------------------------------------------------- lesson 8: scan to cones
