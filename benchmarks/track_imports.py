@@ -32,6 +32,8 @@ from coil_lab.tracks import inspect_track, read_track_file, track_from_centre_li
 from coil_lab.tracks.sanity import MAX_CONES_PER_SIDE
 
 ROOT = Path(__file__).resolve().parents[1]
+# how each side's order was found (left/right): the file's, the file's untangled, a nearest-neighbour walk untangled
+SHORT = {"file": "file", "file, untangled": "file*", "nearest-neighbour walk, untangled": "walk"}
 
 
 def imported(path: Path, laps: int) -> dict:
@@ -42,7 +44,8 @@ def imported(path: Path, laps: int) -> dict:
     read_s = time.perf_counter() - t0
     row = {"file": path.name, "read_s": read_s, "errors": len(errors), "warnings": len(warnings),
            "cones": track.cone_count, "length": track.length,
-           "order": "/".join(sorted(set(track.metadata.get("cone_order", {"": "file"}).values()))) or "file",
+           "order": "/".join(SHORT[v] for v in track.metadata.get("cone_order", {"left": "file",
+                                                                                  "right": "file"}).values()),
            "dropped": sum(len(v) for v in track.metadata.get("repeated_cones_dropped", {}).values()),
            "added": sum(track.metadata.get("densified", {}).get(k, 0) for k in ("added_left", "added_right"))}
     if errors:
@@ -77,12 +80,12 @@ def main() -> None:
     rows = [imported(f, args.laps) for f in sorted(Path(args.dir).glob("*.csv"))]
     done = sum(r["laps"] >= args.laps and not r["crash"] for r in rows)
     print(f"\nthe centre guide drove {args.laps} laps with no crash on {done} of {len(rows)} imported files")
-    print(f"  {'file':28s} {'cones':>5s} {'length':>7s} {'order':>22s} {'drop':>4s} {'added':>5s} {'warn':>4s} "
+    print(f"  {'file':28s} {'cones':>5s} {'length':>7s} {'order':>11s} {'drop':>4s} {'added':>5s} {'warn':>4s} "
           f"{'read+val':>8s} {'laps':>4s} {'steps':>6s} {'lap (s)':>8s} {'paper':>7s}  crash")
     for r in rows:
         lap = f"{r['lap']:8.2f}" if r["lap"] else "       -"
         paper = f"{r['paper_lap']:7.2f}" if r["paper_lap"] else "      -"
-        print(f"  {r['file']:28s} {r['cones']:5d} {r['length']:7.1f} {r['order']:>22s} {r['dropped']:4d} "
+        print(f"  {r['file']:28s} {r['cones']:5d} {r['length']:7.1f} {r['order']:>11s} {r['dropped']:4d} "
               f"{r['added']:5d} {r['warnings']:4d} {r['read_s']:7.2f}s {r['laps']:4d} {r['steps']:6d} {lap} {paper}  "
               f"{r['crash'] or ''}")
     big = biggest_legal_track()
