@@ -128,7 +128,7 @@ def test_watch_falls_back_to_the_centre_guide_saying_why(tmp_path, where, key, v
 
 
 def test_the_robot_and_the_lessons_read_a_models_world_the_same_way(tmp_path):
-    from coil_lab.lessons.steps import world_of_model
+    from coil_lab.lessons.catalog import world_of_model
     from coil_lab.robot.config import world_for
 
     assert world_of_model(str(ROOT / "models" / "coil.zip")) == "paper"

@@ -378,8 +378,9 @@ class App(Actions):
     def apply_command(self, argv: list[str]) -> bool:
         """Set the app up as ``python main.py ARGV`` would open it (a watch, drive or compare command; the lesson
         menu's steps); False, with a message, when the command is not one the app can take."""
-        from coil_lab.cli import UserError, build_parser
         from coil_lab.cli.app import options_from_args
+        from coil_lab.cli.entry import build_parser
+        from coil_lab.cli.errors import UserError
 
         try:
             args = build_parser().parse_args(list(argv))

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_float, positive_int, seed
+from coil_lab.cli.errors import UserError
 
 MAX_RECORD_FPS = 120
 

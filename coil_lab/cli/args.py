@@ -136,7 +136,7 @@ def output_problem(path, kind: str = "file") -> str | None:
 
 def check_output_file(path, what: str = "output") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless a file can be written at ``path``."""
-    from coil_lab.cli import UserError
+    from coil_lab.cli.errors import UserError
 
     problem = output_problem(path, "file")
     if problem:
@@ -145,7 +145,7 @@ def check_output_file(path, what: str = "output") -> None:
 
 def check_output_dir(path, what: str = "output folder") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless ``path`` is, or can be made, a writable directory."""
-    from coil_lab.cli import UserError
+    from coil_lab.cli.errors import UserError
 
     problem = output_problem(path, "dir")
     if problem:
@@ -155,7 +155,7 @@ def check_output_dir(path, what: str = "output folder") -> None:
 # ---------------------------------------------------------------------- train --set KEY=VALUE
 def parse_overrides(items) -> dict:
     """``--set KEY=VALUE`` items as a dict; each value read as JSON when it is JSON, else as a string."""
-    from coil_lab.cli import UserError
+    from coil_lab.cli.errors import UserError
 
     out = {}
     for item in items:
@@ -172,7 +172,7 @@ def parse_overrides(items) -> dict:
 def check_overrides(overrides: dict, algo: str) -> dict:
     """``overrides`` (from ``--set``) checked against the one hyperparameter table training reads
     (:data:`coil_lab.agents.hyperparams.TABLE`); a one-line :class:`~coil_lab.cli.UserError` otherwise."""
-    from coil_lab.cli import UserError
+    from coil_lab.cli.errors import UserError
 
     try:
         return hyperparams.check_overrides(overrides, algo)
@@ -182,7 +182,7 @@ def check_overrides(overrides: dict, algo: str) -> dict:
 
 def check_train_args(args) -> None:
     """Every ``train`` argument in range, and the outputs writable, before anything is loaded or trained."""
-    from coil_lab.cli import UserError
+    from coil_lab.cli.errors import UserError
 
     def need(ok: bool, message: str) -> None:
         if not ok:

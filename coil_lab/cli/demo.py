@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import sys
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_int, track_spec
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

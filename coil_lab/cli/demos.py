@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from coil_lab.cli import UserError
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:
@@ -91,8 +91,8 @@ def run_lesson(n: int, args) -> int:
 def open_in_app(argv: list[str], n: int) -> int:
     """The app as ``python main.py ARGV`` opens it, with the lesson menu open on lesson ``n``."""
     from coil_lab.app.main import run_app
-    from coil_lab.cli import build_parser
     from coil_lab.cli.app import options_from_args
+    from coil_lab.cli.entry import build_parser  # the whole parser: entry imports the subcommands by name only
 
     args = build_parser().parse_args(argv)
     options = options_from_args(args)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_dir, positive_int, track_spec
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

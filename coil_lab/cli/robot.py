@@ -8,7 +8,7 @@ import signal
 import sys
 import threading
 
-from coil_lab.cli import UserError
+from coil_lab.cli.errors import UserError
 
 
 def _mount(text):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_output_file, positive_float, seed
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import shlex
 import sys
 
-from coil_lab.cli import UserError
 from coil_lab.cli.args import check_train_args, parse_overrides
+from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:

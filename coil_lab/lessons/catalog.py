@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from coil_lab.agents.modelfile import ModelFileError, read_metadata, trained_config
+
 
 @dataclass(frozen=True)
 class Lesson:
@@ -20,8 +22,6 @@ class Lesson:
 
     def app_command(self) -> list[str]:
         """``app``, with ``--policy`` swapped for ``own_model`` when the shipped model is not a paper-world one."""
-        from coil_lab.lessons.steps import world_of_model
-
         argv = list(self.app)
         if self.own_model and "--policy" in argv and Path(self.own_model).exists():
             k = argv.index("--policy") + 1
@@ -41,6 +41,16 @@ class Lesson:
     @property
     def solution_path(self) -> Path:
         return self.folder / "solution" / self.exercise
+
+
+def world_of_model(path: str) -> str | None:
+    """The world a shipped model was trained in (:func:`~coil_lab.agents.modelfile.trained_config`), or None
+    when its metadata is missing, holds no world or is refused."""
+    try:
+        config = trained_config(read_metadata(path))
+    except ModelFileError:
+        return None
+    return None if config is None else config.world
 
 
 def lessons_dir() -> Path:

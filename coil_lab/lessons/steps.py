@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import ModelFileError, read_metadata, trained_config
+from coil_lab.lessons.catalog import get_lesson, world_of_model
 from coil_lab.lessons.checks import _drive, _env
 
 
@@ -24,7 +24,7 @@ def _say(text: str = "") -> None:
 
 
 def _cli(*argv: str) -> int:
-    from coil_lab.cli import main
+    from coil_lab.cli.entry import main
 
     _say("$ python main.py " + " ".join(argv))
     code = main(list(argv))
@@ -42,23 +42,12 @@ def _row(name, ep, env) -> str:
 
 def _student(lesson: int, name: str):
     """The student's exercise function if it loads and runs, else None (headless steps never fail on it)."""
-    from coil_lab.lessons.catalog import get_lesson
     from coil_lab.lessons.student import NotYet, load_exercise
 
     try:
         return getattr(load_exercise(get_lesson(lesson).exercise_path), name, None)
     except NotYet:
         return None
-
-
-def world_of_model(path: str) -> str | None:
-    """The world a shipped model was trained in (:func:`~coil_lab.agents.modelfile.trained_config`), or None
-    when its metadata is missing, holds no world or is refused."""
-    try:
-        config = trained_config(read_metadata(path))
-    except ModelFileError:
-        return None
-    return None if config is None else config.world
 
 
 def _load(spec: str):
