@@ -205,3 +205,11 @@ def test_lesson_4_fails_a_clone_that_sees_one_side_only_and_says_so():
 def test_lesson_7_counts_a_gap_of_exactly_the_tolerance():
     report = _check_variant(7, "<= tolerance", "< tolerance")
     assert not report.passed and "use <=" in report.problem, report.problem
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("new", ["return float(np.clip(30.0 * angle, -80.0, 80.0))",
+                                 "return 80.0 if angle > 0 else -80.0"])
+def test_lesson_3_fails_a_rule_that_laps_but_zig_zags(new):
+    report = _check_variant(3, "return float(np.clip(2.5 * angle, -80.0, 80.0))", new)
+    assert not report.passed and "jumps" in report.problem and "smoothness" in report.problem, report.problem

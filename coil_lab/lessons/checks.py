@@ -225,6 +225,9 @@ class _Logged(_Fn):
         return v
 
 
+MAX_JUMP_DEG = 3.0  # lesson 3: the mean change of steering per step a smooth rule stays under
+
+
 def check_3(module, report) -> None:
     steer = function_of(module, "steer")
     obs = np.zeros(20, dtype=np.float32)
@@ -236,9 +239,19 @@ def check_3(module, report) -> None:
         ep = _drive(env, _Logged(steer, "steer", steers))
         if not ep.info["is_success"]:
             raise NotYet(f"your rule did not finish a lap of {track}: {_describe_crash(ep, env, steers)} "
-                         "Watch it: python main.py lesson 3 (or plot your steering along the lap).")
+                         "Its drive is in python main.py lesson 3 --headless (or plot your steering along the lap).")
+        s = np.asarray(steers, dtype=float)
+        jump = float(np.abs(np.diff(s)).mean()) if len(s) > 1 else 0.0
+        if jump > MAX_JUMP_DEG:
+            locked = float(np.mean(np.abs(s) >= MAX_STEER_DEG - 0.1))
+            raise NotYet(f"your rule laps {track}, but its steering jumps {jump:.1f}° from one step to the next on "
+                         f"average" + (f" (at full lock {locked:.0%} of the time)" if locked > 0.05 else "")
+                         + f": a zig-zag, which the reward's smoothness term Ω3 punishes and a real car would not "
+                         f"take. The centre guide changes by under 1° a step; keep yours under {MAX_JUMP_DEG:g}° "
+                         "(a smaller gain, no bang-bang).")
         t = ep.info["paper_lap_times"][0]
-        report.lines.append(f"laps {track} without a crash in {t:.1f} s (paper clock)")
+        report.lines.append(f"laps {track} without a crash in {t:.1f} s (paper clock), steering changing "
+                            f"{jump:.1f}° a step on average")
 
 
 # ---------------------------------------------------------------- lesson 4: a BC feature
