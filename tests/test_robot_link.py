@@ -497,3 +497,52 @@ def test_serial_command_line_handshake_and_write_timeout():
         tx.close()
         os.close(master)
         os.close(slave)
+
+
+# ---------------------------------------------------------------------- the README's two processes, partly
+@pytest.mark.slow
+def test_the_two_process_setup_drives_in_real_time(tmp_path):
+    """``virtual-robot`` and ``robot`` as two processes, real time, a few seconds of lagoon: the car moves,
+    every rotation the link decoded was driven on or counted, and the robot measured each command's latency."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    key = str(tmp_path / "robot.key")
+    lidar_port, cmd_port = _free_port(socket.SOCK_STREAM), _free_port(socket.SOCK_DGRAM)
+    vr = subprocess.Popen([sys.executable, "main.py", "virtual-robot", "--key-file", key, "--lidar-port",
+                           str(lidar_port), "--cmd", f"udp://127.0.0.1:{cmd_port}", "--duration", "60"],
+                          cwd=root, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    link = None
+    try:
+        time.sleep(1.0)
+        link = subprocess.run([sys.executable, "main.py", "robot", "--lidar", f"socket://127.0.0.1:{lidar_port}",
+                               "--cmd", f"udp://127.0.0.1:{cmd_port}", "--key-file", key, "--duration", "8",
+                               "--log", str(tmp_path / "log.jsonl")],
+                              cwd=root, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120)
+        assert link.returncode == 0, link.stderr
+        summary = json.loads(link.stdout.strip().splitlines()[-1])
+        vr.terminate()
+        out, err = vr.communicate(timeout=30)
+        status = json.loads(out.strip().splitlines()[-1])
+        dec = summary["decoder"]
+        assert summary["cycles"] >= 10 and summary["errors"] == 0 and dec["bad_samples"] == 0
+        assert summary["cycles"] + summary["dropped_scans"] + summary["errors"] + summary["interrupted"] \
+            == dec["scans"] <= status["scans"]
+        assert status["crash"] is None and status["commands_accepted"] >= summary["cycles"] - summary["stale_scans"]
+        assert status["latency_ms"]["n"] >= 10 and status["latency_ms"]["p50"] > 0
+        assert status["distance_m"] > 0.3 and not status["commands_refused"]  # 0.15 m/s for most of 8 s
+    finally:
+        if vr.poll() is None:
+            vr.kill()
+            vr.communicate()
+
+
+def _free_port(kind) -> int:
+    s = socket.socket(socket.AF_INET, kind)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port

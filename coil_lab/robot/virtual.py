@@ -356,6 +356,7 @@ class VirtualRobot:
         pct = (lambda q: round(float(np.percentile(lat, q)), 2)) if len(lat) else (lambda q: None)
         return {"time": round(self.time, 3), "laps": self.laps, "lap_times": [round(t, 3) for t in self.lap_times],
                 "crash": self.crash, "pose": [round(x, 3), round(y, 3), round(h, 4)], "scans": self.scans,
+                "distance_m": round(self.distance * self.scale, 3),
                 "commands_accepted": self.receiver.verifier.accepted,
                 "commands_refused": dict(self.receiver.verifier.refused),
                 "sessions": self.receiver.verifier.sessions, "estopped": self.receiver.estopped,
