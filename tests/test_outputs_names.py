@@ -71,6 +71,7 @@ def test_cli_outputs_onto_a_fifo_or_a_device_are_refused_before_any_work(tmp_pat
     assert fifo.is_fifo() and null.is_symlink() and os.readlink(null) == "/dev/null"
 
 
+@pytest.mark.slow
 def test_eval_json_through_a_symlink_writes_the_linked_file(tmp_path, capsys):
     from coil_lab.cli import main
 
@@ -93,6 +94,7 @@ def test_a_safe_filename_is_one_component_inside_the_folder(tmp_path, name):
     assert "\x00" not in out and os.path.dirname(os.path.normpath(tmp_path / out)) == str(tmp_path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["../../../escaped", "/tmp/escaped-abs", "sub/dir/escaped"])
 def test_demo_frame_writes_only_inside_the_folder_asked_for(tmp_path, name, capsys):
     from coil_lab.cli import main
@@ -109,6 +111,7 @@ def test_demo_frame_writes_only_inside_the_folder_asked_for(tmp_path, name, caps
     assert set(Path("/tmp").glob("escaped*")) == before
 
 
+@pytest.mark.slow
 def test_csv_cells_that_look_like_formulas_are_escaped(tmp_path):
     from coil_lab.agents.callbacks import append_csv
 
@@ -119,6 +122,7 @@ def test_csv_cells_that_look_like_formulas_are_escaped(tmp_path):
     assert path.read_text().splitlines()[1] == "'=HYPERLINK(1),-3.0"
 
 
+@pytest.mark.slow
 def test_two_tracks_of_one_name_are_two_eval_rows(tmp_path):
     from coil_lab.agents.evaluate import evaluate
 
