@@ -111,12 +111,15 @@ def test_demo_frame_writes_only_inside_the_folder_asked_for(tmp_path, name, caps
     assert set(Path("/tmp").glob("escaped*")) == before
 
 
+def test_csv_cells_that_look_like_formulas_are_escaped():
+    assert [csv_cell(v) for v in ("=cmd", "+1+1", "-x", "@SUM", "-1.5", "kidney", 3, "\tx")] == \
+        ["'=cmd", "'+1+1", "'-x", "'@SUM", "-1.5", "kidney", 3, "'\tx"]
+
+
 @pytest.mark.slow
-def test_csv_cells_that_look_like_formulas_are_escaped(tmp_path):
+def test_training_logs_escape_formula_names(tmp_path):
     from coil_lab.agents.callbacks import append_csv
 
-    assert [csv_cell(v) for v in ("=cmd", "+1+1", "-x", "@SUM", "-1.5", "kidney", 3)] == \
-        ["'=cmd", "'+1+1", "'-x", "'@SUM", "-1.5", "kidney", 3]
     path = tmp_path / "episodes.csv"
     append_csv(path, ["track", "reward"], [{"track": "=HYPERLINK(1)", "reward": -3.0}])
     assert path.read_text().splitlines()[1] == "'=HYPERLINK(1),-3.0"
