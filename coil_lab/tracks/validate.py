@@ -256,7 +256,7 @@ def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> li
     out: list[Problem] = []
     for side in ("left", "right"):
         count = seen[side]
-        for first, last in _runs(count < rules.min_visible)[:MAX_WARNINGS]:
+        for first, last in _merged(_runs(count < rules.min_visible), len(centre))[:MAX_WARNINGS]:
             span = (last - first) % len(centre)
             k = (first + int(np.argmin(count[(first + np.arange(span + 1)) % len(centre)]))) % len(centre)
             cone = int(trees[side].query(centre[k])[1])
@@ -297,6 +297,19 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
         else:
             k += 1
     return sorted(runs)
+
+
+def _merged(runs: list[tuple[int, int]], n: int, gap: int = 4) -> list[tuple[int, int]]:
+    """``runs`` (sorted, on a loop of ``n`` samples) with runs fewer than ``gap`` samples apart joined: one stretch."""
+    out: list[list[int]] = []
+    for first, last in runs:
+        if out and (first - out[-1][1]) % n <= gap:
+            out[-1][1] = last
+        else:
+            out.append([first, last])
+    if len(out) > 1 and (out[0][0] - out[-1][1]) % n <= gap:  # the last run wraps round to the first
+        out[0][0] = out.pop()[0]
+    return [(a, b) for a, b in out]
 
 
 def turning_number(points: np.ndarray) -> float:
