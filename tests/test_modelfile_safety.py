@@ -314,3 +314,19 @@ def test_large_bombs_are_refused_within_90_s_and_2_gb(tmp_path):
     bomb.with_suffix(".json").write_text(json.dumps(make.META))
     r = measure_load(bomb)
     assert "is compressed" in r["message"] and r["s"] < 90 and r["rss_mb"] < 2048, r
+
+
+@pytest.mark.parametrize("name", ["sb3-deflated-storage", "sb3-tensor-float8", "sb3-tensor-meta",
+                                  "sb3-sac-net-arch-bomb", "bc-max-depth-0", "bc-schema-bomb"])
+def test_eval_and_the_app_give_one_line_for_a_hostile_corpus_file(name, capsys):
+    from coil_lab.app.drivers import load_driver
+    from coil_lab.cli import main
+
+    case = next(c for c in MANIFEST if c["name"] == name)
+    path = CORPUS / case["file"]
+    rc = main(["eval", "--policy", str(path), "--tracks", "kidney", "--trials", "1", "--laps", "1",
+               "--workers", "1"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("error: ") and "\n" not in err and case["expect"] in err, err
+    choice = load_driver(str(path))  # watch / compare: a note, and the centre guide drives
+    assert choice.driver is not None and case["expect"] in choice.note and "centre guide" in choice.note
