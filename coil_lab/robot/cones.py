@@ -163,32 +163,37 @@ def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float 
         return sides
     dist = np.hypot(centres[:, 0], centres[:, 1])
     cos_max = math.cos(math.radians(max_turn_deg))
-    chains = []  # [side, tip index, direction]
+    # every pairwise step once (a scan has a few dozen cones), then the chains grow in plain Python
+    diff = centres[None, :, :] - centres[:, None, :]  # diff[i, j] = centre j - centre i
+    gaps = np.hypot(diff[..., 0], diff[..., 1])
+    near = (gaps <= link_max).tolist()
+    gaps = gaps.tolist()
+    xs, ys = centres[:, 0].tolist(), centres[:, 1].tolist()
+    chains = []  # [side, tip index, direction x, direction y]
     for side, sel in ((0, centres[:, 1] > 0), (1, centres[:, 1] <= 0)):
         cand = np.nonzero(sel & (centres[:, 0] > -0.5 * link_max))[0]
         if len(cand):
-            seed = cand[np.argmin(dist[cand])]
+            seed = int(cand[np.argmin(dist[cand])])
             sides[seed] = side
-            chains.append([side, seed, np.array([1.0, 0.0])])
-    while True:
-        free = np.nonzero(sides < 0)[0]
-        if not len(free):
-            break
+            chains.append([side, seed, 1.0, 0.0])
+    free = [j for j in range(n) if sides[j] < 0]  # ascending: the first of equal steps wins, chain 0 first
+    while free:
         best = None
         for chain in chains:
-            step = centres[free] - centres[chain[1]]
-            d = np.hypot(step[:, 0], step[:, 1])
-            ok = (d <= link_max) & (step @ chain[2] >= cos_max * d)
-            if ok.any():
-                j = int(np.argmin(np.where(ok, d, np.inf)))
-                if best is None or d[j] < best[0]:
-                    best = (d[j], chain, free[j], step[j])
+            i, ux, uy = chain[1], chain[2], chain[3]
+            row, reach, xi, yi = gaps[i], near[i], xs[i], ys[i]
+            for j in free:
+                d = row[j]
+                if reach[j] and (xs[j] - xi) * ux + (ys[j] - yi) * uy >= cos_max * d \
+                        and (best is None or d < best[0]):
+                    best = (d, chain, j)
         if best is None:
             break
-        d, chain, j, step = best
+        d, chain, j = best
         sides[j] = chain[0]
-        chain[1] = j
-        chain[2] = step / max(d, 1e-12)
+        free.remove(j)
+        m = max(d, 1e-12)
+        chain[1], chain[2], chain[3] = j, (xs[j] - xs[chain[1]]) / m, (ys[j] - ys[chain[1]]) / m
     rest = sides < 0
     sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
     return sides
