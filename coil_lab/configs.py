@@ -43,7 +43,9 @@ def _show(value) -> str:
 def describe_range(lo, hi, lo_open, hi_open, integer) -> str:
     kind = "a whole number" if integer else "a number"
     if lo is not None and hi is not None:
-        return f"{kind} {'above' if lo_open else 'from'} {lo:g} {'and below' if hi_open else 'to'} {hi:g}"
+        if not (lo_open or hi_open):
+            return f"{kind} from {lo:g} to {hi:g}"
+        return f"{kind} {'above' if lo_open else 'at least'} {lo:g} and {'below' if hi_open else 'at most'} {hi:g}"
     if lo is not None:
         return f"{kind} {'above' if lo_open else 'at least'} {lo:g}"
     if hi is not None:

@@ -136,3 +136,9 @@ def test_the_robot_and_the_lessons_read_a_models_world_the_same_way(tmp_path):
     stem = _hostile_model(tmp_path, "sim", "ground_damping", -0.5)
     assert world_of_model(str(stem.with_suffix(".zip"))) is None
     assert world_for(policy=str(stem)) == WORLDS["paper"]  # load_policy then refuses the model in one line
+
+
+def test_the_manual_lists_every_setting_with_its_range():
+    from coil_lab.env.config import settings_table
+
+    assert settings_table() in (ROOT / "docs" / "environment.md").read_text(encoding="utf-8")

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from coil_lab.env.config import EnvConfig
+from coil_lab.env.config import EnvConfig, world_config
 from coil_lab.env.progress import Progress
 from coil_lab.env.rewards import Reward
 from coil_lab.perception import BoundaryPerception, Perception
@@ -114,8 +114,6 @@ class ConeTrackEnv(gym.Env):
         render_size: tuple[int, int] = (640, 480),
         world: str | None = None,
     ) -> None:
-        from coil_lab.env.worlds import world_config
-
         if isinstance(config, dict) and world is not None:
             config = {"world": world, **config}
         config = world_config(world or "paper") if config is None else EnvConfig.coerce(config)

@@ -22,7 +22,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from coil_lab.configs import ConfigError, check_ranges, coerce, load, ranged
+from coil_lab.configs import ConfigError, check_ranges, coerce, describe_range, load, ranged
 from coil_lab.env.rewards import RewardConfig
 from coil_lab.perception import SensorConfig
 from coil_lab.sim import CarSpec, SimConfig
@@ -101,3 +101,28 @@ def world_config(name: str = "paper", **overrides) -> EnvConfig:
 
 
 __all__ = ["WORLDS", "CarSpec", "EnvConfig", "SensorConfig", "SimConfig", "world_config"]
+
+
+def settings_table() -> str:
+    """Every setting with its paper and classic value and its range, as the Markdown table in docs/environment.md
+    (``python -c "from coil_lab.env.config import settings_table as t; print(t())"``)."""
+    def fmt(x) -> str:
+        return f"{x:g}" if isinstance(x, (int, float)) and not isinstance(x, bool) else str(x)
+
+    def rows(paper, classic, where):
+        for f in dataclasses.fields(paper):
+            value, other = getattr(paper, f.name), getattr(classic, f.name)
+            name = f"{where}.{f.name}" if where else f.name
+            if dataclasses.is_dataclass(value):
+                yield from rows(value, other, name)
+                continue
+            if "range" in f.metadata:
+                allowed = describe_range(*f.metadata["range"])
+            elif "choices" in f.metadata:
+                allowed = "one of " + ", ".join(f.metadata["choices"])
+            else:
+                allowed = "a world's name (" + ", ".join(f"`{w}`" for w in WORLDS) + ")"
+            yield f"| `{name}` | {fmt(value)} | {fmt(other)} | {allowed} |"
+
+    head = "| setting | paper | classic | range |\n| --- | --- | --- | --- |\n"
+    return head + "\n".join(rows(WORLDS["paper"], WORLDS["classic"], "")) + "\n"

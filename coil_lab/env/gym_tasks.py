@@ -35,7 +35,7 @@ class LunarHeuristicGuide:
         pass
 
     def act(self, observation, info):
-        from gymnasium.envs.box2d.lunar_lander import heuristic
+        from gymnasium.envs.box2d.lunar_lander import heuristic  # optional: box2d (the box2d extra)
 
         return np.asarray(heuristic(self.env, np.asarray(observation, dtype=np.float64)), dtype=np.float32)
 

@@ -21,7 +21,9 @@ import numpy as np
 from gymnasium import spaces
 
 from coil_lab.env.config import EnvConfig
+from coil_lab.guides import guide_from_spec
 from coil_lab.perception import OBS_SIZE
+from coil_lab.seeding import derive_seed
 
 
 class LayoutMismatch(ValueError):
@@ -96,8 +98,6 @@ class CallableGuide:
 def as_guide(guide):
     """A guide object (``act`` and ``reset``) from a spec string, a guide object or a callable."""
     if isinstance(guide, str):
-        from coil_lab.guides import guide_from_spec
-
         return guide_from_spec(guide)
     if hasattr(guide, "act"):
         return guide if hasattr(guide, "reset") else CallableGuide(guide.act, _guide_name(guide))
@@ -140,8 +140,6 @@ class GuideObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.utils.RecordConstructorArgs.__init__(self, guides=guides, max_steer_deg=max_steer_deg,
                                                  _disable_deepcopy=True)
         gym.Wrapper.__init__(self, env)
-        from coil_lab.guides import guide_from_spec
-
         guides = list(guides) if isinstance(guides, (list, tuple)) else [guides]
         if not guides:
             raise ValueError("GuideObservation needs at least one guide")
@@ -247,8 +245,6 @@ def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
 
 def seed_guides(guides, seed: int | None) -> None:
     """Seed (when ``seed`` is given) and reset guides as an episode starts: guide i gets ``derive_seed(seed, "guide", i)``."""
-    from coil_lab.seeding import derive_seed
-
     for i, g in enumerate(guides):
         if seed is not None and hasattr(g, "seed"):
             g.seed(derive_seed(seed, "guide", i))

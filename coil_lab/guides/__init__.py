@@ -26,6 +26,7 @@ from coil_lab.guides.noisy import NoisyGuide
 from coil_lab.guides.racing import RacingGuide
 from coil_lab.guides.random_guide import RandomGuide
 from coil_lab.guides.straights import StraightsGuide
+from coil_lab.guides.tuned import from_spec as tuned_from_spec
 from coil_lab.guides.wrong_corners import WrongCornersGuide
 
 GUIDES = {
@@ -59,9 +60,7 @@ def register_spec_loader(prefix: str, loader) -> None:
 
 
 def _tuned(rest: str):
-    from coil_lab.guides.tuned import from_spec
-
-    return from_spec(rest)
+    return tuned_from_spec(rest)
 
 
 register_spec_loader("tuned", _tuned)
