@@ -126,7 +126,8 @@ def output_target(path) -> Path:
         raise NotARegularFile(p, kind_of(mode), "refusing to replace it")
     real = os.path.realpath(p)
     for where in [os.path.abspath(p), real, *_hops(p)]:
-        if where.startswith(SYSTEM_TREES):  # /dev/stdout redirected to a file resolves to that file: not ours
+        if where.startswith(SYSTEM_TREES) and not where.startswith("/dev/shm/"):  # /dev/shm: a plain tmpfs
+            # (/dev/stdout redirected to a file resolves to that file, which is the caller's stream: not ours)
             raise NotARegularFile(p, f"path through /{where.split('/')[1]}",
                                   "refusing to replace it (write to a file and redirect it instead)")
     return Path(real) if p.is_symlink() else p
@@ -170,10 +171,29 @@ def _umask() -> int:
 
 def publish(tmp, path) -> None:
     """Move the finished temporary file ``tmp`` onto ``path`` (see :func:`output_target`), with the
-    permissions ``open()`` would have given it. ``tmp`` must be in the target's folder."""
+    permissions ``open()`` would have given it. ``tmp`` should be in the target's folder; when ``path`` is
+    a link to another file system it is copied beside the target first, and the last step stays a rename."""
     target = output_target(path)
     os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, target)
+    try:
+        os.replace(tmp, target)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            raise
+        # a link to another file system: copy beside the target first, so the final step is still a rename
+        import shutil
+
+        fd, near = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            shutil.copyfile(tmp, near)
+            os.chmod(near, 0o666 & ~_umask())
+            os.replace(near, target)
+        except BaseException:
+            if os.path.exists(near):
+                os.unlink(near)
+            raise
+        os.unlink(tmp)
 
 
 def temp_beside(path, suffix: str = ".tmp") -> tuple[int, str]:

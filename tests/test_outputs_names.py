@@ -138,3 +138,24 @@ def test_two_tracks_of_one_name_are_two_eval_rows(tmp_path):
 
 def test_output_target_of_a_new_file_is_itself(tmp_path):
     assert output_target(tmp_path / "new.json") == tmp_path / "new.json"
+
+
+def test_publishing_through_a_link_to_another_file_system_still_ends_in_a_rename(tmp_path):
+    import shutil
+    import tempfile
+
+    from coil_lab.fileio import publish
+
+    if not os.path.isdir("/dev/shm") or os.stat("/dev/shm").st_dev == os.stat(tmp_path).st_dev:
+        pytest.skip("no second file system at /dev/shm")
+    other = Path(tempfile.mkdtemp(dir="/dev/shm"))
+    try:
+        (other / "real.npz").write_text("old")
+        (tmp_path / "link.npz").symlink_to(other / "real.npz")
+        tmp = tmp_path / ".link.npz.tmp"
+        tmp.write_text("new")
+        publish(tmp, tmp_path / "link.npz")  # save_demos and train_bc write their temporary file beside the link
+        assert (other / "real.npz").read_text() == "new" and (tmp_path / "link.npz").is_symlink()
+        assert not tmp.exists() and os.listdir(other) == ["real.npz"]
+    finally:
+        shutil.rmtree(other)
