@@ -43,6 +43,22 @@ def _holder(text: str) -> tuple[int | None, str]:
         return None, ""
 
 
+def _lock(fd: int) -> None:
+    """An exclusive, non-blocking lock on ``fd`` (flock; a byte-range lock on Windows); BlockingIOError
+    when another process holds it. The system releases it when the holder exits."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        import msvcrt
+
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            raise BlockingIOError("locked") from None
+        return
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
 class RunLock:
     """``with RunLock(run_dir):`` holds the folder's lock for the block (see the module docstring)."""
 
@@ -55,12 +71,11 @@ class RunLock:
     def _open_locked(self) -> int:
         """A descriptor of the lock file, flock-ed, that is still the file at :attr:`path` (a holder that
         finished removes the file; one opened just before that is stale and opened again)."""
-        import fcntl
-
         for _ in range(10):
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | os.O_CLOEXEC, 0o644)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+                         | getattr(os, "O_CLOEXEC", 0), 0o644)
             try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                _lock(fd)
             except BaseException:
                 os.close(fd)
                 raise
