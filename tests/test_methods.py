@@ -140,3 +140,16 @@ def test_dagger_aggregates_the_learners_states_and_saves_a_forest(tmp_path):
         BCDriver.load(r.model_path).act(np.zeros(20, np.float32), {}))
     with pytest.raises(ValueError, match="steps"):
         train_dagger(steps=0, out=tmp_path / "x")
+
+
+def test_residual_policy_adds_the_guide_back_for_probes_of_the_whole_driver():
+    from coil_lab.agents.residual import ResidualPolicy
+
+    class Half:
+        def predict(self, x, state=None, episode_start=None, deterministic=True):
+            return np.full((len(x), 1), 0.5, np.float32), state
+
+    rows = np.zeros((2, 21), np.float32)
+    rows[:, 20] = [0.2, 0.9]  # the guide's suggestion, normalised
+    out, _ = ResidualPolicy(Half(), 20, 0.5).predict(rows)
+    assert out.ravel() == pytest.approx([0.45, 1.0])  # 0.2 + 0.25; 0.9 + 0.25 clipped to the limit

@@ -56,12 +56,40 @@ class ResidualWrap:
         return ResidualSteering(env)
 
 
+class ResidualPolicy:
+    """The residual model's network with the guide added back, in the network's own units: ``predict(x)`` is
+    ``clip(x[guide] + scale × network(x), -1, 1)`` (the first guide's input, normalised). So whatever probes a
+    model through ``model.predict`` (the influence of :mod:`coil_lab.agents.influence`) sees the steering the
+    residual driver applies, guide included."""
+
+    def __init__(self, policy, guide_index: int, scale: float) -> None:
+        self.policy, self.guide_index, self.scale = policy, int(guide_index), float(scale)
+
+    def __getattr__(self, name):
+        return getattr(self.policy, name)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        x = np.asarray(observation, dtype=np.float32)
+        out, state = self.policy.predict(x, state, episode_start, deterministic=deterministic)
+        rows = x.reshape(-1, x.shape[-1])
+        combined = np.clip(rows[:, self.guide_index:self.guide_index + 1] + self.scale * np.reshape(out, (len(rows), -1)),
+                           -1.0, 1.0)
+        return combined.reshape(np.shape(out)).astype(np.float32), state
+
+
 class ResidualDriver:
-    """A residual model as a driver: the guide's suggestion + ``scale`` × the model's correction (degrees)."""
+    """A residual model as a driver: the guide's suggestion + ``scale`` × the model's correction (degrees).
+
+    ``model`` is the network with the guide added back (:class:`ResidualPolicy`), for probes of the whole
+    driver; :meth:`act` computes the same steering from the model driver's own parts."""
 
     def __init__(self, inner, scale: float) -> None:
         self.inner = inner
         self.scale = float(scale)
+        policy = getattr(inner, "model", None)
+        layout = getattr(inner, "layout", None)
+        if policy is not None and layout is not None:
+            self.model = ResidualPolicy(policy, layout.base_size, self.scale)
 
     @classmethod
     def of(cls, inner, residual: dict, file) -> ResidualDriver:
