@@ -103,7 +103,8 @@ class RunLock:
             who = f"pid {pid} on {host}" if pid else "another process"
             raise RunLocked(f"{self.dir} is being written by another training ({who}); wait for it to finish "
                             "or choose another output") from None
-        text = os.pread(fd, 200, 0).decode("utf-8", "replace")
+        os.lseek(fd, 0, os.SEEK_SET)
+        text = os.read(fd, 200).decode("utf-8", "replace")
         pid, host = _holder(text)
         here = socket.gethostname()
         if pid is not None and host and host != here:
@@ -114,7 +115,8 @@ class RunLock:
             state = "no longer running" if not _alive(pid) else "running, but not holding the lock"
             print(f"note: {self.dir}: taking over the lock left by pid {pid} ({state})", file=sys.stderr)
         os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()} {here} {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n".encode(), 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, f"{os.getpid()} {here} {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n".encode())
         self.fd = fd
         return self
 
