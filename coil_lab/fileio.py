@@ -70,7 +70,8 @@ def open_regular(path, what: str = "file"):
     mode = os.stat(path).st_mode  # follows links: a link to /dev/zero is a character device
     if not stat.S_ISREG(mode):
         raise NotARegularFile(path, kind_of(mode))
-    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    flags |= getattr(os, "O_BINARY", 0)
     fd = os.open(path, flags)
     try:
         mode = os.fstat(fd).st_mode  # the entry may have been swapped between the stat and the open
