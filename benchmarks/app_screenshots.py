@@ -2,10 +2,11 @@
 
     python benchmarks/app_screenshots.py [--out docs/screenshots] [--sizes 1024x600,1600x900,3840x2160]
 
-Writes ``app-<scene>-<W>x<H>.png``: at every size the watch mode (listening
-map on), compare mode with four ghost cars, and the help's "What am I
-looking at" page; at the middle size also a takeover, drive mode, a crash,
-the free camera and the keys page. Frames advance at a fixed 1/60 s and the
+Writes ``app-<scene>-<W>x<H>[-uiX].png``: at every size (and UI scale) the
+watch mode (listening map on), compare mode with four ghost cars, and the
+help's "What am I looking at" page; at the middle size also a takeover,
+drive mode, a crash, the free camera, the keys page, the quit question and
+the lesson menu; and the track editor at 3840x2160. Frames advance at a fixed 1/60 s and the
 UI scale is the automatic one (no saved setting is read), so the pictures
 are the same on every run. Look at them: nothing may hide the car, and no
 panel or label may overlap another.
@@ -102,6 +103,21 @@ def scenes_middle_size(out, base) -> list[Path]:
         if i == 20:
             app.help_visible, app.help_page = True, 0
 
+    def quit_question(app, i):  # you drove a little, then pressed Esc: the app asks before quitting
+        if i == 5:
+            key(pygame.K_UP)
+        if i == 7:
+            key(pygame.K_UP, down=False)
+        if i == 200:
+            key(pygame.K_ESCAPE)
+            key(pygame.K_ESCAPE, down=False)
+
+    def lessons(app, i):  # F3, lesson 3: its goals and steps
+        if i == 20:
+            key(pygame.K_F3)
+        if i == 22:
+            key(pygame.K_3, unicode="3")
+
     return [
         shoot(out, "takeover", AppOptions(mode="watch", drivers=["coil"], **base), 500, takeover),
         shoot(out, "drive", AppOptions(mode="drive", track="harbour", **base), 260, drive),
@@ -109,7 +125,27 @@ def scenes_middle_size(out, base) -> list[Path]:
         shoot(out, "free-camera", AppOptions(mode="compare", track="summit", follow=False,
                                              drivers=["guide:centre", "guide:racing"], **base), 420),
         shoot(out, "help-keys", AppOptions(mode="watch", drivers=["coil"], **base), 30, keys),
+        shoot(out, "quit-question", AppOptions(mode="drive", track="harbour", **base), 210, quit_question),
+        shoot(out, "lesson-menu", AppOptions(mode="watch", drivers=["guide:centre"], **base), 30, lessons),
     ]
+
+
+def editor_4k(out) -> Path | None:
+    """The track editor on a 3840x2160 screen: drawn at 1280x720 and shown 3x3 (the shared UI scale)."""
+    if ONLY and "editor-4k" not in ONLY:
+        return None
+    from coil_lab.tracks import tracks_dir
+    from track_editor.app import EditorApp
+
+    app = EditorApp(str(tracks_dir() / "lagoon.json"), size=(3840, 2160))
+    app.step()
+    app.start_drive()
+    for _ in range(40):
+        app.step(0.1)
+    path = out / "editor-drive-3840x2160.png"
+    app.screenshot(str(path))
+    pygame.display.quit()
+    return path
 
 
 def main(argv=None) -> int:
@@ -133,6 +169,7 @@ def main(argv=None) -> int:
         shots += scenes_every_size(out, base)
     middle = tuple(int(v) for v in args.middle.split("x"))
     shots += scenes_middle_size(out, dict(size=middle, fixed_dt=DT, output_dir=str(out), remember=False))
+    shots.append(editor_4k(out))
     shots = [p for p in shots if p is not None]
     for p in shots:
         print(p)

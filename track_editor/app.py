@@ -83,6 +83,7 @@ class EditorApp(EditCommands, FileCommands):
         pygame.font.init()
         pygame.display.set_caption("COIL Lab — track editor")
         self.ui_factor = ui_scale  # None: the app's saved setting (one settings file for both)
+        text.set_scale(1.0)  # the editor draws in its own pixels; the whole-number enlargement does the rest
         self._open_window(size)
         self.manager = pygame_gui.UIManager(self.size, editor_theme())
         self.manager.mouse_pos_scale_factor = [1.0 / self.ui, 1.0 / self.ui]

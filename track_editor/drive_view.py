@@ -177,7 +177,7 @@ class DriveView:
             return head, r.summary(), (32, 92, 58) if r.finished else (110, 36, 36)
         lap = min(r.laps + 1, r.laps_wanted)
         what = "O: hide what it sees" if self.overlays else "O: show what it sees"
-        clock = f" (paper {r.time * r.paper_clock:5.1f})" if r.paper_clock else ""
+        clock = f" (paper {r.time * r.paper_clock:.1f})" if r.paper_clock else ""
         return ("DRIVING", f"{r.name}: lap {lap}/{r.laps_wanted}  {r.time:5.1f} s{clock}  {(r.progress % 1) * 100:3.0f}% "
                 f"of the lap   (Space: skip to the end, Esc: stop, {what})", (40, 48, 62))
 

@@ -197,7 +197,7 @@ class LessonMenu:
             out.append((8, muted, False, ""))
             for i, lesson in enumerate(self.lessons()):
                 on = i == self.choice
-                mark = "▶ " if on else "   "
+                mark = "> " if on else "   "
                 out.append((14, COLOURS["agent"] if on else title, True,
                             f"{mark}{lesson.number}. {lesson.title}  ({lesson.minutes})"))
                 para(lesson.summary, 12, body if on else muted, indent="      ")
@@ -219,7 +219,7 @@ class LessonMenu:
                 on = k == self.choice
                 where = "in the app" if self._is_app(argv) else "beside the app"
                 out.append((12, COLOURS["agent"] if on else COLOURS["good"], on,
-                            f"{'▶ ' if on else '   '}   $ python main.py {' '.join(argv)}   ({where})"))
+                            f"{'> ' if on else '   '}   $ python main.py {' '.join(argv)}   ({where})"))
                 k += 1
         return out
 
