@@ -1,6 +1,6 @@
 """Frame time of the desktop app with every overlay on and 4 ghost cars (SDL's dummy video driver).
 
-    python benchmarks/app_fps.py [--frames 900] [--speed 2] [--cars 4] [--mode compare] [--size 1280x720]
+    python benchmarks/app_fps.py [--frames 900] [--time-warp 2] [--cars 4] [--mode compare] [--size 1280x720]
                                  [--drivers coil,guide:racing,ppo,bc] [--track NAME] [--real-time] [--no-adaptive]
 
 Runs the app frame by frame with a fixed 1/60 s frame (so the simulation owes
@@ -36,7 +36,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=900)
     ap.add_argument("--warmup", type=int, default=60)
-    ap.add_argument("--speed", type=float, default=2.0, help="the chosen speed (default x2, the paper's rate)")
+    ap.add_argument("--time-warp", "--speed", dest="time_warp", type=float, default=2.0,
+                    help="the chosen time warp (default x2, the paper's rate; --speed: its old name)")
     ap.add_argument("--cars", type=int, default=4)
     ap.add_argument("--mode", default="compare", choices=["compare", "watch", "drive"])
     ap.add_argument("--track", default=None, help="default: a test track of the drivers' world")
@@ -46,12 +47,12 @@ def main(argv=None) -> int:
                     help="keep full detail (the app drops optional detail when frames cost too much)")
     ap.add_argument("--real-time", action="store_true",
                     help="run as the app does: each frame owes the wall time it really took (60 fps cap); "
-                         "reports the simulated speed the app held against the chosen one")
+                         "reports the time warp the app held against the chosen one")
     args = ap.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
     pool = [d.strip() for d in args.drivers.split(",") if d.strip()]
     drivers = (pool * 6)[:args.cars] if args.mode == "compare" else pool[:1]
-    app = App(AppOptions(mode=args.mode, drivers=drivers, track=args.track, speed=args.speed, size=size,
+    app = App(AppOptions(mode=args.mode, drivers=drivers, track=args.track, time_warp=args.time_warp, size=size,
                          fixed_dt=None if args.real_time else 1.0 / 60.0, remember=False, adaptive=args.adaptive))
     assert all(app.overlays.enabled.values())
     dt = 1.0 / 60.0
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
     s = np.array(sim_ms[args.warmup:])
     print(f"app frame time, {args.mode} mode, {len(app.runs)} car(s) ({', '.join(r.choice.label for r in app.runs)}), "
           f"{app.config.world} world, {app.track.name}, every overlay on, {size[0]}x{size[1]}, "
-          f"speed x{args.speed:g}, {args.frames} frames (SDL_VIDEODRIVER={os.environ['SDL_VIDEODRIVER']})")
+          f"time warp x{args.time_warp:g}, {args.frames} frames (SDL_VIDEODRIVER={os.environ['SDL_VIDEODRIVER']})")
     for q in (50, 90, 95, 99):
         v = np.percentile(f, q)
         print(f"  p{q:<3d} {v:6.2f} ms   ({1000 / v:6.1f} fps)")
@@ -94,8 +95,8 @@ def main(argv=None) -> int:
           f"{steps} control steps per car")
     print(f"  detail level changes (frame, level): {levels or 'none'}; adaptive {app.detail.adaptive}")
     if args.real_time:
-        print(f"  real time: {args.frames / wall:.1f} fps over {wall:.1f} s; simulated speed held "
-              f"x{held:.2f} of x{args.speed:g} chosen")
+        print(f"  real time: {args.frames / wall:.1f} fps over {wall:.1f} s; time warp held "
+              f"x{held:.2f} of x{args.time_warp:g} chosen")
     try:
         print(f"  load average {', '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     except OSError:

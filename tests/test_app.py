@@ -163,7 +163,7 @@ def test_simulation_rate_does_not_depend_on_the_frame_rate():
         for _ in range(fps * 2):
             app.frame(1.0 / fps)
         # the paper's rate: simulated time runs at twice the wall clock, in 1/30 s control steps
-        assert app.clock.speed == 2.0 and app.clock.steps == round(2 * 2 / app.config.sim.control_dt)
+        assert app.clock.time_warp == 2.0 and app.clock.steps == round(2 * 2 / app.config.sim.control_dt)
         poses.append(app.runs[0].world.pose)
         app.close()
     assert poses[0] == poses[1]  # same steps, same physics, bit for bit
@@ -234,9 +234,9 @@ def test_cli_subcommands_parse():
 
     p = build_parser()
     o = options_from_args(p.parse_args(["watch", "--policy", "guide:racing", "--track", "lagoon", "--speed", "4"]))
-    assert o.mode == "watch" and o.drivers == ["guide:racing"] and o.speed == 4.0 and o.track.name == "lagoon"
+    assert o.mode == "watch" and o.drivers == ["guide:racing"] and o.time_warp == 4.0 and o.track.name == "lagoon"
     o = options_from_args(p.parse_args(["drive", "--track", "summit", "--ui-scale", "1.5"]))
-    assert o.mode == "drive" and o.speed is None and o.ui_scale == 1.5
+    assert o.mode == "drive" and o.time_warp is None and o.ui_scale == 1.5
     o = options_from_args(p.parse_args(["compare", "coil", "bc", "guide:centre", "--track", "harbour"]))
     assert o.mode == "compare" and o.drivers == ["coil", "bc", "guide:centre"]
 
@@ -271,7 +271,7 @@ def test_sidebar_widgets_drive_the_app():
     assert app.clock.paused and app.sidebar._by_id["pause"].text == "Resume"
     click(app.sidebar._by_id["speed:4.0"])
     frames(app, 3)
-    assert app.clock.speed == 4.0
+    assert app.clock.time_warp == 4.0
     choose(app, "driver:guide:racing")
     assert app.run.choice.label == "Guide (racing)" and app.mode == "watch"
     choose(app, "track:summit")

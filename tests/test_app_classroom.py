@@ -182,7 +182,7 @@ def test_edit_this_track_opens_the_editor_on_its_file(tmp_path, monkeypatch):
 def test_the_paper_world_runs_at_its_rate_shows_its_clock_and_a_readable_car():
     app = make(mode="watch", track="lagoon")
     frames(app, 60)
-    assert app.config.world == "paper" and app.clock.speed == 2.0
+    assert app.config.world == "paper" and app.clock.time_warp == 2.0
     assert app.run.world.time == pytest.approx(2.0, abs=0.05)  # 1 s of wall clock, 2 s simulated
     from coil_lab.app.hud import hud_rows
 

@@ -201,7 +201,7 @@ def _drive(app):
 def test_keyboard_steering_a_student_can_hold():
     app = make(mode="drive", drivers=["human"], track="summit")  # the paper's rate, x2: 60 steps a second
     run = _drive(app)
-    assert app.clock.speed == 2.0 and run.last.human == 0.0
+    assert app.clock.time_warp == 2.0 and run.last.human == 0.0
     tap(app, pygame.K_LEFT, n=1)  # a tap (down and up in one frame) still turns the wheel
     assert run.last.human >= 3.0
     frames(app, 30)  # and then the wheel comes back to the centre

@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from coil_lab.app.clock import paper_rate, speed_label
+from coil_lab.app.clock import paper_rate, warp_label
 from coil_lab.app.quitting import losses
 from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
 from coil_lab.ui.palette import COLOURS
@@ -153,18 +153,18 @@ class Actions:
     def single_step(self) -> None:
         self.clock.single_step()
 
-    def set_speed(self, speed: float) -> None:
-        self.clock.set_speed(speed)
+    def set_time_warp(self, time_warp: float) -> None:
+        self.clock.set_time_warp(time_warp)
 
     def faster(self) -> None:
-        self.toast(f"speed {speed_label(self.clock.faster())}")
+        self.toast(f"time warp {warp_label(self.clock.faster())}")
 
     def slower(self) -> None:
-        self.toast(f"speed {speed_label(self.clock.slower())}")
+        self.toast(f"time warp {warp_label(self.clock.slower())}")
 
     def to_paper_rate(self) -> None:
-        self.clock.set_speed(paper_rate(self.config.sim.paper_clock))
-        self.toast(f"speed {speed_label(self.clock.speed)}: the paper's rate")
+        self.clock.set_time_warp(paper_rate(self.config.sim.paper_clock))
+        self.toast(f"time warp {warp_label(self.clock.time_warp)}: the paper's rate")
 
     # ------------------------------------------------------------------ the wheel
     def steer_key(self, direction: float = 0.0) -> None:

@@ -32,7 +32,7 @@ import pygame
 from coil_lab.app import events
 from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
-from coil_lab.app.clock import SimClock, paper_rate, speed_label
+from coil_lab.app.clock import SimClock, paper_rate, warp_label
 from coil_lab.app.commands import build_keymap, value_actions
 from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
@@ -58,7 +58,7 @@ class AppOptions:
     drivers: list = field(default_factory=lambda: ["coil"])
     track: object = None  # a shipped name, a file, or a Track; None: a test track of the world (monza, lagoon)
     laps: int = 3
-    speed: float | None = None  # simulated seconds per wall second; None: the paper's rate (×2 in its world)
+    time_warp: float | None = None  # simulated seconds per wall second; None: the paper's rate (×2 in its world)
     size: tuple = (1280, 720)
     fps: int = 60
     guides: list | None = None  # guides whose suggestions are drawn (default: the driver's, else centre)
@@ -133,7 +133,7 @@ class App(Actions):
         track = self._load_track(o.track) if o.track is not None else None
         self.config = self._world(o, track)
         self.track = track if track is not None else self._load_track(default_track(self.config))
-        self.clock = SimClock(self.config.sim.control_dt, o.speed or paper_rate(self.config.sim.paper_clock))
+        self.clock = SimClock(self.config.sim.control_dt, o.time_warp or paper_rate(self.config.sim.paper_clock))
         from coil_lab.ui.camera import Camera
 
         self.camera = Camera(o.size, o.zoom or 40.0)
@@ -340,7 +340,7 @@ class App(Actions):
             "driver": "human" if self.mode == "drive" else self.driver_specs[0],
             "driver_label": run.choice.label,
             "track": self.track.name,
-            "speed": self.clock.speed,
+            "time_warp": self.clock.time_warp,
             "paper_rate": paper_rate(self.config.sim.paper_clock),
             "paused": self.clock.paused,
             "human_driving": run.human_driving,
@@ -393,7 +393,7 @@ class App(Actions):
         self.focus = 0
         self.config = self._world(o, o.track)
         self.track = o.track if o.track is not None else self._load_track(default_track(self.config))
-        self.clock.set_speed(o.speed or paper_rate(self.config.sim.paper_clock))
+        self.clock.set_time_warp(o.time_warp or paper_rate(self.config.sim.paper_clock))
         self.clock.control_dt = self.config.sim.control_dt
         self.build_runs()
         self.layout()
@@ -468,7 +468,7 @@ class App(Actions):
 
     def _sync_if_changed(self) -> None:
         """Widgets follow state the app changed by itself (a new episode hands the wheel back)."""
-        sig = (self.run.human_driving, self.clock.paused, self.clock.speed, self.mode, self.track.name)
+        sig = (self.run.human_driving, self.clock.paused, self.clock.time_warp, self.mode, self.track.name)
         if sig != self._ui_signature:
             self._ui_signature = sig
             self.sync_ui()
@@ -503,7 +503,7 @@ class App(Actions):
         span = times[-1][0] - times[0][0] if len(times) > 1 else 0.0
         if span >= 0.5:
             return (len(times) - 1) / span, sum(n for _, n in times[1:]) / span, True
-        return 1.0 / (self.options.fixed_dt or 1.0 / self.options.fps), self.clock.speed / self.clock.control_dt, False
+        return 1.0 / (self.options.fixed_dt or 1.0 / self.options.fps), self.clock.time_warp / self.clock.control_dt, False
 
     def real_speed(self) -> float | None:
         """Simulated seconds per wall second over the last second (None while paused or not yet measured)."""
@@ -515,21 +515,21 @@ class App(Actions):
     def clock_behind(self) -> bool:
         """The simulation runs visibly slower than the chosen speed (this computer cannot keep up)."""
         real = self.real_speed()
-        return real is not None and real < 0.9 * self.clock.speed
+        return real is not None and real < 0.9 * self.clock.time_warp
 
     def rates_text(self, short: bool = False) -> str:
         """Frames and control steps per second over the last second, the chosen speed, and the real one when
         the simulation falls behind it (nominal until there is a second)."""
         fps, steps, _ = self.measured_rates()
         paper = paper_rate(self.config.sim.paper_clock)
-        rate = speed_label(self.clock.speed)
+        rate = warp_label(self.clock.time_warp)
         if self.clock_behind():
             real = f"real ×{self.real_speed():.2g} of {rate}"
             return (f"{fps:.0f} fps · {real}" if short else
                     f"{fps:.0f} fps · {steps:.0f} steps/s · {real} chosen (this computer can't keep up) · F1 help")
         if short:
             return f"{fps:.0f} fps · {rate}"
-        rate += " (paper's rate)" if self.clock.speed == paper else ""
+        rate += " (paper's rate)" if self.clock.time_warp == paper else ""
         lighter = f" · {self.detail.label()}" if self.detail.level else ""
         return f"{fps:.0f} fps · {steps:.0f} steps/s · {rate}{lighter} · F1 help"
 

@@ -94,7 +94,7 @@ def value_actions(app) -> dict:
         "add_car": app.add_car,
         "track": app.set_track,
         "track_file": app.set_track,
-        "speed": app.set_speed,
+        "time_warp": app.set_time_warp,
         "layer": lambda value: app.toggle_layer(*value),
         "random_track": lambda value: app.random_track(),
         "remove": lambda value: app.remove_car(),

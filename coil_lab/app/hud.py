@@ -9,7 +9,7 @@ import math
 import pygame
 
 from coil_lab.app.car_run import CRASH_TEXT
-from coil_lab.app.clock import speed_label
+from coil_lab.app.clock import warp_label
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
@@ -112,7 +112,7 @@ def _status(run, clock) -> tuple[str, tuple]:
     if run.waiting:
         return "Press Left / Right (or A / D) to start", COLOURS["human"]
     paused = "   PAUSED" if clock.paused else ""
-    return f"t {info['time']:.1f} s   sim {speed_label(clock.speed)}{paused}", COLOURS["muted"]
+    return f"t {info['time']:.1f} s   sim {warp_label(clock.time_warp)}{paused}", COLOURS["muted"]
 
 
 def leaderboard_rows(runs) -> list[dict]:

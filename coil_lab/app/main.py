@@ -68,9 +68,9 @@ class RecordRefused(ValueError):
 
 
 def lap_seconds(app) -> float:
-    """Wall-clock seconds one lap takes at the app's playback speed (the car's speed is constant)."""
+    """Wall-clock seconds one lap takes at the app's time warp (the car's speed, in m/s, is constant)."""
     run = app.run
-    return run.track.length / run.config.sim.speed / app.clock.speed
+    return run.track.length / run.config.sim.speed / app.clock.time_warp
 
 
 def record(options, path, frames: int | None = None, seconds: float | None = None, fps: float | None = None,
@@ -79,8 +79,8 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
 
     Length: ``frames``, else ``seconds`` × fps, else until the focused car has
     driven its first lap (or its episode ended) and one second more. The
-    simulation runs at the options' speed in fixed steps of 1/fps seconds, so
-    the file plays back at that speed. Refuses (:class:`RecordRefused`) when
+    simulation runs at the options' time warp in fixed steps of 1/fps seconds, so
+    the file plays back at that warp. Refuses (:class:`RecordRefused`) when
     a driver could not be loaded: a recording must show the driver asked for.
     """
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

@@ -15,7 +15,7 @@ import pygame
 import pygame_gui
 from pygame_gui.elements import UIButton, UICheckBox, UIDropDownMenu, UILabel, UITextBox
 
-from coil_lab.app.clock import SPEEDS, speed_label
+from coil_lab.app.clock import TIME_WARPS, warp_label
 from coil_lab.app.drivers import MENU, menu_label
 from coil_lab.app.overlays import LAYERS
 from coil_lab.ui import text
@@ -169,10 +169,10 @@ class Sidebar:
         self._buttons([("Reset", "reset", "R: car to the start, cones back"), ("Pause", "pause", "Space"),
                        ("Step", "step", "N: one control step")])
         gap = text.px(2)
-        sw = (self._inner - gap * (len(SPEEDS) - 1)) // len(SPEEDS)
+        sw = (self._inner - gap * (len(TIME_WARPS) - 1)) // len(TIME_WARPS)
         h = text.px(26)
-        for i, s in enumerate(SPEEDS):
-            self._add(UIButton(self._r(i * (sw + gap), h, sw), speed_label(s), self.manager,
+        for i, s in enumerate(TIME_WARPS):
+            self._add(UIButton(self._r(i * (sw + gap), h, sw), warp_label(s), self.manager,
                                tool_tip_text="simulated seconds per second (+ / −; Backspace: the paper's rate)"),
                       f"speed:{s}")
         self._y += h + text.px(5)
@@ -210,8 +210,8 @@ class Sidebar:
     def sync(self, state: dict) -> None:
         for _, mode in MODES:
             self._select(f"mode:{mode}", state["mode"] == mode)
-        for s in SPEEDS:
-            self._select(f"speed:{s}", abs(state["speed"] - s) < 1e-9)
+        for s in TIME_WARPS:
+            self._select(f"speed:{s}", abs(state["time_warp"] - s) < 1e-9)
         self._text("pause", "Resume" if state["paused"] else "Pause")
         self._text("wheel", "Hand back" if state["human_driving"] else "Take the wheel")
         b = self._by_id.get("wheel")
@@ -254,7 +254,7 @@ class Sidebar:
             if key.startswith("mode:"):
                 return ("mode", key[5:])
             if key.startswith("speed:"):
-                return ("speed", float(key[6:]))
+                return ("time_warp", float(key[6:]))
             return ({"help": "help", "shot": "shot"}.get(key, key), None)
         if event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             return self._menu(getattr(event, "selected_option_id", None) or "")

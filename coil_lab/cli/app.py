@@ -1,7 +1,7 @@
 """``python main.py watch | drive | compare``: open the desktop app straight in a mode (or record it headless).
 
     python main.py watch --policy coil --track monza
-    python main.py watch --policy guide:racing --track clover --speed 4
+    python main.py watch --policy guide:racing --track clover --time-warp 4
     python main.py drive --track kidney
     python main.py compare coil ppo bc guide:centre --track esses
     python main.py watch --policy coil --track monza --record run.gif   # one lap, no display needed
@@ -24,9 +24,10 @@ def _common(p, record: bool = True) -> None:
     p.add_argument("--track", default=None,
                    help="shipped track name or a track file (default: a test track of the driver's world)")
     p.add_argument("--laps", type=positive_int, default=3, help="laps per episode (default 3, as in the paper)")
-    p.add_argument("--speed", type=float, default=None, choices=[0.25, 0.5, 1, 2, 4, 8, 16],
+    p.add_argument("--time-warp", "--speed", dest="time_warp", type=float, default=None,
+                   choices=[0.25, 0.5, 1, 2, 4, 8, 16],
                    help="simulated seconds per wall-clock second (default: the paper's rate, x2 in its world); "
-                        "the physics step never changes")
+                        "the physics step never changes (--speed: its old name, still taken)")
     p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
     add_window_options(p)
     p.add_argument("--seed", type=seed, default=0)
@@ -106,9 +107,9 @@ def options_from_args(args):
         drivers = [args.policy]
     if args.laps < 1:
         raise UserError(f"--laps must be at least 1, got {args.laps}")
-    speed = None if args.speed is None else float(args.speed)
+    time_warp = None if args.time_warp is None else float(args.time_warp)
     window = window_options(args.size, args.ui_scale, args.fullscreen)
-    return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, speed=speed,
+    return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, time_warp=time_warp,
                       guides=[g.strip() for g in args.guides.split(",") if g.strip()]
                       if args.guides else None, sidebar=not args.no_sidebar, follow=not args.free_camera,
                       seed=args.seed, **window)

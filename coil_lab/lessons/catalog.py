@@ -69,7 +69,7 @@ LESSONS: tuple[Lesson, ...] = (
     Lesson(2, "02-what-the-car-sees", "What the car sees",
            "field of view, detected cones, spline boundaries, the 20 numbers of the observation",
            "35 min", "helpful (overlays 1-4); the headless part draws the same picture to a PNG",
-           ("watch", "--policy", "guide:centre", "--track", "summit", "--speed", "0.5")),
+           ("watch", "--policy", "guide:centre", "--track", "summit", "--time-warp", "0.5")),
     Lesson(3, "03-the-guide", "The guide",
            "the centre-path safety policy: optimal on straights, no corner cutting; your own steering rule",
            "40 min", "helpful (compare the guides as ghost cars)",
