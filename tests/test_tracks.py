@@ -257,6 +257,7 @@ def test_validation_wrong_side_and_error_names_file(tmp_path):
         validate_track(swapped)
 
 
+@pytest.mark.slow
 def test_generator_is_seeded_and_valid_and_of_the_papers_kind():
     a, b, c = generate_track(11), generate_track(11), generate_track(12)
     assert np.array_equal(a.left, b.left)
@@ -295,6 +296,7 @@ def _original_csv(path):
     return t
 
 
+@pytest.mark.slow
 def test_original_csv_imports_without_flags_in_the_originals_units(tmp_path):
     import subprocess
     import sys
@@ -327,6 +329,7 @@ def _fs_csv(path, spacing=4.5, width=3.2):
     return t
 
 
+@pytest.mark.slow
 def test_formula_student_file_imports_without_flags_densified_and_drives(tmp_path):
     import subprocess
     import sys
@@ -518,6 +521,7 @@ def test_a_boundary_traced_three_times_is_refused():
         validate_track(triple)
 
 
+@pytest.mark.slow
 def test_every_shipped_track_passes_the_start_rules_of_its_world():
     from coil_lab.env.track_rules import world_track_rules
 
@@ -589,6 +593,7 @@ def test_densify_falls_back_to_straight_lines_where_the_spline_would_cross_the_o
     assert geo.closed_length(out.left) == pytest.approx(72.0)
 
 
+@pytest.mark.slow
 def test_a_file_of_cones_in_no_order_is_refused_quickly(tmp_path):
     import time
 
