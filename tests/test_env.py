@@ -22,6 +22,7 @@ def test_readme_example():
     assert env.action_space.low[0] == -80 and env.action_space.high[0] == 80
 
 
+@pytest.mark.slow
 def test_gymnasium_and_sb3_checkers_pass():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -72,6 +73,7 @@ def test_seeds_choose_training_tracks_at_random():
     assert len(names) >= 5
 
 
+@pytest.mark.slow
 def test_new_cones_pay_once_per_lap():
     env = make_env(tracks="lagoon")
     oracle = CentreLineOracle(env)

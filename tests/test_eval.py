@@ -41,11 +41,13 @@ def test_eval_cli_for_a_guide_is_reproducible(tmp_path):
         info["lap_times"][0], abs=1e-4)
 
 
+@pytest.mark.slow
 def test_identical_trials_are_said_to_be_identical():
     r = evaluate("guide:centre", "kidney", trials=2, laps=1, start_noise=False)
     assert r["identical_trials"] and r["records"][0]["reward"] == r["records"][1]["reward"]
 
 
+@pytest.mark.slow
 def test_noisy_trials_differ_but_are_seeded_and_independent_of_workers():
     a = evaluate("guide:noisy:0.05", "kidney", trials=3, laps=1, seed=4, workers=1)
     b = evaluate("guide:noisy:0.05", "kidney", trials=3, laps=1, seed=4, workers=3)
@@ -55,6 +57,7 @@ def test_noisy_trials_differ_but_are_seeded_and_independent_of_workers():
     assert c["records"] != a["records"]
 
 
+@pytest.mark.slow
 def test_eval_errors_are_one_line(tmp_path):
     cmd = [sys.executable, str(ROOT / "main.py"), "eval", "--policy", str(tmp_path / "missing.zip")]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=60)

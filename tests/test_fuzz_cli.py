@@ -20,6 +20,7 @@ def _cases(tmp):
             and not n.startswith(("watch-", "compare-", "editor-"))]
 
 
+@pytest.mark.slow
 def test_every_wrong_command_line_is_refused_in_one_line(tmp_path, capsys):
     cases = _cases(tmp_path / "cli")
     assert len(cases) > 50

@@ -6,12 +6,14 @@ from tests.helpers import make_env, run_episode
 
 
 @pytest.mark.parametrize("spec", ["centre", "racing", "noisy:0.01:3"])
+@pytest.mark.slow
 def test_guide_laps_a_shipped_track(spec):
     env = make_env(tracks="kidney")
     steps, total, info, _ = run_episode(env, guide_from_spec(spec))
     assert info["crash"] is None and info["is_success"] and info["laps"] == 3
 
 
+@pytest.mark.slow
 def test_racing_guide_drives_off_centre_and_no_slower():
     def drive(guide):
         env = make_env(tracks="willow")
@@ -31,6 +33,7 @@ def test_racing_guide_drives_off_centre_and_no_slower():
     assert r_off > c_off * 1.1  # further from the centre line: it cuts towards the inside
 
 
+@pytest.mark.slow
 def test_straights_guide_is_centre_on_straights_and_straight_ahead_in_corners():
     env = make_env(tracks="delta")
     centre, straights = CentreGuide(), StraightsGuide()

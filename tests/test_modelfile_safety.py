@@ -38,6 +38,7 @@ def crafted(tmp_path_factory):
     return model, forest, marker, fuzz.craft_models(model, forest, base / "crafted", marker)
 
 
+@pytest.mark.slow
 def test_a_freshly_trained_model_loads_without_sb3_and_predicts_as_sb3_does(crafted):
     from stable_baselines3 import PPO
 

@@ -55,6 +55,7 @@ def test_data_is_found_through_one_function(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("layer", ["coil_lab.sim", "coil_lab.tracks", "coil_lab.perception", "coil_lab.env",
                                    "coil_lab.guides"])
+@pytest.mark.slow
 def test_core_layers_import_no_pygame_app_or_editor_at_module_level(layer):
     code = (f"import sys, {layer}; bad = [m for m in sys.modules if m.split('.')[0] in ('pygame', 'pygame_gui', "
             "'track_editor') or m.startswith('coil_lab.app')]; print(bad); sys.exit(1 if bad else 0)")
@@ -62,6 +63,7 @@ def test_core_layers_import_no_pygame_app_or_editor_at_module_level(layer):
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+@pytest.mark.slow
 def test_guides_build_bc_guides_only_through_agents():
     code = ("import sys; from coil_lab.guides import guide_from_spec\n"
             "try:\n    guide_from_spec('bc:models/bc')\nexcept ValueError as e:\n    print(e)\n"

@@ -16,17 +16,20 @@ def _laps(track, driver, laps=3):
 
 
 @pytest.mark.parametrize("name", PAPER_TRACKS)
+@pytest.mark.slow
 def test_centre_guide_laps_every_shipped_paper_track_three_times(name):
     info = _laps(name, make_guide("centre"))
     assert info["is_success"] and info["laps"] == 3 and info["crash"] is None, (name, info["crash"])
 
 
+@pytest.mark.slow
 def test_centre_guide_laps_at_least_95_percent_of_twenty_generated_tracks():
     guide = make_guide("centre")
     done = [_laps(generate_track(seed), guide)["is_success"] for seed in range(1000, 1020)]
     assert sum(done) >= 19, done
 
 
+@pytest.mark.slow
 def test_shipped_bc_model_laps_every_shipped_paper_track():
     from coil_lab.agents import load_policy
 

@@ -42,6 +42,7 @@ def test_coil_wrapper_space_and_values(guides):
     assert biggest > 0.05  # it turned: the suggestions carry signal
 
 
+@pytest.mark.slow
 def test_coil_wrapper_passes_sb3_checker_and_needs_perception():
     import gymnasium as gym
     from stable_baselines3.common.env_checker import check_env
@@ -83,6 +84,7 @@ def test_check_layout_states_both_layouts():
 
 
 @pytest.mark.parametrize("algo", ["a2c", "sac", "td3", "dqn"])
+@pytest.mark.slow
 def test_coil_env_runs_under_other_sb3_algorithms(algo):
     import stable_baselines3 as sb3
 
