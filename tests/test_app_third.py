@@ -343,3 +343,24 @@ def test_lesson_n_opens_the_app_with_its_menu(monkeypatch):
     monkeypatch.setattr(app_module.App, "run_loop", spy)
     assert main(["lesson", "3", "--app"]) == 0
     assert seen["menu"] == (True, 3, "compare", "harbour")
+
+
+@pytest.mark.parametrize("page", [0, 1])
+def test_the_help_fits_its_page_at_ui_scale_2_in_a_1080p_window(page):
+    from coil_lab.app import helpscreen
+    from coil_lab.ui import text
+
+    app = make(mode="watch", drivers=["guide:racing"], size=(1920, 1080), ui_scale=2.0)
+    frames(app, 2)
+    scale = text.get_scale()
+    app.help_visible, app.help_page = True, page
+    frames(app, 2)
+    assert text.get_scale() == scale  # drawn smaller, and the app's scale left as it was
+    factor = helpscreen.last_factor
+    assert factor < 1.0  # this page does not fit at scale 2.69 in a 1150-pixel view
+    text.set_scale(scale * factor)
+    try:
+        assert helpscreen._page_fits(page, app.keymap, app.run, pygame.Rect((0, 0), app.view_rect.size))
+    finally:
+        text.set_scale(scale)
+    app.close()

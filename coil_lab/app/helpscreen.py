@@ -15,6 +15,9 @@ from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
 PAGES = ("keys and mouse", "What am I looking at")
+FACTORS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42)  # of the UI scale, tried in turn until the page fits
+_FACTORS: dict = {}
+last_factor = 1.0  # the factor the last help page was drawn at
 KEY_W = 150
 
 
@@ -50,34 +53,72 @@ def _columns(blocks, height, size):
 
 
 def _fit(page, keymap, run, width, height):
-    """The font size, column width and columns that fit the card (the largest font that does)."""
+    """The font size, column width and columns that fit the card (the largest font that does), and whether
+    they fit at all."""
     gap = text.px(24)
     for size in (13, 12, 11, 10):
         for n_cols in (1, 2, 3, 4, 5):
             col_w = (width - gap * (n_cols + 1)) // n_cols
+            if col_w < text.px(KEY_W) + text.px(60):  # too narrow for a key and its words
+                break
             cols = _columns(_blocks(page, keymap, run, col_w, size), height, size)
             if len(cols) <= n_cols and all(sum(_block_height(b, size) for b in c) <= height for c in cols):
-                return size, col_w, cols
-    return size, col_w, cols[:n_cols]
+                return size, col_w, cols, True
+    return size, col_w, cols[:n_cols], False
 
 
 def draw_help(surf: pygame.Surface, area: pygame.Rect, page: int, keymap, run) -> pygame.Rect:
-    """Draw help page ``page`` (0 or 1) over ``area``; returns the card's rect."""
+    """Draw help page ``page`` (0 or 1) over ``area``; returns the card's rect.
+
+    At a UI scale the view cannot hold (a big factor in a small window) the help is drawn at the largest
+    smaller scale at which its page fits, rather than overlapping itself."""
+    global last_factor
+    scale = text.get_scale()
+    key = (page, area.size, scale, id(run.config))
+    try:
+        if key not in _FACTORS:  # found once per page, window and scale (fitting wraps every paragraph)
+            _FACTORS.clear()
+            for factor in FACTORS:
+                text.set_scale(scale * factor)
+                if factor == FACTORS[-1] or _page_fits(page, keymap, run, area):
+                    _FACTORS[key] = factor
+                    break
+        last_factor = _FACTORS[key]
+        text.set_scale(scale * last_factor)
+        return _draw_help(surf, area, page, keymap, run)
+    finally:
+        text.set_scale(scale)
+
+
+def _page_fits(page, keymap, run, area) -> bool:
+    margin = text.px(16)
+    card = area.inflate(-2 * margin, -2 * margin)
+    head = 2 * text.line_height(20, True) + text.px(24)
+    return _fit(page, keymap, run, card.width, card.height - head - text.px(10))[3]
+
+
+def _draw_help(surf: pygame.Surface, area: pygame.Rect, page: int, keymap, run) -> pygame.Rect:
     shade = pygame.Surface(area.size, pygame.SRCALPHA)
     shade.fill((0, 0, 0, 150))
     surf.blit(shade, area.topleft)
     margin = text.px(16)
     card = area.inflate(-2 * margin, -2 * margin)
-    head = text.line_height(20, True) + text.px(24)
-    size, col_w, cols = _fit(page, keymap, run, card.width, card.height - head - text.px(10))
+    title = f"COIL Lab: {PAGES[page]}"
+    hint = f"page {page + 1} of {len(PAGES)} · F1 next · Left / Right flip · Esc closes · paused"
+    two_rows = text.width(title, 20, True) + text.width(hint, 12) + text.px(60) > card.width
+    head = text.line_height(20, True) + text.px(24) + (text.line_height(12) + text.px(4) if two_rows else 0)
+    size, col_w, cols, _ = _fit(page, keymap, run, card.width, card.height - head - text.px(10))
     used_h = max(sum(_block_height(b, size) for b in c) for c in cols)
     card.height = min(card.height, head + used_h + text.px(10))
     card.centery = area.centery
     draw.panel(surf, card, alpha=242)
-    text.blit(surf, f"COIL Lab: {PAGES[page]}", (card.left + text.px(20), card.top + text.px(14)), 20,
-              COLOURS["title"], bold=True)
-    text.blit(surf, f"page {page + 1} of {len(PAGES)} · F1 next · Left / Right flip · Esc closes · paused",
-              (card.right - text.px(20), card.top + text.px(20)), 12, COLOURS["muted"], anchor="topright")
+    text.blit(surf, title, (card.left + text.px(20), card.top + text.px(14)), 20, COLOURS["title"], bold=True)
+    if two_rows:  # a narrow card: the hint under the title, not over it
+        text.blit(surf, hint, (card.left + text.px(20), card.top + text.px(18) + text.line_height(20, True)), 12,
+                  COLOURS["muted"])
+    else:
+        text.blit(surf, hint, (card.right - text.px(20), card.top + text.px(20)), 12, COLOURS["muted"],
+                  anchor="topright")
     x = card.left + text.px(24)
     for col in cols:
         _draw_column(surf, col, (x, card.top + head), page, size)
