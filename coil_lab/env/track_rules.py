@@ -8,8 +8,7 @@ a track is validated against.
 
 from __future__ import annotations
 
-from coil_lab.env.config import EnvConfig
-from coil_lab.env.worlds import world_config
+from coil_lab.env.config import EnvConfig, world_config
 from coil_lab.sim.steering import min_turn_radius
 from coil_lab.tracks.validate import TrackRules
 
