@@ -60,12 +60,11 @@ def kind_of(mode: int) -> str:
     return "regular file" if stat.S_ISREG(mode) else "special file"
 
 
-def open_regular(path, what: str = "file"):
+def open_regular(path):
     """``path`` opened for binary reading, or :class:`NotARegularFile` / another :class:`OSError`.
 
     Never blocks (``O_NONBLOCK`` while opening, cleared once the descriptor is
-    known to be a regular file). ``what`` is unused by the check and kept for
-    callers' messages.
+    known to be a regular file).
     """
     mode = os.stat(path).st_mode  # follows links: a link to /dev/zero is a character device
     if not stat.S_ISREG(mode):
@@ -234,15 +233,6 @@ def safe_filename(name, default: str = "unnamed") -> str:
     ``_`` or ``-``; at most 100 characters; ``default`` when nothing is left (``..``, ``/``, "")."""
     text = re.sub("_+", "_", _UNSAFE.sub("_", str(name))).lstrip("._-")[:MAX_NAME].rstrip("_")
     return text if text.strip(".") else default
-
-
-def path_inside(folder, name, suffix: str = "", default: str = "unnamed") -> Path:
-    """``folder / safe_filename(name) + suffix``, checked to lie directly in ``folder``."""
-    base = Path(folder)
-    out = base / (safe_filename(name, default) + suffix)
-    if os.path.realpath(out.parent) != os.path.realpath(base):  # cannot happen for a safe name; cheap to say
-        raise ValueError(f"{name!r}: not a file name inside {folder}")
-    return out
 
 
 _FORMULA = ("=", "+", "-", "@", "\t", "\r", "\n")
