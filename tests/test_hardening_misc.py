@@ -119,3 +119,14 @@ def test_reproduce_on_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sweep, "run_sweep", full)
     rc = main(["reproduce", "--scale", "smoke", "--out", str(tmp_path / "out"), "--quiet"])
     assert "No space left on device" in _one_line_error(capsys, rc)
+
+
+@pytest.mark.slow
+def test_a_closed_pipe_ends_a_listing_quietly():
+    """`tracks list | head -1`: no BrokenPipeError traceback, the shell's SIGPIPE status (128 + 13)."""
+    proc = subprocess.Popen([sys.executable, "main.py", "tracks", "list"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=str(Path(__file__).resolve().parents[1]))
+    proc.stdout.close()  # the reader is gone before the listing starts (the imports take a second)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
