@@ -268,7 +268,7 @@ def cmd_robot(args) -> int:
         return 0
 
     def open_lidar():
-        lidar = RPLidar(args.lidar, args.baud, timeout=0.02)
+        lidar = RPLidar(args.lidar, args.baud, timeout=0.01)  # the watchdog checks once a poll
         try:
             health = lidar.get_health()
             if health.status == 2:

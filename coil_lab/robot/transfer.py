@@ -79,7 +79,7 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
     link = port = None
     try:
         thread.start()
-        port = RPLidar(vr.lidar_url, timeout=0.02)
+        port = RPLidar(vr.lidar_url, timeout=0.01)
         port.get_samplerate()
         port.start_scan()
         sender = CommandSender(f"udp://127.0.0.1:{vr.cmd_address[1]}", key)
