@@ -22,6 +22,7 @@ def _settings_in_tmp(tmp_path, monkeypatch):
     monkeypatch.setenv("COIL_LAB_CONFIG_DIR", str(tmp_path / "config"))
 
 
+@pytest.mark.slow
 def test_ui_scale_from_the_option_keys_and_the_settings_file(tmp_path):
     app = make(size=(1920, 1080), ui_scale=1.2, remember=True)
     frames(app, 2)
@@ -48,6 +49,7 @@ def _car_box(app):
 @pytest.mark.parametrize("mode, drivers", [("watch", ["guide:centre"]),
                                            ("compare", ["guide:centre", "guide:racing", "guide:straights",
                                                         "guide:noisy:0.3:1"])])
+@pytest.mark.slow
 def test_no_panel_covers_the_car_or_the_road_just_ahead(size, mode, drivers):
     app = make(mode=mode, drivers=drivers, size=size, track="summit")
     frames(app, 90)
@@ -80,6 +82,7 @@ def test_a_small_window_folds_panels_and_a_click_opens_one_again():
     assert name in app.painter.plan.rects
 
 
+@pytest.mark.slow
 def test_help_pages_pause_the_simulation_and_explain_what_is_on_screen():
     app = make(mode="watch")
     frames(app, 10)
@@ -124,6 +127,7 @@ def test_the_observation_panel_switches_between_raw_and_normalised_numbers():
     assert norm[0][1] == f"{obs[0]:+.2f}  {obs[1]:+.2f}" and norm[0][2] == f"{obs[10]:+.2f}  {obs[11]:+.2f}"
 
 
+@pytest.mark.slow
 def test_one_name_and_one_colour_per_driver_and_green_only_for_guides():
     app = make(mode="compare", drivers=["coil", "ppo", "bc", "guide:centre", "guide:racing"])
     frames(app, 30)
@@ -199,6 +203,7 @@ def _count(app, colour) -> int:
     return int(np.all(px == np.array(colour), axis=2).sum())
 
 
+@pytest.mark.slow
 def test_the_listening_map_colours_the_path_and_sums_up_each_lap():
     from coil_lab.app.listening_map import diff_colour
 
@@ -211,6 +216,7 @@ def test_the_listening_map_colours_the_path_and_sums_up_each_lap():
     assert summary["within"] == 1.0 and summary["straights"]["steps"] > 0 and summary["corners"]["steps"] > 0
 
 
+@pytest.mark.slow
 def test_with_two_guides_the_path_takes_the_colour_of_the_one_followed():
     from coil_lab.ui.palette import guide_colour
 

@@ -55,6 +55,7 @@ def test_a_closed_dropdown_leaves_nothing_painted_over_the_sidebar():
     assert np.array_equal(pixels(app, app.sidebar.rect), before)
 
 
+@pytest.mark.slow
 def test_a_tooltip_leaves_nothing_behind():
     app = make(mode="watch")
     app.clock.paused = True
@@ -69,6 +70,7 @@ def test_a_tooltip_leaves_nothing_behind():
     assert np.array_equal(pixels(app, app.sidebar.rect), before)
 
 
+@pytest.mark.slow
 def test_after_a_crash_the_wheel_button_says_take_the_wheel_and_takes_it():
     app = make(mode="watch")
     run = app.run
@@ -87,6 +89,7 @@ def test_after_a_crash_the_wheel_button_says_take_the_wheel_and_takes_it():
     assert run.human_driving  # the click took the wheel, as its label said
 
 
+@pytest.mark.slow
 def test_a_bad_track_file_keeps_the_track_menu_on_the_track_driven(tmp_path):
     bad = tmp_path / "broken.json"
     bad.write_text('{"format": "coil-lab-track", "version": 1, "left": [[0, 0]]}')
@@ -106,6 +109,7 @@ def _on_a_curve(app, run, limit=4000):
     return until(app, lambda: run.last is not None and abs(run.last.applied) > 12.0, limit)
 
 
+@pytest.mark.slow
 def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_until_you_steer():
     app = make(mode="watch", track="summit")
     run = app.run
@@ -132,6 +136,7 @@ def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_until_you_steer():
     assert run.last.human == pytest.approx(0.0)
 
 
+@pytest.mark.slow
 def test_the_leaderboard_keeps_the_last_lap_after_a_finished_episode():
     app = make(mode="compare", drivers=["guide:centre", "guide:racing"], laps=1, track="lagoon")
     frames(app, 2)
@@ -213,6 +218,7 @@ def test_record_with_a_model_that_cannot_load_fails_and_writes_nothing(tmp_path,
     assert "missing.zip" in err and "nothing recorded" in err
 
 
+@pytest.mark.slow
 def test_record_by_default_lasts_a_lap_and_says_so(tmp_path):
     from coil_lab.app.app import AppOptions
     from coil_lab.app.main import record, summary_line

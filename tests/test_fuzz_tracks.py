@@ -64,6 +64,7 @@ def _ring(n, r):
     return np.column_stack([np.cos(t), np.sin(t)]) * r
 
 
+@pytest.mark.slow
 def test_a_million_cones_are_refused_quickly_in_every_format(tmp_path):
     left, right = _ring(500_000, 200), _ring(500_000, 196)
     fs = tmp_path / "big.csv"
@@ -109,6 +110,7 @@ def test_the_fs_chain_by_kd_tree_orders_as_the_plain_nearest_neighbour_walk():
         np.testing.assert_array_equal(_chain(pts, 0), plain(pts, 0))
 
 
+@pytest.mark.slow
 def test_sanity_accepts_every_shipped_and_generated_track():
     from coil_lab.tracks import generate_track, load_track, track_names
 

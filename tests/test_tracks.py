@@ -23,6 +23,7 @@ from coil_lab.tracks import (
 from coil_lab.tracks.io import track_to_dict
 
 
+@pytest.mark.slow
 def test_ten_shipped_paper_tracks_seven_train_three_test_of_the_originals_kind():
     sets = track_sets()
     assert len(sets["train"]) == 7 and len(sets["test"]) == 3
