@@ -142,3 +142,27 @@ def test_the_manual_lists_every_setting_with_its_range():
     from coil_lab.env.config import settings_table
 
     assert settings_table() in (ROOT / "docs" / "environment.md").read_text(encoding="utf-8")
+
+
+def test_a_speed_is_the_cars_and_the_apps_time_warp_has_its_own_name():
+    import dataclasses as dc
+
+    from coil_lab.app.app import AppOptions
+    from coil_lab.cli import build_parser
+    from coil_lab.cli.app import options_from_args
+
+    assert "speed" not in {f.name for f in dc.fields(AppOptions)}
+    for flag in ("--time-warp", "--speed"):  # the new name, and the old one still taken
+        args = build_parser().parse_args(["watch", "--track", "lagoon", flag, "4"])
+        assert options_from_args(args).time_warp == 4.0
+
+
+def test_the_steering_limit_comes_from_the_config():
+    from coil_lab.agents.modelfile import box_action
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.env.wrappers import GuideObservation
+
+    config = EnvConfig.from_dict({"sim": {"car": {"max_steer_deg": 30.0}}})
+    assert box_action(config.sim.car.max_steer_deg)["high_deg"] == 30.0
+    env = GuideObservation(ConeTrackEnv(tracks="lagoon", config=config), ["centre"])
+    assert env.max_steer_deg == 30.0
