@@ -12,7 +12,9 @@ Run results (written by :mod:`coil_lab.experiments.tasks`):
   PPO iteration (paper footnote 1) against the steps at its end.
 * eval: ``{"kind": "eval", "driver": "guide"|"oil"|"rl"|"coil", "split": "test"|"train",
   "seed", "trials": [{"track", "completed", "crashed", "lap_times", "smoothness", "reward"}, ...]}``.
-* bc: ``{"kind": "bc", "mse", "pairs"}``.
+* bc: ``{"kind": "bc", "mse", "pairs"}`` — a random split of the pairs.
+* bc-tracks: ``{"kind": "bc-tracks", "folds": [{"track", "pairs", "mse", "mse_zero"}], "mse_mean",
+  "mse_pooled", "pairs"}`` — leave-one-track-out (:mod:`coil_lab.experiments.bc_tracks`).
 """
 
 from __future__ import annotations
@@ -40,17 +42,21 @@ ALPHA = 0.05
 def collect(root: str | Path) -> dict:
     """All finished runs of a results folder, grouped for the report."""
     root = Path(root)
-    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "demos": None}
+    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "bc_tracks": None, "demos": None}
     manifest = root / "manifest.json"
     if manifest.exists():
         try:
-            out["config"] = json.loads(manifest.read_text(encoding="utf-8")).get("config", {})
-        except (OSError, json.JSONDecodeError):
+            blob = json.loads(manifest.read_text(encoding="utf-8"))
+            out["config"] = blob.get("config", {})
+            out["planned"] = sorted(r["id"] for r in blob.get("runs", []))
+        except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
             out["config"] = {}
+    out["finished"] = []
     for run_dir in sorted((root / "runs").glob("*")):
         result = read_result(run_dir)
         if result is None:
             continue
+        out["finished"].append(run_dir.name)
         kind = result.get("kind")
         if kind in ("train", "dagger"):
             out["training"].setdefault(result["label"], []).append(result)
@@ -61,6 +67,8 @@ def collect(root: str | Path) -> dict:
                 dict(t, seed=result.get("seed")) for t in result["trials"])
         elif kind == "bc":
             out["bc"] = result
+        elif kind == "bc-tracks":
+            out["bc_tracks"] = result
         elif kind == "demos":
             out["demos"] = result
     for runs in out["training"].values():
@@ -177,53 +185,104 @@ def _verdict(better: bool, p: float) -> str:
     return "holds" if p < ALPHA else "not significant at this scale"
 
 
-def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str]]:
-    """(claim, verdict, evidence) for each claim of the paper."""
+CLAIM_TABLE1 = "COIL reaches a higher max average episode reward than RL in training (Table 1)"
+CLAIM_REWARD = "COIL has the highest mean reward on the unseen test tracks (Table 2)"
+CLAIM_LAP = "COIL has the lowest mean lap time of the four drivers (Table 2)"
+CLAIM_CURVE = "COIL learns faster than RL early in training (Figure 6)"
+CLAIM_CURVE_FULL = "COIL's learning curve is above RL's over the whole run (Figure 6, whole run)"
+CLAIM_FIRST = "COIL completes its first 3-lap training episode in fewer steps than RL"
+CLAIM_BC = "Behavioral Cloning imitates the guide with a held-out MSE of about 0.015 (BC figures)"
+
+
+def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
+    """(claim, verdict, evidence, the paper's value) for each claim of the paper."""
     out = []
     t1 = table1(data)
     better = t1["coil"].n and t1["rl"].n and t1["coil"].mean > t1["rl"].mean
-    out.append(("COIL reaches a higher max average episode reward than RL in training (Table 1)",
-                _verdict(bool(better), t1["p"]),
-                f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()}, one-sided Welch p = {fmt_p(t1['p'])}"))
+    p1 = PAPER["table1"]
+    out.append((CLAIM_TABLE1, _verdict(bool(better), t1["p"]),
+                f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()} ({t1['coil'].n} and {t1['rl'].n} seeds), "
+                f"one-sided Welch p = {fmt_p(t1['p'])}",
+                f"COIL {p1['coil']} vs RL {p1['rl']} (6 seeds each), p = {p1['p']}"))
 
     t2 = table2(data, "test")
     rows = t2["rows"]
+    p2 = PAPER["table2"]
+    clock = paper_clock(data.get("config", {}))
     if rows:
         best = max(rows, key=lambda d: rows[d]["reward"].mean)
-        out.append(("COIL has the highest mean reward on the unseen test tracks (Table 2)",
-                    _verdict(best == "coil", t2["p_reward"]),
+        out.append((CLAIM_REWARD, _verdict(best == "coil", t2["p_reward"]),
                     f"highest: {DRIVER_NAMES[best]} ({rows[best]['reward'].fmt()}); COIL vs RL one-sided "
-                    f"p = {fmt_p(t2['p_reward'])}"))
+                    f"p = {fmt_p(t2['p_reward'])}",
+                    f"COIL {p2['coil']['reward']} highest (RL {p2['rl']['reward']}), "
+                    f"p = {p2['p_reward_coil_vs_rl']:.2e}"))
         timed = {d: m for d, m in rows.items() if m["lap_time"].n}
         if timed:
             fastest = min(timed, key=lambda d: timed[d]["lap_time"].mean)
             others = [d for d in timed if d != "coil"]
+
+            def both_clocks(d):
+                lap = timed[d]["lap_time"]
+                return f"{lap.fmt(2)} s ({lap.mean * clock:.2f} s on the paper's clock)"
+
             if fastest == "coil" and others:
                 runner_up = min(others, key=lambda d: timed[d]["lap_time"].mean)
                 laps_c = [t for tr in t2["trials"]["coil"] for t in tr.get("lap_times", [])]
                 laps_o = [t for tr in t2["trials"][runner_up] for t in tr.get("lap_times", [])]
                 p = welch_greater([-t for t in laps_c], [-t for t in laps_o])
-                evidence = (f"COIL {timed['coil']['lap_time'].fmt(2)} s vs next fastest "
-                            f"{DRIVER_NAMES[runner_up]} {timed[runner_up]['lap_time'].fmt(2)} s, p = {fmt_p(p)}")
+                evidence = (f"COIL {both_clocks('coil')} vs next fastest {DRIVER_NAMES[runner_up]} "
+                            f"{both_clocks(runner_up)}, p = {fmt_p(p)}")
             else:
                 p = math.nan
-                evidence = (f"fastest: {DRIVER_NAMES[fastest]} ({timed[fastest]['lap_time'].fmt(2)} s)"
+                evidence = (f"fastest: {DRIVER_NAMES[fastest]} {both_clocks(fastest)}"
+                            + (f"; COIL {both_clocks('coil')}" if "coil" in timed and fastest != "coil" else "")
                             if "coil" in timed else "COIL completed no lap")
-            out.append(("COIL has the lowest mean lap time of the four drivers (Table 2)",
-                        _verdict(fastest == "coil", p), evidence))
-    areas = early_areas(data, window)
-    if areas.get("coil") and areas.get("rl"):
-        c, r = summarise(areas["coil"]), summarise(areas["rl"])
-        p = welch_greater(areas["coil"], areas["rl"])
-        out.append(("COIL learns faster than RL early in training (Figure 6)",
-                    _verdict(c.mean > r.mean, p),
-                    f"mean average episode reward over the plotted window: COIL {c.fmt()} vs RL {r.fmt()}, "
-                    f"p = {fmt_p(p)}"))
+            out.append((CLAIM_LAP, _verdict(fastest == "coil", p), evidence,
+                        f"COIL {p2['coil']['lap_time']} s, next RL {p2['rl']['lap_time']} s (no test given)"))
+    for claim, win, paper in ((CLAIM_CURVE, window, "COIL above RL over the first 200,000 steps (a figure, no test)"),
+                              (CLAIM_CURVE_FULL, None, "not shown (the paper plots the first 200,000 steps)")):
+        areas = early_areas(data, win)
+        if areas.get("coil") and areas.get("rl"):
+            c, r = summarise(areas["coil"]), summarise(areas["rl"])
+            p = welch_greater(areas["coil"], areas["rl"])
+            span = "the plotted window" if win else "the whole run"
+            out.append((claim, _verdict(c.mean > r.mean, p),
+                        f"mean average episode reward over {span}: COIL {c.fmt()} vs RL {r.fmt()}, p = {fmt_p(p)}",
+                        paper))
+    fs = first_success(data)
+    if fs.get("rl") and fs.get("coil"):
+        rl_done = [s for s in fs["rl"] if s is not None]
+        coil_done = [s for s in fs["coil"] if s is not None]
+        if not coil_done and not rl_done:
+            verdict, p = "not testable at this scale", math.nan
+        elif not coil_done:
+            verdict, p = "does not hold", math.nan
+        else:
+            p = welch_greater([-s for s in coil_done], [-s for s in rl_done])
+            quicker = len(coil_done) > len(rl_done) or (
+                len(coil_done) == len(rl_done) and float(np.median(coil_done)) < float(np.median(rl_done)))
+            verdict = _verdict(quicker, p) if rl_done else ("holds" if quicker else "does not hold")
+
+        def med(done, n):
+            return f"median {int(np.median(done)):,} ({len(done)} of {n} seeds)" if done else f"never (0 of {n} seeds)"
+
+        out.append((CLAIM_FIRST, verdict,
+                    f"COIL {med(coil_done, len(fs['coil']))} vs RL {med(rl_done, len(fs['rl']))}, "
+                    f"one-sided Welch p = {fmt_p(p)} (seeds that got there)",
+                    "not given as a number (Figure 6: COIL learns faster)"))
+    bc, lo = data.get("bc"), data.get("bc_tracks")
+    if bc or lo:
+        shown = lo["mse_mean"] if lo else bc["mse"]
+        parts = ([f"random split {bc['mse']:.5f}"] if bc else []) + (
+            [f"leave-one-track-out {lo['mse_mean']:.5f} (mean over {len(lo['folds'])} tracks)"] if lo else [])
+        out.append((CLAIM_BC, "holds" if shown <= PAPER["bc_mse"] else "does not hold (higher error)",
+                    "; ".join(parts) + ("" if lo else "; the track-wise split has not run yet"),
+                    f"{PAPER['bc_mse']} from {PAPER['bc_pairs']:,} pairs (split not described)"))
     return out
 
 
 # ---------------------------------------------------------------------------- writing
-def _figure(curves: dict, path: Path, window: int | None) -> bool:
+def _figure(curves: dict, path: Path, title: str) -> bool:
     if not curves:
         return False
     import matplotlib
@@ -243,7 +302,7 @@ def _figure(curves: dict, path: Path, window: int | None) -> bool:
         ax.fill_between(c["t"], c["mean"] - c["std"], c["mean"] + c["std"], color=colours[label], alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel("average episode reward")
-    ax.set_title("Figure 6: early training, PPO with and without COIL (band: ± 1 std over seeds)")
+    ax.set_title(f"{title}, PPO with and without COIL (band: ± 1 std over seeds)")
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
     ax.legend()
@@ -324,6 +383,42 @@ def _first_success_md(data: dict) -> list[str]:
     return lines
 
 
+def _per_seed(data: dict, label: str) -> str:
+    runs = data["training"].get(label, [])
+    return ", ".join(f"s{r.get('seed')}: {r['max_avg_reward']:.1f}" for r in runs
+                     if r.get("max_avg_reward") is not None) or "–"
+
+
+def _bc_md(data: dict) -> list[str]:
+    """BC's held-out error on a random split of the pairs and on unseen tracks (leave-one-track-out)."""
+    bc, lo = data.get("bc"), data.get("bc_tracks")
+    lines = ["## Behavioral Cloning (OIL)", ""]
+    if not bc and not lo:
+        return lines + ["Not trained yet.", ""]
+    lines += ["| split | held-out MSE (normalised action units) | pairs | paper |", "| --- | --- | --- | --- |"]
+    if bc:
+        pairs = bc.get("pairs")
+        lines.append(f"| random 20 % of the pairs | {bc['mse']:.5f} | {f'{pairs:,}' if pairs else '?'} | "
+                     f"{PAPER['bc_mse']} ({PAPER['bc_pairs']:,} pairs, split not described) |")
+    if lo:
+        lines.append(f"| leave one training track out (mean over {len(lo['folds'])} tracks) | {lo['mse_mean']:.5f} | "
+                     f"{lo['pairs']:,} | – |")
+        lines.append(f"| leave one training track out (pooled over every held-out pair) | {lo['mse_pooled']:.5f} | "
+                     f"{lo['pairs']:,} | – |")
+    lines.append("")
+    lines.append("A random split holds out steps whose neighbours on the same lap were trained on; the track-wise "
+                 "split trains the Random Forest (the same settings) on the other training tracks' demonstrations "
+                 "and scores it on the held-out track's.")
+    if lo:
+        lines += ["", "| held-out track | pairs | MSE | MSE of always steering straight |", "| --- | --- | --- | --- |"]
+        lines += [f"| {f['track']} | {f['pairs']:,} | {f['mse']:.5f} | {f['mse_zero']:.5f} |" for f in lo["folds"]]
+        if lo.get("demos_rebuilt"):
+            lines += ["", "(The demonstrations were rebuilt for this split: the results folder did not keep them.)"]
+    else:
+        lines += ["", "The track-wise split has not run yet in this folder (run `reproduce` on it again to add it)."]
+    return lines + [""]
+
+
 def render_markdown(data: dict) -> str:
     cfg = data.get("config", {})
     window = cfg.get("curve_steps")
@@ -335,10 +430,17 @@ def render_markdown(data: dict) -> str:
                   f"{cfg.get('trials', '?')} trials × {cfg.get('laps', '?')} laps per evaluation; training tracks "
                   f"{cfg.get('train_tracks')}, test tracks {cfg.get('test_tracks')}." if isinstance(cfg.get('steps'), int)
                   else f"Scale {cfg.get('scale', '?')}.", ""]
+    planned = data.get("planned")
+    if planned:
+        left = sorted(set(planned) - set(data.get("finished", [])))
+        lines += [f"Runs finished: {len(planned) - len(left)} of {len(planned)}"
+                  + (f" — a partial report; still to run: {', '.join(left[:8])}"
+                     + (f" and {len(left) - 8} more" if len(left) > 8 else "") + "." if left else "."), ""]
     lines += ["## Table 1: training (max average episode reward, mean ± std over seeds)", "",
-              "| method | ours | seeds | paper |", "| --- | --- | --- | --- |",
-              f"| COIL | {t1['coil'].fmt()} | {t1['coil'].n} | {PAPER['table1']['coil']} |",
-              f"| RL (PPO) | {t1['rl'].fmt()} | {t1['rl'].n} | {PAPER['table1']['rl']} |", "",
+              "| method | ours | seeds | per seed | paper |", "| --- | --- | --- | --- | --- |",
+              f"| COIL | {t1['coil'].fmt()} | {t1['coil'].n} | {_per_seed(data, 'coil')} | {PAPER['table1']['coil']} |",
+              f"| RL (PPO) | {t1['rl'].fmt()} | {t1['rl'].n} | {_per_seed(data, 'rl')} | {PAPER['table1']['rl']} |",
+              "",
               f"One-sided Welch t-test, COIL > RL: p = {fmt_p(t1['p'])} (paper: p = {PAPER['table1']['p']}).", ""]
     clock = paper_clock(cfg)
     lines += ["## Table 2: the unseen test tracks", "",
@@ -353,21 +455,19 @@ def render_markdown(data: dict) -> str:
     if data.get("figure"):
         lines += ["![Figure 6](figure6.png)", "",
                   f"Average episode reward of each PPO iteration over the first "
-                  f"{int(data['curve_horizon']):,} steps, mean ± std over seeds.", ""]
+                  f"{int(data['curve_horizon']):,} steps (the paper's Figure 6 shows the first "
+                  f"{int(window or 0):,}), mean ± std over seeds.", ""]
+        if data.get("figure_full"):
+            lines += ["![Figure 6 over the whole run](figure6-full.png)", "",
+                      f"The same over the whole run: to {int(data['curve_horizon_full']):,} steps "
+                      f"(where every run has reached; each run has {cfg.get('steps', 0):,} steps when done).", ""]
     else:
         lines += ["No training curves yet.", ""]
-    bc = data.get("bc")
-    lines += ["## Behavioral Cloning (OIL)", ""]
-    if bc:
-        pairs = bc.get("pairs")
-        lines += [f"Random Forest held-out MSE (normalised action units): {bc['mse']:.5f} "
-                  f"(paper: {PAPER['bc_mse']}), from {pairs:,} demonstration pairs (paper: {PAPER['bc_pairs']:,})."
-                  if pairs else f"Random Forest held-out MSE: {bc['mse']:.5f} (paper: {PAPER['bc_mse']}).", ""]
-    else:
-        lines += ["Not trained yet.", ""]
-    lines += ["## Verdicts", "", "| claim of the paper | verdict | evidence |", "| --- | --- | --- |"]
-    for claim, verdict, evidence in verdicts(data, window):
-        lines.append(f"| {claim} | **{verdict}** | {evidence} |")
+    lines += _bc_md(data)
+    lines += ["## Verdicts", "", "| claim of the paper | verdict | evidence | the paper |",
+              "| --- | --- | --- | --- |"]
+    for claim, verdict, evidence, paper in verdicts(data, window):
+        lines.append(f"| {claim} | **{verdict}** | {evidence} | {paper} |")
     lines.append("")
     versions = cfg.get("versions")
     if versions:
@@ -385,8 +485,11 @@ def build_report(root: str | Path) -> Path:
     data = collect(root)
     cfg = data.get("config", {})
     curves = learning_curves(data, cfg.get("curve_steps"))
-    data["figure"] = _figure(curves, root / "figure6.png", cfg.get("curve_steps"))
+    data["figure"] = _figure(curves, root / "figure6.png", "Figure 6: early training")
     data["curve_horizon"] = float(max((c["t"][-1] for c in curves.values()), default=0.0))
+    full = learning_curves(data, None)
+    data["figure_full"] = _figure(full, root / "figure6-full.png", "Figure 6 over the whole run")
+    data["curve_horizon_full"] = float(max((c["t"][-1] for c in full.values()), default=0.0))
     atomic_write_text(root / "report.md", render_markdown(data))
 
     t1 = table1(data)
@@ -396,9 +499,11 @@ def build_report(root: str | Path) -> Path:
                    "p_coil_greater": None if math.isnan(t1["p"]) else t1["p"],
                    "rl_values": t1["rl_values"], "coil_values": t1["coil_values"], "paper": PAPER["table1"]},
         "bc": data.get("bc"),
+        "bc_tracks": data.get("bc_tracks"),
         "first_3_lap_episode_step": first_success(data),
         "paper_clock": paper_clock(cfg),
-        "verdicts": [{"claim": c, "verdict": v, "evidence": e} for c, v, e in verdicts(data, cfg.get("curve_steps"))],
+        "verdicts": [{"claim": c, "verdict": v, "evidence": e, "paper": p}
+                     for c, v, e, p in verdicts(data, cfg.get("curve_steps"))],
     }
     for split in data["eval"]:
         t2 = table2(data, split)
@@ -420,4 +525,8 @@ def build_report(root: str | Path) -> Path:
     for label, c in curves.items():
         rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"], strict=False)]
     atomic_write_text(root / "curves.csv", _csv(rows))
+    rows = [["method", "steps", "mean", "std"]]
+    for label, c in full.items():
+        rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"], strict=False)]
+    atomic_write_text(root / "curves-full.csv", _csv(rows))
     return root / "report.md"

@@ -16,6 +16,10 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
         RunSpec("demos", "demos", {"guide": "centre", "tracks": cfg.train_tracks, "laps": cfg.demo_laps,
                                    "world": cfg.world}),
         RunSpec("bc", "bc", {}, depends=("demos",)),
+        # BC's error on unseen tracks (leave-one-track-out); added after folders were started: it joins
+        # them on their next continue (no setting changed). Its params rebuild the demos if their file is gone.
+        RunSpec("bc-tracks", "bc-tracks", {"guide": "centre", "tracks": cfg.train_tracks, "laps": cfg.demo_laps,
+                                           "world": cfg.world}, depends=("demos",)),
     ]
     eval_sets = [("test", cfg.test_tracks)] + ([("train", cfg.train_tracks)] if cfg.eval_on_train else [])
     eval_params = {"trials": cfg.trials, "laps": cfg.laps, "world": cfg.world}

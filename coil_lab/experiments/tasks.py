@@ -35,6 +35,8 @@ def run_task(spec: dict, root: str) -> dict:
         result = _demos(spec["params"], run_dir)
     elif kind == "bc":
         result = _bc(spec, run_dir, Path(root))
+    elif kind == "bc-tracks":
+        result = _bc_tracks(spec, run_dir, Path(root))
     elif kind == "train":
         result = _train(spec["params"], run_dir)
     elif kind == "eval":
@@ -64,6 +66,24 @@ def _bc(spec: dict, run_dir: Path, root: Path) -> dict:
     result = train_bc(demos, out=run_dir / "bc")
     return {"mse": float(result.mse_test), "mse_train": float(result.mse_train), "pairs": int(result.pairs),
             "model": "bc.skops"}
+
+
+def _bc_tracks(spec: dict, run_dir: Path, root: Path) -> dict:
+    """Leave-one-track-out BC error; rebuilds the demonstrations when the demos run's file is gone
+    (a committed folder leaves it out): the guide's laps are deterministic, so they are the same pairs."""
+    from coil_lab.agents.bc import collect_demos, load_demos
+    from coil_lab.experiments.bc_tracks import leave_one_track_out
+
+    params = spec["params"]
+    file = root / "runs" / spec["depends"][0] / "demos.npz"
+    rebuilt = not file.exists()
+    if rebuilt:
+        demos = collect_demos(guide=params["guide"], tracks=params["tracks"], laps=params["laps"],
+                              config={"world": params.get("world", "paper")})
+    else:
+        demos = load_demos(file)
+    out = leave_one_track_out(demos)
+    return {**out, "demos_rebuilt": rebuilt}
 
 
 def iteration_rewards(episodes_csv: Path, iteration_steps: int) -> tuple[list[int], list[float]]:
