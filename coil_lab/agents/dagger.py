@@ -53,7 +53,7 @@ def train_dagger(guide: str = "centre", tracks="train", steps: int = 20_000, ite
         raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
     guide_from_spec(guide)  # a bad spec fails here, with its message
     t0 = time.monotonic()
-    cfg = EnvConfig.from_dict(env_config) if env_config else EnvConfig()
+    cfg = EnvConfig.coerce(env_config)
     demos = collect_demos(guide=guide, tracks=tracks, laps=1, seed=seed, config=cfg.to_dict())
     max_steer = cfg.sim.car.max_steer_deg
     used = min(len(demos["actions"]), steps)  # within the budget, the demonstrations' steps included

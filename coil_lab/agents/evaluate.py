@@ -108,7 +108,7 @@ def run_trial(task: tuple) -> dict:
 
     spec, track, ti, trial, seed, laps, config, deterministic = task[:8]
     guide_input = task[8] if len(task) > 8 else "real"
-    cfg = EnvConfig.from_dict(config) if config else EnvConfig()
+    cfg = EnvConfig.coerce(config)
     cfg = dataclasses.replace(cfg, laps=int(laps))
     env = ConeTrackEnv(tracks=[track], config=cfg)
     driver = _driver(spec, deterministic)

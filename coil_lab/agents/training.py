@@ -597,7 +597,7 @@ def normalise(config: TrainConfig) -> tuple[TrainConfig, dict]:
     elif discrete:
         raise ValueError("discrete steering is for --algo dqn only")
     hp = hyperparameters(algo, config.preset, config.overrides)
-    env_cfg = EnvConfig.from_dict(config.env_config) if config.env_config else EnvConfig()
+    env_cfg = EnvConfig.coerce(config.env_config)  # {} = the paper world
     if config.eval_laps is not None and (not isinstance(config.eval_laps, int) or config.eval_laps < 1):
         raise ValueError(f"eval_laps must be a whole number >= 1, got {config.eval_laps!r}")
     max_steer = env_cfg.sim.car.max_steer_deg
