@@ -29,13 +29,20 @@ needed to use the model correctly without knowing how it was trained:
 
 from __future__ import annotations
 
+import importlib.metadata as md
 import json
 import math
 import platform
 from pathlib import Path
 
+import numpy as np
+
 from coil_lab.env.config import EnvConfig
 from coil_lab.env.worlds import world_mismatch
+from coil_lab.env.wrappers import ObservationLayout
+from coil_lab.fileio import is_regular, kind_of, read_limited
+from coil_lab.fileio import publish as publish_file
+from coil_lab.tracks.io import atomic_write_text
 
 FORMAT = "coil-lab-model"
 VERSION = 1
@@ -58,8 +65,6 @@ def metadata_path(model_path) -> Path:
 
 def find_model(path) -> Path:
     """The model file for a path with or without its extension; a clear error when there is none."""
-    from coil_lab.fileio import is_regular, kind_of
-
     p = Path(path)
     stem = model_stem(p)
     for candidate in ([p] if p.suffix in MODEL_SUFFIXES else []) + [stem.with_suffix(s) for s in MODEL_SUFFIXES]:
@@ -74,14 +79,10 @@ def find_model(path) -> Path:
 def publish(tmp, path) -> None:
     """Move a finished temporary file into place with the permissions ``open()`` would have given it
     (:func:`coil_lab.fileio.publish`: only a regular file, or nothing, at ``path`` is replaced)."""
-    from coil_lab.fileio import publish as _publish
-
-    _publish(tmp, path)
+    publish_file(tmp, path)
 
 
 def library_versions() -> dict:
-    import importlib.metadata as md
-
     out = {"python": platform.python_version()}
     for dist in ("numpy", "torch", "stable-baselines3", "scikit-learn", "gymnasium", "skops", "pymunk", "coil-lab"):
         try:
@@ -100,8 +101,6 @@ def box_action(max_steer_deg: float) -> dict:
 
 def to_degrees(action_meta: dict, output) -> float:
     """A model's raw output -> steering in degrees, as its metadata says."""
-    import numpy as np
-
     kind = action_meta.get("kind")
     if kind == "box":
         lo, hi = float(action_meta["low"]), float(action_meta["high"])
@@ -115,8 +114,6 @@ def to_degrees(action_meta: dict, output) -> float:
 
 def write_metadata(model_path, meta: dict) -> Path:
     """Write ``meta`` (format and version added) atomically beside ``model_path``."""
-    from coil_lab.tracks.io import atomic_write_text
-
     data = {"format": FORMAT, "version": VERSION, **meta}
     path = metadata_path(model_path)
     atomic_write_text(path, json.dumps(data, indent=1, sort_keys=False, default=_jsonable) + "\n")
@@ -124,8 +121,6 @@ def write_metadata(model_path, meta: dict) -> Path:
 
 
 def _jsonable(value):
-    import numpy as np
-
     if isinstance(value, (np.integer,)):
         return int(value)
     if isinstance(value, (np.floating,)):
@@ -152,8 +147,6 @@ class _TooLarge(Exception):
 
 def read_metadata(model_path) -> dict:
     """The metadata beside a model file, validated (:func:`validate_metadata`); errors name the file and what is wrong."""
-    from coil_lab.fileio import read_limited
-
     path = metadata_path(model_path)
     try:
         blob = read_limited(path, MAX_METADATA_BYTES)  # a regular file only: never /dev/zero or a FIFO
@@ -302,6 +295,4 @@ def check_world(meta: dict, target, what: str = "the model") -> None:
 
 
 def layout_of(meta: dict):
-    from coil_lab.env.wrappers import ObservationLayout
-
     return ObservationLayout.from_dict(meta["observation"])

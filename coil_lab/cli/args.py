@@ -17,6 +17,8 @@ import tempfile
 from pathlib import Path
 
 from coil_lab.agents import hyperparams
+from coil_lab.cli.errors import UserError
+from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
 
 MAX_SEED = 2**32 - 1  # numpy's SeedSequence takes more, but gymnasium and SB3 seeds are 32-bit
 
@@ -113,7 +115,6 @@ def output_problem(path, kind: str = "file") -> str | None:
         return "an empty path names no file or folder"
     p = Path(path)
     if kind == "file" and (p.exists() or p.is_symlink()):
-        from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
 
         problem = _special(p)
         if problem:
@@ -136,8 +137,6 @@ def output_problem(path, kind: str = "file") -> str | None:
 
 def check_output_file(path, what: str = "output") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless a file can be written at ``path``."""
-    from coil_lab.cli.errors import UserError
-
     problem = output_problem(path, "file")
     if problem:
         raise UserError(f"{what} {path}: {problem}")
@@ -145,8 +144,6 @@ def check_output_file(path, what: str = "output") -> None:
 
 def check_output_dir(path, what: str = "output folder") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless ``path`` is, or can be made, a writable directory."""
-    from coil_lab.cli.errors import UserError
-
     problem = output_problem(path, "dir")
     if problem:
         raise UserError(f"{what} {path}: {problem}")
@@ -155,8 +152,6 @@ def check_output_dir(path, what: str = "output folder") -> None:
 # ---------------------------------------------------------------------- train --set KEY=VALUE
 def parse_overrides(items) -> dict:
     """``--set KEY=VALUE`` items as a dict; each value read as JSON when it is JSON, else as a string."""
-    from coil_lab.cli.errors import UserError
-
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -172,8 +167,6 @@ def parse_overrides(items) -> dict:
 def check_overrides(overrides: dict, algo: str) -> dict:
     """``overrides`` (from ``--set``) checked against the one hyperparameter table training reads
     (:data:`coil_lab.agents.hyperparams.TABLE`); a one-line :class:`~coil_lab.cli.UserError` otherwise."""
-    from coil_lab.cli.errors import UserError
-
     try:
         return hyperparams.check_overrides(overrides, algo)
     except hyperparams.HyperparameterError as exc:
@@ -182,8 +175,6 @@ def check_overrides(overrides: dict, algo: str) -> dict:
 
 def check_train_args(args) -> None:
     """Every ``train`` argument in range, and the outputs writable, before anything is loaded or trained."""
-    from coil_lab.cli.errors import UserError
-
     def need(ok: bool, message: str) -> None:
         if not ok:
             raise UserError(message)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import errno
 import shlex
 import sys
 
+from coil_lab.agents.modelfile import ModelFileError
+from coil_lab.agents.training import ALGOS, DEFAULTS, PRESETS, TrainConfig, train
 from coil_lab.cli.args import check_train_args, parse_overrides
 from coil_lab.cli.errors import UserError
+from coil_lab.tracks import TrackError
 
 
 def register(sub) -> None:
@@ -24,8 +28,6 @@ def register(sub) -> None:
     g.add_argument("--trees", type=int, default=25, help="Random Forest trees (default 25)")
     g.add_argument("--min-samples-leaf", type=int, default=10, help="(default 10: a model of about 1.5 MB)")
     g.add_argument("--test-fraction", type=float, default=0.2, help="pairs held out for the MSE (default 0.2)")
-    from coil_lab.agents.training import ALGOS, DEFAULTS, PRESETS
-
     d = DEFAULTS  # one set of defaults: TrainConfig's, shared with the Python API and the run folder
     g = p.add_argument_group("ppo / coil")
     g.add_argument("--guides", default=None, help="comma-separated guide specs for coil (default centre)")
@@ -55,8 +57,6 @@ def register(sub) -> None:
 
 def disk_error(exc: OSError, output) -> str:
     """One line for an OS error while a run writes its files (a full disk above all)."""
-    import errno
-
     where = f" writing {exc.filename}" if getattr(exc, "filename", None) else ""
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):
         return (f"no space left on the device{where}; the run's files up to its last checkpoint are intact: "
@@ -71,10 +71,6 @@ def cmd_train(args) -> int:
         return _train_bc(args, command)
     if args.method == "dagger":
         return _train_dagger(args, command)
-    from coil_lab.agents.modelfile import ModelFileError
-    from coil_lab.agents.training import TrainConfig, train
-    from coil_lab.tracks import TrackError
-
     if args.demos:
         raise UserError("--demos is for --method bc")
     guides = args.guides if args.guides is not None else ("" if args.method == "ppo" else "centre")
@@ -107,9 +103,7 @@ def cmd_train(args) -> int:
 
 
 def _train_bc(args, command) -> int:
-    from coil_lab.agents.bc import train_bc
-    from coil_lab.agents.modelfile import ModelFileError
-
+    from coil_lab.agents.bc import train_bc  # start-up cost: scikit-learn and skops, for --method bc only
     if not args.demos:
         raise UserError("--method bc needs --demos FILE.npz (record one with `python main.py demos`)")
     try:
@@ -125,10 +119,7 @@ def _train_bc(args, command) -> int:
 
 
 def _train_dagger(args, command) -> int:
-    from coil_lab.agents.dagger import train_dagger
-    from coil_lab.agents.modelfile import ModelFileError
-    from coil_lab.tracks import TrackError
-
+    from coil_lab.agents.dagger import train_dagger  # start-up cost: BC's scikit-learn, for dagger only
     guide = (args.guides or "centre").split(",")[0].strip() or "centre"
     try:
         r = train_dagger(guide=guide, tracks=args.tracks, steps=args.steps, seed=args.seed, out=args.output,
