@@ -94,9 +94,33 @@ def test_a_wrong_answer_is_explained():
 
 @pytest.mark.parametrize("n", NUMBERS)
 def test_headless_steps_run_to_the_end(n, tmp_path, capsys):
+    """Each lesson's quick budget runs to the end and prints the figures recorded for it
+    (lessons/NN-name/quick-figures.txt, by benchmarks/lesson_figures.py): a change in training, the
+    environment or a guide fails here instead of leaving a lesson whose numbers no longer hold."""
+    from coil_lab.lessons.figures import FILE, figure_lines, recorded
+
     assert main(["lesson", str(n), "--headless", "--quick", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "headless steps finished" in out
+    want = recorded(get_lesson(n))
+    if want is not None:
+        got = figure_lines(out, tmp_path)
+        assert got == want, (f"lesson {n}'s quick-budget figures differ from {get_lesson(n).slug}/{FILE}: "
+                             "if the change is deliberate, run python benchmarks/lesson_figures.py "
+                             f"--lessons {n} and check the lesson's README")
+
+
+def test_figure_lines_keep_the_numbers_and_drop_paths_and_wall_clock():
+    from coil_lab.lessons.figures import figure_lines
+
+    out = ("$ python main.py train --steps 2048 -o /tmp/x/ppo\n"
+           "trained 2048 steps in 0.3 min; best average episode reward -83.4 at step 2048; model /tmp/x/ppo.zip\n"
+           "no numbers here\n"
+           "    2,048     -83.4       199    0\n"
+           "Lesson 5's headless steps finished in 93 s. Next: ...\n")
+    assert figure_lines(out, "/tmp/x") == [
+        "trained 2048 steps; best average episode reward -83.4 at step 2048; model <out>/ppo.zip",
+        "    2,048     -83.4       199    0"]
 
 
 def test_lesson_refuses_a_bad_number(capsys):
