@@ -44,7 +44,7 @@ def test_report_for_a_hand_made_folder(tmp_path):
     assert "| OIL (BC) | 48.80 ± 0.00 | 24.40 ± 0.00 | 0.100 ± 0.000 | 257.5 ± 505.6 | 0.50 ± 0.71 | 0.50 ± 0.71 |" in report
     assert "| COIL | 48.35 ± 0.07 | 24.17 ± 0.04 | 0.100 ± 0.000 | 641.0 ± 1.4 | 0.00 ± 0.00 | 1.00 ± 0.00 |" in report
     assert "## Steps to the first 3-lap episode" in report
-    assert "| random 20 % of the pairs | 0.01230 | 5,000 | 0.01489 (16,510 pairs, split not described) |" in report
+    assert "| random 20 % of the pairs | 0.01230 | 5,000 | 0.01489 (16,510 pairs, split and units not described) |" in report
     assert "The track-wise split has not run yet" in report
     assert "![Figure 6](figure6.png)" in report and "![Figure 6 over the whole run](figure6-full.png)" in report
     for name in ("figure6.png", "figure6-full.png"):
@@ -235,3 +235,34 @@ def test_a_paper_scale_folder_continues_and_gains_only_the_bc_tracks_run(tmp_pat
         assert set(specs) - {r["id"] for r in blob["runs"]} == {"bc-tracks"}
         for r in blob["runs"]:
             assert specs[r["id"]] == r, r["id"]
+
+
+@pytest.mark.slow
+def test_bc_tracks_run_at_smoke_scale_rebuilds_missing_demos_to_the_same_numbers(tmp_path):
+    from coil_lab.experiments.config import build_config
+    from coil_lab.experiments.sweep import plan
+    from coil_lab.experiments.tasks import run_task
+
+    specs = {r.id: r.to_dict() for r in plan(build_config("smoke"))}
+    assert specs["bc-tracks"]["depends"] == ["demos"]
+    run_task(specs["demos"], str(tmp_path))
+    with_file = run_task(specs["bc-tracks"], str(tmp_path))
+    assert not with_file["demos_rebuilt"] and [f["track"] for f in with_file["folds"]] == ["lagoon", "delta"]
+    assert with_file["pairs"] == json.loads((tmp_path / "runs" / "demos" / "result.json").read_text())["pairs"]
+    (tmp_path / "runs" / "demos" / "demos.npz").unlink()  # a committed folder leaves the demonstrations out
+    rebuilt = run_task(specs["bc-tracks"], str(tmp_path))
+    assert rebuilt["demos_rebuilt"] and rebuilt["folds"] == with_file["folds"]
+    data = collect(tmp_path)
+    assert data["bc_tracks"]["mse_mean"] == rebuilt["mse_mean"]
+    assert "| lagoon |" in render_markdown(data)
+
+
+def test_claims_whose_runs_have_not_finished_say_not_run_yet(tmp_path):
+    from coil_lab.experiments.report import CLAIM_LAP, CLAIM_REWARD, CLAIM_TABLE1
+
+    make_folder(tmp_path)
+    for run in ("train-coil-s0", "train-coil-s1", "train-coil-s2", "eval-coil-test"):
+        (tmp_path / "runs" / run / "result.json").unlink()
+    claims = _claims(tmp_path)
+    assert claims[CLAIM_TABLE1][0] == claims[CLAIM_REWARD][0] == claims[CLAIM_LAP][0] == "not run yet"
+    assert claims[CLAIM_LAP][1] == "COIL not evaluated yet"

@@ -68,8 +68,15 @@ def test_smoke_sweep_killed_midway_then_completed_without_redoing_runs(tmp_path)
         assert states[run_id]["attempts"] == 1
 
     report = (out / "report.md").read_text()
-    for heading in ("## Table 1", "## Table 2", "## Figure 6", "## Behavioral Cloning", "## Verdicts"):
+    for heading in ("## Table 1", "## Table 2", "## Figure 6", "## Behavioral Cloning", "## Verdicts",
+                    "## Steps to the first 3-lap episode", "| leave one training track out (mean over 2 tracks) |",
+                    "| random 20 % of the pairs |", "![Figure 6 over the whole run](figure6-full.png)",
+                    "| claim of the paper | verdict | evidence | the paper |"):
         assert heading in report
+    from coil_lab.experiments.report import CLAIM_BC, CLAIM_FIRST
+
+    for claim in (CLAIM_FIRST, CLAIM_BC):
+        assert f"| {claim} | **" in report
     for driver in ("Guide policy", "OIL (BC)", "RL (PPO)", "| COIL |"):
         assert driver in report
     assert "| COIL reaches a higher max average episode reward than RL in training (Table 1) | **" in report

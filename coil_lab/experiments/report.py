@@ -185,6 +185,7 @@ def _verdict(better: bool, p: float) -> str:
     return "holds" if p < ALPHA else "not significant at this scale"
 
 
+NOT_RUN = "not run yet"  # the runs a claim needs have not finished in this folder
 CLAIM_TABLE1 = "COIL reaches a higher max average episode reward than RL in training (Table 1)"
 CLAIM_REWARD = "COIL has the highest mean reward on the unseen test tracks (Table 2)"
 CLAIM_LAP = "COIL has the lowest mean lap time of the four drivers (Table 2)"
@@ -200,7 +201,7 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
     t1 = table1(data)
     better = t1["coil"].n and t1["rl"].n and t1["coil"].mean > t1["rl"].mean
     p1 = PAPER["table1"]
-    out.append((CLAIM_TABLE1, _verdict(bool(better), t1["p"]),
+    out.append((CLAIM_TABLE1, _verdict(bool(better), t1["p"]) if t1["coil"].n and t1["rl"].n else NOT_RUN,
                 f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()} ({t1['coil'].n} and {t1['rl'].n} seeds), "
                 f"one-sided Welch p = {fmt_p(t1['p'])}",
                 f"COIL {p1['coil']} vs RL {p1['rl']} (6 seeds each), p = {p1['p']}"))
@@ -211,7 +212,7 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
     clock = paper_clock(data.get("config", {}))
     if rows:
         best = max(rows, key=lambda d: rows[d]["reward"].mean)
-        out.append((CLAIM_REWARD, _verdict(best == "coil", t2["p_reward"]),
+        out.append((CLAIM_REWARD, _verdict(best == "coil", t2["p_reward"]) if {"coil", "rl"} <= set(rows) else NOT_RUN,
                     f"highest: {DRIVER_NAMES[best]} ({rows[best]['reward'].fmt()}); COIL vs RL one-sided "
                     f"p = {fmt_p(t2['p_reward'])}",
                     f"COIL {p2['coil']['reward']} highest (RL {p2['rl']['reward']}), "
@@ -236,8 +237,8 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                 p = math.nan
                 evidence = (f"fastest: {DRIVER_NAMES[fastest]} {both_clocks(fastest)}"
                             + (f"; COIL {both_clocks('coil')}" if "coil" in timed and fastest != "coil" else "")
-                            if "coil" in timed else "COIL completed no lap")
-            out.append((CLAIM_LAP, _verdict(fastest == "coil", p), evidence,
+                            if "coil" in timed else "COIL completed no lap" if "coil" in rows else "COIL not evaluated yet")
+            out.append((CLAIM_LAP, _verdict(fastest == "coil", p) if "coil" in rows else NOT_RUN, evidence,
                         f"COIL {p2['coil']['lap_time']} s, next RL {p2['rl']['lap_time']} s (no test given)"))
     for claim, win, paper in ((CLAIM_CURVE, window, "COIL above RL over the first 200,000 steps (a figure, no test)"),
                               (CLAIM_CURVE_FULL, None, "not shown (the paper plots the first 200,000 steps)")):
@@ -277,7 +278,7 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
             [f"leave-one-track-out {lo['mse_mean']:.5f} (mean over {len(lo['folds'])} tracks)"] if lo else [])
         out.append((CLAIM_BC, "holds" if shown <= PAPER["bc_mse"] else "does not hold (higher error)",
                     "; ".join(parts) + ("" if lo else "; the track-wise split has not run yet"),
-                    f"{PAPER['bc_mse']} from {PAPER['bc_pairs']:,} pairs (split not described)"))
+                    f"{PAPER['bc_mse']} from {PAPER['bc_pairs']:,} pairs (split and units not described)"))
     return out
 
 
@@ -399,7 +400,7 @@ def _bc_md(data: dict) -> list[str]:
     if bc:
         pairs = bc.get("pairs")
         lines.append(f"| random 20 % of the pairs | {bc['mse']:.5f} | {f'{pairs:,}' if pairs else '?'} | "
-                     f"{PAPER['bc_mse']} ({PAPER['bc_pairs']:,} pairs, split not described) |")
+                     f"{PAPER['bc_mse']} ({PAPER['bc_pairs']:,} pairs, split and units not described) |")
     if lo:
         lines.append(f"| leave one training track out (mean over {len(lo['folds'])} tracks) | {lo['mse_mean']:.5f} | "
                      f"{lo['pairs']:,} | – |")
