@@ -157,8 +157,9 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
           "algorithm and settings on the plain task. *Steps to solved*: the first evaluation (deterministic "
           f"policy, {cfg['eval_episodes']} seeded episodes, every "
           f"{', '.join(f'{v:,} ({k})' for k, v in cfg['eval_every'].items())} steps) scoring at least the "
-          f"solved score. *Final score*: the final policy on {cfg['final_episodes']} seeded episodes, mean ± 95 % "
-          "CI over seeds; *p*: two-sided Welch t-test of the seeds' final scores, COIL vs PPO.\n"]
+          f"solved score; *best evaluation*: the highest of those scores in the run. *Final score*: the final policy "
+          f"on {cfg['final_episodes']} seeded episodes, mean ± 95 % CI over seeds; *p*: two-sided Welch t-test of the "
+          "seeds' final scores, COIL vs PPO.\n"]
     data: dict = {"tasks": {}}
     figures = []
     for task, steps in cfg["tasks"].items():
@@ -167,14 +168,20 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
                for m in METHODS}
         finals = {m: [r["final"] for r in per[m]] for m in METHODS}
         p = common.welch_p(finals["coil"], finals["ppo"])
-        rows = [["guide alone", "–", common.fmt_ci([guide["final"]]) if guide else "–", ""]]
+        best = {m: [max(r["curve_r"]) for r in per[m] if r["curve_r"]] for m in METHODS}
+        p_best = common.welch_p(best["coil"], best["ppo"])
+        rows = [["guide alone", "–", "–", common.fmt_ci([guide["final"]]) if guide else "–", "", ""]]
         for m in METHODS:
             rows.append([m.upper(), common.fmt_steps([r["solved_step"] for r in per[m]], steps),
-                         common.fmt_ci(finals[m]), common.fmt_p(p) if m == "coil" else ""])
+                         common.fmt_ci(best[m]), common.fmt_ci(finals[m]),
+                         ", ".join(f"{v:.0f}" for v in finals[m]), common.fmt_p(p) if m == "coil" else ""])
         md.append(f"\n## {TASKS[task].env_id} (solved: {TASKS[task].solved:g}; {steps:,} steps a run)\n\n")
-        md.append(common.table(["driver", "steps to solved", "final score", "p (COIL vs PPO)"], rows))
-        data["tasks"][task] = {"guide": guide["final"] if guide else None, "p": p, **{
-            m: {"final": finals[m], "solved_step": [r["solved_step"] for r in per[m]]} for m in METHODS}}
+        md.append(common.table(["driver", "steps to solved", "best evaluation", "final score", "final, per seed",
+                                "p (COIL vs PPO, final)"], rows))
+        md.append(f"\nBest evaluation, COIL vs PPO: p = {common.fmt_p(p_best)} (two-sided Welch).\n")
+        data["tasks"][task] = {"guide": guide["final"] if guide else None, "p": p, "p_best": p_best, **{
+            m: {"final": finals[m], "best": best[m], "solved_step": [r["solved_step"] for r in per[m]],
+                "wall_s": [r["wall_s"] for r in per[m]]} for m in METHODS}}
         if per["ppo"] or per["coil"]:
             series = {}
             for m in METHODS:
@@ -193,6 +200,9 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
     return "".join(md), data
 
 
+TASKS_SOLVED = {"lunar": 200.0, "pendulum": -200.0}
+
+
 def verdict(task: str, d: dict, steps: int, cfg: dict) -> str:
     c, p_ = d["coil"], d["ppo"]
     if not c["final"] or not p_["final"]:
@@ -201,9 +211,17 @@ def verdict(task: str, d: dict, steps: int, cfg: dict) -> str:
     cs = sum(s is not None for s in c["solved_step"])
     ps = sum(s is not None for s in p_["solved_step"])
     sig = "significant" if d["p"] == d["p"] and d["p"] < 0.05 else "not significant"
-    text = (f"**Verdict:** COIL's final score {cm:.1f} vs PPO's {pm:.1f} ({sig} at 0.05, p = {common.fmt_p(d['p'])}, "
-            f"{len(c['final'])} vs {len(p_['final'])} seeds); reached the solved score within {steps:,} steps: "
-            f"COIL {cs}/{len(c['final'])} seeds, PPO {ps}/{len(p_['final'])}.")
+    cb = float(np.mean(c["best"])) if c["best"] else float("nan")
+    pb = float(np.mean(p_["best"])) if p_["best"] else float("nan")
+    text = (f"**Verdict:** reached the solved score within {steps:,} steps: COIL {cs}/{len(c['final'])} seeds, "
+            f"PPO {ps}/{len(p_['final'])}; best evaluation COIL {cb:.1f} vs PPO {pb:.1f} "
+            f"(p = {common.fmt_p(d['p_best'])}); final score COIL {cm:.1f} vs PPO {pm:.1f} ({sig} at 0.05, "
+            f"p = {common.fmt_p(d['p'])}, {len(c['final'])} vs {len(p_['final'])} seeds).")
+    solved_score = TASKS_SOLVED.get(task)
+    if cs and solved_score is not None and min(c["final"]) < solved_score:
+        text += (f" COIL's final policy is not always its best: at least one seed that had reached the solved "
+                 f"score ended below it (lowest final {min(c['final']):.0f}); the learner's policy (PPO's, in both) still changes a lot "
+                 "between evaluations at this budget.")
     if cfg["scale"] == "smoke":
         text += " Smoke scale: a few hundred steps, it checks the pipeline only."
     return text
