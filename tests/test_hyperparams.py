@@ -81,7 +81,7 @@ def test_values_come_back_in_sb3_types():
 
 
 @pytest.mark.slow
-def test_train_set_tau_with_sac_trains_and_records_it(tmp_path):
+def test_train_set_tau_with_sac_trains_records_it_and_resumes(tmp_path, capsys):
     from coil_lab.cli import main
 
     out = tmp_path / "sac"
@@ -91,3 +91,13 @@ def test_train_set_tau_with_sac_trains_and_records_it(tmp_path):
     assert rc == 0
     meta = json.loads((tmp_path / "sac.json").read_text())
     assert meta["hyperparameters"]["tau"] == 0.01
+    # its checkpoint holds every optimizer SAC has (it once crashed on PPO's policy.optimizer) and resumes
+    from coil_lab.agents.training import load_resume_state
+
+    state = load_resume_state(tmp_path / "sac.run" / "checkpoints" / "last.resume.pt")
+    assert {"actor.optimizer", "critic.optimizer", "ent_coef_optimizer"} <= set(state["optimizers"])
+    assert set(state["variables"]) == {"log_ent_coef"}
+    rc = main(["train", "--method", "coil", "--algo", "sac", "--set", "tau=0.01", "--set", "learning_starts=20",
+               "--steps", "90", "--n-envs", "1", "--vec", "dummy", "--eval-tracks", "none", "--no-progress",
+               "--resume", "-o", str(out)])
+    assert rc == 0 and "replay buffer" in capsys.readouterr().err
