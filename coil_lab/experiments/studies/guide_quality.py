@@ -62,10 +62,15 @@ def listening_cells(listening) -> tuple[str, str]:
         agree = "–"
     influence = listening.get("influence")
     infl = "–"
-    if isinstance(influence, dict):
-        value = influence.get("mean_abs") or influence.get("mean") or influence.get("influence")
-        if isinstance(value, (int, float)):
-            infl = f"{value:.2f}"
+    if isinstance(influence, dict) and influence.get("applicable") is False:
+        infl = "n/a (no guide input)"
+    elif isinstance(influence, dict):
+        try:  # coil_lab.agents.influence: mean |dA/dG| of the first guide, deg per deg, straights / corners
+            guide = next(iter(influence["per_guide"]))
+            s, c = (influence[part][guide]["mean_abs_deg_per_deg"] for part in ("straights", "corners"))
+            infl = " / ".join("–" if v is None else f"{v:.2f}" for v in (s, c))
+        except (KeyError, TypeError, StopIteration):
+            infl = "–"
     return agree, infl
 
 
@@ -93,9 +98,10 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
           "the training step of the first training episode that completed all its laps. *Test reward*: the "
           "final model (best checkpoint) on the test tracks, mean ± 95 % CI over seeds; *p vs RL*: two-sided "
           "Welch t-test of test reward against RL. *Agreement*: share of steps within 2° of the guide, "
-          "straights / corners (first seed); *influence*: the listening measure of `eval` where available.\n\n",
+          "straights / corners (first seed); *influence*: mean |dA/dG| (degrees of steering per degree of suggestion, "
+          "`eval`'s listening.influence), straights / corners (first seed).\n\n",
           common.table(["condition", "guide alone", "first 3-lap episode", "test reward", "completion %",
-                        "p vs RL", "agreement straights / corners", "influence"], rows)]
+                        "p vs RL", "agreement straights / corners", "influence straights / corners"], rows)]
     md.append("\n## Verdict\n\n" + verdict(data, cfg) + "\n")
     return "".join(md), data
 
