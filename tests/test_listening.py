@@ -250,3 +250,52 @@ def test_eval_guide_input_table_and_json_on_the_shipped_coil(tmp_path, capsys):
     inf = real["overall"]["listening"]["influence"]
     assert inf["applicable"] and inf["per_guide"]["centre"]["mean_abs_deg_per_deg"] > 0.05
     assert real["per_track"]["lagoon"]["listening"]["agreement"]["steps"] == real["records"][0]["steps"]
+
+
+# ---------------------------------------------------------------- the app's listening map, both colourings
+def _count_any(app, colours) -> int:
+    import pygame
+
+    px = pygame.surfarray.array3d(app.screen.subsurface(app.view_rect)).reshape(-1, 3)
+    return int(sum(np.all(px == np.array(c), axis=1).sum() for c in set(colours)))
+
+
+@pytest.mark.slow
+def test_the_app_colours_a_coil_path_by_influence_and_shift_l_switches_to_agreement():
+    import pygame
+
+    from coil_lab.app.listening_map import _BIN_COLOURS, _INFLUENCE_COLOURS
+    from tests.test_app_support import frames, make, tap, until
+
+    app = make(mode="watch", drivers=["coil"], track="lagoon")
+    until(app, lambda: len(app.run.path) > 300, 200, steps_per_frame=30)
+    frames(app, 2)
+    shown = app.painter.listening.shown
+    assert shown["mode"] == "influence" and shown["points"] > 300
+    lines = shown["lines"]
+    assert lines[0].startswith("so far: straights ") and lines[1] == "(° of steering per ° of advice)"
+    straights = float(lines[0].split("straights ")[1].split(" ")[0])
+    assert 0.1 < straights < 1.0  # the shipped COIL's steering moves with its guide's advice
+    on_influence = _count_any(app, _INFLUENCE_COLOURS)
+    assert on_influence > 100
+    tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)  # the real key press
+    assert app.painter.listening.shown["mode"] == "agreement" and app.painter.listening.colouring == "agreement"
+    assert app.painter.listening.shown["lines"][0].startswith("this lap: straights ")
+    assert _count_any(app, _BIN_COLOURS) > 100 and _count_any(app, _INFLUENCE_COLOURS) < on_influence // 4
+    assert app.overlays.on("listening")  # Shift+L switches the colouring; it does not hide the map (L does)
+    tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)
+    assert app.painter.listening.shown["mode"] == "influence"
+
+
+@pytest.mark.slow
+def test_a_driver_without_guide_input_is_coloured_by_agreement_and_says_influence_does_not_apply():
+    import pygame
+
+    from tests.test_app_support import frames, make, tap
+
+    app = make(mode="watch", drivers=["guide:centre"], track="lagoon")
+    frames(app, 30)
+    assert app.painter.listening.shown["mode"] == "agreement"
+    tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)
+    assert app.painter.listening.shown["mode"] == "agreement"
+    assert "influence does not apply" in app.painter.listening.shown["lines"][0]

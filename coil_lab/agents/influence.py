@@ -87,6 +87,20 @@ class InfluenceProbe:
         plus, minus, zero = deg[1::3], deg[2::3], deg[3::3]
         return float(a), (plus - minus) / (2.0 * self.delta), np.abs(a - zero)
 
+    def measure_many(self, xs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`measure` for k inputs at once (one forward pass): actions (k,), sensitivity and neutral (k, n)."""
+        xs = np.asarray(xs, dtype=np.float32).reshape(len(xs), -1)
+        n = len(self.guides)
+        if not len(xs):
+            return np.zeros(0), np.zeros((0, n)), np.zeros((0, n))
+        rows = np.concatenate([self.batch(x) for x in xs])
+        out = _predict_one_thread(self.driver.model, rows)
+        meta = self.driver.action_meta
+        deg = np.array([self._to_degrees(meta, o) for o in out], dtype=float).reshape(len(xs), 1 + 3 * n)
+        a = deg[:, 0]
+        plus, minus, zero = deg[:, 1::3], deg[:, 2::3], deg[:, 3::3]
+        return a, (plus - minus) / (2.0 * self.delta), np.abs(a[:, None] - zero)
+
     def measure_step(self) -> tuple[float, np.ndarray, np.ndarray]:
         """:meth:`measure` at the input the driver's network saw at its last ``act``."""
         x = getattr(self.driver, "last_input", None)

@@ -200,6 +200,11 @@ class Actions:
         self.painter.pins.discard(key if key != "samples" else "observation")
         self._place_camera()
 
+    def switch_listening_colour(self) -> None:
+        from coil_lab.app.listening_map import switch_colouring
+
+        switch_colouring(self)
+
     def toggle_obs_units(self) -> None:
         self.obs_normalised = not self.obs_normalised
 

@@ -59,6 +59,9 @@ class CarRun:
         self.human = HumanDriver(sim.car.max_steer_deg, control_dt=sim.control_dt)
         self.agent = self.choice.driver
         self.human_driving = self.choice.is_human
+        from coil_lab.agents.influence import has_guide_input
+
+        self.has_guide_input = has_guide_input(self.agent)  # a COIL model: the listening map can show influence
         names = guides or self.choice.guide_names or ["centre"]
         self.guides = [(n, guide_driver(n)) for n in names]
         self.corners = CornerMap(track)
@@ -157,6 +160,7 @@ class CarRun:
         self.history.clear()
         # (x, y, |A − G| deg, nearest guide, or HUMAN_STEP where you drove) per step
         self.path: list[tuple[float, float, float, int]] = []
+        self.inputs: list = []  # per path point: the network input a COIL agent saw (None elsewhere), for influence
         self.lap_meter = ListeningMeter([n for n, _ in self.guides], corners=self.corners)
 
     def take_wheel(self) -> bool:
@@ -231,6 +235,8 @@ class CarRun:
         else:
             diff, nearest = abs(human - suggestions[0][1]) if suggestions else 0.0, HUMAN_STEP
         self.path.append((float(position[0]), float(position[1]), diff, nearest))
+        seen = getattr(self.agent, "last_input", None) if agent is not None and self.has_guide_input else None
+        self.inputs.append(None if seen is None else seen.copy())
         laps = self.info["lap_times"]
         if len(laps) > self._laps_seen:
             self._lap_done(laps)

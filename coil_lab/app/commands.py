@@ -57,6 +57,8 @@ def _view_and_window(km: KeyMap, h, helping) -> None:
         km.add(f"layer:{layer.key}", layer.hotkey, layer.help, h("toggle_layer", layer.key), section=s)
     km.add("obs_units", "O", "observation panel: raw (m, °) / normalised (what the network gets)",
            h("toggle_obs_units"), section=s)
+    km.add("listening_colour", "Shift+L", "listening map: influence (does the advice move the steering?) / "
+           "agreement (is the steering the same as the advice?)", h("switch_listening_colour"), section=s)
 
     s = "Camera"
     km.add("follow", "C", "follow the car / free camera", h("toggle_follow"), section=s)

@@ -1,15 +1,26 @@
-"""The listening map: where the agent follows its guide, drawn on the path it has driven.
+"""The listening map: where the agent listens to its guide, drawn on the path it has driven.
 
-In watch mode the path driven so far this episode is coloured by |A − G|,
-the gap in degrees between the driver's steering and the guide's suggestion
-for the same observation (white = right on the guide, through cyan and pink
-to red = its own way), with a scale bar. With several guides the path takes
-the colour of the guide it follows most closely (dimmed where it is more
-than 2° from every guide). Where you drove the path is your violet and
-is not counted. After each lap a summary says the share of
-control steps within 2° of the guide on straights and in corners — the
-measure of :mod:`coil_lab.agents.listening`, the same that ``eval --json``
-reports.
+Two colourings (Shift+L switches; L shows or hides the map):
+
+* **influence** (the default for a model that sees guide inputs, a COIL
+  model): how far the steering moves when the guide's advice moves, in
+  degrees of steering per degree of advice, dA/dG (:mod:`coil_lab.agents.influence`)
+  — slate = the advice changes nothing, through yellow to orange-red = the
+  steering follows every change. Computed on the very input the network saw
+  at each step, for the new points of each frame in one batched forward pass.
+  The summary says the mean on straights and in corners so far.
+* **agreement** (any driver): |A − G|, the gap in degrees between the
+  driver's steering and the guide's suggestion for the same observation
+  (white = right on the guide, through cyan and pink to red = its own way).
+  With several guides the path takes the colour of the guide it follows most
+  closely (dimmed where it is more than 2° from every guide). After each lap
+  a summary says the share of control steps within 2° of the guide on
+  straights and in corners (:mod:`coil_lab.agents.listening`).
+
+A driver can disagree with its guide and still depend on it: the two
+colourings answer different questions, the same two that ``eval --json``
+reports as ``listening.influence`` and ``listening.agreement``. Where you
+drove the path is your violet and is not counted.
 """
 
 from __future__ import annotations
@@ -25,32 +36,77 @@ from coil_lab.ui.palette import COLOURS, dimmed, guide_colour
 # |A − G| (degrees) -> colour, interpolated between these stops.
 STOPS = [(0.0, (240, 240, 250)), (2.0, (120, 215, 255)), (6.0, (250, 110, 210)), (15.0, (225, 40, 60))]
 BINS = np.array([0.5, 1.0, 2.0, 3.0, 4.5, 6.0, 8.0, 10.5, 13.0, 15.0])
+# |dA/dG| (degrees of steering per degree of advice) -> colour.
+INFLUENCE_STOPS = [(0.0, (105, 115, 145)), (0.1, (150, 190, 120)), (0.4, (250, 215, 70)), (1.0, (255, 95, 40))]
+INFLUENCE_BINS = np.array([0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.65, 0.8, 1.0])
+NOT_MEASURED = (95, 95, 105)  # a point without an influence figure (before the map could measure it)
+MODES = ("influence", "agreement")
+
+
+def _interp(stops, v: float) -> tuple:
+    for (a, ca), (b, cb) in zip(stops, stops[1:], strict=False):
+        if v <= b:
+            t = (v - a) / (b - a)
+            return tuple(int(round(x + (y - x) * t)) for x, y in zip(ca, cb, strict=False))
+    return stops[-1][1]
 
 
 def diff_colour(deg: float) -> tuple:
     """The colour of a gap of ``deg`` degrees."""
-    d = float(abs(deg))
-    for (a, ca), (b, cb) in zip(STOPS, STOPS[1:], strict=False):
-        if d <= b:
-            t = (d - a) / (b - a)
-            return tuple(int(round(x + (y - x) * t)) for x, y in zip(ca, cb, strict=False))
-    return STOPS[-1][1]
+    return _interp(STOPS, float(abs(deg)))
 
 
-_BIN_COLOURS = [diff_colour(v) for v in np.concatenate([[0.0], (BINS[:-1] + BINS[1:]) / 2, [15.0]])]
+def influence_colour(deg_per_deg: float) -> tuple:
+    """The colour of an influence of ``deg_per_deg`` (degrees of steering per degree of advice)."""
+    return _interp(INFLUENCE_STOPS, float(abs(deg_per_deg)))
+
+
+def _bin_colours(bins, colour, top):
+    return [colour(v) for v in np.concatenate([[0.0], (bins[:-1] + bins[1:]) / 2, [top]])]
+
+
+_BIN_COLOURS = _bin_colours(BINS, diff_colour, 15.0)
+_INFLUENCE_COLOURS = _bin_colours(INFLUENCE_BINS, influence_colour, 1.0)
+
+
+def switch_colouring(app) -> None:
+    """Shift+L: the map's other colouring (influence ↔ agreement), said in a toast."""
+    mode = app.painter.listening.toggle(app.run)
+    if mode == "influence":
+        app.toast("Listening map: influence — how much the guide's advice moves the steering")
+    elif app.run.has_guide_input:
+        app.toast("Listening map: agreement — how close the steering is to the guide's advice")
+    else:
+        app.toast("Listening map: agreement (this driver never sees the advice, so influence does not apply)")
 
 
 class ListeningMap:
-    """Draws a car's path coloured by |A − G| (or by nearest guide), its scale bar and the lap summaries."""
+    """Draws a car's path coloured by influence or by |A − G| (or nearest guide), its legend and summaries."""
 
     def __init__(self) -> None:
         self._key = None
         self._pts = np.zeros((0, 2))
         self._diff = np.zeros(0)
         self._near = np.zeros(0, dtype=int)
+        self._infl = np.zeros(0)
+        self._corner = np.zeros(0, dtype=bool)
+        self._probe = None
         self._panel_key = None
         self._panel = None
+        self.colouring = "auto"  # "auto": influence for a model with guide inputs, else agreement
         self.shown: dict = {}
+
+    def mode(self, run) -> str:
+        """The colouring drawn for ``run``: influence only where the driver has guide inputs."""
+        if self.colouring == "agreement" or not getattr(run, "has_guide_input", False):
+            return "agreement"
+        return "influence"
+
+    def toggle(self, run) -> str:
+        """Switch to the other colouring; returns the one now drawn for ``run``."""
+        self.colouring = "agreement" if self.mode(run) == "influence" else "influence"
+        self._panel_key = None
+        return self.mode(run)
 
     def _arrays(self, run):
         """The path as arrays, converted incrementally (only the steps added since the last frame)."""
@@ -59,24 +115,53 @@ class ListeningMap:
         if key != self._key or n < len(self._diff):
             self._key = key
             self._pts, self._diff, self._near = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=int)
+            self._infl, self._corner = np.zeros(0), np.zeros(0, dtype=bool)
         have = len(self._diff)
         if n > have:
             new = np.asarray(run.path[have:], dtype=float)
             self._pts = np.vstack([self._pts, new[:, :2]])
             self._diff = np.concatenate([self._diff, new[:, 2]])
             self._near = np.concatenate([self._near, new[:, 3].astype(int)])
+            corners = getattr(run, "corners", None)
+            flags = [corners.is_corner(p) for p in new[:, :2]] if corners is not None else [False] * len(new)
+            self._corner = np.concatenate([self._corner, np.asarray(flags, dtype=bool)])
         return self._pts, self._diff, self._near
+
+    def _influence(self, run) -> np.ndarray:
+        """|dA/dG| per path point (the largest over the guides; NaN where it was not measured), new points only."""
+        have, n = len(self._infl), len(self._diff)
+        if n <= have:
+            return self._infl
+        inputs = getattr(run, "inputs", [])[have:n]
+        values = np.full(n - have, np.nan)
+        idx = [i for i, x in enumerate(inputs) if x is not None]
+        if idx and run.agent is not None:
+            if self._probe is None or self._probe.driver is not run.agent:
+                from coil_lab.agents.influence import InfluenceProbe
+
+                self._probe = InfluenceProbe(run.agent)
+            _, sens, _ = self._probe.measure_many(np.stack([inputs[i] for i in idx]))
+            values[idx] = np.abs(sens).max(axis=1)
+        self._infl = np.concatenate([self._infl, values])
+        return self._infl
 
     def draw_path(self, surf, cam, run) -> None:
         """The coloured path, under the cars."""
         pts, diff, near = self._arrays(run)
-        self.shown = {"points": len(pts), "guides": len(run.guides)}
+        mode = self.mode(run)
+        infl = self._influence(run) if mode == "influence" else None
+        self.shown = {"points": len(pts), "guides": len(run.guides), "mode": mode}
         if len(pts) < 2:
             return
         screen = cam.to_screen(pts)
         keep = _thin(screen, text.px(3))
         screen, diff, near = screen[keep], diff[keep], near[keep]
-        if len(run.guides) > 1:
+        if mode == "influence":
+            values = infl[keep]
+            codes = np.where(np.isnan(values), -98, np.searchsorted(INFLUENCE_BINS, np.nan_to_num(values)))
+            colours = {c: _INFLUENCE_COLOURS[c] for c in np.unique(codes).tolist() if c >= 0}
+            colours[-98] = NOT_MEASURED
+        elif len(run.guides) > 1:
             far = diff > TOLERANCE_DEG
             codes = near * 2 + far
             colours = {c: (dimmed(guide_colour(c // 2), 0.55) if c % 2 else guide_colour(c // 2))
@@ -93,8 +178,28 @@ class ListeningMap:
             if len(seg) >= 2:
                 pygame.draw.lines(surf, colours[int(codes[a])], False, seg, width)
 
+    def lines(self, run) -> list[str]:
+        if self.mode(run) == "influence":
+            return self._influence_lines(run)
+        notes = []
+        if self.colouring == "influence" and not getattr(run, "has_guide_input", False):
+            notes = ["(this driver never sees the advice: influence does not apply)"]
+        return notes + self._agreement_lines(run)
+
+    def _influence_lines(self, run) -> list[str]:
+        have = min(len(self._infl), len(self._corner))
+        v, c = self._infl[:have], self._corner[:have]
+
+        def mean(mask):
+            x = v[mask & ~np.isnan(v)]
+            return "–" if not len(x) else f"{x.mean():.2f}"
+
+        if not have or np.all(np.isnan(v)):
+            return ["(figures after the first steps)"]
+        return [f"so far: straights {mean(~c)} · corners {mean(c)}", "(° of steering per ° of advice)"]
+
     @staticmethod
-    def lines(run) -> list[str]:
+    def _agreement_lines(run) -> list[str]:
         laps = run.lap_listening[-3:]
         lines = [_lap_line(i + 1 + max(0, len(run.lap_listening) - 3), s) for i, s in enumerate(laps)]
         now = run.lap_meter.summary()
@@ -104,12 +209,17 @@ class ListeningMap:
 
     def height(self, run) -> int:
         pad, row = text.px(10), text.line_height(12)
-        return pad + row + text.px(34) + row * len(self.lines(run)) + pad
+        return pad + row + self._legend_height(run) + row * len(self.lines(run)) + pad
+
+    @staticmethod
+    def _legend_height(run) -> int:
+        """The scale bar with its labels (or the guides' key)."""
+        return text.px(34)
 
     def draw_panel(self, surf, topleft, run, width: int) -> pygame.Rect:
         """The scale bar (or the guides' colours) and the lap summaries; returns the panel's rect."""
         lines = self.lines(run)
-        key = (tuple(lines), width, tuple(n for n, _ in run.guides), text.get_scale())
+        key = (tuple(lines), width, tuple(n for n, _ in run.guides), text.get_scale(), self.mode(run))
         if key != self._panel_key:
             self._panel = draw.fast(self._render_panel(run, lines, width))
             self._panel_key = key
@@ -124,14 +234,16 @@ class ListeningMap:
         surf = pygame.Surface((width, self.height(run)), pygame.SRCALPHA)
         rect = surf.get_rect()
         draw.panel(surf, rect)
-        text.blit(surf, f"Listening: within {TOLERANCE_DEG:g}° of the guide (L)", (x0 + pad, y0 + pad // 2), 12,
-                  COLOURS["title"], bold=True)
+        mode = self.mode(run)
+        text.blit(surf, f"Listening: {mode} (Shift+L)", (x0 + pad, y0 + pad // 2), 12, COLOURS["title"], bold=True)
         y = y0 + pad // 2 + row + text.px(4)
-        if len(run.guides) > 1:
+        if mode == "influence":
+            self._influence_bar(surf, pygame.Rect(x0 + pad, y, width - 2 * pad, text.px(10)))
+        elif len(run.guides) > 1:
             self._guide_key(surf, (x0 + pad, y), run, width - 2 * pad)
         else:
             self._scale_bar(surf, pygame.Rect(x0 + pad, y, width - 2 * pad, text.px(10)))
-        y += text.px(34)
+        y += self._legend_height(run)
         for line in lines:
             text.blit(surf, line, (x0 + pad, y), 12, COLOURS["text"])
             y += row
@@ -151,6 +263,17 @@ class ListeningMap:
             text.blit(surf, label, (x, rect.bottom + text.px(3)), 11, COLOURS["muted"], anchor=anchor)
         text.blit(surf, "|A − G|", (rect.centerx, rect.bottom + text.px(3)), 11, COLOURS["muted"],
                   anchor="midtop")
+
+    def _influence_bar(self, surf, rect) -> None:
+        n = max(2, rect.width)
+        for i in range(n):
+            pygame.draw.line(surf, influence_colour(i / (n - 1)), (rect.left + i, rect.top),
+                             (rect.left + i, rect.bottom))
+        for v, label, anchor in ((0.0, "0: ignores it", "topleft"), (0.5, "0.5", "midtop"),
+                                 (1.0, "1: follows it", "topright")):
+            x = rect.left + int(v * (n - 1))
+            pygame.draw.line(surf, COLOURS["muted"], (x, rect.bottom), (x, rect.bottom + text.px(3)))
+            text.blit(surf, label, (x, rect.bottom + text.px(3)), 11, COLOURS["muted"], anchor=anchor)
 
     @staticmethod
     def _guide_key(surf, pos, run, width) -> None:

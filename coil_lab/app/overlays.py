@@ -47,7 +47,7 @@ LAYERS = [
     Layer("hud", "8", "HUD", "heads-up display: lap, times, reward terms"),
     Layer("legend", "9", "Legend", "legend: every symbol and colour"),
     Layer("minimap", "0", "Minimap", "minimap"),
-    Layer("listening", "L", "Listening", "listening map: the path coloured by |A − G|"),
+    Layer("listening", "L", "Listening", "listening map: the path coloured by influence or by |A − G| (Shift+L)"),
 ]
 LAYER_BY_HOTKEY = {layer.hotkey: layer.key for layer in LAYERS}
 

@@ -30,7 +30,7 @@ SMOKE_TRAIN = {"n_steps": 128, "batch_size": 64, "n_epochs": 2}
 SCALES = {
     "smoke": {"seeds": 1, "checkpoints": [128, 256], "train_tracks": "lagoon", "tracks": "lagoon", "trials": 1,
               "laps": 1, "overrides": SMOKE_TRAIN, "time_limit_factor": 0.15},
-    "quick": {"seeds": 2, "checkpoints": [8192, 16384, 32768, 49152, 65536, 81920, 98304], "train_tracks": "train",
+    "quick": {"seeds": 2, "checkpoints": [16384, 32768, 49152, 65536, 81920, 98304], "train_tracks": "train",
               "tracks": "test", "trials": 2, "laps": 1, "overrides": {}, "time_limit_factor": None},
     "full": {"seeds": 3, "checkpoints": [10240 * k for k in (1, 2, 3, 5, 7, 10, 15, 20, 30)], "train_tracks": "train",
              "tracks": "test", "trials": 5, "laps": 3, "overrides": {}, "time_limit_factor": None},
