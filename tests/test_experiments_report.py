@@ -255,6 +255,11 @@ def test_bc_tracks_run_at_smoke_scale_rebuilds_missing_demos_to_the_same_numbers
     data = collect(tmp_path)
     assert data["bc_tracks"]["mse_mean"] == rebuilt["mse_mean"]
     assert "| lagoon |" in render_markdown(data)
+    one = dict(specs["bc-tracks"], params=dict(specs["bc-tracks"]["params"], tracks="lagoon"))
+    skipped = run_task(one, str(tmp_path / "one-track"))  # no demos run there either: rebuilt, then skipped
+    assert skipped["folds"] == [] and "needs 2 training tracks or more" in skipped["skipped"]
+    report = render_markdown(collect(tmp_path / "one-track"))
+    assert "No track-wise split: leave-one-track-out needs 2 training tracks or more" in report
 
 
 def test_claims_whose_runs_have_not_finished_say_not_run_yet(tmp_path):

@@ -272,12 +272,13 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                     f"one-sided Welch p = {fmt_p(p)} (seeds that got there)",
                     "not given as a number (Figure 6: COIL learns faster)"))
     bc, lo = data.get("bc"), data.get("bc_tracks")
+    lo = lo if lo and lo.get("mse_mean") is not None else None  # skipped: one training track
     if bc or lo:
         shown = lo["mse_mean"] if lo else bc["mse"]
         parts = ([f"random split {bc['mse']:.5f}"] if bc else []) + (
             [f"leave-one-track-out {lo['mse_mean']:.5f} (mean over {len(lo['folds'])} tracks)"] if lo else [])
         out.append((CLAIM_BC, "holds" if shown <= PAPER["bc_mse"] else "does not hold (higher error)",
-                    "; ".join(parts) + ("" if lo else "; the track-wise split has not run yet"),
+                    "; ".join(parts) + ("" if lo else "; no track-wise split"),
                     f"{PAPER['bc_mse']} from {PAPER['bc_pairs']:,} pairs (split and units not described)"))
     return out
 
@@ -393,10 +394,13 @@ def _per_seed(data: dict, label: str) -> str:
 def _bc_md(data: dict) -> list[str]:
     """BC's held-out error on a random split of the pairs and on unseen tracks (leave-one-track-out)."""
     bc, lo = data.get("bc"), data.get("bc_tracks")
+    skipped = lo.get("skipped") if lo and lo.get("mse_mean") is None else None
+    lo = None if skipped else lo
     lines = ["## Behavioral Cloning (OIL)", ""]
-    if not bc and not lo:
+    if not bc and not lo and not skipped:
         return lines + ["Not trained yet.", ""]
-    lines += ["| split | held-out MSE (normalised action units) | pairs | paper |", "| --- | --- | --- | --- |"]
+    if bc or lo:
+        lines += ["| split | held-out MSE (normalised action units) | pairs | paper |", "| --- | --- | --- | --- |"]
     if bc:
         pairs = bc.get("pairs")
         lines.append(f"| random 20 % of the pairs | {bc['mse']:.5f} | {f'{pairs:,}' if pairs else '?'} | "
@@ -415,6 +419,8 @@ def _bc_md(data: dict) -> list[str]:
         lines += [f"| {f['track']} | {f['pairs']:,} | {f['mse']:.5f} | {f['mse_zero']:.5f} |" for f in lo["folds"]]
         if lo.get("demos_rebuilt"):
             lines += ["", "(The demonstrations were rebuilt for this split: the results folder did not keep them.)"]
+    elif skipped:
+        lines += ["", f"No track-wise split: {skipped}."]
     else:
         lines += ["", "The track-wise split has not run yet in this folder (run `reproduce` on it again to add it)."]
     return lines + [""]

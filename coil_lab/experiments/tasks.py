@@ -82,6 +82,11 @@ def _bc_tracks(spec: dict, run_dir: Path, root: Path) -> dict:
                               config={"world": params.get("world", "paper")})
     else:
         demos = load_demos(file)
+    tracks = len(np.unique(demos["track_index"])) if "track_index" in demos else 0
+    if tracks < 2:  # one training track: nothing to leave out (the report says so)
+        return {"folds": [], "mse_mean": None, "mse_pooled": None, "pairs": int(len(demos["actions"])),
+                "skipped": f"leave-one-track-out needs 2 training tracks or more, the demonstrations cover {tracks}",
+                "demos_rebuilt": rebuilt}
     out = leave_one_track_out(demos)
     return {**out, "demos_rebuilt": rebuilt}
 

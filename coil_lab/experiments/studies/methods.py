@@ -33,7 +33,8 @@ def sweep_config(cfg: dict):
 def plan(cfg: dict):
     from coil_lab.experiments.sweep import plan as sweep_plan
 
-    return sweep_plan(sweep_config(cfg))
+    # bc-tracks (BC's leave-one-track-out error) is the reproduction report's; this study does not read it
+    return [r for r in sweep_plan(sweep_config(cfg)) if r.id != "bc-tracks"]
 
 
 def report(cfg: dict, res: dict) -> tuple[str, dict]:
