@@ -287,7 +287,7 @@ class RobotLink:
                         self._emit({"event": "scans_resumed", "silent_s": round(now - last_scan, 3)})
                     stopped = False
                     last_scan = end
-                    in_cycle = True
+                    in_cycle = (self.stats.cycles, self.stats.errors)  # counted once the cycle has run
                     self.cycle(scans[-1], now - start, scan_end=end, scan_index=self.lidar.decoder.last_index)
                     in_cycle = False
                 # early by one poll and a margin, so the stop reaches the robot by watchdog_s
@@ -302,7 +302,8 @@ class RobotLink:
                         self._stop("watchdog", estop=self.estopped)
                         last_stop = now
         finally:
-            self.stats.interrupted += in_cycle
+            if in_cycle and in_cycle == (self.stats.cycles, self.stats.errors):  # stopped before it counted
+                self.stats.interrupted += 1
             for _ in range(3):  # UDP may drop one; the robot's own timeout is the last line
                 self._stop("exit", estop=self.estopped)
             if self.recorder is not None:
