@@ -175,9 +175,10 @@ def _figure(out_dir: Path, label: str, data: dict, tracks: list[str]) -> str | N
                w, label=t)
     ax.set_xticks(x, [parse_guide_input(g).words for g in inputs], rotation=25, ha="right", fontsize=8)
     ax.set_ylabel("trials completed (%)")
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 125)
+    ax.set_yticks([0, 20, 40, 60, 80, 100])
     ax.set_title(f"{label}: the guide's input replaced at test time")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, ncol=len(tracks), loc="upper center")
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     name = f"ablation-{label}.png"
@@ -190,30 +191,32 @@ def _figure(out_dir: Path, label: str, data: dict, tracks: list[str]) -> str | N
 
 def verdict(label: str, data: dict) -> str:
     """A plain sentence from the figures (no claim the numbers do not carry)."""
-    if "real" not in data:
-        return f"{label}: no real-input run yet."
-    real = data["real"]["completion"]
-
-    def drops(g):  # fewer completed trials, or a paired reward drop whose 95 % CI lies below 0
-        d, half, _ = data[g]["reward_vs_real"]
-        return data[g]["completion"] < real - 1e-9 or (math.isfinite(half) and d + half < 0)
-
-    worse = [g for g in data if g != "real" and drops(g)]
-    same = [g for g in data if g != "real" and not drops(g)]
     from coil_lab.agents.guide_input import parse_guide_input
 
-    def names(gs):
-        return ", ".join(parse_guide_input(g).words for g in gs) or "none"
-
-    inf = data["real"]["influence_deg_per_deg"]
-    agr = data["real"]["agreement_within_2deg"]
-    text = (f"**{label}**: with the real suggestion it completes {100 * real:.0f} % of trials. "
-            f"It drives worse (fewer completions, or a paired reward drop beyond its 95 % CI) with: {names(worse)}; "
-            f"no worse, within this many trials, with: {names(same)}. ")
-    if worse:
-        text += ("So the model **uses** its guide's input: changing only that number changes how it drives. ")
+    if "real" not in data:
+        return f"{label}: no real-input run yet."
+    real = data["real"]
+    base = abs(real["reward"][0]) or 1.0
+    fails, slight, same = [], [], []
+    for g, d in data.items():
+        if g == "real":
+            continue
+        diff, half, _ = d["reward_vs_real"]
+        if d["completion"] < real["completion"] - 1e-9:
+            fails.append(f"{parse_guide_input(g).words} ({100 * d['completion']:.0f} % completed)")
+        elif math.isfinite(half) and diff + half < 0:
+            slight.append(f"{parse_guide_input(g).words} ({100 * diff / base:+.1f} % reward)")
+        else:
+            same.append(parse_guide_input(g).words)
+    text = (f"**{label}**: with the real suggestion it completes {100 * real['completion']:.0f} % of trials. "
+            f"Fewer trials completed with: {', '.join(fails) or 'none'}. "
+            f"All completed, with a lower reward (paired 95 % CI below 0): {', '.join(slight) or 'none'}. "
+            f"No measurable change: {', '.join(same) or 'none'}. ")
+    if fails:
+        text += "So the model **uses** its guide's input: changing only that number changes whether it gets round. "
     else:
-        text += "No replacement made it drive measurably worse at this scale. "
+        text += "No replacement stopped it completing at this scale. "
+    inf, agr = real["influence_deg_per_deg"], real["agreement_within_2deg"]
     if inf is not None and agr is not None:
         text += (f"With the real input its steering moves {inf:.2f}° per degree of suggestion (influence) while it "
                  f"is within 2° of the suggestion on only {100 * agr:.0f} % of steps (agreement): ")
