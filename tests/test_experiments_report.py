@@ -252,6 +252,13 @@ def test_bc_tracks_run_at_smoke_scale_rebuilds_missing_demos_to_the_same_numbers
     (tmp_path / "runs" / "demos" / "demos.npz").unlink()  # a committed folder leaves the demonstrations out
     rebuilt = run_task(specs["bc-tracks"], str(tmp_path))
     assert rebuilt["demos_rebuilt"] and rebuilt["folds"] == with_file["folds"]
+    from coil_lab.agents.bc import collect_demos, save_demos
+
+    old = collect_demos(tracks="lagoon,delta", laps=1, config={"world": "paper"})
+    assert len(old["actions"]) == rebuilt["pairs"]
+    old.pop("track_index")  # a demonstrations file from before pairs named their track
+    save_demos(tmp_path / "runs" / "demos" / "demos.npz", old)
+    assert run_task(specs["bc-tracks"], str(tmp_path))["demos_rebuilt"]
     data = collect(tmp_path)
     assert data["bc_tracks"]["mse_mean"] == rebuilt["mse_mean"]
     assert "| lagoon |" in render_markdown(data)

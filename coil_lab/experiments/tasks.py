@@ -76,13 +76,12 @@ def _bc_tracks(spec: dict, run_dir: Path, root: Path) -> dict:
 
     params = spec["params"]
     file = root / "runs" / spec["depends"][0] / "demos.npz"
-    rebuilt = not file.exists()
+    demos = load_demos(file) if file.exists() else None
+    rebuilt = demos is None or "track_index" not in demos  # gone, or written before pairs named their track
     if rebuilt:
         demos = collect_demos(guide=params["guide"], tracks=params["tracks"], laps=params["laps"],
                               config={"world": params.get("world", "paper")})
-    else:
-        demos = load_demos(file)
-    tracks = len(np.unique(demos["track_index"])) if "track_index" in demos else 0
+    tracks = len(np.unique(demos["track_index"]))
     if tracks < 2:  # one training track: nothing to leave out (the report says so)
         return {"folds": [], "mse_mean": None, "mse_pooled": None, "pairs": int(len(demos["actions"])),
                 "skipped": f"leave-one-track-out needs 2 training tracks or more, the demonstrations cover {tracks}",
