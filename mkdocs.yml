@@ -63,7 +63,10 @@ nav:
       - "Results: classic-quick": results/classic-quick/report.md
       - "Results: classic-quick-paper": results/classic-quick-paper/report.md
       - "Results: transfer-lagoon": results/transfer-lagoon/report.md
-  - Studies: studies.md
+  - Studies:
+      - studies.md
+      - "Study: ablation": results/studies/ablation/report.md
+      - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md
   - Robot link: robot.md
