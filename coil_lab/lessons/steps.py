@@ -347,6 +347,54 @@ def _print_listening(name: str, s: dict | None) -> None:
          + ("" if s["finished"] else "  [did not finish]"))
 
 
+def _listening_6(spec: str, track: str) -> dict | None:
+    """Lesson 6: one lap of ``track`` by ``spec`` with both listening figures (agreement and influence)."""
+    from coil_lab.agents.listening import EpisodeListener
+    from coil_lab.agents.rollout import Rollout
+
+    env = _env(track)
+    try:
+        driver = _load(spec)
+    except Exception:  # noqa: BLE001 - a model of another world, a missing file
+        return None
+    listener = EpisodeListener(env.tracks[0], ["centre"], seed=0, driver=driver)
+    r = Rollout(env, driver, on_step=listener.on_step)
+    listener.start(*r.reset(seed=0))
+    r.run()
+    rep = listener.report()
+    rep["agreement"]["finished"] = bool(r.episode.info["is_success"])
+    return rep
+
+
+def _print_influence(name: str, rep: dict | None) -> None:
+    if rep is None:
+        return
+    inf = rep["influence"]
+    if not inf or not inf.get("applicable"):
+        _say(f"  {name:<24} influence: not applicable (no guide input)")
+        return
+    g = inf["per_guide"]["centre"]
+    _say(f"  {name:<24} influence of the guide: {g['mean_abs_deg_per_deg'] or 0:.2f}° of steering per degree of "
+         f"suggestion (straights {inf['straights']['centre']['mean_abs_deg_per_deg'] or 0:.2f}, corners "
+         f"{inf['corners']['centre']['mean_abs_deg_per_deg'] or 0:.2f}); the suggestion replaced by 0 moves the "
+         f"steering {g['neutral_mean_abs_deg'] or 0:.1f}°")
+
+
+def _flip_6(spec: str, track: str) -> None:
+    """Lesson 6: the same lap with only the guide's input changed (eval --guide-input)."""
+    from coil_lab.agents.evaluate import evaluate
+
+    try:
+        rows = {g: evaluate(spec, tracks=track, trials=1, laps=1, workers=1, guide_input=g)["records"][0]
+                for g in ("real", "flip")}
+    except Exception:  # noqa: BLE001 - a model of another world, a missing file
+        return
+    for g, r in rows.items():
+        how = "completed the lap" if r["success"] else f"crashed ({(r['crash'] or 'time limit').replace('_', ' ')})"
+        _say(f"    guide input {'real' if g == 'real' else 'sign flipped':<12}: {how} after {r['steps']} steps, "
+             f"reward {r['reward']:.1f}")
+
+
 def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
     steps = steps or (2048 if quick else 98304)
     curves = {}
@@ -356,12 +404,20 @@ def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
     for name, curve in curves.items():
         _print_curve("\n" + name, curve)
     _plot_curves(curves, out / "rl_vs_coil.png")
-    _say("\nWhere does the COIL agent follow its guide? One lap of summit:")
-    _print_listening("your COIL (this run)", _listening(str(out / "coil.zip"), ["centre"], "summit"))
+    _say("\nWhere does the COIL agent follow its guide (agreement), and how much does it use it (influence)? "
+         "One lap of summit:")
+    drivers = [("your COIL (this run)", str(out / "coil.zip"))]
     if world_of_model("models/coil.zip") == "paper":
-        _print_listening("shipped models/coil.zip", _listening("models/coil.zip", ["centre"], "summit"))
+        drivers.append(("shipped models/coil.zip", "models/coil.zip"))
     else:
         _say(f"  shipped models/coil.zip: trained in the {world_of_model('models/coil.zip')} world, skipped")
+    for name, spec in drivers:
+        rep = _listening_6(spec, "summit")
+        _print_listening(name, None if rep is None else rep["agreement"])
+        _print_influence(name, rep)
+    if len(drivers) > 1:
+        _say("\nDoes the shipped COIL use its guide? The same lap of summit, only the guide's input changed:")
+        _flip_6("models/coil.zip", "summit")
     # your own run of `reproduce --scale quick` if there is one, else the committed one
     report = next((p for p in (Path("results/paper-quick/report.md"), Path("docs/results/paper-quick/report.md"))
                    if p.exists()), None)
