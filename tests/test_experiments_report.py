@@ -113,7 +113,7 @@ def _set_first_success(root, rl, coil):
 
 
 def test_first_3_lap_episode_verdict_follows_the_numbers(tmp_path):
-    from coil_lab.experiments.report import CLAIM_FIRST
+    from coil_lab.experiments.verdicts import CLAIM_FIRST
 
     make_folder(tmp_path)
     assert _claims(tmp_path)[CLAIM_FIRST][0] == "not testable at this scale"  # no seed of either got there
@@ -140,7 +140,7 @@ def _bc_tracks_result(root, mses):
 
 
 def test_bc_track_wise_split_in_the_report_and_its_verdict(tmp_path):
-    from coil_lab.experiments.report import CLAIM_BC
+    from coil_lab.experiments.verdicts import CLAIM_BC
 
     make_folder(tmp_path)
     _bc_tracks_result(tmp_path, [0.01, 0.03, 0.02])
@@ -156,7 +156,7 @@ def test_bc_track_wise_split_in_the_report_and_its_verdict(tmp_path):
 
 @pytest.mark.slow
 def test_whole_run_figure_and_partial_folder(tmp_path):
-    from coil_lab.experiments.report import CLAIM_BC, CLAIM_CURVE, CLAIM_CURVE_FULL
+    from coil_lab.experiments.verdicts import CLAIM_BC, CLAIM_CURVE, CLAIM_CURVE_FULL
 
     make_folder(tmp_path)
     _bc_tracks_result(tmp_path, [0.01, 0.03, 0.02])
@@ -270,7 +270,7 @@ def test_bc_tracks_run_at_smoke_scale_rebuilds_missing_demos_to_the_same_numbers
 
 
 def test_claims_whose_runs_have_not_finished_say_not_run_yet(tmp_path):
-    from coil_lab.experiments.report import CLAIM_LAP, CLAIM_REWARD, CLAIM_TABLE1
+    from coil_lab.experiments.verdicts import CLAIM_LAP, CLAIM_REWARD, CLAIM_TABLE1
 
     make_folder(tmp_path)
     for run in ("train-coil-s0", "train-coil-s1", "train-coil-s2", "eval-coil-test"):

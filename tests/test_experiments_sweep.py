@@ -73,7 +73,7 @@ def test_smoke_sweep_killed_midway_then_completed_without_redoing_runs(tmp_path)
                     "| random 20 % of the pairs |", "![Figure 6 over the whole run](figure6-full.png)",
                     "| claim of the paper | verdict | evidence | the paper |"):
         assert heading in report
-    from coil_lab.experiments.report import CLAIM_BC, CLAIM_FIRST
+    from coil_lab.experiments.verdicts import CLAIM_BC, CLAIM_FIRST
 
     for claim in (CLAIM_FIRST, CLAIM_BC):
         assert f"| {claim} | **" in report

@@ -1,20 +1,10 @@
-"""The reproduction report: Tables 1 and 2, Figure 6, the BC error and a verdict per claim, beside the paper.
+"""The reproduction report: Tables 1 and 2, Figure 6 (the paper's window and the whole run), the BC
+errors (random and track-wise splits) and a verdict per claim, beside the paper.
 
-``collect(root)`` gathers every finished run's ``result.json`` under
-``root/runs/`` (runs from several machines can be merged by copying their
-folders there); ``build_report(root)`` writes ``report.md``, ``results.json``,
-the CSVs and ``figure6.png``.
-
-Run results (written by :mod:`coil_lab.experiments.tasks`):
-
-* train: ``{"kind": "train", "label": "rl"|"coil", "seed", "steps", "max_avg_reward",
-  "curve_t": [...], "curve_r": [...]}`` — the average episode reward of each
-  PPO iteration (paper footnote 1) against the steps at its end.
-* eval: ``{"kind": "eval", "driver": "guide"|"oil"|"rl"|"coil", "split": "test"|"train",
-  "seed", "trials": [{"track", "completed", "crashed", "lap_times", "smoothness", "reward"}, ...]}``.
-* bc: ``{"kind": "bc", "mse", "pairs"}`` — a random split of the pairs.
-* bc-tracks: ``{"kind": "bc-tracks", "folds": [{"track", "pairs", "mse", "mse_zero"}], "mse_mean",
-  "mse_pooled", "pairs"}`` — leave-one-track-out (:mod:`coil_lab.experiments.bc_tracks`).
+``build_report(root)`` writes ``report.md``, ``results.json``, the CSVs, ``figure6.png`` and
+``figure6-full.png`` from every finished run under ``root/runs/`` (runs from several machines can be
+merged by copying their folders there); the numbers come from :mod:`coil_lab.experiments.tables`, the
+verdicts from :mod:`coil_lab.experiments.verdicts`.
 """
 
 from __future__ import annotations
@@ -28,259 +18,25 @@ from pathlib import Path
 import numpy as np
 
 from coil_lab.experiments.config import PAPER
-from coil_lab.experiments.manifest import read_result, write_json
-from coil_lab.experiments.stats import Summary, fmt_p, paired_greater, summarise, welch_greater
+from coil_lab.experiments.manifest import write_json
+from coil_lab.experiments.stats import Summary, fmt_p, welch_greater
+from coil_lab.experiments.tables import (
+    DRIVER_NAMES,
+    DRIVERS,
+    coil_vs_rl,
+    collect,
+    first_success,
+    learning_curves,
+    paper_clock,
+    table1,
+    table2,
+)
+from coil_lab.experiments.verdicts import verdicts
 from coil_lab.tracks.io import atomic_write_text
 
-DRIVERS = ("guide", "oil", "rl", "coil", "bc-ppo", "jsrl", "residual", "dagger")  # reproduce --methods adds the last 4
-DRIVER_NAMES = {"guide": "Guide policy", "oil": "OIL (BC)", "rl": "RL (PPO)", "coil": "COIL",
-                "bc-ppo": "BC-initialised PPO", "jsrl": "Jump-start RL", "residual": "Residual RL",
-                "dagger": "DAgger (RF)"}
-ALPHA = 0.05
-
-
-def collect(root: str | Path) -> dict:
-    """All finished runs of a results folder, grouped for the report."""
-    root = Path(root)
-    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "bc_tracks": None, "demos": None}
-    manifest = root / "manifest.json"
-    if manifest.exists():
-        try:
-            blob = json.loads(manifest.read_text(encoding="utf-8"))
-            out["config"] = blob.get("config", {})
-            out["planned"] = sorted(r["id"] for r in blob.get("runs", []))
-        except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
-            out["config"] = {}
-    out["finished"] = []
-    for run_dir in sorted((root / "runs").glob("*")):
-        result = read_result(run_dir)
-        if result is None:
-            continue
-        out["finished"].append(run_dir.name)
-        kind = result.get("kind")
-        if kind in ("train", "dagger"):
-            out["training"].setdefault(result["label"], []).append(result)
-        elif kind == "eval":
-            _backfill_trial_seeds(result, run_dir)
-            split = out["eval"].setdefault(result["split"], {})
-            split.setdefault(result["driver"], []).extend(
-                dict(t, seed=result.get("seed")) for t in result["trials"])
-        elif kind == "bc":
-            out["bc"] = result
-        elif kind == "bc-tracks":
-            out["bc_tracks"] = result
-        elif kind == "demos":
-            out["demos"] = result
-    for runs in out["training"].values():
-        runs.sort(key=lambda r: r.get("seed", 0))
-    return out
-
-
-def _backfill_trial_seeds(result: dict, run_dir: Path) -> None:
-    """Results written before trials carried their seed: take it from the run's eval.json (same order)."""
-    trials = result.get("trials", [])
-    if not trials or all("trial_seed" in t for t in trials):
-        return
-    try:
-        records = json.loads((run_dir / "eval.json").read_text(encoding="utf-8"))["records"]
-    except (OSError, json.JSONDecodeError, KeyError):
-        return
-    if len(records) == len(trials) and all(r.get("track") == t.get("track") for r, t in zip(records, trials, strict=False)):
-        for r, t in zip(records, trials, strict=False):
-            t["trial_seed"] = r.get("seed")
-
-
-# ---------------------------------------------------------------------------- tables
-def table1(data: dict) -> dict:
-    rl = [r["max_avg_reward"] for r in data["training"].get("rl", [])]
-    coil = [r["max_avg_reward"] for r in data["training"].get("coil", [])]
-    return {"rl": summarise(rl), "coil": summarise(coil), "p": welch_greater(coil, rl),
-            "rl_values": rl, "coil_values": coil}
-
-
-def driver_metrics(trials: list[dict]) -> dict[str, Summary]:
-    lap_times = [t for trial in trials for t in trial.get("lap_times", [])]
-    return {
-        "lap_time": summarise(lap_times),
-        "smoothness": summarise([t.get("smoothness") for t in trials]),
-        "reward": summarise([t.get("reward") for t in trials]),
-        "crash_rate": summarise([1.0 if t.get("crashed") else 0.0 for t in trials]),
-        "completion": summarise([1.0 if t.get("completed") else 0.0 for t in trials]),
-    }
-
-
-def table2(data: dict, split: str = "test") -> dict:
-    trials = data["eval"].get(split, {})
-    rows = {d: driver_metrics(trials[d]) for d in DRIVERS if trials.get(d)}
-    p, test = coil_vs_rl(trials.get("coil", []), trials.get("rl", []))
-    return {"rows": rows, "p_reward": p, "test": test, "trials": trials}
-
-
-def coil_vs_rl(coil: list[dict], rl: list[dict]) -> tuple[float, str]:
-    """One-sided test that COIL's per-trial reward is higher than RL's: (p, the test's name).
-
-    When every trial of one has a twin in the other — same model seed, track
-    and trial seed, so the same start pose — the test is paired (track
-    differences cancel); otherwise it is Welch's.
-    """
-    def key(t):
-        return (t.get("seed"), t.get("track"), t.get("trial_seed"))
-
-    rl_by_key = {key(t): t["reward"] for t in rl}
-    paired = bool(coil) and len(coil) == len(rl) and all(t.get("trial_seed") is not None for t in coil) \
-        and all(key(t) in rl_by_key for t in coil)
-    if paired:
-        return paired_greater([t["reward"] for t in coil], [rl_by_key[key(t)] for t in coil]), \
-            f"paired t-test over {len(coil)} same-start trials"
-    return welch_greater([t["reward"] for t in coil], [t["reward"] for t in rl]), "Welch test"
-
-
-def learning_curves(data: dict, window: int | None) -> dict:
-    """Per method: a common step grid, the mean and std over seeds of the average episode reward."""
-    out = {}
-    runs_all = [r for runs in data["training"].values() for r in runs if r.get("curve_t")]
-    if not runs_all:
-        return out
-    horizon = min(max(r["curve_t"]) for r in runs_all)
-    if window:
-        horizon = min(horizon, window)
-    start = min(max(min(r["curve_t"]) for r in runs_all), horizon)
-    grid = np.linspace(start, horizon, 50)
-    for label, runs in data["training"].items():
-        ys = []
-        for r in runs:
-            t = np.asarray(r.get("curve_t", []), float)
-            y = np.asarray(r.get("curve_r", []), float)
-            if len(t) == 0:
-                continue
-            ys.append(np.interp(grid, t, y, left=np.nan))
-        if ys:
-            stack = np.vstack(ys)
-            import warnings
-
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # steps no seed has reached: nan
-                mean = np.nanmean(stack, axis=0)
-                std = np.nanstd(stack, axis=0)
-            out[label] = {"t": grid, "mean": mean, "std": std, "runs": stack}
-    return out
-
-
-def early_areas(data: dict, window: int | None) -> dict[str, list[float]]:
-    """Per method and seed, the mean of the learning curve over the early window (how fast it learns)."""
-    import warnings
-
-    curves = learning_curves(data, window)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a run with no episode in the window: nan, not a warning
-        return {label: [float(np.nanmean(run)) for run in c["runs"]] for label, c in curves.items()}
-
-
-# ---------------------------------------------------------------------------- verdicts
-def _verdict(better: bool, p: float) -> str:
-    if not better:
-        return "does not hold"
-    if p is None or math.isnan(p):
-        return "not testable at this scale"
-    return "holds" if p < ALPHA else "not significant at this scale"
-
-
-NOT_RUN = "not run yet"  # the runs a claim needs have not finished in this folder
-CLAIM_TABLE1 = "COIL reaches a higher max average episode reward than RL in training (Table 1)"
-CLAIM_REWARD = "COIL has the highest mean reward on the unseen test tracks (Table 2)"
-CLAIM_LAP = "COIL has the lowest mean lap time of the four drivers (Table 2)"
-CLAIM_CURVE = "COIL learns faster than RL early in training (Figure 6)"
-CLAIM_CURVE_FULL = "COIL's learning curve is above RL's over the whole run (Figure 6, whole run)"
-CLAIM_FIRST = "COIL completes its first 3-lap training episode in fewer steps than RL"
-CLAIM_BC = "Behavioral Cloning imitates the guide with a held-out MSE of about 0.015 (BC figures)"
-
-
-def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
-    """(claim, verdict, evidence, the paper's value) for each claim of the paper."""
-    out = []
-    t1 = table1(data)
-    better = t1["coil"].n and t1["rl"].n and t1["coil"].mean > t1["rl"].mean
-    p1 = PAPER["table1"]
-    out.append((CLAIM_TABLE1, _verdict(bool(better), t1["p"]) if t1["coil"].n and t1["rl"].n else NOT_RUN,
-                f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()} ({t1['coil'].n} and {t1['rl'].n} seeds), "
-                f"one-sided Welch p = {fmt_p(t1['p'])}",
-                f"COIL {p1['coil']} vs RL {p1['rl']} (6 seeds each), p = {p1['p']}"))
-
-    t2 = table2(data, "test")
-    rows = t2["rows"]
-    p2 = PAPER["table2"]
-    clock = paper_clock(data.get("config", {}))
-    if rows:
-        best = max(rows, key=lambda d: rows[d]["reward"].mean)
-        out.append((CLAIM_REWARD, _verdict(best == "coil", t2["p_reward"]) if {"coil", "rl"} <= set(rows) else NOT_RUN,
-                    f"highest: {DRIVER_NAMES[best]} ({rows[best]['reward'].fmt()}); COIL vs RL one-sided "
-                    f"p = {fmt_p(t2['p_reward'])}",
-                    f"COIL {p2['coil']['reward']} highest (RL {p2['rl']['reward']}), "
-                    f"p = {p2['p_reward_coil_vs_rl']:.2e}"))
-        timed = {d: m for d, m in rows.items() if m["lap_time"].n}
-        if timed:
-            fastest = min(timed, key=lambda d: timed[d]["lap_time"].mean)
-            others = [d for d in timed if d != "coil"]
-
-            def both_clocks(d):
-                lap = timed[d]["lap_time"]
-                return f"{lap.fmt(2)} s ({lap.mean * clock:.2f} s on the paper's clock)"
-
-            if fastest == "coil" and others:
-                runner_up = min(others, key=lambda d: timed[d]["lap_time"].mean)
-                laps_c = [t for tr in t2["trials"]["coil"] for t in tr.get("lap_times", [])]
-                laps_o = [t for tr in t2["trials"][runner_up] for t in tr.get("lap_times", [])]
-                p = welch_greater([-t for t in laps_c], [-t for t in laps_o])
-                evidence = (f"COIL {both_clocks('coil')} vs next fastest {DRIVER_NAMES[runner_up]} "
-                            f"{both_clocks(runner_up)}, p = {fmt_p(p)}")
-            else:
-                p = math.nan
-                evidence = (f"fastest: {DRIVER_NAMES[fastest]} {both_clocks(fastest)}"
-                            + (f"; COIL {both_clocks('coil')}" if "coil" in timed and fastest != "coil" else "")
-                            if "coil" in timed else "COIL completed no lap" if "coil" in rows else "COIL not evaluated yet")
-            out.append((CLAIM_LAP, _verdict(fastest == "coil", p) if "coil" in rows else NOT_RUN, evidence,
-                        f"COIL {p2['coil']['lap_time']} s, next RL {p2['rl']['lap_time']} s (no test given)"))
-    for claim, win, paper in ((CLAIM_CURVE, window, "COIL above RL over the first 200,000 steps (a figure, no test)"),
-                              (CLAIM_CURVE_FULL, None, "not shown (the paper plots the first 200,000 steps)")):
-        areas = early_areas(data, win)
-        if areas.get("coil") and areas.get("rl"):
-            c, r = summarise(areas["coil"]), summarise(areas["rl"])
-            p = welch_greater(areas["coil"], areas["rl"])
-            span = "the plotted window" if win else "the whole run"
-            out.append((claim, _verdict(c.mean > r.mean, p),
-                        f"mean average episode reward over {span}: COIL {c.fmt()} vs RL {r.fmt()}, p = {fmt_p(p)}",
-                        paper))
-    fs = first_success(data)
-    if fs.get("rl") and fs.get("coil"):
-        rl_done = [s for s in fs["rl"] if s is not None]
-        coil_done = [s for s in fs["coil"] if s is not None]
-        if not coil_done and not rl_done:
-            verdict, p = "not testable at this scale", math.nan
-        elif not coil_done:
-            verdict, p = "does not hold", math.nan
-        else:
-            p = welch_greater([-s for s in coil_done], [-s for s in rl_done])
-            quicker = len(coil_done) > len(rl_done) or (
-                len(coil_done) == len(rl_done) and float(np.median(coil_done)) < float(np.median(rl_done)))
-            verdict = _verdict(quicker, p) if rl_done else ("holds" if quicker else "does not hold")
-
-        def med(done, n):
-            return f"median {int(np.median(done)):,} ({len(done)} of {n} seeds)" if done else f"never (0 of {n} seeds)"
-
-        out.append((CLAIM_FIRST, verdict,
-                    f"COIL {med(coil_done, len(fs['coil']))} vs RL {med(rl_done, len(fs['rl']))}, "
-                    f"one-sided Welch p = {fmt_p(p)} (seeds that got there)",
-                    "not given as a number (Figure 6: COIL learns faster)"))
-    bc, lo = data.get("bc"), data.get("bc_tracks")
-    lo = lo if lo and lo.get("mse_mean") is not None else None  # skipped: one training track
-    if bc or lo:
-        shown = lo["mse_mean"] if lo else bc["mse"]
-        parts = ([f"random split {bc['mse']:.5f}"] if bc else []) + (
-            [f"leave-one-track-out {lo['mse_mean']:.5f} (mean over {len(lo['folds'])} tracks)"] if lo else [])
-        out.append((CLAIM_BC, "holds" if shown <= PAPER["bc_mse"] else "does not hold (higher error)",
-                    "; ".join(parts) + ("" if lo else "; no track-wise split"),
-                    f"{PAPER['bc_mse']} from {PAPER['bc_pairs']:,} pairs (split and units not described)"))
-    return out
+# the names other modules and tests import from here
+__all__ = ["DRIVERS", "DRIVER_NAMES", "build_report", "coil_vs_rl", "collect", "render_markdown", "table1",
+           "table2", "verdicts"]
 
 
 # ---------------------------------------------------------------------------- writing
@@ -324,15 +80,6 @@ def _csv(rows: list[list]) -> str:
     return buf.getvalue()
 
 
-def paper_clock(cfg: dict) -> float:
-    """The paper's seconds per simulated second in the sweep's world (0.5 in the paper world)."""
-    from coil_lab.env.worlds import WORLDS
-
-    # a sweep recorded before worlds were named ran in the classic world
-    world = WORLDS.get(cfg.get("world", "classic")) if isinstance(cfg, dict) else None
-    return world.sim.paper_clock if world is not None else 1.0
-
-
 def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
     lines = ["| driver | mean lap time (s, simulated) | lap time (s, paper's clock) | mean smoothness | mean reward "
              "| crash rate | completion |"
@@ -357,11 +104,6 @@ def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
                  + (f" (paper: {PAPER['table2']['p_reward_coil_vs_rl']:.2e})" if paper else "")
                  + f". {n_trials} trials in all.")
     return lines
-
-
-def first_success(data: dict) -> dict:
-    """Per method: the training step of each seed's first episode that completed every lap (None: never)."""
-    return {label: [r.get("first_success_step") for r in runs] for label, runs in data["training"].items()}
 
 
 def _first_success_md(data: dict) -> list[str]:
@@ -537,3 +279,4 @@ def build_report(root: str | Path) -> Path:
         rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"], strict=False)]
     atomic_write_text(root / "curves-full.csv", _csv(rows))
     return root / "report.md"
+
