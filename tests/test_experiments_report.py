@@ -278,3 +278,16 @@ def test_claims_whose_runs_have_not_finished_say_not_run_yet(tmp_path):
     claims = _claims(tmp_path)
     assert claims[CLAIM_TABLE1][0] == claims[CLAIM_REWARD][0] == claims[CLAIM_LAP][0] == "not run yet"
     assert claims[CLAIM_LAP][1] == "COIL not evaluated yet"
+
+
+def test_table2_on_the_training_tracks_follows_its_numbers(tmp_path):
+    make_folder(tmp_path)
+    for driver, reward, laps in (("rl", 100.0, [60.0]), ("coil", 300.0, [50.0, 52.0])):
+        write_json(tmp_path / "runs" / f"eval-{driver}-train" / "result.json",
+                   {"kind": "eval", "driver": driver, "split": "train", "seed": 0,
+                    "trials": [_trial("c", reward, laps), _trial("d", reward + 10.0, laps)]})
+    report = render_markdown(collect(tmp_path))
+    train = report.split("## The same on the training tracks (generalisation gap)", 1)[1].split("## Steps", 1)[0]
+    assert "| RL (PPO) | 60.00 ± 0.00 | 30.00 ± 0.00 |" in train  # both clocks: simulated, then the paper's
+    assert "| COIL | 51.00 ± 1.15 | 25.50 ± 0.58 | 0.100 ± 0.000 | 305.0 ± 7.1 |" in train
+    assert "paper lap time" not in train  # the paper gives no training-track values
