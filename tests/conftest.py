@@ -21,7 +21,6 @@ SLOW = (
     "tests/test_eval.py::test_shipped_models_load_and_lap_a_test_track",
     "tests/test_env.py::test_scripted_centre_line_driver_laps_every_shipped_track",
     "tests/test_bc.py",
-    "tests/test_experiments_report.py",
     "tests/test_editor_app.py",
     "tests/test_app.py",
     "tests/test_robot.py",

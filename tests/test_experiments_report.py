@@ -35,6 +35,7 @@ def make_folder(root):
     (runs / "train-rl-s9").mkdir(parents=True)  # an unfinished run: no result.json, ignored
 
 
+@pytest.mark.slow  # draws both figures
 def test_report_for_a_hand_made_folder(tmp_path):
     make_folder(tmp_path)
     report = build_report(tmp_path).read_text()
