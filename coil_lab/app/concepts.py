@@ -55,8 +55,17 @@ def concept_sections(run) -> list[tuple[str, list[str]]]:
         ("G, A and Δ", [
             "G (green, dashed, hollow tip): the guide's suggested steering. Green always means a guide.",
             "A (solid, in the driver's colour): the steering the agent chose; Y (violet) when you drive.",
-            "Δ = A − G: how far the agent departs from the advice. The strip chart fills the gap between them, "
-            "and the listening map (L) colours the path by |A − G|.",
+            "Δ = A − G: how far the agent departs from the advice. The strip chart fills the gap between them.",
+        ]),
+        ("Does the agent listen to its guide?", [
+            "Two questions, two measures. Agreement: is the steering the same as the advice (|A − G| within 2°)? "
+            "Influence: does the advice move the steering? It is how many degrees A turns when G turns by one "
+            "degree, measured at every step: 0 means the agent ignores the advice, 1 that it follows every change.",
+            "The listening map (L) colours the path by influence for a COIL driver and by agreement for the others; "
+            "Shift+L switches. Measured on the shipped COIL: its steering is within 2° of the advice on only 4 % of "
+            "steps, yet it moves about 0.34° per degree of advice, and with the advice's sign flipped it crashed "
+            "in all 9 test trials (python main.py study ablation). It departs from its guide and still depends "
+            "on it: it uses the advice as information, not as an order.",
         ]),
         ("The reward, term by term", _reward_lines(run)),
         ("The numbers the network sees", _observation_lines(run)),
