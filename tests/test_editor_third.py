@@ -100,3 +100,15 @@ def test_return_in_the_save_dialogs_name_field_saves(tmp_path):
     for _ in range(3):
         app.step()
     assert target.exists() and app.dialogs.current is None and "saved" in app.status
+
+
+def test_ctrl_plus_in_the_editor_changes_the_shared_setting():
+    app = EditorApp(size=(3840, 2160))
+    app.step()
+    assert app.ui == 3
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_MINUS, mod=pygame.KMOD_LCTRL, unicode="-",
+                                         scancode=0))
+    for _ in range(2):
+        app.step()
+    assert app.ui == 2 and app.size == (1920, 1080) and settings.load("app")["ui_scale"] < 1.0
+    assert editor_scale((3840, 2160)) == 2  # the saved setting: the app and the next editor use it

@@ -134,6 +134,21 @@ class EditorApp(EditCommands, FileCommands):
         self.size = (size[0] // self.ui, size[1] // self.ui)
         self.screen = self.window if self.ui == 1 else pygame.Surface(self.size).convert()
 
+    def ui_step(self, times: float) -> None:
+        """Ctrl + / Ctrl −: the shared UI-scale setting times ``times`` (saved: the app uses it too), and the
+        editor laid out again at the whole-number scale it now gives."""
+        from coil_lab.app.app import UI_STEPS
+        from coil_lab.ui import settings
+
+        current = self.ui_factor if self.ui_factor is not None else float(settings.load("app").get("ui_scale", 1.0))
+        factor = min(UI_STEPS, key=lambda s: abs(s - current * times))
+        settings.save("app", {"ui_scale": factor})
+        self.ui_factor = factor
+        before = self.ui
+        self.resize(self.window.get_size())
+        note = "" if self.ui != before else " (this window keeps its size: a whole-number enlargement needs room)"
+        self.set_status(f"text size ×{factor:g}, shown ×{self.ui} here{note}; the app uses it too")
+
     def resize(self, size: tuple[int, int]) -> None:
         self._open_window((max(900, size[0]), max(640, size[1])))
         size = self.size
