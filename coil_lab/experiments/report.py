@@ -204,8 +204,8 @@ def render_markdown(data: dict) -> str:
     if data.get("figure"):
         lines += ["![Figure 6](figure6.png)", "",
                   f"Average episode reward of each PPO iteration over the first "
-                  f"{int(data['curve_horizon']):,} steps (the paper's Figure 6 shows the first "
-                  f"{int(window or 0):,}), mean ± std over seeds.", ""]
+                  f"{int(data['curve_horizon']):,} steps (`curve_steps` {int(window or 0):,}; the paper's "
+                  f"Figure 6 shows the first 200,000), mean ± std over seeds.", ""]
         if data.get("figure_full"):
             lines += ["![Figure 6 over the whole run](figure6-full.png)", "",
                       f"The same over the whole run: to {int(data['curve_horizon_full']):,} steps "
@@ -236,7 +236,7 @@ def build_report(root: str | Path) -> Path:
     curves = learning_curves(data, cfg.get("curve_steps"))
     data["figure"] = _figure(curves, root / "figure6.png", "Figure 6: early training")
     data["curve_horizon"] = float(max((c["t"][-1] for c in curves.values()), default=0.0))
-    full = learning_curves(data, None)
+    full = learning_curves(data, None, points=200)  # 2M steps: a point every 10k
     data["figure_full"] = _figure(full, root / "figure6-full.png", "Figure 6 over the whole run")
     data["curve_horizon_full"] = float(max((c["t"][-1] for c in full.values()), default=0.0))
     atomic_write_text(root / "report.md", render_markdown(data))

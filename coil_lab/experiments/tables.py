@@ -128,7 +128,7 @@ def coil_vs_rl(coil: list[dict], rl: list[dict]) -> tuple[float, str]:
     return welch_greater([t["reward"] for t in coil], [t["reward"] for t in rl]), "Welch test"
 
 
-def learning_curves(data: dict, window: int | None) -> dict:
+def learning_curves(data: dict, window: int | None, points: int = 50) -> dict:
     """Per method: a common step grid, the mean and std over seeds of the average episode reward."""
     out = {}
     runs_all = [r for runs in data["training"].values() for r in runs if r.get("curve_t")]
@@ -138,7 +138,7 @@ def learning_curves(data: dict, window: int | None) -> dict:
     if window:
         horizon = min(horizon, window)
     start = min(max(min(r["curve_t"]) for r in runs_all), horizon)
-    grid = np.linspace(start, horizon, 50)
+    grid = np.linspace(start, horizon, points)
     for label, runs in data["training"].items():
         ys = []
         for r in runs:

@@ -78,12 +78,13 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                         f"COIL {p2['coil']['lap_time']} s, next RL {p2['rl']['lap_time']} s (no test given)"))
     for claim, win, paper in ((CLAIM_CURVE, window, "COIL above RL over the first 200,000 steps (a figure, no test)"),
                               (CLAIM_CURVE_FULL, None, "not shown (the paper plots the first 200,000 steps)")):
-        areas = early_areas(data, win)
-        if areas.get("coil") and areas.get("rl"):
+        areas = {k: [a for a in v if not math.isnan(a)] for k, v in early_areas(data, win).items()}
+        if "coil" in areas and "rl" in areas:  # a seed with no episode ended in the window has no value
             c, r = summarise(areas["coil"]), summarise(areas["rl"])
             p = welch_greater(areas["coil"], areas["rl"])
             span = "the plotted window" if win else "the whole run"
-            out.append((claim, _verdict(c.mean > r.mean, p),
+            testable = bool(areas["coil"]) and bool(areas["rl"])
+            out.append((claim, _verdict(c.mean > r.mean, p) if testable else "not testable at this scale",
                         f"mean average episode reward over {span}: COIL {c.fmt()} vs RL {r.fmt()}, p = {fmt_p(p)}",
                         paper))
     fs = first_success(data)
