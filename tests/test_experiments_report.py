@@ -292,3 +292,14 @@ def test_table2_on_the_training_tracks_follows_its_numbers(tmp_path):
     assert "| RL (PPO) | 60.00 ± 0.00 | 30.00 ± 0.00 |" in train  # both clocks: simulated, then the paper's
     assert "| COIL | 51.00 ± 1.15 | 25.50 ± 0.58 | 0.100 ± 0.000 | 305.0 ± 7.1 |" in train
     assert "paper lap time" not in train  # the paper gives no training-track values
+
+
+def test_figure6_verdict_is_not_testable_when_a_method_has_no_episode_in_the_window(tmp_path):
+    from coil_lab.experiments.verdicts import CLAIM_CURVE
+
+    make_folder(tmp_path)
+    data = collect(tmp_path)
+    for r in data["training"]["rl"]:  # RL's first iteration ends after the window: no value there
+        r["curve_t"], r["curve_r"] = [2000, 3000], [1.0, 2.0]
+    claims = {c: v for c, v, _, _ in verdicts(data, 1000)}
+    assert claims[CLAIM_CURVE] == "not testable at this scale"
