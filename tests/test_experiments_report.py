@@ -221,10 +221,13 @@ def test_a_paper_scale_folder_continues_and_gains_only_the_bc_tracks_run(tmp_pat
     config = {**cfg.to_dict(), "versions": {"torch": "x"}}
     new = plan(cfg)
     old = [r for r in new if r.id != "bc-tracks"]  # the plan folders were started with
-    Manifest(tmp_path, config, old).mark("demos", "done")
+    Manifest(tmp_path, config, old)
+    for done in ("demos", "bc"):  # the folder's finished runs
+        write_json(tmp_path / "runs" / done / "result.json", {"kind": done})
     m = Manifest(tmp_path, config, new)  # no "started with different settings"
     assert set(m.state) - {r.id for r in old} == {"bc-tracks"} and m.state["bc-tracks"]["state"] == "pending"
-    assert [r.id for r in m.ready()][:1] == ["bc-tracks"] or "bc-tracks" not in [r.id for r in m.ready()]
+    assert m.state["demos"]["state"] == m.state["bc"]["state"] == "done"  # kept, not redone
+    assert "bc-tracks" in [r.id for r in m.ready()]  # its one dependency is done: it runs on this continue
     # the committed paper-scale folder: same settings, the same runs (ids and specs) plus bc-tracks
     from pathlib import Path
 
