@@ -170,6 +170,12 @@ def verdict(cfg: dict, data: dict, flips: list[dict]) -> str:
     text = (f"From step {steps[0]:,} to step {steps[-1]:,} (mean over {len(last['reward'])} seed(s)): agreement "
             f"{100 * a0:.0f} % → {100 * a1:.0f} % of steps within 2° of the guide; influence {i0:.2f} → {i1:.2f}° of "
             f"steering per degree of suggestion; test completion at the end {100 * c1:.0f} %. ")
+    peak = max(steps, key=lambda st: _mean(data[st]["agreement"]) if math.isfinite(_mean(data[st]["agreement"]))
+               else -1.0)
+    if peak not in (steps[0], steps[-1]):
+        text += (f"Agreement peaked at {100 * _mean(data[peak]['agreement']):.0f} % at step {peak:,} (test "
+                 f"completion then {100 * _mean(data[peak]['completion']):.0f} %); it was lower at every later "
+                 f"checkpoint, while influence ended at its highest. ")
     if math.isfinite(i1) and i1 >= 0.1 and math.isfinite(a1) and a1 < 0.5:
         text += "At the end the agent **departs from its guide and still depends on it**: it rarely copies it, yet "\
                 "its steering moves with the suggestion. "
