@@ -299,3 +299,27 @@ def test_a_driver_without_guide_input_is_coloured_by_agreement_and_says_influenc
     tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)
     assert app.painter.listening.shown["mode"] == "agreement"
     assert "influence does not apply" in app.painter.listening.shown["lines"][0]
+
+
+# ---------------------------------------------------------------- the studies `ablation` and `listening` (smoke)
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ablation", "listening"])
+def test_the_study_runs_at_smoke_scale_writes_its_report_and_resumes(name, tmp_path):
+    from coil_lab.experiments.studies import load_study
+
+    study = load_study(name)
+    assert set(study.SCALES) == {"smoke", "quick", "full"} and study.DESCRIPTION
+    report = study.run("smoke", tmp_path, 1)
+    text = report.read_text()
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert "## Verdict" in text and data["study"] == name and not data["failed"]
+    assert list(tmp_path.glob("*.png")), "no figure"
+    if name == "ablation":
+        rows = data["ablation"]["shipped"]
+        assert set(rows) == {"real", "flip"} and rows["real"]["influence_deg_per_deg"] > 0.05
+        assert rows["flip"]["reward"][0] < rows["real"]["reward"][0]
+    else:
+        assert set(data["series"]) == {"128", "256"} and len(data["flip_at_end"]) == 1
+    done = {str(p): p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*/result.json")}
+    study.run("smoke", tmp_path, 1)  # resumes: nothing is run again
+    assert {str(p): p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*/result.json")} == done and done

@@ -41,7 +41,7 @@ def has_guide_input(driver) -> bool:
 
 def not_applicable(driver) -> dict:
     """The influence entry of a driver without guide inputs: no number, a reason."""
-    name = getattr(driver, "name", type(driver).__name__)
+    name = str(getattr(driver, "path", "") or getattr(driver, "name", "") or type(driver).__name__)
     return {"applicable": False,
             "reason": f"this driver ({name}) has no guide input: its steering cannot depend on a suggestion it "
                       "never sees (zero by construction), so its influence is not applicable and no number is given"}
