@@ -1,4 +1,8 @@
-"""Where does the agent listen to its guide? The measure behind the app's listening map and ``eval --json``.
+"""Agreement: how closely a driver's steering matches its guide's suggestion (``listening.agreement``).
+
+Agreement says whether a driver *copies* its guide, not whether it *uses* it:
+for that, see :mod:`coil_lab.agents.influence` (``listening.influence``), which
+:class:`EpisodeListener` measures beside it when given the driver.
 
 The paper's own open question (§5: *which* guide the agent listens to, and
 *where*) as numbers. Each control step compares the steering the driver
