@@ -1,6 +1,6 @@
 """Training throughput: PPO steps/s on CoilLab/ConeTrack-v1 against a zero-cost environment of the same spaces.
 
-    python benchmarks/train_throughput.py [--methods ppo,coil] [--steps 10240] [--repeats 2] [--n-envs 1]
+    python benchmarks/train_throughput.py [--methods ppo,coil] [--steps 8192] [--repeats 3] [--n-envs 1]
 
 For each method (RL: plain PPO; COIL: PPO with the centre guide in the
 observation), the same PPO (the preset's settings, one torch thread) trains on
@@ -10,9 +10,10 @@ constant observation, reward 0, episodes of 1000 steps, under Monitor), so the
 difference is what simulating, perceiving and asking the guide cost. Each is
 timed after ``--warmup`` steps of training (torch start-up; perception caches
 its spline fits by the set of cones in view, so a track's first laps cost more
-than the rest of a run). Real and zero-cost runs alternate, ``--repeats``
-times each, so a change in the machine's load touches both; the ratio of the
-medians is printed with the load average before and after (goal >= 0.8).
+than the rest of a run). The four runs (each method on each environment) go
+round-robin, ``--repeats`` times, so a change in the machine's speed touches
+them alike; the ratio of the medians is printed with the load average before
+and after (goal >= 0.8).
 """
 
 from __future__ import annotations
@@ -85,8 +86,8 @@ def main() -> None:
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--methods", default="ppo,coil", help="comma-separated: ppo (RL), coil (default both)")
-    p.add_argument("--steps", type=int, default=10240, help="timed steps per measurement")
-    p.add_argument("--repeats", type=int, default=2, help="measurements of each (real, zero-cost), alternating")
+    p.add_argument("--steps", type=int, default=8192, help="timed steps per measurement")
+    p.add_argument("--repeats", type=int, default=3, help="measurements of each (real, zero-cost), alternating")
     p.add_argument("--n-envs", type=int, default=1)
     p.add_argument("--vec", default="auto", choices=["auto", "dummy", "subproc"])
     p.add_argument("--preset", default="fast")
@@ -103,19 +104,21 @@ def main() -> None:
     use_sub = args.vec == "subproc" or (args.vec == "auto" and args.n_envs > 1)
     out = {"preset": args.preset, "n_envs": args.n_envs, "vec": "subproc" if use_sub else "dummy",
            "steps": args.steps, "repeats": args.repeats, "load_before": load(), "methods": {}}
-    for method in methods:
-        guides = ["centre"] if method == "coil" else []
-        real, zero = [], []
-        for _ in range(args.repeats):
-            real.append(measure(make_vec_env(args.n_envs, "train", guides, EnvConfig(), None, args.vec), hp,
-                                args.steps, args.seed, args.warmup))
+    real: dict = {m: [] for m in methods}
+    zero: dict = {m: [] for m in methods}
+    for _ in range(args.repeats):  # round-robin over every (method, environment), so drift touches all alike
+        for method in methods:
+            guides = ["centre"] if method == "coil" else []
+            real[method].append(measure(make_vec_env(args.n_envs, "train", guides, EnvConfig(), None, args.vec), hp,
+                                        args.steps, args.seed, args.warmup))
             fns = [ZeroFactory(20 + len(guides)) for _ in range(args.n_envs)]
             zero_env = SubprocVecEnv(fns, start_method=safe_start_method()) if use_sub else DummyVecEnv(fns)
-            zero.append(measure(zero_env, hp, args.steps, args.seed, args.warmup))
-        r, z = float(np.median(real)), float(np.median(zero))
+            zero[method].append(measure(zero_env, hp, args.steps, args.seed, args.warmup))
+    for method in methods:
+        r, z = float(np.median(real[method])), float(np.median(zero[method]))
         out["methods"][method] = {"cone_track_steps_per_s": round(r, 1), "zero_cost_steps_per_s": round(z, 1),
-                                  "ratio": round(r / z, 3), "cone_track_runs": [round(x, 1) for x in real],
-                                  "zero_cost_runs": [round(x, 1) for x in zero]}
+                                  "ratio": round(r / z, 3), "cone_track_runs": [round(x, 1) for x in real[method]],
+                                  "zero_cost_runs": [round(x, 1) for x in zero[method]]}
     out["load_after"] = load()
     print(f"PPO ({args.preset} preset, {args.n_envs} env(s), {out['vec']}), {args.steps} steps x {args.repeats} "
           f"each; load average {out['load_before']} before, {out['load_after']} after:")
