@@ -66,6 +66,7 @@ nav:
   - Studies:
       - studies.md
       - "Study: ablation": results/studies/ablation/report.md
+      - "Study: listening": results/studies/listening/report.md
       - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md
