@@ -63,6 +63,11 @@ def test_every_manual_page_is_in_the_nav():
     pages = set(nav_pages((ROOT / "mkdocs.yml").read_text(encoding="utf-8")))
     loose = sorted(p.name for p in DOCS.glob("*.md") if p.name not in pages)
     assert not loose, f"docs/ pages missing from mkdocs.yml's nav: {loose}"
+    # a committed report (docs/results/**/report.md) is a page too: the strict build refuses one left out
+    reports = sorted(p.relative_to(DOCS).as_posix() for p in (DOCS / "results").rglob("report.md"))
+    assert reports, "no committed reports under docs/results"
+    loose = [r for r in reports if r not in pages]
+    assert not loose, f"reports missing from mkdocs.yml's nav: {loose}"
 
 
 @pytest.mark.parametrize("name", ["README.md"])
