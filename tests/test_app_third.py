@@ -97,6 +97,7 @@ def test_a_recording_in_progress_is_named_in_the_question(tmp_path):
     app.close()
 
 
+@pytest.mark.slow
 def test_python_main_takes_the_app_options_and_f11_toggles_fullscreen(monkeypatch):
     import coil_lab.app.app as app_module
     from coil_lab.cli import main
@@ -179,6 +180,7 @@ def test_the_dial_shows_every_guide_and_names_you_y_when_you_drive():
     app.close()
 
 
+@pytest.mark.slow
 def test_the_rates_say_when_the_simulation_falls_behind_the_chosen_speed():
     app = make(mode="watch")
     for _ in range(40):  # frames of 0.4 s: more than a frame may owe, so the simulation runs slower than ×2
@@ -198,6 +200,7 @@ def _drive(app):
     return app.run
 
 
+@pytest.mark.slow
 def test_keyboard_steering_a_student_can_hold():
     app = make(mode="drive", drivers=["human"], track="summit")  # the paper's rate, x2: 60 steps a second
     run = _drive(app)

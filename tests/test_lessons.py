@@ -92,6 +92,7 @@ def test_a_wrong_answer_is_explained():
     assert not report.passed and "abs" in report.problem
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", NUMBERS)
 def test_headless_steps_run_to_the_end(n, tmp_path, capsys):
     """Each lesson's quick budget runs to the end and prints the figures recorded for it
