@@ -92,11 +92,13 @@ def _slim(listening: dict) -> dict:
 
 
 # ---------------------------------------------------------------------- report
-def _influence(ls: dict) -> float | None:
+def guide_mean(ls: dict, key: str = "mean_abs_deg_per_deg") -> float | None:
+    """The mean over guides of one influence figure (``mean_abs_deg_per_deg``: influence; ``neutral_mean_abs_deg``:
+    the effect of a neutral suggestion), or None for a driver without guide inputs or without the figure."""
     inf = (ls or {}).get("influence") or {}
     if not inf.get("applicable"):
         return None
-    vals = [v["mean_abs_deg_per_deg"] for v in inf["per_guide"].values() if v["mean_abs_deg_per_deg"] is not None]
+    vals = [v[key] for v in inf["per_guide"].values() if v[key] is not None]
     return float(np.mean(vals)) if vals else None
 
 
@@ -141,7 +143,7 @@ def model_rows(cfg: dict, res: dict, label: str) -> tuple[list[list], dict]:
         ls = r["listening"]["overall"]
         data[g] = {"completion": float(np.mean(done)), "reward": common.mean_ci(rewards)[:2],
                    "reward_vs_real": [d, half, p], "ended": _ended(r["trials"]),
-                   "influence_deg_per_deg": _influence(ls), "agreement_within_2deg": _agreement(ls),
+                   "influence_deg_per_deg": guide_mean(ls), "agreement_within_2deg": _agreement(ls),
                    "per_track": {t: {"completion": float(np.mean([x["completed"] for x in r["trials"]
                                                                   if x["track"] == t])),
                                      "reward": float(np.mean([x["reward"] for x in r["trials"] if x["track"] == t]))}

@@ -92,14 +92,6 @@ def train_stage(params: dict, run_dir: Path, root: Path) -> dict:
 
 
 # ---------------------------------------------------------------------- report
-def _neutral(ls: dict) -> float | None:
-    inf = (ls or {}).get("influence") or {}
-    if not inf.get("applicable"):
-        return None
-    vals = [v["neutral_mean_abs_deg"] for v in inf["per_guide"].values() if v["neutral_mean_abs_deg"] is not None]
-    return float(np.mean(vals)) if vals else None
-
-
 def series(cfg: dict, res: dict) -> dict:
     """Per checkpoint step, each seed's figures: completion, reward, agreement, influence, neutral effect."""
     out = {}
@@ -113,8 +105,8 @@ def series(cfg: dict, res: dict) -> dict:
             row["completion"].append(float(np.mean([t["completed"] for t in r["trials"]])))
             row["reward"].append(float(np.mean([t["reward"] for t in r["trials"]])))
             row["agreement"].append(ablation._agreement(ls))
-            row["influence"].append(ablation._influence(ls))
-            row["neutral"].append(_neutral(ls))
+            row["influence"].append(ablation.guide_mean(ls))
+            row["neutral"].append(ablation.guide_mean(ls, "neutral_mean_abs_deg"))
         out[steps] = row
     return out
 
