@@ -26,6 +26,7 @@ is the one-line reason, so every ``except OSError`` that prints
 from __future__ import annotations
 
 import errno
+import json
 import os
 import re
 import stat
@@ -92,6 +93,21 @@ def read_limited(path, limit: int) -> bytes:
     """At most ``limit + 1`` bytes of the regular file ``path`` (more than ``limit`` means "too large")."""
     with open_regular(path) as fh:
         return fh.read(int(limit) + 1)
+
+
+def read_small_json(path, what: str, limit: int = 1 << 20):
+    """The JSON value of a small settings file ``path`` (a regular file of at most ``limit`` bytes; ``what`` names
+    it in the size message). Any failure is a ``ValueError`` whose text is the reason alone, in one line, for the
+    caller to put after the file's name."""
+    try:
+        blob = read_limited(path, limit)
+        if len(blob) > limit:
+            raise ValueError(f"over {limit >> 20} MiB; a {what} is a few lines")
+        return json.loads(blob.decode("utf-8"))
+    except OSError as exc:
+        raise ValueError(exc.strerror or str(exc)) from None
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, the size
+        raise ValueError(" ".join(str(exc).split())[:160]) from None
 
 
 def is_regular(path) -> bool:

@@ -8,7 +8,6 @@ records the exact settings used.
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 
 PAPER = {
@@ -86,18 +85,12 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     values = dict(SCALES[scale])
     values["scale"] = scale
     if config_file:
-        from coil_lab.fileio import read_limited
+        from coil_lab.fileio import read_small_json
 
         try:
-            blob = read_limited(config_file, 1 << 20)  # a regular file, never a FIFO or /dev/zero
-            if len(blob) > 1 << 20:
-                raise ValueError("over 1 MiB; a sweep config is a few lines")
-            data = json.loads(blob.decode("utf-8"))
-        except OSError as exc:
-            raise ValueError(f"{config_file}: cannot read the sweep config ({exc.strerror or exc})") from None
-        except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, the size
-            raise ValueError(f"{config_file}: cannot read the sweep config ({' '.join(str(exc).split())[:160]})"
-                             ) from None
+            data = read_small_json(config_file, "sweep config")  # a regular file, never a FIFO or /dev/zero
+        except ValueError as exc:
+            raise ValueError(f"{config_file}: cannot read the sweep config ({exc})") from None
         if not isinstance(data, dict):
             raise ValueError(f"{config_file}: a sweep config is a JSON object of settings")
         values.update(data)

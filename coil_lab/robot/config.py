@@ -15,7 +15,6 @@ on the command line; the link prints the values it uses at start.
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 
 from coil_lab.configs import load
@@ -67,17 +66,12 @@ def load_robot_config(path: str | None, **overrides) -> RobotConfig:
     """Settings from a JSON file (keys of :class:`RobotConfig`; ``mount`` a dict), then ``overrides`` (None = keep)."""
     data: dict = {}
     if path:
-        from coil_lab.fileio import read_limited
+        from coil_lab.fileio import read_small_json
 
         try:
-            blob = read_limited(path, 1 << 20)  # a regular file only: never a FIFO or /dev/zero
-            if len(blob) > 1 << 20:
-                raise ValueError("over 1 MiB; a robot config is a few lines")
-            data = json.loads(blob.decode("utf-8"))
-        except OSError as exc:
-            raise ValueError(f"robot config {path}: {exc.strerror or exc}") from None
-        except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, the size
-            raise ValueError(f"robot config {path}: {' '.join(str(exc).split())[:160]}") from None
+            data = read_small_json(path, "robot config")  # a regular file only: never a FIFO or /dev/zero
+        except ValueError as exc:
+            raise ValueError(f"robot config {path}: {exc}") from None
         if not isinstance(data, dict):
             raise ValueError(f"robot config {path}: expected a JSON object")
     config = load(RobotConfig, data, source=f"robot config {path}")  # the one strict loader (coil_lab.configs)
