@@ -236,7 +236,8 @@ def test_a_paper_scale_folder_continues_and_gains_only_the_bc_tracks_run(tmp_pat
         blob = json.loads(committed.read_text())
         assert {k: v for k, v in blob["config"].items() if k != "versions"} == cfg.to_dict()
         specs = {r.id: r.to_dict() for r in new}
-        assert set(specs) - {r["id"] for r in blob["runs"]} == {"bc-tracks"}
+        assert {r["id"] for r in blob["runs"]} <= set(specs)  # continued: the whole plan, bc-tracks included
+        assert set(specs) - {r["id"] for r in blob["runs"]} <= {"bc-tracks"}
         for r in blob["runs"]:
             assert specs[r["id"]] == r, r["id"]
 
