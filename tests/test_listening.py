@@ -252,6 +252,25 @@ def test_eval_guide_input_table_and_json_on_the_shipped_coil(tmp_path, capsys):
     assert real["per_track"]["lagoon"]["listening"]["agreement"]["steps"] == real["records"][0]["steps"]
 
 
+@pytest.mark.slow
+def test_influence_on_the_first_trials_only_leaves_every_other_figure_as_it_was():
+    from coil_lab.agents.evaluate import evaluate
+
+    args = dict(tracks="oval", trials=2, laps=1, seed=3, config={"time_limit_factor": 0.15})  # part of a lap
+    every = evaluate("models/coil.zip", **args)
+    first = evaluate("models/coil.zip", influence_trials=1, **args)
+    assert every["influence_trials"] == 2 and first["influence_trials"] == 1
+    a, b = first["records"]
+    assert a["listening"]["influence"]["applicable"] and a["listening"]["influence"]["steps"] == a["steps"]
+    assert b["listening"]["influence"] is None and b["listening"]["agreement"]["steps"] == b["steps"]
+    assert first["overall"]["listening"]["influence"] == a["listening"]["influence"]  # only what was measured
+    for x, y in zip(every["records"], first["records"], strict=True):  # measuring does not change the drive
+        assert (x["reward"], x["lap_times"], x["listening"]["agreement"]) == (
+            y["reward"], y["lap_times"], y["listening"]["agreement"])
+    with pytest.raises(ValueError, match="influence_trials"):
+        evaluate("models/coil.zip", influence_trials=-1, **args)
+
+
 # ---------------------------------------------------------------- the app's listening map, both colourings
 def _count_any(app, colours) -> int:
     import pygame

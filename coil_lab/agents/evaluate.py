@@ -98,8 +98,8 @@ def trial_seed(seed: int, track_index: int, trial: int) -> int:
 
 
 def run_trial(task: tuple) -> dict:
-    """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic[, guide_input])``
-    → its record."""
+    """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic[, guide_input
+    [, measure_influence]])`` → its record."""
     import dataclasses
 
     from coil_lab.agents.listening import EpisodeListener, guide_specs_of
@@ -108,6 +108,7 @@ def run_trial(task: tuple) -> dict:
 
     spec, track, ti, trial, seed, laps, config, deterministic = task[:8]
     guide_input = task[8] if len(task) > 8 else "real"
+    measure_influence = bool(task[9]) if len(task) > 9 else True
     cfg = EnvConfig.coerce(config)
     cfg = dataclasses.replace(cfg, laps=int(laps))
     env = ConeTrackEnv(tracks=[track], config=cfg)
@@ -121,7 +122,8 @@ def run_trial(task: tuple) -> dict:
 
         torch.manual_seed(derive_seed(s, "sampling"))
     smooth = [0.0]
-    listener = EpisodeListener(env.tracks[0], guide_specs_of(driver), seed=s, driver=driver)  # agents.listening
+    listener = EpisodeListener(env.tracks[0], guide_specs_of(driver), seed=s,  # agents.listening
+                               driver=driver if measure_influence else None)
 
     def on_step(obs, action, reward, info):
         smooth[0] += abs(info["reward_terms"]["omega3"])
@@ -206,7 +208,8 @@ def _init_worker() -> None:
 
 
 def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, seed: int = 0, workers: int = 1,
-             config=None, deterministic: bool = True, start_noise: bool = True, guide_input: str = "real") -> dict:
+             config=None, deterministic: bool = True, start_noise: bool = True, guide_input: str = "real",
+             influence_trials: int | None = None) -> dict:
     """Drive ``trials`` seeded episodes of ``laps`` laps on each track; per-track and overall statistics.
 
     ``policy_spec``: anything :func:`~coil_lab.agents.loading.load_policy` takes.
@@ -217,7 +220,10 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     seeded perturbed poses (:data:`EVAL_START_NOISE`); False keeps the
     config's start. ``guide_input``: one of :mod:`coil_lab.agents.guide_input`'s
     replacements (``"real"``, ``"zero"``, ``"flip"``, ``"noise:5"``, ``"random"``,
-    ``"offset:20"``), for a model with guide inputs only.
+    ``"offset:20"``), for a model with guide inputs only. ``influence_trials``:
+    measure a COIL model's influence (:mod:`coil_lab.agents.influence`, about
+    2.6 ms a step) on the first that many trials of each track only (None:
+    every trial; 0: none) — its result says which (``influence_trials``).
     A model file drives in its own world unless ``config`` names one; a model
     asked to drive in another world is refused (the message names both).
     Returns ``{"policy", "tracks", "trials", "laps", "seed", "world", "paper_clock", "start_noise", "identical_trials",
@@ -247,7 +253,10 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
         noise = dict(EVAL_START_NOISE)
     random_driver = (not deterministic) or _is_random(driver) or guide_input.split(":")[0] in ("noise", "random")
     identical = trials > 1 and not any(noise.values()) and not random_driver
-    tasks = [(policy_spec, paths[i], i, k, seed, laps, cfg, deterministic, guide_input)
+    if influence_trials is not None and int(influence_trials) < 0:
+        raise ValueError(f"influence_trials must be >= 0 or None (got {influence_trials})")
+    measured = trials if influence_trials is None else min(trials, int(influence_trials))
+    tasks = [(policy_spec, paths[i], i, k, seed, laps, cfg, deterministic, guide_input, k < measured)
              for i in range(len(paths)) for k in range(trials)]
     if workers <= 1 or len(tasks) == 1:
         records = [run_trial(t) for t in tasks]
@@ -265,6 +274,7 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     return {"policy": policy_spec, "tracks": names, "trials": trials, "laps": laps, "seed": seed,
             "world": env_cfg.world, "paper_clock": env_cfg.sim.paper_clock, "deterministic": deterministic,
             "start_noise": noise, "identical_trials": identical, "guide_input": guide_input,
+            "influence_trials": measured,
             "per_track": per_track, "overall": summarise(records), "records": records}
 
 

@@ -19,6 +19,11 @@ import numpy as np
 from coil_lab.agents.evaluate import EVAL_START_NOISE  # trials start from seeded, slightly perturbed poses
 from coil_lab.experiments.manifest import read_result, write_json
 
+# A sweep's evaluation measures a COIL model's influence (how its steering follows the guide's suggestion,
+# about 2.6 ms a step: 2-4 hours over the paper scale's COIL evaluations) on the first trial of each track
+# only; agreement and every Table 2 figure come from all of its trials.
+SWEEP_INFLUENCE_TRIALS = 1
+
 
 def environment_versions() -> dict:
     from coil_lab.agents.modelfile import library_versions
@@ -184,7 +189,8 @@ def _eval(params: dict, run_dir: Path, root: Path) -> dict:
     spec = _policy_spec(params, root)
     report = evaluate(spec, tracks=params["tracks"], trials=params["trials"], laps=params["laps"],
                       seed=int(params.get("eval_seed", 1000)), workers=1,
-                      config={**EVAL_START_NOISE, "world": params.get("world", "paper")})
+                      config={**EVAL_START_NOISE, "world": params.get("world", "paper")},
+                      influence_trials=SWEEP_INFLUENCE_TRIALS)
     write_json(run_dir / "eval.json", report)
     trials = [{"track": r["track"], "trial_seed": r["seed"], "completed": bool(r["success"]),
                "crashed": r["crash"] is not None,
