@@ -12,8 +12,11 @@ timed after ``--warmup`` steps of training (torch start-up; perception caches
 its spline fits by the set of cones in view, so a track's first laps cost more
 than the rest of a run). The four runs (each method on each environment) go
 round-robin, ``--repeats`` times, so a change in the machine's speed touches
-them alike; the ratio of the medians is printed with the load average before
-and after (goal >= 0.8).
+them alike. Each real run is paired with the zero-cost run right after it
+(the same minute of the machine); the figure is the median of the paired
+ratios (goal >= 0.8), printed with the load average before and after, beside
+the ratio of the medians and of the fastest runs (the least disturbed ones,
+timeit's reading: on a shared machine a disturbance only ever slows a run).
 """
 
 from __future__ import annotations
@@ -116,8 +119,11 @@ def main() -> None:
             zero[method].append(measure(zero_env, hp, args.steps, args.seed, args.warmup))
     for method in methods:
         r, z = float(np.median(real[method])), float(np.median(zero[method]))
+        paired = float(np.median([a / b for a, b in zip(real[method], zero[method], strict=True)]))
         out["methods"][method] = {"cone_track_steps_per_s": round(r, 1), "zero_cost_steps_per_s": round(z, 1),
-                                  "ratio": round(r / z, 3), "cone_track_runs": [round(x, 1) for x in real[method]],
+                                  "ratio": round(paired, 3), "ratio_of_medians": round(r / z, 3),
+                                  "ratio_of_fastest": round(max(real[method]) / max(zero[method]), 3),
+                                  "cone_track_runs": [round(x, 1) for x in real[method]],
                                   "zero_cost_runs": [round(x, 1) for x in zero[method]]}
     out["load_after"] = load()
     print(f"PPO ({args.preset} preset, {args.n_envs} env(s), {out['vec']}), {args.steps} steps x {args.repeats} "
@@ -125,7 +131,8 @@ def main() -> None:
     for method, m in out["methods"].items():
         name = "RL (PPO)" if method == "ppo" else "COIL (centre guide)"
         print(f"  {name:20s} ConeTrack {m['cone_track_steps_per_s']:7.0f} steps/s, zero-cost "
-              f"{m['zero_cost_steps_per_s']:7.0f} steps/s, ratio {m['ratio']:.3f}   (goal >= 0.8)")
+              f"{m['zero_cost_steps_per_s']:7.0f} steps/s, ratio {m['ratio']:.3f} (goal >= 0.8; of the medians "
+              f"{m['ratio_of_medians']:.3f}, of the fastest {m['ratio_of_fastest']:.3f})")
     if args.json:
         from coil_lab.tracks.io import atomic_write_text
 

@@ -98,3 +98,46 @@ def test_cached_centre_path_matches_a_fresh_computation_in_the_car_frame():
         np.testing.assert_allclose(centre_path(p), fresh, atol=1e-9)
         obs, _, te, tr, info = env.step([guide.act(obs, info)])
         assert not (te or tr)
+
+
+def _reference_target(mids, pose, lookahead):
+    """The centre guide's target as first written (mask, then choose): what the fast version must equal bit for bit."""
+    import math
+
+    x, y, h = pose
+    c, s = math.cos(h), math.sin(h)
+    dx, dy = mids[:, 0] - x, mids[:, 1] - y
+    fwd, lat = dx * c + dy * s, dy * c - dx * s
+    ahead = fwd > 0.2
+    if not ahead.any():
+        return None
+    f, lt = fwd[ahead], lat[ahead]
+    d2 = f * f + lt * lt
+    beyond = d2 >= lookahead * lookahead
+    k = int(np.argmin(np.where(beyond, d2, np.inf))) if beyond.any() else int(np.argmax(d2))
+    return [f[k], lt[k]]
+
+
+def test_centre_target_equals_the_reference_bit_for_bit_ahead_behind_near_and_far():
+    from types import SimpleNamespace
+
+    from coil_lab.guides.centre import _centre_points
+
+    rng = np.random.default_rng(7)
+    guide = CentreGuide()
+    kinds = {"none": 0, "near only": 0, "beyond": 0}
+    for i in range(600):
+        n_left, n_right = rng.integers(2, 30), rng.integers(2, 30)
+        spread = [0.5, 3.0, 12.0][i % 3]  # all within the lookahead, mixed, mostly beyond it
+        left, right = rng.normal(0, spread, (n_left, 2)), rng.normal(0, spread, (n_right, 2))
+        pose = (float(rng.normal()), float(rng.normal()), float(rng.uniform(-np.pi, np.pi)))
+        p = SimpleNamespace(left=SimpleNamespace(curve=left), right=SimpleNamespace(curve=right), pose=pose)
+        want = _reference_target(_centre_points(left, right, 1.2), pose, guide.lookahead)
+        got = guide.target(p)
+        assert (got is None) == (want is None)
+        if got is not None:
+            assert got.tolist() == want  # the same floats, not merely close
+            kinds["beyond" if got[0] ** 2 + got[1] ** 2 >= 4.0 else "near only"] += 1
+        else:
+            kinds["none"] += 1
+    assert all(kinds.values()), kinds  # every branch was taken

@@ -47,6 +47,18 @@ class MidpointCache:
             self._entries[key] = hit
         return hit[2]
 
+    def columns(self, lc: np.ndarray, rc: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray]:
+        """The midpoints' x and y as two contiguous arrays (cached with them): what a guide's target reads."""
+        key = (id(lc), id(rc), half_width, "columns")
+        hit = self._entries.get(key)
+        if hit is None or hit[0] is not lc or hit[1] is not rc:
+            mids = self.get(lc, rc, half_width)
+            hit = (lc, rc, (np.ascontiguousarray(mids[:, 0]), np.ascontiguousarray(mids[:, 1])))
+            if len(self._entries) >= self.size:
+                self._entries.clear()
+            self._entries[key] = hit
+        return hit[2]
+
 
 def _centre_points(left: np.ndarray, right: np.ndarray, half_width: float) -> np.ndarray:
     """Midpoints between two boundary curves (any frame; the pairing is invariant under rigid motions)."""
@@ -125,30 +137,37 @@ class CentreGuide:
 
         That is the nearest path point at least ``lookahead`` ahead among those
         more than 0.2 m in front of the car (the farthest one when none is that
-        far). Computed on the cached world-frame midpoints without sorting: a
-        guide call costs a few vector operations on the ~100 midpoints.
+        far). Computed on the cached world-frame midpoints without sorting or
+        masking: a guide call costs a dozen vector operations on the ~100
+        midpoints, each as cheap as numpy makes one (contiguous, in place).
         """
         lc, rc = perception.left.curve, perception.right.curve
         if sorted((len(lc), len(rc))) == [0, 1]:
             path = centre_path(perception, self.half_width, self._cache)
             fwd, lat = (path[:, 0], path[:, 1]) if len(path) else (np.empty(0), np.empty(0))
         else:
-            mids = self._cache.get(lc, rc, self.half_width)
-            if not len(mids):
+            mx, my = self._cache.columns(lc, rc, self.half_width)
+            if not len(mx):
                 return None
             x, y, h = perception.pose
             c, s = math.cos(h), math.sin(h)
-            dx, dy = mids[:, 0] - x, mids[:, 1] - y
-            fwd = dx * c + dy * s
-            lat = dy * c - dx * s
+            dx = mx - x
+            dy = my - y
+            fwd = dx * c
+            fwd += dy * s
+            lat = dy * c
+            lat -= dx * s
         ahead = fwd > 0.2
-        if not ahead.any():
-            return None
-        f, lt = fwd[ahead], lat[ahead]
-        d2 = f * f + lt * lt
-        beyond = d2 >= self.lookahead * self.lookahead
-        k = int(np.argmin(np.where(beyond, d2, np.inf))) if beyond.any() else int(np.argmax(d2))
-        return np.array([f[k], lt[k]])
+        d2 = fwd * fwd
+        d2 += lat * lat
+        reach = d2 >= self.lookahead * self.lookahead
+        reach &= ahead
+        k = int(np.where(reach, d2, np.inf).argmin())
+        if not reach[k]:  # nothing ahead reaches the lookahead: the farthest point ahead, if any
+            if not ahead.any():
+                return None
+            k = int(np.where(ahead, d2, -np.inf).argmax())
+        return np.array([fwd[k], lat[k]])
 
     def act(self, observation, info) -> float:
         target = self.target(info["perception"])
