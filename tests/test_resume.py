@@ -193,3 +193,22 @@ def test_a_full_disk_ends_the_run_with_one_line(tmp_path):
         assert not leftovers
     finally:
         subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+@pytest.mark.slow
+def test_jsrl_resumes_exactly_with_its_curriculum_where_it_stopped(tmp_path, monkeypatch):
+    """A curriculum that moves within the run (the guide's horizon shrinks every 2 episodes): a run continued
+    from a shorter one hands over where the uninterrupted run does."""
+    from coil_lab.agents.jsrl import JumpStart
+
+    monkeypatch.setattr(JumpStart.__init__, "__defaults__", (40, 4, 2, 0.0))  # start 40 steps, -10 every 2
+    settings = {**SETTINGS, "n_envs": 1}
+    straight = tmp_path / "straight"
+    train_ppo("jsrl", ["centre"], steps=768, out=straight, **settings)
+    out = tmp_path / "run"
+    train_ppo("jsrl", ["centre"], steps=384, out=out, **settings)
+    state = load_resume_state(Path(str(out) + ".run") / "checkpoints" / "last.resume.pt")
+    (curriculum,) = [w for _i, w in state["meta"]["envs"][0]["wrappers"]]
+    assert curriculum["horizon"] < 40  # it moved before the stop: a restart at 40 would differ
+    train_ppo("jsrl", ["centre"], steps=768, out=out, resume=True, **settings)
+    _same_run(straight, out)

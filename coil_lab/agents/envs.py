@@ -91,7 +91,8 @@ def _generator_from(state: dict) -> np.random.Generator:
 
 class Resumable(gym.Wrapper):
     """Keeps what it takes to rebuild this environment's current episode exactly: the state of every random
-    generator as the episode started, the reset's arguments and the actions since.
+    generator as the episode started, the own state of any wrapper that keeps one across episodes (JSRL's
+    curriculum: ``wrapper_state``), the reset's arguments and the actions since.
 
     :meth:`resume_state` (JSON-friendly) → :meth:`restore` on a fresh environment of the same settings: it
     sets the generators, resets with the same arguments and replays the actions. The simulator is
@@ -105,7 +106,8 @@ class Resumable(gym.Wrapper):
 
     def reset(self, **kwargs):
         self._start = {"generators": [[list(p), g.bit_generator.state] for p, g in _generators(self.env).items()],
-                       "reset": {k: v for k, v in kwargs.items() if v is not None}}
+                       "reset": {k: v for k, v in kwargs.items() if v is not None},
+                       "wrappers": [[i, layer.wrapper_state()] for i, layer in _stateful_layers(self.env)]}
         self._actions = []
         return self.env.reset(**kwargs)
 
@@ -121,13 +123,30 @@ class Resumable(gym.Wrapper):
         """Rebuild the saved episode on this (fresh) environment; returns its current observation."""
         for path, gen_state in state["generators"]:
             _set_path(self.env, tuple(path), _generator_from(gen_state))
+        layers = dict(_stateful_layers(self.env))
+        for index, wrapper_state in state.get("wrappers", []):  # a wrapper's own state (a curriculum), as it started
+            if index not in layers:
+                raise RuntimeError(f"resume: layer {index} of the saved environment kept a state this one has no "
+                                   "place for (the environment is not the one saved)")
+            layers[index].load_wrapper_state(wrapper_state)
         obs, _info = self.reset(**state["reset"])
-        self._start = {"generators": state["generators"], "reset": state["reset"]}
+        self._start = {"generators": state["generators"], "reset": state["reset"], "wrappers": state.get("wrappers", [])}
         for action in np.asarray(state["actions"], dtype=state["action_dtype"]):
             obs, _r, terminated, truncated, _info = self.step(action)
             if terminated or truncated:
                 raise RuntimeError("resume: the replayed episode ended early (the environment is not the one saved)")
         return obs
+
+
+def _stateful_layers(env) -> list:
+    """(index, layer) of each layer under ``env`` (0 = ``env``) that keeps a state of its own across episodes
+    (``wrapper_state()`` → JSON-friendly, ``load_wrapper_state(state)``): JSRL's curriculum."""
+    found, layer, index = [], env, 0
+    while layer is not None:
+        if callable(getattr(type(layer), "wrapper_state", None)):
+            found.append((index, layer))
+        layer, index = getattr(layer, "env", None), index + 1
+    return found
 
 
 def exit_with_parent() -> None:

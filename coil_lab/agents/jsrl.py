@@ -13,8 +13,10 @@ its training steps do not include the guide's: those are counted apart, in
 ``info["jump_start_steps"]`` at the end of an episode and :attr:`guide_steps`.
 An episode counts as a success (``info["is_success"]``) only when the learner
 drove all of it: with a guide-driven start, completing the laps is not the
-learner's alone. The curriculum's state lives in the wrapper, so a resumed run
-restarts it at ``start_steps`` (the resume is not exact for this method).
+learner's alone. The curriculum's state (the horizon, the recent episodes, the
+guide's steps) lives in the wrapper and goes into a training run's resume
+state (:meth:`wrapper_state`, read by :class:`~coil_lab.agents.envs.Resumable`),
+so a resumed run goes on exactly where it stopped.
 """
 
 from __future__ import annotations
@@ -60,6 +62,16 @@ class JumpStart(gym.Wrapper):
                 break
         self.guide_steps += self._episode_guide_steps
         return obs, info
+
+    def wrapper_state(self) -> dict:
+        """The curriculum as it stands (JSON-friendly): taken as an episode starts, before the guide drives."""
+        return {"horizon": self.horizon, "recent": [bool(x) for x in self._recent], "guide_steps": self.guide_steps}
+
+    def load_wrapper_state(self, state: dict) -> None:
+        """Continue a curriculum saved by :meth:`wrapper_state`."""
+        self.horizon = int(state["horizon"])
+        self._recent = deque((bool(x) for x in state["recent"]), maxlen=self.window)
+        self.guide_steps = int(state["guide_steps"])
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
