@@ -16,7 +16,7 @@ else:  # pragma: no cover - Python 3.10
 
 # Module pairs that import each other, each inside a function, left for their owners (pyproject's ignore_imports
 # says why). A new pair fails this test.
-KNOWN_PAIRS = {("coil_lab.app.app", "coil_lab.cli.app")}
+KNOWN_PAIRS: set = set()
 
 
 @pytest.fixture(scope="module")

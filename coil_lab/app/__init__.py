@@ -9,7 +9,8 @@ the track editor uses too. Nothing outside ``coil_lab.app`` imports it.
 Modules, one idea each:
 
 * :mod:`~coil_lab.app.main` — entry points (``run_default``, ``run_app``), display detection, headless recording
-* :mod:`~coil_lab.app.app` — the :class:`App`: options, cars, the frame loop, layout and UI scale
+* :mod:`~coil_lab.app.app` — the :class:`App`: cars, the frame loop, layout and UI scale
+* :mod:`~coil_lab.app.options` — how the app opens: ``AppOptions``, and the watch/drive/compare arguments
 * :mod:`~coil_lab.app.commands` — every key: the keymap (keys, handler, help) that also writes the help and README
 * :mod:`~coil_lab.app.actions` — what each key and widget does (the keymap's handlers)
 * :mod:`~coil_lab.app.events` — pygame events to actions: keys via the keymap, mouse, resize, gamepads

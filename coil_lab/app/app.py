@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import random
 import time
-from dataclasses import dataclass, field
 
 import pygame
 
@@ -38,9 +37,11 @@ from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.human import key_input, stick_input
 from coil_lab.app.lesson_menu import LessonMenu
+from coil_lab.app.options import AppOptions, parse_command
 from coil_lab.app.recorder import Recorder
 from coil_lab.app.view import ViewPainter
 from coil_lab.env import EnvConfig
+from coil_lab.errors import UserError
 from coil_lab.ui import settings, text
 from coil_lab.ui.palette import COLOURS, driver_colour
 
@@ -48,34 +49,6 @@ MODES = ("watch", "drive", "compare")
 RESTART_AFTER_S = {"crashed": 2.5, "finished": 1.5, "timeout": 1.0}  # simulated seconds of coasting, then reset
 MAX_CARS = 6
 UI_STEPS = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4, 1.6, 1.8, 2.0, 2.5)
-
-
-@dataclass
-class AppOptions:
-    """How the app opens. ``fixed_dt`` makes every frame last exactly that long (tests, benchmarks, recording)."""
-
-    mode: str = "watch"
-    drivers: list = field(default_factory=lambda: ["coil"])
-    track: object = None  # a shipped name, a file, or a Track; None: a test track of the world (monza, lagoon)
-    laps: int = 3
-    time_warp: float | None = None  # simulated seconds per wall second; None: the paper's rate (×2 in its world)
-    size: tuple = (1280, 720)
-    fps: int = 60
-    guides: list | None = None  # guides whose suggestions are drawn (default: the driver's, else centre)
-    sidebar: bool = True
-    follow: bool = True
-    zoom: float | None = None  # pixels per metre when following; None: the sensor's view fills the free area
-    seed: int = 0
-    output_dir: str = "recordings"
-    fixed_dt: float | None = None
-    headless: bool = False  # no window, no widgets: draw the view on an off-screen surface (recording)
-    config: object = None  # an EnvConfig (or its dict) for every car; None: the first model's world, else paper
-    ui_scale: float | None = None  # × the automatic size; None: the saved setting (Ctrl +/−), else 1
-    remember: bool = True  # save the UI scale to the settings file when it changes
-    fit_screen: bool = False  # shrink ``size`` to fit the screen (the command line's default window)
-    fullscreen: bool = False  # open full screen (F11 toggles)
-    adaptive: bool | None = None  # drop optional detail when frames cost too much; None: unless fixed_dt is set
-    lesson: int | None = None  # open the lesson menu on this lesson (``python main.py lesson N``)
 
 
 def default_track(config) -> str:
@@ -378,13 +351,8 @@ class App(Actions):
     def apply_command(self, argv: list[str]) -> bool:
         """Set the app up as ``python main.py ARGV`` would open it (a watch, drive or compare command; the lesson
         menu's steps); False, with a message, when the command is not one the app can take."""
-        from coil_lab.cli.app import options_from_args
-        from coil_lab.cli.entry import build_parser
-        from coil_lab.cli.errors import UserError
-
         try:
-            args = build_parser().parse_args(list(argv))
-            o = options_from_args(args)
+            o = parse_command(argv)
         except (UserError, SystemExit) as exc:
             self.toast(f"python main.py {' '.join(argv)}: {exc or 'not a command the app can run'}", COLOURS["bad"])
             return False

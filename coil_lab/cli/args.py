@@ -1,8 +1,8 @@
 """Argument types and output-path checks shared by the subcommands.
 
-The ``*_int`` / ``*_float`` functions are argparse ``type=`` callables: a bad
-value becomes argparse's one-line usage error (exit code 2) before anything
-runs. :func:`check_output_file` and :func:`check_output_dir` are called by
+The argparse ``type=`` callables (``positive_int``, ``seed``, ``track_spec`` ...) live in
+:mod:`coil_lab.argtypes`, which the app's own watch/drive/compare parser uses too; they are re-exported here.
+:func:`check_output_file` and :func:`check_output_dir` are called by
 each command before its work starts, so a read-only or impossible output
 path is refused at once rather than after every trial or training step.
 """
@@ -17,72 +17,13 @@ import tempfile
 from pathlib import Path
 
 from coil_lab.agents import hyperparams
+from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_float, positive_int, seed, track_spec
 from coil_lab.cli.errors import UserError
 from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
 
-MAX_SEED = 2**32 - 1  # numpy's SeedSequence takes more, but gymnasium and SB3 seeds are 32-bit
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-
-
-def _float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
-
-
-def seed(text: str) -> int:
-    """A seed: an integer 0 .. 2**32 - 1."""
-    value = _int(text)
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"seed {text} is not in 0..{MAX_SEED}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    value = _int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
-    return value
-
-
-def nonnegative_int(text: str) -> int:
-    value = _int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text} must be 0 or more")
-    return value
-
-
-def positive_float(text: str) -> float:
-    value = _float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text} must be above 0")
-    return value
-
-
-def fraction(text: str) -> float:
-    """A number in [0, 1)."""
-    value = _float(text)
-    if not 0 <= value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be at least 0 and below 1")
-    return value
-
-
-def track_spec(text: str) -> str:
-    """A track spec that names at least one track (``,,,`` names none)."""
-    if not [s for s in str(text).split(",") if s.strip()]:
-        raise argparse.ArgumentTypeError(f"{text!r} names no track (a set: train, test, all; names or files, "
-                                         "comma-separated)")
-    return text
+__all__ = ["MAX_SEED", "check_output_dir", "check_output_file", "check_overrides", "check_train_args", "fraction",
+           "nonnegative_int", "output_problem", "parse_overrides", "positive_float", "positive_int", "seed",
+           "track_spec"]
 
 
 def _nearest_existing(path: Path) -> Path:

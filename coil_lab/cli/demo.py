@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 
+from coil_lab.app.options import window_options
 from coil_lab.cli.args import check_output_file, positive_int, track_spec
 from coil_lab.cli.errors import UserError
 
@@ -75,8 +76,6 @@ def default_demo(args=None) -> int:
     except ImportError:
         run_default = None
     if run_default is not None:
-        from coil_lab.cli.app import window_options
-
         window = window_options(getattr(args, "demo_size", None), getattr(args, "demo_ui_scale", None),
                                 getattr(args, "demo_fullscreen", False))
         return run_default(getattr(args, "demo_frames", None), **window)

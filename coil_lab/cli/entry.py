@@ -12,7 +12,7 @@ import importlib
 import os
 import sys
 
-from coil_lab.cli.app import add_window_options
+from coil_lab.app.options import add_window_options
 from coil_lab.cli.demo import default_demo
 from coil_lab.cli.errors import UserError
 

@@ -1,5 +1,8 @@
-"""The CLI's one error type, in a module of its own so that every subcommand can import it."""
+"""The CLI's one error type, in a module of its own so that every subcommand can import it.
 
+It lives in :mod:`coil_lab.errors` (the lowest layer), so the app can raise it too; this is its CLI name.
+"""
 
-class UserError(Exception):
-    """An error the user can fix (bad file, bad value): printed as one line, exit code 2."""
+from coil_lab.errors import UserError
+
+__all__ = ["UserError"]
