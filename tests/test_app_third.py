@@ -332,6 +332,20 @@ def test_the_lesson_menu_shows_a_lessons_steps_runs_them_and_checks_the_exercise
     app.close()
 
 
+def test_a_command_the_app_cannot_run_says_why_and_changes_nothing():
+    app = make(mode="watch", track="lagoon")
+    frames(app, 2)
+    before = (app.mode, app.track.name, [r.choice.label for r in app.runs])
+    for argv, why in ((["tracks", "list"], "invalid choice: 'tracks'"), (["watch", "--laps", "x"], "'x' is not an integer"),
+                      (["watch", "--bogus"], "unrecognized arguments: --bogus")):
+        assert app.apply_command(argv) is False
+        assert why in app.toasts[-1][0] and app.toasts[-1][0].startswith(f"python main.py {' '.join(argv)}: ")
+    assert (app.mode, app.track.name, [r.choice.label for r in app.runs]) == before
+    assert app.apply_command(["compare", "guide:centre", "guide:racing", "--track", "summit"])
+    assert app.mode == "compare" and app.track.name == "summit" and len(app.runs) == 2
+    app.close()
+
+
 def test_lesson_n_opens_the_app_with_its_menu(monkeypatch):
     import coil_lab.app.app as app_module
     from coil_lab.cli import main

@@ -149,9 +149,16 @@ def _ui_scale(value):
     return value
 
 
+class _CommandParser(argparse.ArgumentParser):
+    """An argument parser that raises what it would print and exit with (inside the app: a message, not an exit)."""
+
+    def error(self, message):
+        raise UserError(message)
+
+
 def parse_command(argv) -> AppOptions:
-    """:class:`AppOptions` for ``python main.py ARGV``, a watch, drive or compare command: a UserError for a bad
-    value, SystemExit (argparse's message on stderr) for anything else."""
-    parser = argparse.ArgumentParser(prog="python main.py")
+    """:class:`AppOptions` for ``python main.py ARGV``, a watch, drive or compare command: a UserError naming
+    what is wrong for anything else (argparse's own message: an unknown command, a bad or missing value)."""
+    parser = _CommandParser(prog="python main.py")
     add_commands(parser.add_subparsers(dest="command", metavar="COMMAND", required=True))
     return options_from_args(parser.parse_args(list(argv)))
