@@ -108,7 +108,44 @@ def test_headless_steps_run_to_the_end(n, tmp_path, capsys):
         got = figure_lines(out, tmp_path)
         assert got == want, (f"lesson {n}'s quick-budget figures differ from {get_lesson(n).slug}/{FILE}: "
                              "if the change is deliberate, run python benchmarks/lesson_figures.py "
-                             f"--lessons {n} and check the lesson's README")
+                             f"--lessons {n} and again with --full (the budget its README quotes), then read "
+                             "the README's measured blocks against the new full-figures.txt")
+
+
+@pytest.mark.parametrize("n", NUMBERS)
+def test_every_number_a_readme_marks_as_measured_is_among_its_full_budget_figures(n):
+    """What a lesson's README quotes from `lesson N --headless` (between <!-- measured: lesson N --headless -->
+    and <!-- /measured -->) is what that run prints: full-figures.txt, recorded by
+    python benchmarks/lesson_figures.py --full from the code as it is (the quick test above notices when
+    training changes, and asks for both to be recorded again)."""
+    from coil_lab.lessons.figures import FULL_FILE, measured_blocks, recorded_full, unrecorded_numbers
+
+    lesson = get_lesson(n)
+    readme = (lesson.folder / "README.md").read_text(encoding="utf-8")
+    for block in re.findall(r"<!-- measured: lesson (\d+) --headless -->", readme):
+        assert int(block) == n, f"{lesson.slug}/README.md marks a block as measured by lesson {block}"
+    assert readme.count("<!-- measured:") == readme.count("<!-- /measured -->") == len(measured_blocks(readme))
+    if n in (5, 6):  # the learning curves the issue found drifting: they must be marked
+        assert measured_blocks(readme), f"{lesson.slug}/README.md marks no block as measured"
+    if not measured_blocks(readme):
+        return
+    full = recorded_full(lesson)
+    assert full is not None, f"{lesson.slug}/{FULL_FILE} is missing: python benchmarks/lesson_figures.py --full"
+    missing = unrecorded_numbers(readme, full)
+    assert not missing, (f"{lesson.slug}/README.md quotes {', '.join(missing)} as measured, which "
+                         f"{lesson.slug}/{FULL_FILE} does not print")
+
+
+def test_a_quoted_number_the_run_does_not_print_is_named():
+    from coil_lab.lessons.figures import unrecorded_numbers
+
+    figures = ["   16,384     -82.5       214    0", "   98,304      80.5      2069    0",
+               "<out>/ppo.zip    finished                69.3 m    34.4 s     202.8"]
+    readme = ("Intro 1,000 steps (not marked).\n<!-- measured: lesson 5 --headless -->\n| 16,384 | \u221282.5 | 214 | 0 |\n"
+              "| 98,304 | +80.5 | 2,069 | 0 |\nit laps in 34.4 s<!-- /measured -->")
+    assert unrecorded_numbers(readme, figures) == []
+    assert unrecorded_numbers(readme.replace("34.4 s", "34.6 s"), figures) == ["34.6"]
+    assert unrecorded_numbers(readme.replace("\u221282.5", "\u221282.4"), figures) == ["-82.4"]
 
 
 def test_figure_lines_keep_the_numbers_and_drop_paths_and_wall_clock():

@@ -8,6 +8,15 @@ a change in training, the environment or a guide shows up there as a failing
 test rather than as a lesson whose numbers no longer hold. :func:`figure_lines`
 keeps the lines that carry numbers and removes what may differ between runs
 (the output folder, wall-clock times).
+
+A lesson's README quotes its full budget (``lesson N --headless``): those
+runs take minutes, so their figures are recorded too, in
+``lessons/NN-name/full-figures.txt`` (``python benchmarks/lesson_figures.py
+--full``), and every number the README marks as measured — between
+``<!-- measured: lesson N --headless -->`` and ``<!-- /measured -->`` — must
+be one of them (:func:`unrecorded_numbers`; a test checks it). A change in
+training fails the quick test; the message asks for both to be recorded
+again and the README to be read against them.
 """
 
 from __future__ import annotations
@@ -16,6 +25,10 @@ import re
 from pathlib import Path
 
 FILE = "quick-figures.txt"
+FULL_FILE = "full-figures.txt"
+MEASURED = re.compile(r"<!-- measured: lesson \d+ --headless -->(.*?)<!-- /measured -->", re.S)
+# A number as a lesson prints or quotes it: thousands separators, a sign (ASCII or typographic minus).
+_NUMBER = re.compile(r"(?<![\w.])[+\-\u2212]?\d[\d,]*(?:\.\d+)?(?:e[+\-]?\d+)?")
 _WALL = [re.compile(p) for p in (r" in \d+(\.\d+)? (min|s)\b", r"\(\d+(\.\d+)? s of wall[^)]*\)")]
 _SKIP = ("$ python main.py", "Figure:", "headless steps finished", "Read lessons/", "Opening the app", "wrote ")
 
@@ -42,3 +55,31 @@ def recorded(lesson) -> list[str] | None:
         return path.read_text(encoding="utf-8").splitlines()
     except OSError:
         return None
+
+
+def recorded_full(lesson) -> list[str] | None:
+    """The full-budget figures recorded for ``lesson`` (``full-figures.txt``), or None."""
+    try:
+        return (lesson.folder / FULL_FILE).read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return None
+
+
+def numbers(text: str) -> list[str]:
+    """The numbers in ``text``, normalised: no thousands separators, no plus sign, an ASCII minus."""
+    out = []
+    for m in _NUMBER.finditer(text):
+        v = m.group(0).replace(",", "").replace("\u2212", "-").lstrip("+")
+        out.append(v)
+    return out
+
+
+def measured_blocks(readme: str) -> list[str]:
+    """The parts of a lesson README marked as measured by its headless run."""
+    return [m.group(1) for m in MEASURED.finditer(readme)]
+
+
+def unrecorded_numbers(readme: str, figures: list[str]) -> list[str]:
+    """The numbers of ``readme``'s measured blocks that the recorded ``figures`` do not hold (none: it agrees)."""
+    have = set(numbers("\n".join(figures)))
+    return [v for block in measured_blocks(readme) for v in numbers(block) if v not in have]
