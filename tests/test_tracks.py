@@ -398,17 +398,20 @@ def test_the_data_folder_holds_original_and_fs_files_with_a_readme():
 
 
 # Files that import (and a car can drive: validation's corner rule) but the centre guide does not lap: it follows
-# the centre line, and these turn tighter than the paper car's 2.03 m circle there.
+# the centre line, and these turn tighter than the paper car's 2.03 m circle there for longer than its lookahead.
 GUIDE_CANNOT = {
-    "eufs-hairpins_long.csv": "3 m wide hairpins round a 0.3 m inside apex: the centre line turns with a 1.8 m radius; "
-                              "a wider line fits the car, the centre guide leaves the track at the first one",
+    "eufs-hairpins_long.csv": "3 m wide hairpins round a 0.3 m inside apex: the centre line turns with a 1.4-1.8 m "
+                              "radius for 2.5-3.5 m; a wider line fits the car, the centre guide leaves the track at "
+                              "the first one",
 }
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=GUIDE_CANNOT[n]))
-                                  if n in GUIDE_CANNOT else n for n in REAL_FILES])
-def test_every_real_and_synthetic_file_imports_with_no_flags_and_the_centre_guide_laps_it(tmp_path, name):
+@pytest.mark.parametrize("name", REAL_FILES)
+def test_every_real_and_synthetic_file_imports_with_no_flags_and_the_centre_guide_laps_it_or_was_warned(tmp_path,
+                                                                                                        name):
+    """Each file imports with no flags (warnings only); the centre guide laps it, or the import warned, naming the
+    stretch, that the centre line turns tighter than the car can — and the guide leaves the track there."""
     from coil_lab.agents.rollout import rollout
     from coil_lab.env import ConeTrackEnv
     from coil_lab.guides import make_guide
@@ -417,9 +420,18 @@ def test_every_real_and_synthetic_file_imports_with_no_flags_and_the_centre_guid
     rc, stdout, stderr = _cli("tracks", "import", str(DATA / name), "-o", str(out))
     assert rc == 0, stderr
     assert all(line.startswith("warning: ") for line in stderr.splitlines()), stderr
+    stretches = [tuple(float(v) for v in m) for m in
+                 re.findall(r"tighter than the car along its centre line from ([\d.]+) to ([\d.]+) m", stderr)]
     track = load_track_json(out)
     ep = rollout(ConeTrackEnv(tracks=[track], laps=3), make_guide("centre"), seed=0)
-    assert ep.info["laps"] == 3 and not ep.info["crash"], (name, ep.info["crash"])
+    if name not in GUIDE_CANNOT:
+        assert not stretches, stderr
+        assert ep.info["laps"] == 3 and not ep.info["crash"], (name, ep.info["crash"])
+        return
+    assert stretches, f"{name}: no warning of a centre line tighter than the car"
+    first, last = stretches[0]
+    assert ep.info["crash"] and ep.info["laps"] == 0  # ...and it is right: the guide leaves at the first one
+    assert first <= ep.info["distance"] <= last + 2.0, (ep.info["distance"], stretches)  # within its lookahead
 
 
 def test_a_thin_view_is_a_warning_naming_the_cone_and_the_distance_along_the_lap():

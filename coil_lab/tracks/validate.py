@@ -43,7 +43,7 @@ class Problem:
     """One rule a track breaks."""
 
     code: str  # not_sane | too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen |
-    # wrong_order | wrong_side | wound | start_off_track | start_heading | thin_view (a warning)
+    # wrong_order | wrong_side | wound | start_off_track | start_heading | thin_view, tight_centre (warnings)
     message: str
     location: str  # e.g. "left cone 12"
     point: tuple[float, float]  # where to highlight, metres
@@ -106,7 +106,8 @@ def check_track(track: Track, rules: TrackRules | None = None) -> list[Problem]:
 
 
 def track_warnings(track: Track, rules: TrackRules | None = None) -> list[Problem]:
-    """Stretches a car can drive but the sensor sees thinly (one cone of a side), each naming its place.
+    """Stretches a car can drive but the sensor sees thinly (one cone of a side), or whose centre line turns
+    tighter than the car can (a wider line is needed), each naming its place.
 
     Empty for a track with errors (those come first: :func:`check_track`).
     """
@@ -214,7 +215,7 @@ def _check_corners(track: Track, rules: TrackRules, centre: np.ndarray) -> list[
     room = radius + np.maximum(half - rules.side_clearance, 0.0)  # widest circle the car can drive there
     bad = np.nonzero(room < rules.min_turn_radius)[0]
     if not len(bad):
-        return []
+        return _tight_centre_line(centre, radius, rules)
     k = int(bad[np.argmin(room[bad])])
     return [Problem(
         "too_tight",
@@ -222,6 +223,31 @@ def _check_corners(track: Track, rules: TrackRules, centre: np.ndarray) -> list[
         f"with a radius of {radius[k]:.2f} m and the track is {2 * half[k]:.2f} m wide; the car's tightest "
         f"circle has a radius of {rules.min_turn_radius:.2f} m — open the corner or widen the track",
         f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]))]
+
+
+# A stretch at least this long where the centre line turns tighter than the car can is a warning: pure pursuit
+# 2 m ahead (the centre guide's lookahead) cuts a shorter one, a longer one it follows off the track.
+TIGHT_STRETCH_M = 2.0
+
+
+def _tight_centre_line(centre: np.ndarray, radius: np.ndarray, rules: TrackRules) -> list[Problem]:
+    """Drivable corners whose centre line the car cannot follow: a driver must take a wider line (a warning)."""
+    out = []
+    runs = _merged(_runs(radius < rules.min_turn_radius), len(centre))
+    for first, last in runs:
+        span = (last - first) % len(centre)
+        if span * CENTRE_SAMPLE < TIGHT_STRETCH_M:
+            continue
+        k = (first + int(np.argmin(radius[(first + np.arange(span + 1)) % len(centre)]))) % len(centre)
+        out.append(Problem(
+            "tight_centre",
+            f"a corner tighter than the car along its centre line from {first * CENTRE_SAMPLE:.1f} to "
+            f"{last * CENTRE_SAMPLE:.1f} m along the lap, near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): the centre "
+            f"line turns with a radius down to {radius[k]:.2f} m, the car's tightest circle is "
+            f"{rules.min_turn_radius:.2f} m; drivable on a wider line, but a driver that follows the centre line "
+            "(the centre guide) leaves the track there",
+            f"centre line at {k * CENTRE_SAMPLE:.1f} m", _pt(centre[k]), severity="warning"))
+    return out[:MAX_WARNINGS]
 
 
 def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> list[Problem]:
