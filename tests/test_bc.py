@@ -69,3 +69,16 @@ def test_bc_loading_refuses_unexpected_contents(tmp_path, payload, message):
                                                     "action": {}}))
     with pytest.raises(ValueError, match=message):
         BCDriver.load(tmp_path / "evil.skops")
+
+
+def test_a_forest_coil_lab_could_not_load_again_is_refused_before_anything_is_written(demos, tmp_path, monkeypatch):
+    import coil_lab.agents.bc as bc
+    from coil_lab.cli import main
+
+    with pytest.raises(ValueError, match=r"1001 trees: COIL Lab reads forests of 1\.\.1000 trees"):
+        train_bc(demos, tmp_path / "many", n_estimators=1001)
+    monkeypatch.setattr(bc, "MAX_NODES", 50)  # as if the forest outgrew what the loader reads
+    with pytest.raises(ValueError, match=r"the fitted forest: .*at most 50.*fewer trees \(--trees\) or a larger --min-samples-leaf"):
+        train_bc(demos, tmp_path / "big", n_estimators=4, min_samples_leaf=1)
+    assert not list(tmp_path.iterdir())  # no model, no metadata, no temporary file
+    assert main(["train", "--method", "bc", "--trees", "1001", "-o", str(tmp_path / "cli")]) == 2

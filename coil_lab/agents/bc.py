@@ -386,6 +386,8 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     y = np.asarray(data["actions"], dtype=np.float64)
     if len(X) < 10:
         raise ValueError(f"{source}: only {len(X)} demonstration pairs; need at least 10")
+    if not 1 <= int(n_estimators) <= MAX_TREES:
+        raise ValueError(f"{n_estimators} trees: COIL Lab reads forests of 1..{MAX_TREES} trees")
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(X))
     n_test = max(1, int(round(test_fraction * len(X)))) if test_fraction > 0 else 0
@@ -393,6 +395,10 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     forest = RandomForestRegressor(n_estimators=n_estimators, min_samples_leaf=min_samples_leaf, max_depth=max_depth,
                                    random_state=seed, n_jobs=n_jobs)
     forest.fit(X[train], y[train])
+    try:  # a forest COIL Lab could not load again is refused before anything is written
+        check_forest(forest, X.shape[1], "the fitted forest")
+    except ModelFileError as exc:
+        raise ValueError(f"{exc}: use fewer trees (--trees) or a larger --min-samples-leaf") from None
     mse_train = float(np.mean((forest.predict(X[train]) - y[train]) ** 2))
     if n_test:
         mse_test = float(np.mean((forest.predict(X[test]) - y[test]) ** 2))

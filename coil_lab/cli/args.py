@@ -122,7 +122,10 @@ def check_train_args(args) -> None:
 
     need(0 <= args.seed <= MAX_SEED, f"--seed {args.seed}: a seed is an integer 0..{MAX_SEED}")
     if args.method == "bc":
-        need(args.trees >= 1, f"--trees {args.trees}: at least 1 tree")
+        from coil_lab.agents.bc import MAX_TREES
+
+        need(1 <= args.trees <= MAX_TREES, f"--trees {args.trees}: 1 to {MAX_TREES} trees (the most a BC model "
+                                           "file may hold)")
         need(args.min_samples_leaf >= 1, f"--min-samples-leaf {args.min_samples_leaf}: at least 1")
         need(math.isfinite(args.test_fraction) and 0 <= args.test_fraction < 1,
              f"--test-fraction {args.test_fraction}: must be at least 0 and below 1")
