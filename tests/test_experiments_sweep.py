@@ -141,3 +141,15 @@ def test_iteration_rewards_average_per_iteration_and_drop_superseded_rows(tmp_pa
     assert t == [100, 200, 300]
     # 190 is superseded by the resumed attempt's 150; 120 (before the first new row) is kept.
     assert r == pytest.approx([2.0, (5.0 + 6.0 + 8.0) / 3, 10.0])
+
+
+def test_a_second_sweep_into_a_folder_being_written_is_refused_in_one_line_before_it_reads_anything(tmp_path, capsys):
+    from coil_lab.agents.runlock import RunLock
+    from coil_lab.cli import main
+
+    with RunLock(tmp_path, what="sweep"):  # the first sweep (its lock is all that matters here)
+        assert main(["reproduce", "--scale", "smoke", "--out", str(tmp_path), "--workers", "1"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "is being written by another sweep" in err and f"pid {os.getpid()}" in err, err
+        assert not (tmp_path / "manifest.json").exists()
+    assert not (tmp_path / "lock").exists()  # released: the next sweep may start

@@ -62,8 +62,9 @@ def _lock(fd: int) -> None:
 class RunLock:
     """``with RunLock(run_dir):`` holds the folder's lock for the block (see the module docstring)."""
 
-    def __init__(self, run_dir) -> None:
+    def __init__(self, run_dir, what: str = "training") -> None:
         self.dir = Path(run_dir)
+        self.what = what  # who writes such a folder, for the messages: "training", "sweep"
         self.path = self.dir / LOCK_NAME
         self.fd: int | None = None
         self.created = False
@@ -87,7 +88,7 @@ class RunLock:
             if there is not None and (there.st_dev, there.st_ino) == (mine.st_dev, mine.st_ino):
                 return fd
             os.close(fd)
-        raise RunLocked(f"{self.path}: the lock file keeps changing; is another training starting there?")
+        raise RunLocked(f"{self.path}: the lock file keeps changing; is another {self.what} starting there?")
 
     def acquire(self) -> RunLock:
         self.created = not self.dir.exists()  # made for the lock: removed again if the run writes nothing
@@ -101,7 +102,7 @@ class RunLock:
                 text = ""
             pid, host = _holder(text)
             who = f"pid {pid} on {host}" if pid else "another process"
-            raise RunLocked(f"{self.dir} is being written by another training ({who}); wait for it to finish "
+            raise RunLocked(f"{self.dir} is being written by another {self.what} ({who}); wait for it to finish "
                             "or choose another output") from None
         os.lseek(fd, 0, os.SEEK_SET)
         text = os.read(fd, 200).decode("utf-8", "replace")
@@ -109,7 +110,7 @@ class RunLock:
         here = socket.gethostname()
         if pid is not None and host and host != here:
             os.close(fd)
-            raise RunLocked(f"{self.path} names a training on host {host} (pid {pid}); if it is no longer "
+            raise RunLocked(f"{self.path} names a {self.what} on host {host} (pid {pid}); if it is no longer "
                             "running, remove that file and start again")
         if pid is not None and pid != os.getpid():
             state = "no longer running" if not _alive(pid) else "running, but not holding the lock"

@@ -114,12 +114,21 @@ def run_sweep(cfg: SweepConfig, out: str | Path, backend, progress: bool = True,
               stop_after: int | None = None) -> Manifest:
     """Run (or continue) every run of ``cfg`` in ``out`` on ``backend``; returns the final manifest.
 
-    ``stop_after`` ends the sweep after that many runs have finished (for tests of resumption).
+    ``stop_after`` ends the sweep after that many runs have finished (for tests of resumption). The folder
+    is locked while the sweep runs (``out/lock``, :mod:`coil_lab.agents.runlock`): a second sweep into it is
+    refused with :class:`~coil_lab.agents.runlock.RunLocked` before it reads the manifest.
     """
-    from coil_lab.experiments.tasks import environment_versions
+    from coil_lab.agents.runlock import RunLock
 
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
+    with RunLock(root, what="sweep"):  # one sweep writes a results folder: a second is refused, naming the first
+        return _run_locked(cfg, root, backend, progress, stop_after)
+
+
+def _run_locked(cfg: SweepConfig, root: Path, backend, progress: bool, stop_after: int | None) -> Manifest:
+    from coil_lab.experiments.tasks import environment_versions
+
     manifest = Manifest(root, {**cfg.to_dict(), "versions": environment_versions()}, plan(cfg))
     line = ProgressLine() if progress else None
     running: dict = {}
