@@ -167,3 +167,34 @@ def test_fast_preset_coil_learns_to_lap_an_unseen_track(tmp_path):
 
     with pytest.raises(ValueError, match="trained in the classic world and this is the paper world"):
         load_policy(str(r.model_path), env=GuideObservation(make_env(tracks="lagoon"), ["centre"]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "dqn"])
+def test_a_drivers_own_predict_is_sb3s_predict_bit_for_bit(algo, tmp_path):
+    """ModelDriver.predict skips what SB3's predict repeats every call; its actions are SB3's, exactly, for the
+    shipped PPO-based models and tiny SAC, TD3 and DQN ones, deterministic and sampled."""
+    import numpy as np
+    import torch
+
+    from coil_lab.agents.drivers import ModelDriver
+    from coil_lab.cli import main
+
+    if algo == "ppo":
+        paths = ["models/ppo.zip", "models/coil.zip"]
+    else:
+        out = tmp_path / algo
+        assert main(["train", "--method", "coil", "--algo", algo, "--set", "learning_starts=20", "--steps", "40",
+                     "--n-envs", "1", "--vec", "dummy", "--eval-tracks", "none", "--no-progress", "-o", str(out)]) == 0
+        paths = [str(out) + ".zip"]
+    rng = np.random.default_rng(0)
+    for path in paths:
+        for deterministic in (True, False):
+            driver = ModelDriver.load(path, deterministic=deterministic)
+            xs = rng.uniform(-1, 1, (50, driver.layout.size)).astype(np.float32)
+            torch.manual_seed(1)
+            ours = [driver.predict(x) for x in xs]
+            torch.manual_seed(1)
+            theirs = [driver.model.predict(x, deterministic=deterministic)[0] for x in xs]
+            for a, b in zip(ours, theirs, strict=True):
+                assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), (path, deterministic)

@@ -65,6 +65,7 @@ class ModelDriver:
         if shape is not None and tuple(shape) != (self.layout.size,):
             raise ModelFileError(f"{self.path}: the network takes {shape[0]} inputs but its metadata says "
                                  f"{self.layout.describe()}")
+        model.set_training_mode(False)  # once: a driver never trains (SB3's predict sets it on every call)
 
     @classmethod
     def load(cls, path, deterministic: bool = True, env=None) -> ModelDriver:
@@ -125,5 +126,22 @@ class ModelDriver:
 
     def act(self, observation, info) -> float:
         """Steering in degrees; afterwards ``last_suggestions_deg`` holds what each guide suggested (clipped)."""
-        action, _ = self.model.predict(self.model_input(observation, info), deterministic=self.deterministic)
-        return to_degrees(self.action_meta, action)
+        return to_degrees(self.action_meta, self.predict(self.model_input(observation, info)))
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """The policy's action for one network input ``x``: what SB3's ``policy.predict(x, deterministic)``
+        returns, bit for bit, without what it repeats on every call (switching every module to evaluation
+        mode, the input checks): 190 µs a step instead of 670 on this machine's CPU."""
+        import torch
+        from gymnasium import spaces
+
+        policy = self.model
+        with torch.no_grad():
+            actions = policy._predict(torch.as_tensor(np.asarray(x, dtype=np.float32).reshape(1, -1)),
+                                      deterministic=self.deterministic)
+        space = policy.action_space
+        actions = actions.cpu().numpy().reshape((-1, *space.shape))
+        if isinstance(space, spaces.Box):
+            actions = policy.unscale_action(actions) if policy.squash_output else np.clip(actions, space.low,
+                                                                                          space.high)
+        return actions.squeeze(axis=0)
