@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +14,9 @@ from coil_lab.tracks import (
     generate_track,
     import_fs_csv,
     import_original_csv,
+    inspect_track,
     load_track_json,
+    read_track_file,
     tracks_dir,
     validate_track,
 )
@@ -223,3 +226,50 @@ def tracks_copy(tmp_path, monkeypatch):
     shutil.copytree(tracks_dir(), root)
     monkeypatch.setenv("COIL_LAB_TRACKS", str(root))
     return root
+
+
+HAIRPINS = Path(__file__).resolve().parent / "data" / "tracks" / "eufs-hairpins_long.csv"  # centre line tighter
+
+
+def test_a_valid_tracks_warnings_come_from_the_same_cached_pass_and_leave_it_valid(monkeypatch):
+    import track_editor.document as document
+
+    calls = []
+
+    def counted(track, rules=None):
+        calls.append(track.name)
+        return inspect_track(track, rules)
+
+    monkeypatch.setattr(document, "inspect_track", counted)
+    doc = Document(EditorState.from_track(read_track_file(HAIRPINS)))
+    for _ in range(3):  # a frame asks for both, many times: one validation per state
+        assert doc.valid and doc.problems() == []
+        warnings = doc.warnings()
+    assert len(calls) == 1
+    assert "tight_centre" in {w.code for w in warnings} and all(w.severity == "warning" for w in warnings)
+    assert warnings == inspect_track(read_track_file(HAIRPINS))[1]
+    # An edit validates again, once; a track with errors has no warnings (its errors come first).
+    i = 10
+    target = doc.state.right[np.argmin(np.hypot(*(doc.state.right - doc.state.left[i]).T))]
+    doc.move_cones({LEFT: [i]}, target - doc.state.left[i])
+    assert doc.problems() and doc.warnings() == [] and not doc.valid and len(calls) == 2
+    doc.undo()
+    assert doc.valid and doc.warnings() == warnings and len(calls) == 3
+    # A clean shipped track, and a freshly drawn one, warn of nothing.
+    assert Document(EditorState.from_track(load_track_json(tracks_dir() / "lagoon.json"))).warnings() == []
+    assert drawn().warnings() == []
+
+
+def test_warnings_have_plain_words_without_numbers():
+    from track_editor.callouts import AMBER, RED, colour, plain
+
+    warnings = inspect_track(read_track_file(HAIRPINS))[1]
+    assert {w.code for w in warnings} == {"tight_centre", "thin_view"}
+    for w in warnings:
+        title, sentence = plain(w)
+        assert title and sentence and not any(ch.isdigit() for ch in title + sentence), (title, sentence)
+        assert w.message not in sentence and colour(w) == AMBER != RED
+    tight = next(w for w in warnings if w.code == "tight_centre")
+    assert plain(tight)[0] == "Tight for the guide" and "centre guide" in plain(tight)[1]
+    thin = next(w for w in warnings if w.code == "thin_view")
+    assert plain(thin)[0] == "Few cones in view" and f"{thin.location.split()[0]} (" in plain(thin)[1]

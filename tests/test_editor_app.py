@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pygame
@@ -384,6 +385,70 @@ def test_callouts_stay_on_the_canvas_in_plain_words_with_the_detail_one_click_aw
     assert opened.height > before and canvas.contains(opened)
     assert problem.message in detail(problem)
     assert len(app.doc.state.left) == len(s.left)  # the click opened the detail; it did not edit the track
+
+
+def _exact(app, colour) -> int:
+    """How many pixels of the canvas are exactly ``colour`` (rings and box borders are drawn in it, unblended)."""
+    pixels = pygame.surfarray.array3d(app.screen.subsurface(app.canvas.rect))
+    return int(np.all(pixels == np.array(colour), axis=2).sum())
+
+
+def test_a_valid_tracks_warnings_show_in_amber_and_block_nothing_while_errors_stay_red(app, tracks_copy):
+    from track_editor.callouts import AMBER, RED, plain
+
+    hairpins = Path(__file__).resolve().parent / "data" / "tracks" / "eufs-hairpins_long.csv"
+    key(app, pygame.K_i, ctrl=True)
+    dialog = app.dialogs.current
+    pick_file(app, hairpins)
+    dialog.kill()  # a posted pick leaves the window: it would cover the canvas
+    app.step()
+    assert app.doc.valid and app.doc.problems() == []
+    warnings = app.doc.warnings()
+    assert warnings[0].code == "tight_centre"
+    # Amber callouts on the canvas, in plain words, no red; the panel lists them, clickable.
+    shown = [p for _, p in app.callouts.boxes]
+    assert shown and shown == warnings[:len(shown)] and all(p.severity == "warning" for p in shown)
+    assert plain(shown[0])[0] == "Tight for the guide"
+    assert _exact(app, AMBER) > 200 and _exact(app, RED) == 0
+    box = app.callouts.boxes[0][0]
+    border = pygame.surfarray.array3d(app.screen)[box.left + 6:box.right - 6, box.top]
+    assert np.all(border == np.array(AMBER), axis=1).all()  # its border amber, not red
+    rect, problem = app.panel.problem_rects[0]
+    assert problem == warnings[0]
+    post(pygame.MOUSEBUTTONDOWN, pos=rect.center, button=1)
+    post(pygame.MOUSEBUTTONUP, pos=rect.center, button=1)
+    app.step()
+    assert np.allclose(app.canvas.camera.centre, problem.point) and app.callouts.is_open(problem)
+    # Warnings block nothing: it saves without a note, and Space test-drives it (the centre guide then leaves
+    # the track, as warned).
+    key(app, pygame.K_s, ctrl=True)
+    dialog = app.dialogs.current
+    pick_file(app, tracks_copy / "hairpins.json")
+    dialog.kill()
+    assert (tracks_copy / "hairpins.json").exists() and not app.doc.dirty
+    assert "saved" in app.status and "problem" not in app.status and not app.status_error
+    key(app, pygame.K_SPACE)
+    assert app.testdrive.drive is not None and "fix the track first" not in app.status
+    key(app, pygame.K_SPACE)  # skip to the end
+    assert app.testdrive.drive.done and not app.testdrive.drive.result.finished
+    # An error is still red, with no amber, and still refuses the test-drive.
+    s = app.doc.state
+    i = 10
+    j = int(np.argmin(np.hypot(*(s.right - s.left[i]).T)))
+    app.doc.move_cones({LEFT: [i]}, s.right[j] * 0.8 + s.left[i] * 0.2 - s.left[i])
+    app.canvas.camera.centre = np.array(app.doc.state.left[i])
+    app.step()
+    assert not app.doc.valid and app.doc.warnings() == []
+    assert app.callouts.boxes and all(p.severity == "error" for _, p in app.callouts.boxes)
+    assert _exact(app, RED) > 200 and _exact(app, AMBER) == 0
+    key(app, pygame.K_SPACE)
+    assert app.testdrive.drive is None and app.status_error and "fix the track first" in app.status
+    # A clean shipped track warns of nothing.
+    app.doc.mark_saved()
+    assert app.open_path(str(tracks_copy / "lagoon.json"))
+    app.step()
+    assert app.doc.valid and app.doc.warnings() == [] and app.callouts.boxes == []
+    assert _exact(app, AMBER) == 0 and _exact(app, RED) == 0
 
 
 def test_a_saved_user_track_is_labelled_as_yours(app, tracks_copy):

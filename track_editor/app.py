@@ -343,7 +343,8 @@ class EditorApp(EditCommands, FileCommands):
         scr.set_clip(canvas.rect)
         s = self.doc.state
         if s.cone_count or s.has_centre_line:  # an empty canvas: nothing to point at
-            self.callouts.draw(scr, canvas.rect, self.doc.problems(), canvas.to_screen, self._time)
+            shown = self.doc.problems() + self.doc.warnings()  # a valid track's warnings (amber) after no errors
+            self.callouts.draw(scr, canvas.rect, shown, canvas.to_screen, self._time)
         else:
             self.callouts.boxes = []
         if self.gesture is not None:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from coil_lab.tracks import Problem, Track, check_track, track_from_centre_line
+from coil_lab.tracks import Problem, Track, inspect_track, track_from_centre_line
 from coil_lab.tracks import geometry as geo
 from coil_lab.tracks.generator import PAPER_KIND
 
@@ -200,6 +200,7 @@ class Document:
         self._saved_state: EditorState | None = self.state
         self._problems_for: EditorState | None = None
         self._problems: list[Problem] = []
+        self._warnings: list[Problem] = []
         self.listeners: list[Callable[[str], None]] = []
 
     # ------------------------------------------------------------------ history
@@ -254,25 +255,33 @@ class Document:
 
     # ------------------------------------------------------------------ validation
     def problems(self) -> list[Problem]:
-        """Every rule the current track breaks (cached per state)."""
-        if self._problems_for is not self.state:
-            self._problems = self._check(self.state)
-            self._problems_for = self.state
+        """Every rule the current track breaks: its errors (cached per state). Only these block a test-drive."""
+        self._inspect()
         return self._problems
 
+    def warnings(self) -> list[Problem]:
+        """What is drivable but worth fixing (a thin view, a centre line tighter than the car): empty while the
+        track has errors; never blocks saving or test-driving. From the same cached pass as :meth:`problems`."""
+        self._inspect()
+        return self._warnings
+
+    def _inspect(self) -> None:
+        """Validate the current state once: its errors and warnings are cached until the state changes."""
+        if self._problems_for is not self.state:
+            self._problems, self._warnings = self._check(self.state)
+            self._problems_for = self.state
+
     @staticmethod
-    def _check(state: EditorState) -> list[Problem]:
-        out = []
+    def _check(state: EditorState) -> tuple[list[Problem], list[Problem]]:
+        """``(errors, warnings)`` of ``state``, from one pass of the validator."""
         if state.build_error:
             p = state.control_points[-1] if len(state.control_points) else state.start_position
-            out.append(Problem("centre_line", state.build_error, "centre line", (float(p[0]), float(p[1]))))
-            return out
+            return [Problem("centre_line", state.build_error, "centre line", (float(p[0]), float(p[1])))], []
         try:
-            out.extend(check_track(state.to_track()))
+            return inspect_track(state.to_track())
         except (ValueError, IndexError, FloatingPointError) as exc:  # degenerate geometry, e.g. all cones in one spot
-            out.append(Problem("degenerate", f"the cones cannot be checked: {exc}", "track",
-                               tuple(float(v) for v in state.start_position)))
-        return out
+            return [Problem("degenerate", f"the cones cannot be checked: {exc}", "track",
+                            tuple(float(v) for v in state.start_position))], []
 
     @property
     def valid(self) -> bool:

@@ -9,7 +9,8 @@ from coil_lab.ui.palette import COLOURS
 
 HEADING = (120, 160, 230)
 FOOT = ("Cones follow the centre line: moving a control point or a slider rebuilds them. Validation is live: each "
-        "problem is ringed in red on the canvas, in plain words beside it; click it for the details.")
+        "problem is ringed in red on the canvas (a warning, which blocks nothing, in amber), in plain words beside it; "
+        "click it for the details.")
 
 
 def draw_help(scr: pygame.Surface, keymap) -> list[tuple[str, str, str]]:

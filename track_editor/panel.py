@@ -5,7 +5,8 @@ pressing it runs that action, and its tooltip shows the action's keys, so a
 button and its key cannot do different things. :meth:`SidePanel.sync` makes
 the widgets show the document and the editor's settings each frame.
 The validation list at the bottom of the panel names each problem in plain
-words; clicking one centres the view on it and opens its details.
+words (a valid track's warnings in amber, under its facts); clicking one
+centres the view on it and opens its details.
 """
 
 from __future__ import annotations
@@ -237,31 +238,53 @@ class SidePanel:
                 y += line
             return
         problems = ed.doc.problems()
-        if not problems:
-            self._draw_valid(scr, ed, area)
+        if problems:
+            self._draw_list(scr, ed, problems, area, y)
             return
-        n = len(problems)
-        _cross(scr, (area.left + 2, y + 4), RED)
-        text.blit(scr, f"{n} problem{'s' if n != 1 else ''}: click one to see it", (area.left + 20, y), 14, RED,
+        y = self._draw_valid(scr, ed, area)
+        warnings = ed.doc.warnings()
+        if warnings and y <= area.bottom - 60:
+            self._draw_list(scr, ed, warnings, area, y + 10)
+
+    def _draw_list(self, scr, ed, problems, area: pygame.Rect, y: int) -> None:
+        """A clickable list of ``problems`` from ``y``: errors under a red cross, a valid track's warnings under
+        an amber triangle with a line saying they block nothing; each its title, place and plain sentence."""
+        line = text.line_height(12)
+        n, warning = len(problems), problems[0].severity == "warning"
+        colour = callouts.colour(problems[0])
+        (_caution if warning else _cross)(scr, (area.left + 2, y + 4), colour)
+        noun = "warning" if warning else "problem"
+        text.blit(scr, f"{n} {noun}{'s' if n != 1 else ''}: click one to see it", (area.left + 20, y), 14, colour,
                   bold=True)
         y += 22
-        for p in problems:
-            if y > area.bottom - 30:
-                text.blit(scr, "… and more", (area.left, y), 12, COLOURS["muted"])
+        if warning:
+            text.blit(scr, "drivable: saving and test-driving still work", (area.left, y), 12, COLOURS["muted"])
+            y += line + 4
+        said: set[str] = set()  # a warning's sentence is said once a kind (the list is short of room under the facts)
+        for k, p in enumerate(problems):
+            title, sentence = callouts.plain(p)
+            is_open = ed.callouts.is_open(p)
+            body = [] if warning and p.code in said and not is_open else [(sentence, COLOURS["text"])]
+            body += [(callouts.detail(p), callouts.style(p)[2])] if is_open else []
+            said.add(p.code)
+            pieces = [(piece, shade) for part, shade in body for piece in text.wrap(part, area.width - 8, 12)]
+            room = (area.bottom - y) // line - 1 - (k < n - 1)  # lines under its title, "… and more" kept below
+            if len(pieces) > room and not is_open:
+                pieces = []  # short of room: its title alone (the callout on the canvas says the rest)
+            if k and len(pieces) > room:
+                text.blit(scr, f"… and {n - k} more", (area.left, y), 12, COLOURS["muted"])
                 break
             top = y
-            title, sentence = callouts.plain(p)
-            text.blit(scr, f"{title} — {p.location}", (area.left, y), 12, RED, bold=True)
+            text.blit(scr, f"{title} — {p.location}", (area.left, y), 12, callouts.colour(p), bold=True)
             y += line
-            body = [sentence] + ([callouts.detail(p)] if ed.callouts.is_open(p) else [])
-            for k, part in enumerate(body):
-                for piece in text.wrap(part, area.width - 8, 12):
-                    text.blit(scr, piece, (area.left + 8, y), 12, COLOURS["text"] if k == 0 else (190, 170, 170))
-                    y += line
+            for piece, shade in pieces:
+                text.blit(scr, piece, (area.left + 8, y), 12, shade)
+                y += line
             self.problem_rects.append((pygame.Rect(area.left, top, area.width, y - top), p))
             y += 6
 
-    def _draw_valid(self, scr, ed, area) -> None:
+    def _draw_valid(self, scr, ed, area) -> int:
+        """The valid track's tick, its facts and the last test-drive's result; returns the y below them."""
         s, y = ed.doc.state, area.top
         _tick(scr, (area.left + 2, y + 4), OK)
         text.blit(scr, "Valid track", (area.left + 20, y), 14, OK, bold=True)
@@ -284,11 +307,20 @@ class SidePanel:
             for part in text.wrap(d.result.summary(), area.width, 12):
                 text.blit(scr, part, (area.left, y), 12, OK if d.result.finished else RED)
                 y += 16
+        return y
 
 
 def _tick(surface, at, colour) -> None:
     x, y = at
     pygame.draw.lines(surface, colour, False, [(x, y + 6), (x + 5, y + 11), (x + 14, y + 1)], 3)
+
+
+def _caution(surface, at, colour) -> None:
+    """A warning's sign: a triangle with an exclamation mark, 14 pixels wide."""
+    x, y = at
+    pygame.draw.polygon(surface, colour, [(x + 7, y), (x + 14, y + 13), (x, y + 13)], 2)
+    pygame.draw.line(surface, colour, (x + 7, y + 4), (x + 7, y + 8), 2)
+    pygame.draw.line(surface, colour, (x + 7, y + 10), (x + 7, y + 11), 2)
 
 
 def _cross(surface, at, colour) -> None:
