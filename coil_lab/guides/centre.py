@@ -38,26 +38,31 @@ class MidpointCache:
 
     def get(self, lc: np.ndarray, rc: np.ndarray, half_width: float) -> np.ndarray:
         key = (id(lc), id(rc), half_width)
-        hit = self._entries.get(key)
-        if hit is None or hit[0] is not lc or hit[1] is not rc:
-            if len(self._entries) >= self.size:
-                self._entries.clear()
-            hit = (lc, rc, _centre_points(np.asarray(lc, float).reshape(-1, 2), np.asarray(rc, float).reshape(-1, 2),
-                                          half_width))
-            self._entries[key] = hit
-        return hit[2]
+        mids = self._lookup(key, lc, rc)
+        if mids is None:
+            mids = self._store(key, lc, rc, _centre_points(np.asarray(lc, float).reshape(-1, 2),
+                                                           np.asarray(rc, float).reshape(-1, 2), half_width))
+        return mids
 
     def columns(self, lc: np.ndarray, rc: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray]:
         """The midpoints' x and y as two contiguous arrays (cached with them): what a guide's target reads."""
         key = (id(lc), id(rc), half_width, "columns")
-        hit = self._entries.get(key)
-        if hit is None or hit[0] is not lc or hit[1] is not rc:
+        cols = self._lookup(key, lc, rc)
+        if cols is None:
             mids = self.get(lc, rc, half_width)
-            hit = (lc, rc, (np.ascontiguousarray(mids[:, 0]), np.ascontiguousarray(mids[:, 1])))
-            if len(self._entries) >= self.size:
-                self._entries.clear()
-            self._entries[key] = hit
-        return hit[2]
+            cols = self._store(key, lc, rc, (np.ascontiguousarray(mids[:, 0]), np.ascontiguousarray(mids[:, 1])))
+        return cols
+
+    def _lookup(self, key, lc, rc):
+        """The value cached under ``key`` for exactly these two estimates, or None."""
+        hit = self._entries.get(key)
+        return hit[2] if hit is not None and hit[0] is lc and hit[1] is rc else None
+
+    def _store(self, key, lc, rc, value):
+        if len(self._entries) >= self.size:
+            self._entries.clear()
+        self._entries[key] = (lc, rc, value)
+        return value
 
 
 def _centre_points(left: np.ndarray, right: np.ndarray, half_width: float) -> np.ndarray:
