@@ -235,10 +235,9 @@ def _tight_centre_line(centre: np.ndarray, radius: np.ndarray, rules: TrackRules
     out = []
     runs = _merged(_runs(radius < rules.min_turn_radius), len(centre))
     for first, last in runs:
-        span = (last - first) % len(centre)
-        if span * CENTRE_SAMPLE < TIGHT_STRETCH_M:
+        if (last - first) % len(centre) * CENTRE_SAMPLE < TIGHT_STRETCH_M:
             continue
-        k = (first + int(np.argmin(radius[(first + np.arange(span + 1)) % len(centre)]))) % len(centre)
+        k = _lowest_in_run(radius, first, last)
         out.append(Problem(
             "tight_centre",
             f"a corner tighter than the car along its centre line from {first * CENTRE_SAMPLE:.1f} to "
@@ -283,8 +282,7 @@ def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> li
     for side in ("left", "right"):
         count = seen[side]
         for first, last in _merged(_runs(count < rules.min_visible), len(centre))[:MAX_WARNINGS]:
-            span = (last - first) % len(centre)
-            k = (first + int(np.argmin(count[(first + np.arange(span + 1)) % len(centre)]))) % len(centre)
+            k = _lowest_in_run(count, first, last)
             cone = int(trees[side].query(centre[k])[1])
             start_m, end_m = first * CENTRE_SAMPLE, last * CENTRE_SAMPLE
             stretch = (f"{start_m:.1f} m along the lap" if first == last
@@ -301,6 +299,13 @@ def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> li
 
 
 MAX_WARNINGS = 10  # thin stretches reported a side
+
+
+def _lowest_in_run(values: np.ndarray, first: int, last: int) -> int:
+    """The index of the smallest of ``values`` over the run first..last of a closed sequence (it may wrap)."""
+    n = len(values)
+    idx = (first + np.arange((last - first) % n + 1)) % n
+    return int(idx[np.argmin(values[idx])])
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
