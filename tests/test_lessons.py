@@ -118,7 +118,7 @@ def test_every_number_a_readme_marks_as_measured_is_among_its_full_budget_figure
     and <!-- /measured -->) is what that run prints: full-figures.txt, recorded by
     python benchmarks/lesson_figures.py --full from the code as it is (the quick test above notices when
     training changes, and asks for both to be recorded again)."""
-    from coil_lab.lessons.figures import FULL_FILE, measured_blocks, recorded_full, unrecorded_numbers
+    from coil_lab.lessons.figures import FULL_FILE, measured_blocks, recorded, unrecorded_numbers
 
     lesson = get_lesson(n)
     readme = (lesson.folder / "README.md").read_text(encoding="utf-8")
@@ -129,7 +129,7 @@ def test_every_number_a_readme_marks_as_measured_is_among_its_full_budget_figure
         assert measured_blocks(readme), f"{lesson.slug}/README.md marks no block as measured"
     if not measured_blocks(readme):
         return
-    full = recorded_full(lesson)
+    full = recorded(lesson, FULL_FILE)
     assert full is not None, f"{lesson.slug}/{FULL_FILE} is missing: python benchmarks/lesson_figures.py --full"
     missing = unrecorded_numbers(readme, full)
     assert not missing, (f"{lesson.slug}/README.md quotes {', '.join(missing)} as measured, which "

@@ -48,30 +48,19 @@ def figure_lines(output: str, out_dir: str | Path | None = None) -> list[str]:
     return lines
 
 
-def recorded(lesson) -> list[str] | None:
-    """The figures recorded for ``lesson`` (a :class:`~coil_lab.lessons.catalog.Lesson`), or None."""
-    path = lesson.folder / FILE
+def recorded(lesson, name: str = FILE) -> list[str] | None:
+    """The figures recorded for ``lesson`` (a :class:`~coil_lab.lessons.catalog.Lesson`) in ``name`` (the quick
+    budget's, or :data:`FULL_FILE`), or None."""
+    path = lesson.folder / name
     try:
         return path.read_text(encoding="utf-8").splitlines()
     except OSError:
         return None
 
 
-def recorded_full(lesson) -> list[str] | None:
-    """The full-budget figures recorded for ``lesson`` (``full-figures.txt``), or None."""
-    try:
-        return (lesson.folder / FULL_FILE).read_text(encoding="utf-8").splitlines()
-    except OSError:
-        return None
-
-
 def numbers(text: str) -> list[str]:
     """The numbers in ``text``, normalised: no thousands separators, no plus sign, an ASCII minus."""
-    out = []
-    for m in _NUMBER.finditer(text):
-        v = m.group(0).replace(",", "").replace("\u2212", "-").lstrip("+")
-        out.append(v)
-    return out
+    return [m.group(0).replace(",", "").replace("\u2212", "-").lstrip("+") for m in _NUMBER.finditer(text)]
 
 
 def measured_blocks(readme: str) -> list[str]:
