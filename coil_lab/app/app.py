@@ -353,8 +353,11 @@ class App(Actions):
         menu's steps); False, with a message, when the command is not one the app can take."""
         try:
             o = parse_command(argv)
-        except (UserError, SystemExit) as exc:
-            self.toast(f"python main.py {' '.join(argv)}: {exc or 'not a command the app can run'}", COLOURS["bad"])
+        except UserError as exc:  # argparse's own message too (parse_command raises what it would print)
+            self.toast(f"python main.py {' '.join(argv)}: {exc}", COLOURS["bad"])
+            return False
+        except SystemExit:  # --help prints and exits
+            self.toast(f"python main.py {' '.join(argv)}: not a command the app can run", COLOURS["bad"])
             return False
         self.mode, self.driver_specs, self.guides = o.mode, list(o.drivers), o.guides
         self.options.laps = o.laps
