@@ -67,6 +67,7 @@ nav:
       - studies.md
       - "Study: ablation": results/studies/ablation/report.md
       - "Study: listening": results/studies/listening/report.md
+      - "Study: guide-quality": results/studies/guide-quality/report.md
       - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md

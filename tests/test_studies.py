@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -84,3 +85,23 @@ def test_every_study_runs_at_smoke_scale_and_resumes(tmp_path, capsys):
         assert done, name
         assert main(["study", name, "--scale", "smoke", "--out", str(out), "--workers", "1"]) == 0
         assert {p: os.stat(p).st_mtime_ns for p in out.glob("runs/*/result.json")} == done, name  # resumed: none redone
+
+
+COMMITTED = Path(__file__).resolve().parent.parent / "docs" / "results" / "studies"
+
+
+@pytest.mark.parametrize("folder", sorted(p.parent.name for p in COMMITTED.glob("*/runs")))
+def test_a_committed_quick_report_is_what_the_report_code_makes_of_its_runs_results(folder):
+    """A study report committed with its runs' ``result.json`` files is rebuilt from them by the report code as
+    it is: a change to the report's tables, statistics or verdicts shows here."""
+    d = COMMITTED / folder
+    saved = json.loads((d / "results.json").read_text(encoding="utf-8"))
+    mod = load_study(saved["study"])
+    cfg = {"study": saved["study"], "scale": saved["scale"], **mod.SCALES[saved["scale"]]}
+    assert cfg == saved["config"], "the study's settings for this scale changed since the report was made"
+    results = common.results(d)
+    assert len(results) == len(mod.plan(cfg)), "every run of the study has its result committed"
+    markdown, _ = mod.report(cfg, results)
+    committed = (d / "report.md").read_text(encoding="utf-8")
+    assert committed.startswith("<!-- written by `python main.py study " + saved["study"])
+    assert committed.split("\n", 1)[1] == markdown
