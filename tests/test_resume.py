@@ -212,3 +212,21 @@ def test_jsrl_resumes_exactly_with_its_curriculum_where_it_stopped(tmp_path, mon
     assert curriculum["horizon"] < 40  # it moved before the stop: a restart at 40 would differ
     train_ppo("jsrl", ["centre"], steps=768, out=out, resume=True, **settings)
     _same_run(straight, out)
+
+
+def test_an_episode_start_does_not_walk_the_monitors_growing_episode_records():
+    """Resumable looks for random generators at every reset; SB3's Monitor keeps a list entry per episode,
+    and walking those made each reset of a long run cost more than the last."""
+    from coil_lab.agents.envs import _generators, make_policy_env
+
+    class Untouchable(list):
+        def __iter__(self):
+            raise AssertionError("the Monitor's episode records were walked")
+
+    env = make_policy_env("kidney", ["centre", "noisy:0.2"], training=True)
+    env.reset(seed=1)
+    monitor = env.env
+    for name in ("episode_returns", "episode_lengths", "episode_times"):
+        setattr(monitor, name, Untouchable([1.0] * 1000))
+    env.reset(seed=2)  # would raise if the walk went into the records
+    assert sorted(p[-1] for p in _generators(env.env)) == ["_np_random", "_rng"]

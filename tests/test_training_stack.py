@@ -1,7 +1,7 @@
 """The training stack's speed-ups change no number the agent sees or earns.
 
-The training environment drops every info entry its logs do not read (SB3
-copies each step's info), the guide's suggestion is appended without array
+The training environment drops every info entry its logs do not read, and
+every info but an episode's last (SB3 copies each step's info), the guide's suggestion is appended without array
 calls, and torch's distribution checks are off while PPO learns. These tests
 hold the observations, rewards and episode ends of the training stacks to the
 values they had before those changes (the digests below were taken from the
@@ -59,16 +59,19 @@ def test_training_stacks_give_the_trajectories_they_gave_before(stack):
     assert trajectory_digest(GUIDES[stack]) == BEFORE[stack]
 
 
-def test_the_training_info_holds_what_the_logs_read_and_nothing_else():
+def test_the_training_info_holds_what_the_logs_read_when_they_read_it_and_nothing_else():
+    """The logs read an episode's last info; every other step's info is empty (SB3 copies it each step)."""
     env = make_policy_env("kidney", ["centre"], training=True)
     _, info = env.reset(seed=0)
-    assert set(info) <= set(TRAINING_INFO)
-    for _ in range(50):
-        _, _, te, tr, info = env.step(np.array([0.0], np.float32))
-        assert set(info) <= set(TRAINING_INFO) | {"episode"}
-        assert set(TRAINING_INFO) <= set(info)
+    assert info == {}
+    for step in range(2000):
+        _, _, te, tr, info = env.step(np.array([0.6], np.float32))
         if te or tr:
             break
+        assert info == {}, step
+    assert te or tr, "the episode should have ended (a crash, steering hard left)"
+    assert set(info) == set(TRAINING_INFO) | {"episode"}
+    assert info["crash"] is not None and info["track"] == "kidney"
 
 
 @pytest.mark.slow
@@ -89,7 +92,7 @@ def test_slim_and_full_info_give_the_same_learning(tmp_path, monkeypatch):
         return {k: v.clone() for k, v in model.policy.state_dict().items()}
 
     slim = weights(tmp_path / "slim")
-    monkeypatch.setattr(envs, "DropInfo", lambda env, keep=None: DropInfo(env, keys=("perception",)))
+    monkeypatch.setattr(envs, "DropInfo", lambda env, keep=None, at_end_only=False: DropInfo(env, keys=("perception",)))
     full = weights(tmp_path / "full")
     assert slim.keys() == full.keys()
     for k in slim:

@@ -2,7 +2,8 @@
 
 ``CoilLab/ConeTrack-v1`` → (COIL) :class:`GuideObservation` with the guides →
 :class:`NormalizedSteering` ([-1, 1]) or :class:`DiscreteSteering` (DQN) →
-:class:`DropInfo` (training only: the info keeps only what the training logs read) →
+:class:`DropInfo` (training only: an episode's last info keeps only what the training logs read, the others
+are empty) →
 SB3 ``Monitor`` (training only: episode statistics) → :class:`Resumable`
 (training only: what an exact resume needs of each environment).
 """
@@ -18,9 +19,9 @@ import numpy as np
 
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
-# What training reads of each step's info (the episode log: coil_lab.agents.callbacks, and the Monitor's
-# episode record); the rest is dropped before SB3 copies the info every step (deepcopy in DummyVecEnv,
-# pickling between SubprocVecEnv workers and the learner).
+# What training reads of an episode's last info (the episode log: coil_lab.agents.callbacks, and the Monitor's
+# episode record); the rest, and every other step's info, is dropped before SB3 copies the info every step
+# (deepcopy in DummyVecEnv, pickling between SubprocVecEnv workers and the learner).
 TRAINING_INFO = ("track", "laps", "crash", "is_success", "time")
 
 
@@ -39,14 +40,22 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     if training:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(DropInfo(env, keep=TRAINING_INFO), info_keywords=TRAINING_INFO)
+        env = Monitor(DropInfo(env, keep=TRAINING_INFO, at_end_only=True), info_keywords=TRAINING_INFO)
         env = Resumable(env)
     return env
 
 
+_PLAIN = (bool, int, float, str, bytes, type(None))
+
+
 def _generators(env) -> dict:
     """Every ``numpy.random.Generator`` of an environment stack, by path: each wrapper's attributes and
-    (two levels down) the COIL Lab objects they hold — the env's ``np_random``, each guide's generator."""
+    (two levels down) the COIL Lab objects they hold — the env's ``np_random``, each guide's generator.
+
+    SB3's ``Monitor`` is passed over: it holds no generator, only its episode records, lists that grow by one
+    entry an episode (walking them at every reset made a long run's resets cost more and more)."""
+    from stable_baselines3.common.monitor import Monitor
+
     found: dict = {}
 
     def visit(obj, path, depth):
@@ -54,7 +63,8 @@ def _generators(env) -> dict:
             found[path] = obj
         elif depth > 0 and isinstance(obj, (list, tuple)):
             for i, x in enumerate(obj):
-                visit(x, path + (i,), depth - 1)
+                if not isinstance(x, _PLAIN):
+                    visit(x, path + (i,), depth - 1)
         elif depth > 0 and type(obj).__module__.startswith("coil_lab") and hasattr(obj, "__dict__"):
             for k, v in vars(obj).items():
                 if k != "env":
@@ -62,9 +72,10 @@ def _generators(env) -> dict:
 
     layer, index = env, 0
     while layer is not None:
-        for k, v in vars(layer).items():
-            if k != "env":
-                visit(v, (index, k), 2)
+        if not isinstance(layer, Monitor):
+            for k, v in vars(layer).items():
+                if k != "env":
+                    visit(v, (index, k), 2)
         layer, index = getattr(layer, "env", None), index + 1
     return found
 

@@ -201,8 +201,8 @@ class GuideObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return suggest(self.guides, observation, info)
 
     def _augment(self, observation, info):
-        raw = self.suggestions(observation, info)
-        info["guide_actions"] = raw.tolist()
+        raw = suggestion_list(self.guides, observation, info)
+        info["guide_actions"] = raw
         info["guide_names"] = list(self.guide_specs)
         return augment(observation, raw, self.max_steer_deg), info
 
@@ -219,10 +219,15 @@ class GuideObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 def suggest(guides, observation, info) -> np.ndarray:
     """Each guide's suggested steering in degrees for this step (float64), in the order of ``guides``."""
+    return np.array(suggestion_list(guides, observation, info), dtype=np.float64)
+
+
+def suggestion_list(guides, observation, info) -> list[float]:
+    """:func:`suggest`'s values as a list of floats (what a training step needs: no array built)."""
     if "perception" not in info:
         raise ValueError("a guide needs an environment whose info has 'perception' "
                          "(CoilLab/ConeTrack-v1 does); this one's info has: " + ", ".join(sorted(info)))
-    return np.array([float(g.act(observation, info)) for g in guides], dtype=np.float64)
+    return [float(g.act(observation, info)) for g in guides]
 
 
 def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
@@ -233,11 +238,14 @@ def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
     both call it, so the network sees the same numbers in both (float32).
     """
     base = np.asarray(observation, dtype=np.float32).reshape(-1)
-    values = np.asarray(suggestions_deg, dtype=np.float64).reshape(-1)
-    out = np.empty(base.size + values.size, dtype=np.float32)
+    if type(suggestions_deg) is list and all(type(v) is float for v in suggestions_deg):  # suggestion_list's
+        values = suggestions_deg
+    else:
+        values = np.asarray(suggestions_deg, dtype=np.float64).reshape(-1).tolist()
+    out = np.empty(base.size + len(values), dtype=np.float32)
     out[:base.size] = base
     scale = float(max_steer_deg)
-    for i, deg in enumerate(values.tolist()):  # a handful of numbers: plain floats beat array calls here
+    for i, deg in enumerate(values):  # a handful of numbers: plain floats beat array calls here
         v = deg / scale
         out[base.size + i] = -1.0 if v < -1.0 else 1.0 if v > 1.0 else v  # NaN stays NaN, as np.clip leaves it
     return out
@@ -274,7 +282,10 @@ class NormalizedSteering(gym.ActionWrapper):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
     def action(self, action):
-        a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        if type(action) is np.ndarray and action.shape == (1,):  # what SB3 passes: read it without a new array
+            a = float(action[0])
+        else:
+            a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         a = -1.0 if a < -1.0 else 1.0 if a > 1.0 else a
         return np.array([self._low + (a + 1.0) * 0.5 * (self._high - self._low)], dtype=np.float32)
 
@@ -298,18 +309,21 @@ class DiscreteSteering(gym.ActionWrapper):
 
 class DropInfo(gym.Wrapper):
     """Remove info entries nobody downstream reads: ``keys`` (default ``perception``), or with ``keep`` every
-    entry but those.
+    entry but those; with ``at_end_only`` as well, an empty info on every step but an episode's last.
 
-    Training keeps only what its logs read: SB3's vectorised environments copy
-    every step's info (``DummyVecEnv`` deep-copies it, ``SubprocVecEnv`` pickles
-    it between processes), and the full info of ``CoilLab/ConeTrack-v1`` costs
-    more to copy than the environment's physics costs to step.
+    Training keeps only what its logs read, and only when they read it (the
+    episode log and SB3's Monitor read an episode's last info): SB3's
+    vectorised environments copy every step's info (``DummyVecEnv``
+    deep-copies it, ``SubprocVecEnv`` pickles it between processes), and the
+    full info of ``CoilLab/ConeTrack-v1`` costs more to copy than the
+    environment's physics costs to step.
     """
 
-    def __init__(self, env: gym.Env, keys=("perception",), keep=None) -> None:
+    def __init__(self, env: gym.Env, keys=("perception",), keep=None, at_end_only: bool = False) -> None:
         super().__init__(env)
         self.keys = tuple(keys)
         self.keep = None if keep is None else tuple(keep)
+        self.at_end_only = bool(at_end_only)
 
     def _drop(self, info):
         if self.keep is not None:
@@ -320,8 +334,10 @@ class DropInfo(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return obs, self._drop(info)
+        return obs, {} if self.at_end_only else self._drop(info)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
+        if self.at_end_only and not (terminated or truncated):
+            return obs, reward, terminated, truncated, {}
         return obs, reward, terminated, truncated, self._drop(info)
