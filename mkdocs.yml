@@ -68,6 +68,7 @@ nav:
       - "Study: ablation": results/studies/ablation/report.md
       - "Study: listening": results/studies/listening/report.md
       - "Study: guide-quality": results/studies/guide-quality/report.md
+      - "Study: trainable-guide": results/studies/trainable-guide/report.md
       - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md
