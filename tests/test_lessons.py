@@ -275,3 +275,32 @@ def test_lesson_7_counts_a_gap_of_exactly_the_tolerance():
 def test_lesson_3_fails_a_rule_that_laps_but_zig_zags(new):
     report = _check_variant(3, "return float(np.clip(2.5 * angle, -80.0, 80.0))", new)
     assert not report.passed and "jumps" in report.problem and "smoothness" in report.problem, report.problem
+
+
+ROOT = Path(__file__).resolve().parent.parent
+QUOTING = sorted([*ROOT.glob("lessons/*/*.md"), ROOT / "README.md", *ROOT.glob("docs/*.md")])
+
+
+@pytest.mark.parametrize("page", [p.relative_to(ROOT).as_posix() for p in QUOTING])
+def test_every_number_a_page_quotes_from_a_committed_report_is_in_that_report(page):
+    """A block marked <!-- reported: docs/results/.../report.md --> ... <!-- /reported --> quotes that report
+    (which tests/test_studies.py rebuilds from its runs' results): each of its numbers is in the report."""
+    from coil_lab.lessons.figures import reported_blocks, unreported_numbers
+
+    text = (ROOT / page).read_text(encoding="utf-8")
+    assert text.count("<!-- reported:") == text.count("<!-- /reported -->") == len(reported_blocks(text)), \
+        f"{page}: a <!-- reported: ... --> block is not closed, or names no docs/results/.../report.md"
+    for report, block in reported_blocks(text):
+        assert (ROOT / report).is_file(), f"{page} quotes {report}, which does not exist"
+        missing = unreported_numbers(block, (ROOT / report).read_text(encoding="utf-8"))
+        assert not missing, f"{page} quotes {', '.join(missing)} from {report}, which does not hold them"
+
+
+def test_a_number_a_report_does_not_hold_is_named():
+    from coil_lab.lessons.figures import reported_blocks, unreported_numbers
+
+    text = "x <!-- reported: docs/results/studies/a/report.md -->reward 697.3 in 3 seeds<!-- /reported --> 5"
+    (report, block), = reported_blocks(text)
+    assert report == "docs/results/studies/a/report.md"
+    assert unreported_numbers(block, "| 697.3 | 3 seeds |") == []
+    assert unreported_numbers(block, "| 697.4 | 3 seeds |") == ["697.3"]

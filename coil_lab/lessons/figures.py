@@ -68,6 +68,21 @@ def measured_blocks(readme: str) -> list[str]:
     return [m.group(1) for m in MEASURED.finditer(readme)]
 
 
+# A block that quotes a committed report (a study's or the reproduction's), marked with that report's path.
+REPORTED = re.compile(r"<!-- reported: (docs/results/\S+?/report\.md) -->(.*?)<!-- /reported -->", re.S)
+
+
+def reported_blocks(text: str) -> list[tuple[str, str]]:
+    """(report path from the project root, the block) for each part of ``text`` marked as quoting a report."""
+    return [(m.group(1), m.group(2)) for m in REPORTED.finditer(text)]
+
+
+def unreported_numbers(block: str, report: str) -> list[str]:
+    """The numbers of ``block`` that ``report``'s text does not hold (none: the block agrees with it)."""
+    have = set(numbers(report))
+    return [v for v in numbers(block) if v not in have]
+
+
 def unrecorded_numbers(readme: str, figures: list[str]) -> list[str]:
     """The numbers of ``readme``'s measured blocks that the recorded ``figures`` do not hold (none: it agrees)."""
     have = set(numbers("\n".join(figures)))
