@@ -69,6 +69,7 @@ nav:
       - "Study: listening": results/studies/listening/report.md
       - "Study: guide-quality": results/studies/guide-quality/report.md
       - "Study: trainable-guide": results/studies/trainable-guide/report.md
+      - "Study: methods": results/studies/methods/report.md
       - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md
