@@ -100,4 +100,4 @@ def test_train_set_tau_with_sac_trains_records_it_and_resumes(tmp_path, capsys):
     rc = main(["train", "--method", "coil", "--algo", "sac", "--set", "tau=0.01", "--set", "learning_starts=20",
                "--steps", "90", "--n-envs", "1", "--vec", "dummy", "--eval-tracks", "none", "--no-progress",
                "--resume", "-o", str(out)])
-    assert rc == 0 and "replay buffer" in capsys.readouterr().err
+    assert rc == 0 and "replay buffer" not in capsys.readouterr().err  # it is in the checkpoint now

@@ -230,3 +230,61 @@ def test_an_episode_start_does_not_walk_the_monitors_growing_episode_records():
         setattr(monitor, name, Untouchable([1.0] * 1000))
     env.reset(seed=2)  # would raise if the walk went into the records
     assert sorted(p[-1] for p in _generators(env.env)) == ["_np_random", "_rng"]
+
+
+# Off-policy: SAC and DQN keep a replay buffer, DQN a step counter and an exploration rate, and both sample
+# random actions from the action space's own generator; the checkpoint holds all of it.
+OFF_POLICY = dict(SETTINGS, overrides={"learning_starts": 40, "batch_size": 16, "buffer_size": 5000})
+
+
+@pytest.mark.parametrize("algo", ["sac", "dqn"])
+def test_an_off_policy_run_stopped_midway_resumes_exactly_with_its_replay_buffer(algo, tmp_path, monkeypatch):
+    original = RunCallback._on_step
+
+    def on_step(self):
+        if self.num_timesteps >= 230 and self.stop is not None:
+            self.stop.signal = signal.SIGTERM
+        return original(self)
+
+    straight = tmp_path / "straight"
+    train_ppo("coil", GUIDES, steps=400, out=straight, algo=algo, checkpoint_every=100, **OFF_POLICY)
+    out = tmp_path / "run"
+    monkeypatch.setattr(RunCallback, "_on_step", on_step)
+    first = train_ppo("coil", GUIDES, steps=400, out=out, algo=algo, checkpoint_every=100, **OFF_POLICY)
+    monkeypatch.setattr(RunCallback, "_on_step", original)
+    # the checkpoint before the stop: the first rollout boundary 100 steps after the last (SAC's rollouts
+    # are 1 step x 2 envs, DQN's 4)
+    assert first.interrupted == "SIGTERM" and first.steps == {"sac": 200, "dqn": 208}[algo]
+    saved = load_resume_state(Path(str(out) + ".run") / "checkpoints" / "last.resume.pt")
+    assert saved["meta"]["replay_buffer"]["pos"] == first.steps // 2  # a slot holds both environments' step
+    assert saved["replay_buffer"]["observations"].shape[:2] == (first.steps // 2, 2)
+    second = train_ppo("coil", GUIDES, steps=400, out=out, algo=algo, checkpoint_every=100, resume=True,
+                       **OFF_POLICY)
+    assert second.steps == 400
+    _same_run(straight, out)
+    sa, sb = (load_resume_state(Path(str(r) + ".run") / "checkpoints" / "last.resume.pt") for r in (straight, out))
+    assert sa["replay_buffer"].keys() == sb["replay_buffer"].keys()
+    for name, tensor in sa["replay_buffer"].items():
+        assert torch.equal(tensor, sb["replay_buffer"][name]), name
+
+
+def test_an_off_policy_run_checkpoints_every_10000_steps_by_default_not_every_single_step_rollout(tmp_path):
+    from coil_lab.agents.training import OFF_POLICY_CHECKPOINT_EVERY, Run, TrainConfig, normalise
+
+    config, derived = normalise(TrainConfig(method="coil", algo="sac", eval_tracks=None))
+    assert Run(tmp_path / "r", config, derived).checkpoint_every == OFF_POLICY_CHECKPOINT_EVERY == 10_000
+    config, derived = normalise(TrainConfig(method="coil", algo="ppo", eval_tracks=None))
+    assert Run(tmp_path / "r", config, derived).checkpoint_every == 0  # every rollout
+
+
+def test_a_resume_file_whose_replay_buffer_does_not_fit_is_one_line(tmp_path):
+    out = tmp_path / "run"
+    train_ppo("coil", GUIDES, steps=120, out=out, algo="sac", **OFF_POLICY)
+    path = Path(str(out) + ".run") / "checkpoints" / "last.resume.pt"
+    data = torch.load(path, weights_only=True)
+    data["replay_buffer"]["actions"] = data["replay_buffer"]["actions"][:3]
+    torch.save(data, path)
+    with pytest.raises(ValueError) as exc:
+        train_ppo("coil", GUIDES, steps=200, out=out, algo="sac", resume=True, **OFF_POLICY)
+    text = str(exc.value)
+    assert "\n" not in text and "last.resume.pt" in text and "actions" in text and "expected 60x2x1" in text

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coil_lab.agents import methods
-from coil_lab.agents.hyperparams import ALGOS, POLICY_KEYS, check_overrides
+from coil_lab.agents.hyperparams import ALGOS, OFF_POLICY, POLICY_KEYS, check_overrides
 from coil_lab.agents.modelfile import box_action, library_versions, model_stem, write_metadata
 from coil_lab.env import EnvConfig, ObservationLayout, check_layout
 from coil_lab.tracks.io import atomic_write_text
@@ -113,13 +113,19 @@ def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> di
     return hp
 
 
+#: What ``checkpoint_every=0`` means for an off-policy run: a checkpoint (with its replay buffer) every
+#: this many steps, not at each single-step rollout.
+OFF_POLICY_CHECKPOINT_EVERY = 10_000
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything that defines a PPO / COIL training run: the CLI's flags, the API's arguments and the run
     folder's ``config.json`` are this one dataclass (``python main.py train`` takes its defaults from here).
 
-    ``checkpoint_every``: 0 (default) writes ``checkpoints/last`` at every rollout boundary; N > 0 at
-    the first boundary at least N steps after the previous one. ``eval_laps``: ``None`` = the
+    ``checkpoint_every``: 0 (default) writes ``checkpoints/last`` at every rollout boundary (for SAC, TD3
+    and DQN, whose rollouts are single steps, every ``OFF_POLICY_CHECKPOINT_EVERY`` steps); N > 0 at the
+    first boundary at least N steps after the previous one. ``eval_laps``: ``None`` = the
     environment config's laps.
     """
 
@@ -218,7 +224,10 @@ class Run:
         self.derived = derived  # hyperparameters, action, env config, observation size: what config implies
         self.command = command
         self.target_steps = int(config.steps)
-        self.checkpoint_every = int(config.checkpoint_every)
+        # 0 = every rollout boundary; an off-policy algorithm's rollout is one step, and its checkpoint holds
+        # the replay buffer, so there 0 means every OFF_POLICY_CHECKPOINT_EVERY steps
+        self.checkpoint_every = int(config.checkpoint_every) or (
+            OFF_POLICY_CHECKPOINT_EVERY if config.algo in OFF_POLICY else 0)
         self.best_window = int(config.best_window)
         self.best_min_episodes = int(config.best_min_episodes)
         self.eval_tracks = config.eval_tracks
@@ -389,8 +398,11 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
     import numpy as np
     import torch
 
+    from coil_lab.agents.offpolicy_state import counters_state, replay_state
+
     mt = np.random.get_state()
     optimizers, variables = _torch_parts(model)
+    replay = replay_state(model)
     data = {
         "format": "coil-lab-resume", "version": 1,
         "policy": model.policy.state_dict(),
@@ -410,9 +422,13 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
             "ep_info_buffer": [dict(e) for e in (model.ep_info_buffer or [])],
             "ep_success_buffer": [bool(e) for e in (model.ep_success_buffer or [])],
             "envs": model.get_env().env_method("resume_state"),
+            "off_policy": counters_state(model),
+            "replay_buffer": replay[1] if replay else None,
             **extra,
         }, default=_json_default),
     }
+    if replay:
+        data["replay_buffer"] = replay[0]
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         torch_save(data, tmp)
@@ -457,6 +473,8 @@ def restore_resume_state(model, data: dict) -> bool:
     import numpy as np
     import torch
 
+    from coil_lab.agents.offpolicy_state import restore_counters
+
     meta = data["meta"]
     model.policy.load_state_dict(data["policy"])
     optimizers, variables = _torch_parts(model)
@@ -492,6 +510,7 @@ def restore_resume_state(model, data: dict) -> bool:
     np.random.set_state((name, data["numpy_rng_keys"].numpy().view(np.uint32), pos, has_gauss, cached))
     version, internal, gauss = meta["python_rng"]
     random.setstate((version, tuple(internal), gauss))
+    restore_counters(model, meta.get("off_policy"))
     return exact
 
 
@@ -691,6 +710,7 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
     from coil_lab.agents.callbacks import RunCallback, StopFlag
     from coil_lab.agents.drivers import algorithm_class
     from coil_lab.agents.envs import make_vec_env
+    from coil_lab.agents.offpolicy_state import restore_replay
 
     config, derived = normalise(config)
     stem = model_stem(out)
@@ -738,9 +758,14 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
             if not restore_resume_state(model, state):
                 print(f"warning: {run.dir}: an environment's episode could not be rebuilt exactly; the "
                       "environments start new episodes (the resumed run is not bit-identical)", file=sys.stderr)
-            if getattr(model, "replay_buffer", None) is not None:
-                print(f"warning: {run.dir}: checkpoints keep no replay buffer; the resumed {config.algo} run "
-                      "refills it from this step (not bit-identical to an uninterrupted run)", file=sys.stderr)
+            try:
+                kept = restore_replay(model, state.get("replay_buffer"), state["meta"].get("replay_buffer"))
+            except ValueError as exc:
+                raise ValueError(f"--resume: {run.ckpt_dir / 'last.resume.pt'}: {exc}") from None
+            if not kept:
+                print(f"warning: {run.dir}: its checkpoint (written by an older COIL Lab) keeps no replay buffer; "
+                      f"the resumed {config.algo} run refills it from this step (not bit-identical to an "
+                      "uninterrupted run)", file=sys.stderr)
         start = int(model.num_timesteps)
         remaining = int(config.steps) - start
         validate = torch.distributions.Distribution._validate_args

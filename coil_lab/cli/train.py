@@ -7,7 +7,7 @@ import shlex
 import sys
 
 from coil_lab.agents.modelfile import ModelFileError
-from coil_lab.agents.training import ALGOS, DEFAULTS, PRESETS, TrainConfig, train
+from coil_lab.agents.training import ALGOS, DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY, PRESETS, TrainConfig, train
 from coil_lab.cli.args import check_train_args, parse_overrides
 from coil_lab.cli.errors import UserError
 from coil_lab.tracks import TrackError
@@ -41,7 +41,8 @@ def register(sub) -> None:
     g.add_argument("--eval-tracks", default=d.eval_tracks,
                    help="tracks each new best checkpoint is driven on (default test; 'none' to skip)")
     g.add_argument("--checkpoint-every", type=int, default=d.checkpoint_every,
-                   help="steps between resumable checkpoints, at rollout boundaries (default 0: every rollout)")
+                   help="steps between resumable checkpoints, at rollout boundaries (default 0: every rollout; "
+                        f"sac, td3 and dqn every {OFF_POLICY_CHECKPOINT_EVERY:,} steps)")
     g.add_argument("--best-window", type=int, default=d.best_window,
                    help=f"best checkpoint = highest mean reward of the last N training episodes (default {d.best_window})")
     g.add_argument("--stop-when-solved", action="store_true",
