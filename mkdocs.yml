@@ -70,6 +70,7 @@ nav:
       - "Study: guide-quality": results/studies/guide-quality/report.md
       - "Study: trainable-guide": results/studies/trainable-guide/report.md
       - "Study: methods": results/studies/methods/report.md
+      - "Study: algorithms": results/studies/algorithms/report.md
       - "Study: lunar": results/studies/lunar/report.md
   - The desktop app: app.md
   - The track editor: editor.md
