@@ -57,6 +57,7 @@ nav:
   - Drivers and training: training.md
   - Reproducing the paper:
       - reproduction.md
+      - "Results: paper-scale": results/paper-scale/report.md
       - "Results: paper-quick": results/paper-quick/report.md
       - "Results: paper-preset-500k": results/paper-preset-500k/report.md
       - "Results: paper-preset-150k": results/paper-preset-150k/report.md

@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import pytest
 
@@ -307,3 +308,34 @@ def test_figure6_verdict_is_not_testable_when_a_method_has_no_episode_in_the_win
         r["curve_t"], r["curve_r"] = [2000, 3000], [1.0, 2.0]
     claims = {c: v for c, v, _, _ in verdicts(data, 1000)}
     assert claims[CLAIM_CURVE] == "not testable at this scale"
+
+
+PAPER_SCALE_RUNS = Path(__file__).resolve().parent.parent / "runs" / "paper-scale"
+PAPER_SCALE_REPORT = Path(__file__).resolve().parent.parent / "docs" / "results" / "paper-scale"
+
+
+@pytest.mark.slow  # draws both figures
+def test_the_committed_paper_scale_report_is_rebuilt_from_its_runs(tmp_path):
+    """docs/results/paper-scale/ is what `python main.py report runs/paper-scale` writes from the committed runs'
+    results, with the report code as it is: a change to a table, a statistic or a verdict shows here."""
+    import shutil
+
+    assert (PAPER_SCALE_REPORT / "report.md").is_file(), "the paper-scale report is committed"
+    shutil.copy(PAPER_SCALE_RUNS / "manifest.json", tmp_path / "manifest.json")
+    for result in (PAPER_SCALE_RUNS / "runs").glob("*/result.json"):
+        dest = tmp_path / "runs" / result.parent.name
+        dest.mkdir(parents=True)
+        for name in ("result.json", "eval.json"):
+            if (result.parent / name).is_file():
+                shutil.copy(result.parent / name, dest / name)
+    build_report(tmp_path)
+    data = collect(tmp_path)
+    assert not set(data["planned"]) - set(data["finished"]), "every run of the paper-scale sweep has its result"
+    assert [len(data["training"][m]) for m in ("rl", "coil")] == [6, 6]
+    assert all(r["steps"] >= 2_000_000 for runs in data["training"].values() for r in runs)
+    assert (tmp_path / "report.md").read_text(encoding="utf-8") == \
+        (PAPER_SCALE_REPORT / "report.md").read_text(encoding="utf-8")
+    for name in ("results.json", "table1.csv", "table2_test.csv", "table2_train.csv", "curves.csv",
+                 "curves-full.csv"):
+        assert (tmp_path / name).read_text(encoding="utf-8") == (PAPER_SCALE_REPORT / name).read_text(
+            encoding="utf-8"), f"{name} differs from the committed paper-scale report's"
