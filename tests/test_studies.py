@@ -91,9 +91,12 @@ COMMITTED = Path(__file__).resolve().parent.parent / "docs" / "results" / "studi
 
 
 @pytest.mark.parametrize("folder", sorted(p.parent.name for p in COMMITTED.glob("*/runs")))
-def test_a_committed_quick_report_is_what_the_report_code_makes_of_its_runs_results(folder):
+def test_a_committed_quick_report_is_what_the_report_code_makes_of_its_runs_results(folder, tmp_path):
     """A study report committed with its runs' ``result.json`` files is rebuilt from them by the report code as
-    it is: a change to the report's tables, statistics or verdicts shows here."""
+    it is: a change to the report's tables, statistics or verdicts shows here. A report that draws figures draws
+    them again (into a scratch folder: the committed images are not compared, their lines in the report are)."""
+    import inspect
+
     d = COMMITTED / folder
     saved = json.loads((d / "results.json").read_text(encoding="utf-8"))
     mod = load_study(saved["study"])
@@ -101,7 +104,8 @@ def test_a_committed_quick_report_is_what_the_report_code_makes_of_its_runs_resu
     assert cfg == saved["config"], "the study's settings for this scale changed since the report was made"
     results = common.results(d)
     assert len(results) == len(mod.plan(cfg)), "every run of the study has its result committed"
-    markdown, _ = mod.report(cfg, results)
+    figures = {"out_dir": tmp_path} if "out_dir" in inspect.signature(mod.report).parameters else {}
+    markdown, _ = mod.report(cfg, results, **figures)
     committed = (d / "report.md").read_text(encoding="utf-8")
     assert committed.startswith("<!-- written by `python main.py study " + saved["study"])
     assert committed.split("\n", 1)[1] == markdown
