@@ -148,7 +148,8 @@ def train_job(params: dict, run_dir: Path, root: Path) -> dict:
             "final": float(np.mean(final)), "solved_step": reached[0] if reached else None, "solved_score": solved}
 
 
-def report(cfg: dict, res: dict) -> tuple[str, dict]:
+def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict]:
+    """The report's markdown and data; with ``out_dir``, a figure per task is drawn there and linked at the end."""
     from coil_lab.env.gym_tasks import TASKS
 
     md = ["# Study: COIL on a second task\n", common.scale_line(cfg),
@@ -197,6 +198,8 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
     data["figures"] = [t for t, _ in figures]
     data["_series"] = {t: {k: [list(map(float, x)), list(map(float, y))] for k, (x, y) in s.items()}
                        for t, s in figures}
+    if out_dir is not None:
+        md.append(_figures(Path(out_dir), data["_series"]))
     return "".join(md), data
 
 
@@ -228,20 +231,16 @@ def verdict(task: str, d: dict, steps: int, cfg: dict) -> str:
 
 
 def run(scale: str, out, workers: int = 1):
-    path = common.run_study("lunar", scale, SCALES, plan, report, out, workers)
-    _figures(Path(out))
-    return path
+    out = Path(out)
+    return common.run_study("lunar", scale, SCALES, plan, lambda cfg, res: report(cfg, res, out), out, workers)
 
 
-def _figures(out: Path) -> None:
-    """One figure per task from results.json (score against steps), linked at the end of the report."""
-    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+def _figures(out: Path, series_by_task: dict) -> str:
+    """One figure per task (score against steps) drawn in ``out``; the report's section linking them ('' if none)."""
     links = []
-    for task, series in data.get("_series", {}).items():
-        name = common.plot(out / f"{task}.png", {k: (v[0], v[1]) for k, v in series.items()}, "training steps",
+    for task, series in series_by_task.items():
+        name = common.plot(out / f"{task}.png", {k: (v[0], v[1]) for k, v in sorted(series.items())}, "training steps",
                            "score (deterministic policy)", f"{task}: COIL vs PPO")
         if name:
             links.append(f"![{task}]({name})")
-    if links:
-        with open(out / "report.md", "a", encoding="utf-8") as fh:
-            fh.write("\n## Figures\n\n" + "\n\n".join(links) + "\n")
+    return "\n## Figures\n\n" + "\n\n".join(links) + "\n" if links else ""
