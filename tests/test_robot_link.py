@@ -221,19 +221,25 @@ def test_every_sample_leaves_the_virtual_lidar_when_it_is_measured(paper):
 
 
 @pytest.mark.slow
-def test_the_vectorised_decoder_decodes_as_the_per_sample_loop():
-    """Runs of valid samples are decoded with numpy; on damaged, cut and re-chunked streams the result (scans,
-    counts, rotation number, samples after the newest scan) is the per-sample loop's."""
+def test_the_linear_decoder_decodes_as_the_per_sample_reference():
+    """The decoder (linear: numpy over the whole buffer, binary searches from where it stopped) gives, on
+    damaged, cut, re-chunked and pure-noise streams, what the per-sample loop of ``tests/reference_decoder.py``
+    gives: the same scans, counts, rotation number and samples after the newest scan."""
     from coil_lab.robot import protocol as P
+    from tests.reference_decoder import ReferenceDecoder
 
     rng = np.random.default_rng(0)
 
     def rot(n):
         return encode_rotation(np.arange(n) * 360.0 / n, rng.uniform(0, 5000, n), rng.integers(0, 64, n))
 
-    for trial in range(60):
+    for trial in range(120):
         parts = []
         for _ in range(int(rng.integers(1, 6))):
+            kind = rng.random()
+            if kind < 0.15:  # line noise
+                parts.append(rng.integers(0, 256, int(rng.integers(1, 3000)), dtype=np.uint8).tobytes())
+                continue
             r = bytearray(rot(int(rng.integers(5, 200))))
             if rng.random() < 0.3:
                 for _ in range(int(rng.integers(1, 4))):
@@ -244,13 +250,41 @@ def test_the_vectorised_decoder_decodes_as_the_per_sample_loop():
                 r += rng.integers(0, 256, int(rng.integers(1, 9)), dtype=np.uint8).tobytes()
             parts.append(bytes(r))
         data = b"".join(parts)
-        cuts = sorted(rng.integers(0, len(data) + 1, int(rng.integers(0, 5))).tolist())
-        fast, slow = P.ScanDecoder(), P.ScanDecoder()
-        slow.FAST_MIN = 10 ** 9
+        cuts = sorted(rng.integers(0, len(data) + 1, int(rng.integers(0, 8))).tolist())
+        fast, slow = P.ScanDecoder(), ReferenceDecoder()
         for a, b in zip([0] + cuts, cuts + [len(data)], strict=True):
             assert fast.feed(data[a:b]) == slow.feed(data[a:b]), trial
             assert (fast.last_index, fast.trailing_samples) == (slow.last_index, slow.trailing_samples), trial
+            assert bytes(fast._buf) == bytes(slow._buf), trial
         assert fast.stats == slow.stats, trial
+    # a scan with no start flag for longer than the cap is dropped and counted, by both
+    endless = encode_samples(np.zeros(P.MAX_SCAN_SAMPLES + 50), np.full(P.MAX_SCAN_SAMPLES + 50, 500.0), 47,
+                             np.r_[True, np.zeros(P.MAX_SCAN_SAMPLES + 49, bool)]) + _rot(100)
+    fast, slow = P.ScanDecoder(), ReferenceDecoder()
+    assert fast.feed(endless) == slow.feed(endless) and fast.stats == slow.stats
+    assert fast.stats.truncated_scans == 1
+
+
+def test_random_bytes_decode_in_linear_time():
+    """1 MB of line noise: every byte looked at once (the old decoder re-scanned the buffer after each resync:
+    79 s for 1 MB). It decodes as the reference on a prefix the reference can do, and the whole MB, fed at
+    once or in 4 KB reads, takes well under a second's worth of work per 100 KB (a loose bound: the point is
+    linear, not fast)."""
+    from coil_lab.robot import protocol as P
+    from tests.reference_decoder import ReferenceDecoder
+
+    noise = np.random.default_rng(1).integers(0, 256, 1 << 20, dtype=np.uint8).tobytes()
+    fast, slow = P.ScanDecoder(), ReferenceDecoder()
+    assert fast.feed(noise[:20000]) == slow.feed(noise[:20000]) and fast.stats == slow.stats
+    for chunks in (1 << 20, 4096):
+        dec = P.ScanDecoder()
+        t0 = time.process_time()
+        for i in range(0, len(noise), chunks):
+            dec.feed(noise[i:i + chunks])
+        took = time.process_time() - t0
+        st = dec.stats
+        assert st.skipped_bytes + st.samples * 5 + st.bad_samples * 5 + len(dec._buf) == len(noise)
+        assert took < 10.0, f"1 MB of noise took {took:.1f} s of CPU in {chunks}-byte reads"
 
 
 def test_encode_samples_marks_start_flags():

@@ -65,6 +65,7 @@ SAMPLE_LEN = 5
 INFO_LEN = 20
 HEALTH_LEN = 3
 SAMPLERATE_LEN = 4
+MAX_SCAN_SAMPLES = 20000  # samples in one scan (an A1 gives 360-1,500): beyond it, a stream with no start flag
 
 HEALTH_STATUS = {0: "good", 1: "warning", 2: "error"}
 
@@ -278,36 +279,23 @@ class ScanDecoder:
         self.last_index = -1
         self.trailing_samples = None
 
-    def _valid(self, off: int) -> bool:
-        buf = self._buf
-        return ((buf[off] & 1) != ((buf[off] >> 1) & 1)) and bool(buf[off + 1] & 1) and \
-            ((buf[off + 1] | (buf[off + 2] << 8)) >> 1) < 360 * 64
-
-    FAST_MIN = 8  # samples: from this many on, a run of valid samples is decoded with numpy
-
-    def _block(self, off: int, n: int, out: list, since_end):
-        """The valid samples from ``off`` on, decoded at once (what the per-sample loop would do, vectorised);
-        stops before the first invalid one. Returns (new offset, since_end, samples taken)."""
-        m = (n - off) // SAMPLE_LEN
-        a = np.frombuffer(self._buf, dtype=np.uint8, count=m * SAMPLE_LEN, offset=off).reshape(m, SAMPLE_LEN).copy()
+    def _run(self, arr: np.ndarray, off: int, k: int, out: list, since_end):
+        """Take the ``k`` valid samples from byte ``off`` on (``arr``: the buffer's bytes), all at once: extend
+        the scan being collected, hand out each scan a start flag completes. Returns the new ``since_end``."""
+        a = arr[off:off + k * SAMPLE_LEN].reshape(k, SAMPLE_LEN)
         b0 = a[:, 0]
         aq = (a[:, 1].astype(np.int64) | (a[:, 2].astype(np.int64) << 8)) >> 1
-        valid = ((b0 & 1) != ((b0 >> 1) & 1)) & ((a[:, 1] & 1) == 1) & (aq < 360 * 64)
-        bad = np.flatnonzero(~valid)
-        k = int(bad[0]) if len(bad) else m
-        if k == 0:
-            return off, since_end, 0
         self._bad_run = 0
         stats = self.stats
         stats.samples += k
-        samples = list(zip((b0[:k] >> 2).tolist(), (aq[:k] / 64.0).tolist(),
-                           ((a[:k, 3].astype(np.int64) | (a[:k, 4].astype(np.int64) << 8)) / 4.0).tolist(),
+        samples = list(zip((b0 >> 2).tolist(), (aq / 64.0).tolist(),
+                           ((a[:, 3].astype(np.int64) | (a[:, 4].astype(np.int64) << 8)) / 4.0).tolist(),
                            strict=True))
-        starts = np.flatnonzero(b0[:k] & 1).tolist()
+        starts = np.flatnonzero(b0 & 1).tolist()
         bounds = starts + [k]
         first = bounds[0]
         if self._scan is not None and first:
-            if len(self._scan) + first > 20000:  # a stream with no start flag at all: do not grow forever
+            if len(self._scan) + first > MAX_SCAN_SAMPLES:  # a stream with no start flag: do not grow forever
                 self._scan = None
                 stats.truncated_scans += 1
             else:
@@ -324,74 +312,73 @@ class ScanDecoder:
                     stats.truncated_scans += 1
             self._index += 1
             seg = samples[s0:bounds[i + 1]]
-            if len(seg) > 20000:
+            if len(seg) > MAX_SCAN_SAMPLES:
                 self._scan = None
                 stats.truncated_scans += 1
             else:
                 self._scan = seg
         if end_at is not None:
-            since_end = k - end_at
-        elif since_end is not None:
-            since_end += k
-        return off + k * SAMPLE_LEN, since_end, k
+            return k - end_at
+        return since_end + k if since_end is not None else None
 
     def feed(self, data: bytes) -> list[list[tuple[int, float, float]]]:
-        """Add bytes; return the scans they completed, each a list of (quality, angle_deg, distance_mm)."""
+        """Add bytes; return the scans they completed, each a list of (quality, angle_deg, distance_mm).
+
+        Linear in the bytes held: whether a sample could start at each byte offset is computed once per
+        feed (numpy), and every later question (where the current run of valid samples ends, where the
+        next ``confirm`` valid samples in a row begin after a loss of alignment) is a binary search in
+        those offsets, from where the decoder stopped. A feed of 1 MB of random bytes takes tens of ms.
+        """
         self._buf += data
-        buf = self._buf
-        out = []
-        off = 0
-        n = len(buf)
+        raw = bytes(self._buf)
+        n = len(raw)
+        out: list = []
         stats = self.stats
         since_end = None  # valid samples since the last scan handed out in this feed ended
-        while n - off >= SAMPLE_LEN:
-            if self._aligned and n - off >= SAMPLE_LEN * self.FAST_MIN:
-                off, since_end, took = self._block(off, n, out, since_end)
-                if took:
-                    continue
-            if not self._aligned:
-                if n - off < SAMPLE_LEN * self.confirm:
-                    break
-                if all(self._valid(off + k * SAMPLE_LEN) for k in range(self.confirm)):
+        off = 0
+        if n >= SAMPLE_LEN:
+            arr = np.frombuffer(raw, dtype=np.uint8)
+            m = n - SAMPLE_LEN + 1  # offsets where a whole sample fits
+            b0, b1, b2 = arr[:m], arr[1:m + 1], arr[2:m + 2]
+            ok = ((b0 & 1) != ((b0 >> 1) & 1)) & ((b1 & 1) == 1) & \
+                (((b1.astype(np.int32) | (b2.astype(np.int32) << 8)) >> 1) < 360 * 64)
+            bad = np.flatnonzero(~ok)
+            bad_at = [bad[bad % SAMPLE_LEN == r] for r in range(SAMPLE_LEN)]  # per alignment, ascending
+            span = SAMPLE_LEN * self.confirm
+            places = max(0, m - span + SAMPLE_LEN)  # offsets p with p + span <= n
+            good = ok[:places].copy()
+            for c in range(1, self.confirm):
+                good &= ok[c * SAMPLE_LEN:c * SAMPLE_LEN + places]
+            confirmed = np.flatnonzero(good)  # offsets starting `confirm` valid samples in a row
+            while n - off >= SAMPLE_LEN:
+                if not self._aligned:
+                    if n - off < span:
+                        break
+                    j = int(np.searchsorted(confirmed, off))
+                    if j == len(confirmed):  # no alignment in what is here: keep the last bytes for the next feed
+                        stats.skipped_bytes += n - span + 1 - off
+                        off = n - span + 1
+                        break
+                    p = int(confirmed[j])
+                    stats.skipped_bytes += p - off
+                    off = p
                     self._aligned = True
                     self._bad_run = 0
-                else:
-                    off += 1
-                    stats.skipped_bytes += 1
+                row = bad_at[off % SAMPLE_LEN]
+                j = int(np.searchsorted(row, off))
+                k = (n - off) // SAMPLE_LEN
+                if j < len(row):
+                    k = min(k, (int(row[j]) - off) // SAMPLE_LEN)
+                if k:
+                    since_end = self._run(arr, off, k, out, since_end)
+                    off += k * SAMPLE_LEN
                     continue
-            if not self._valid(off):
                 stats.bad_samples += 1
                 self._bad_run += 1
                 off += SAMPLE_LEN
                 if self._bad_run >= self.resync_after:
-                    self._aligned = False
+                    self._aligned = False  # the byte alignment is lost: look for it again
                     stats.resyncs += 1
-                    # the scan being collected is no longer trustworthy in order
-                continue
-            self._bad_run = 0
-            b0 = buf[off]
-            angle = ((buf[off + 1] | (buf[off + 2] << 8)) >> 1) / 64.0
-            dist = (buf[off + 3] | (buf[off + 4] << 8)) / 4.0
-            off += SAMPLE_LEN
-            stats.samples += 1
-            if since_end is not None:
-                since_end += 1
-            if b0 & 1:
-                if self._scan is not None:
-                    if len(self._scan) >= self.min_samples:
-                        out.append(self._scan)
-                        stats.scans += 1
-                        self.last_index = self._index
-                        since_end = 1
-                    else:
-                        stats.truncated_scans += 1
-                self._index += 1
-                self._scan = []
-            if self._scan is not None:
-                self._scan.append((b0 >> 2, angle, dist))
-                if len(self._scan) > 20000:  # a stream with no start flag at all: do not grow forever
-                    self._scan = None
-                    stats.truncated_scans += 1
-        del buf[:off]
+        self._buf = bytearray(raw[off:])
         self.trailing_samples = since_end
         return out
