@@ -37,6 +37,13 @@ def _same_run(a: Path, b: Path):
     ra, rb = Path(str(a) + ".run"), Path(str(b) + ".run")
     assert _rows(ra / "episodes.csv") == _rows(rb / "episodes.csv")
     assert _rows(ra / "evals.csv") == _rows(rb / "evals.csv")
+    # PPO's diagnostics: one row per update (768 steps / (64 steps x 2 envs)), the same but for wall_s
+    iterations = _rows(ra / "iterations.csv")
+    assert [int(r["update"]) for r in iterations] == [1, 2, 3, 4, 5, 6]
+    assert [int(r["step"]) for r in iterations] == [128, 256, 384, 512, 640, 768]
+    assert all(r["approx_kl"] and r["value_loss"] and r["sigma_deg"] for r in iterations)
+    assert iterations == _rows(rb / "iterations.csv")
+    assert (ra / "checkpoints" / "best-iteration.zip").exists() and (rb / "checkpoints" / "best-iteration.zip").exists()
     sa, sb = (load_resume_state(r / "checkpoints" / "last.resume.pt") for r in (ra, rb))
     for part in ("policy", "optimizers", "variables"):
         flat_a, flat_b = _flatten(sa[part]), _flatten(sb[part])

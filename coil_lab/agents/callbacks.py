@@ -11,6 +11,12 @@ a run is in one place:
   track, reward, length, laps, crash, success, sim time); stop when SIGTERM
   or Ctrl-C arrived (the run then resumes from the last boundary: at most
   one rollout is redone).
+* every update of an on-policy algorithm (PPO, A2C): one row of PPO's own
+  diagnostics in ``iterations.csv`` (:mod:`coil_lab.agents.iterations`),
+  written at the next rollout start, before the checkpoint there.
+* every rollout end: the mean reward of the episodes that ended in the
+  rollout (one PPO iteration, the paper's model selection); when it beats
+  the best so far, ``checkpoints/best-iteration.zip`` is written (on-policy only).
 * every rollout end: the average reward of the last ``best_window`` finished
   training episodes; when it beats the best so far, ``checkpoints/best.zip``
   is written and (``eval_tracks``) the model is driven deterministically round
@@ -99,6 +105,11 @@ class RunCallback(BaseCallback):
         self.stopped_by: str | None = None
         self.stopped_early = False  # learning stopped inside a rollout (a signal, or stop_when_solved)
         self.checkpoint_steps: int | None = None  # the step of the latest checkpoints/last
+        from coil_lab.agents.hyperparams import ON_POLICY
+        from coil_lab.agents.iterations import IterationLog
+
+        on_policy = run.config.algo in ON_POLICY
+        self.iterations = IterationLog(float(run.derived["action"].get("high_deg", 1.0))) if on_policy else None
 
     def resume_state(self) -> dict:
         """What this callback carries from one rollout to the next (saved in each checkpoint)."""
@@ -135,6 +146,8 @@ class RunCallback(BaseCallback):
                     info = infos[i]
                     ep = info["episode"]
                     self.recent.append(float(ep["r"]))
+                    if self.iterations is not None:
+                        self.iterations.episode(float(ep["r"]))
                     self.new_episodes += 1
                     self._rows.append({
                         "step": self.num_timesteps, "wall_s": round(self.wall_s(), 2), "env": i,
@@ -157,6 +170,7 @@ class RunCallback(BaseCallback):
     def _on_rollout_start(self) -> None:
         """A rollout boundary: write ``checkpoints/last`` when it is due."""
         steps = self.num_timesteps
+        self._log_iteration()
         if self._last_ckpt is None or (steps > self._last_ckpt
                                        and steps - self._last_ckpt >= self.run.checkpoint_every):
             self._last_ckpt = steps
@@ -187,9 +201,19 @@ class RunCallback(BaseCallback):
                   f"mean reward (last {len(self.recent)}) {mean:.1f}  best {self.run.best_reward:.1f}  "
                   f"wall {self.wall_s() / 60:.1f} min", flush=True)
 
+    def _log_iteration(self) -> None:
+        if self.iterations is not None:
+            self.iterations.rollout_start(self.model, self.wall_s())
+
     def _on_rollout_end(self) -> None:
         run = self.run
         self.flush()
+        if self.iterations is not None:
+            mean = self.iterations.rollout_end(self.model, self.num_timesteps)
+            if mean is not None and mean > run.best_iteration_reward:
+                run.best_iteration_reward = mean
+                run.best_iteration_step = self.num_timesteps
+                run.save_model("best-iteration", self.wall_s())
         if self.new_episodes and len(self.recent) >= min(run.best_window, run.best_min_episodes):
             mean = float(np.mean(self.recent))
             self.logger.record("coil_lab/mean_reward_window", mean)
@@ -211,8 +235,13 @@ class RunCallback(BaseCallback):
         if self._rows:
             append_csv(self.run.dir / "episodes.csv", EPISODE_FIELDS, self._rows)
             self._rows = []
+        if self.iterations is not None and self.iterations.rows:
+            from coil_lab.agents.iterations import ITERATION_FIELDS
+
+            append_csv(self.run.dir / "iterations.csv", ITERATION_FIELDS, self.iterations.take())
 
     def _on_training_end(self) -> None:
+        self._log_iteration()
         self.flush()
         if self._bar is not None:
             self._bar.close()

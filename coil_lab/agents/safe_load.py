@@ -81,7 +81,7 @@ DATA_KEYS = {
 
 # policy_kwargs the metadata may carry, and what each may hold; anything else is refused.
 ACTIVATIONS = ("tanh", "relu")
-POLICY_KWARGS = {"net_arch", "activation_fn", "log_std_init", "ortho_init"}
+POLICY_KWARGS = {"net_arch", "activation_fn", "log_std_init", "ortho_init", "squash_output"}
 
 
 def _fail(file, message: str) -> ModelFileError:
@@ -203,6 +203,11 @@ def policy_kwargs_from_meta(meta: dict, file) -> dict:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise _fail(file, f"model metadata: log_std_init {v!r} is not a finite number")
         out["log_std_init"] = float(v)
+    if "squash_output" in pk:
+        v = pk["squash_output"]
+        if not isinstance(v, bool):
+            raise _fail(file, f"model metadata: squash_output {v!r} is not true or false")
+        out["squash_output"] = v
     return out
 
 
@@ -230,7 +235,13 @@ def build_policy(meta: dict, file):
         from stable_baselines3.common.policies import ActorCriticPolicy as cls
 
         kw["ortho_init"] = False  # the weights are replaced anyway
+        if kw.get("squash_output"):
+            from coil_lab.agents.squashed import SquashedActorCriticPolicy as cls
+        else:
+            kw.pop("squash_output", None)
     else:
+        if "squash_output" in kw:
+            raise _fail(file, f"model metadata: squash_output is for PPO and A2C, not {algorithm}")
         kw.pop("ortho_init", None)
         if algorithm == "SAC":
             from stable_baselines3.sac.policies import SACPolicy as cls

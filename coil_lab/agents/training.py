@@ -8,9 +8,14 @@ A run writes everything to one place. With ``out="models/coil"``:
 ``models/coil.run/``
     ``config.json`` (the run's settings, checked on ``resume``),
     ``state.json`` (steps, wall time, best reward and step, solved),
-    ``episodes.csv`` (one row per training episode), ``evals.csv`` (each new
-    best checkpoint driven round the test tracks), ``tb/`` (TensorBoard),
-    ``checkpoints/last.zip`` and ``checkpoints/best.zip`` (each with metadata).
+    ``episodes.csv`` (one row per training episode), ``iterations.csv`` (PPO
+    and A2C: one row of the algorithm's own diagnostics per update,
+    :mod:`coil_lab.agents.iterations`), ``evals.csv`` (each new best
+    checkpoint driven round the test tracks), ``tb/`` (TensorBoard),
+    ``checkpoints/last.zip``, ``checkpoints/best.zip`` (the best mean of the
+    last ``best_window`` episodes) and ``checkpoints/best-iteration.zip``
+    (on-policy: the policy whose rollout had the highest mean episode reward,
+    the paper's model selection), each with metadata.
 
 ``resume=True`` continues from ``checkpoints/last.zip`` with the step count,
 best reward and wall time intact. SIGTERM and Ctrl-C write that checkpoint
@@ -189,7 +194,20 @@ def _sb3_kwargs(hp: dict) -> dict:
     pk = kw.get("policy_kwargs", {})
     if isinstance(pk.get("activation_fn"), str):
         pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
+    if kw.pop("lr_schedule", "constant") == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
+        kw["learning_rate"] = LinearSchedule(float(kw["learning_rate"]))
     return kw
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """A learning rate decaying linearly from ``start`` to 0 over the run (``--set lr_schedule=linear``): SB3
+    evaluates it at the progress remaining, which a resumed run continues (it is 1 - steps / total steps)."""
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * float(progress_remaining)
 
 
 @dataclass
@@ -238,6 +256,8 @@ class Run:
         self.print_every_s = 30.0
         self.best_reward = -math.inf
         self.best_step: int | None = None
+        self.best_iteration_reward = -math.inf  # the best mean episode reward of one update's rollout
+        self.best_iteration_step: int | None = None
         self.best_policy: dict | None = None  # the best checkpoint's weights (to check it on the eval tracks)
         self.solved: dict | None = None
         self.wall_offset = 0.0
@@ -254,7 +274,9 @@ class Run:
     # ------------------------------------------------------------------ state
     def state(self, steps: int, wall_s: float) -> dict:
         return {"steps": steps, "wall_s": round(wall_s, 2), "best_reward": self.best_reward
-                if math.isfinite(self.best_reward) else None, "best_step": self.best_step, "solved": self.solved}
+                if math.isfinite(self.best_reward) else None, "best_step": self.best_step, "solved": self.solved,
+                "best_iteration_reward": self.best_iteration_reward if math.isfinite(self.best_iteration_reward)
+                else None, "best_iteration_step": self.best_iteration_step}
 
     def write_state(self, steps: int, wall_s: float) -> None:
         atomic_write_text(self.dir / "state.json", json.dumps(self.state(steps, wall_s), indent=1) + "\n")
@@ -724,16 +746,19 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
     run.dir.mkdir(parents=True, exist_ok=True)
     if state is not None:
         resumed_at = int(state["meta"]["steps"])
-        for log in ("episodes.csv", "evals.csv"):  # rows of the killed attempt after the checkpoint go
+        for log in ("episodes.csv", "evals.csv", "iterations.csv"):  # the killed attempt's rows after the checkpoint go
             _truncate_csv(run.dir / log, resumed_at)
         rs = state["meta"]["run"]
         run.best_reward = rs["best_reward"] if rs.get("best_reward") is not None else -math.inf
+        if rs.get("best_iteration_reward") is not None:  # (a resume file of an older COIL Lab has none)
+            run.best_iteration_reward = float(rs["best_iteration_reward"])
+            run.best_iteration_step = rs.get("best_iteration_step")
         run.best_step, run.solved = rs.get("best_step"), rs.get("solved")
         run.wall_offset = float(state["meta"]["wall_s"])
         run.best_policy = state["best_policy"] or None
         run.evals = _read_csv(run.dir / "evals.csv")
     else:
-        for stale in ("episodes.csv", "evals.csv", "state.json"):
+        for stale in ("episodes.csv", "evals.csv", "iterations.csv", "state.json"):
             (run.dir / stale).unlink(missing_ok=True)
     atomic_write_text(run.dir / "config.json", json.dumps(run.file_config(), indent=1, default=str) + "\n")
 
@@ -744,8 +769,10 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
     cls = algorithm_class(config.algo)
     tb = str(run.dir / "tb") if tensorboard else None
     try:
-        model = cls("MlpPolicy", vec_env, seed=int(config.seed), device="cpu", tensorboard_log=tb, verbose=0,
-                    **_sb3_kwargs(derived["hyperparameters"]))
+        from coil_lab.agents.squashed import policy_for
+
+        model = cls(policy_for(derived["hyperparameters"].get("policy_kwargs")), vec_env, seed=int(config.seed),
+                    device="cpu", tensorboard_log=tb, verbose=0, **_sb3_kwargs(derived["hyperparameters"]))
         run.model = model
         if state is None:  # a method's preparation of the fresh model (BC pre-training); a resume has it already
             prepared = methods.before_learning(model, config)
