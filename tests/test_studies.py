@@ -9,12 +9,12 @@ import pytest
 from coil_lab.cli import main
 from coil_lab.experiments.studies import STUDIES, available, common, load_study
 
-MINE = ("guide-quality", "methods", "algorithms", "trainable-guide", "lunar")
+MINE = ("guide-quality", "methods", "algorithms", "trainable-guide", "lunar", "stability")
 
 
 def test_the_registry_names_every_study_and_each_has_its_interface():
     assert set(STUDIES) == {"ablation", "listening", "guide-quality", "methods", "algorithms", "trainable-guide",
-                            "lunar"}
+                            "lunar", "stability"}
     found = available()
     for name in MINE:
         module = load_study(name)

@@ -26,6 +26,7 @@ STUDIES: dict[str, str] = {
     "algorithms": "coil_lab.experiments.studies.algorithms",
     "trainable-guide": "coil_lab.experiments.studies.trainable_guide",
     "lunar": "coil_lab.experiments.studies.lunar",
+    "stability": "coil_lab.experiments.studies.stability",
 }
 
 SCALE_NAMES = ("smoke", "quick", "full")
