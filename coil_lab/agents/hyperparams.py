@@ -17,7 +17,7 @@ import math
 ON_POLICY = ("ppo", "a2c")
 OFF_POLICY = ("sac", "td3", "dqn")
 ALGOS = ON_POLICY + OFF_POLICY
-POLICY_KEYS = ("log_std_init", "net_arch", "activation_fn")  # these go into SB3's policy_kwargs
+POLICY_KEYS = ("log_std_init", "net_arch", "activation_fn", "squash_output")  # these go into SB3's policy_kwargs
 
 
 class HyperparameterError(ValueError):
@@ -142,6 +142,9 @@ TABLE: dict[str, tuple[object, tuple[str, ...]]] = {
     "log_std_init": (_Number(-20, 2), ("ppo", "a2c", "sac")),
     "net_arch": (None, ALGOS),  # its check depends on the algorithm: _NET_ON or _NET_OFF
     "activation_fn": (_Choice("tanh", "relu"), ALGOS),
+    # a tanh-squashed Gaussian (coil_lab.agents.squashed), and a learning rate decaying linearly to 0
+    "squash_output": (_Bool(), ON_POLICY),
+    "lr_schedule": (_Choice("constant", "linear"), ON_POLICY),
 }
 
 
