@@ -223,8 +223,8 @@ def test_a_paper_scale_folder_continues_and_gains_only_the_bc_tracks_run(tmp_pat
     new = plan(cfg)
     old = [r for r in new if r.id != "bc-tracks"]  # the plan folders were started with
     Manifest(tmp_path, config, old)
-    for done in ("demos", "bc"):  # the folder's finished runs
-        write_json(tmp_path / "runs" / done / "result.json", {"kind": done})
+    for done, fields in (("demos", {"pairs": 100}), ("bc", {"mse": 0.01, "pairs": 100})):  # its finished runs
+        write_json(tmp_path / "runs" / done / "result.json", {"kind": done, **fields})
     m = Manifest(tmp_path, config, new)  # no "started with different settings"
     assert set(m.state) - {r.id for r in old} == {"bc-tracks"} and m.state["bc-tracks"]["state"] == "pending"
     assert m.state["demos"]["state"] == m.state["bc"]["state"] == "done"  # kept, not redone

@@ -42,7 +42,7 @@ def cmd_reproduce(args) -> int:
     from coil_lab.experiments.backends import make_backend
     from coil_lab.experiments.config import build_config
     from coil_lab.experiments.manifest import FAILED
-    from coil_lab.experiments.report import build_report
+    from coil_lab.experiments.report import build_report_data
     from coil_lab.experiments.sweep import run_sweep
 
     overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "world", "guides", "trials", "laps",
@@ -61,8 +61,8 @@ def cmd_reproduce(args) -> int:
     print(f"reproduce: scale {cfg.scale}, {cfg.seeds} seeds x {cfg.steps:,} steps, preset {cfg.preset}, "
           f"{backend.workers} {backend.name} workers -> {args.out}")
     try:
-        manifest = run_sweep(cfg, args.out, backend, progress=not args.quiet)
-        report = build_report(args.out)
+        manifest = run_sweep(cfg, args.out, backend, progress=not args.quiet, on_invalid=_say_rerun)
+        report, data = build_report_data(args.out)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:  # a full disk while a run or the report is written
@@ -71,16 +71,37 @@ def cmd_reproduce(args) -> int:
     failed = {k: v for k, v in manifest.state.items() if v["state"] == FAILED}
     for run_id, entry in failed.items():
         print(f"run {run_id} failed: {entry.get('error')}")
+    _say_left_out(data)
     print(f"report: {report}")
     return 1 if failed else 0
+
+
+def _say_rerun(run_id: str, problem: str) -> None:
+    print(f"run {run_id}: its result.json is invalid ({problem}); running it again")
+
+
+def _say_left_out(data: dict) -> None:
+    for run_id, problem in sorted(data.get("left_out", {}).items()):
+        print(f"left out {run_id}: invalid result.json ({problem})")
+    for note in data.get("notes", []):
+        print(f"note: {note}")
 
 
 def cmd_report(args) -> int:
     from pathlib import Path
 
-    from coil_lab.experiments.report import build_report
+    from coil_lab.experiments.report import build_report_data
 
     if not (Path(args.folder) / "runs").is_dir():
         raise UserError(f"{args.folder}: not a results folder (no runs/ inside)")
-    print(f"report: {build_report(args.folder)}")
+    check_output_dir(args.folder, "report folder")  # report.md, results.json, the CSVs and figures go there
+    try:
+        report, data = build_report_data(args.folder)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        raise UserError(f"{args.folder}: cannot write the report{where}: {exc.strerror or exc}") from None
+    _say_left_out(data)
+    print(f"report: {report}")
     return 0

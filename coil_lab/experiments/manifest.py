@@ -38,13 +38,48 @@ def write_json(path: Path, data) -> None:
     atomic_write_text(path, json.dumps(data, indent=1, sort_keys=True, default=str) + "\n")
 
 
-def read_result(run_dir: Path) -> dict | None:
-    """The run's result, or None when it has not finished (missing or unreadable result.json)."""
+RESULT_LIMIT = 64 << 20  # bytes of a result.json, eval.json or manifest.json (the paper scale's largest: 60 KB)
+
+
+def read_json_file(path: Path, what: str):
+    """The JSON value of a results folder's file: a regular file of at most 64 MiB; a one-line ``ValueError``
+    (the reason alone) when it cannot be read or parsed, :class:`FileNotFoundError` when it is not there."""
+    from coil_lab.fileio import read_limited
+
     try:
-        data = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        return None
-    return data if isinstance(data, dict) else None
+        blob = read_limited(path, RESULT_LIMIT)
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise ValueError(exc.strerror or str(exc)) from None
+    if len(blob) > RESULT_LIMIT:
+        raise ValueError(f"over {RESULT_LIMIT >> 20} MiB; a {what} is a few kB")
+    try:
+        return json.loads(blob.decode("utf-8"))
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError, 5000-digit integers
+        raise ValueError("not JSON (" + " ".join(str(exc).split())[:120] + ")") from None
+
+
+def check_result_file(run_dir: Path) -> tuple[dict | None, str | None]:
+    """``(result, None)`` for a sound ``result.json``; ``(None, None)`` when there is none (the run has not
+    finished); ``(None, reason)`` when there is one that fails its check (:mod:`coil_lab.experiments.schema`):
+    the reason in one line, ``"field: reason"``."""
+    from coil_lab.experiments.schema import result_problem
+
+    try:
+        data = read_json_file(Path(run_dir) / "result.json", "result.json")
+    except FileNotFoundError:
+        return None, None
+    except ValueError as exc:
+        return None, str(exc)
+    problem = result_problem(data)
+    return (None, problem) if problem else (data, None)
+
+
+def read_result(run_dir: Path) -> dict | None:
+    """The run's result, or None when it has not finished: result.json missing, unreadable, or failing its
+    schema (a run with an invalid result is run again)."""
+    return check_result_file(run_dir)[0]
 
 
 class Manifest:
@@ -56,6 +91,7 @@ class Manifest:
         self.config = config
         self.runs = {r.id: r for r in runs}
         self.state: dict[str, dict] = {}
+        self.invalid: dict[str, str] = {}  # run id -> why its result.json fails its check (it runs again)
         previous = self._load()
         if previous is not None:
             old = previous.get("config", {})
@@ -68,19 +104,28 @@ class Manifest:
             self.state = previous.get("state", {})
         for run_id in self.runs:
             entry = self.state.setdefault(run_id, {"state": PENDING, "attempts": 0})
-            if read_result(self.run_dir(run_id)) is not None:
+            result, problem = check_result_file(self.run_dir(run_id))
+            if problem:
+                self.invalid[run_id] = problem
+            if result is not None:
                 entry["state"] = DONE
             elif entry["state"] in (RUNNING, FAILED, BLOCKED, DONE):
-                entry["state"] = PENDING  # interrupted, failed before, or its result is gone: run it (again)
+                entry["state"] = PENDING  # interrupted, failed, its result gone or invalid: run it (again)
         self.save()
 
     def _load(self) -> dict | None:
+        from coil_lab.experiments.schema import manifest_problem
+
         if not self.path.exists():
             return None
         try:
-            return json.loads(self.path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+            data = read_json_file(self.path, "manifest")
+        except (OSError, ValueError) as exc:
             raise ValueError(f"{self.path}: unreadable manifest ({exc}); move it away to start afresh") from None
+        problem = manifest_problem(data, sweep=False)  # the config is compared with this sweep's below
+        if problem:
+            raise ValueError(f"{self.path}: invalid manifest ({problem}); move it away to start afresh")
+        return data
 
     def run_dir(self, run_id: str) -> Path:
         return self.root / "runs" / run_id

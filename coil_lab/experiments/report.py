@@ -25,8 +25,10 @@ from coil_lab.experiments.tables import (
     DRIVERS,
     coil_vs_rl,
     collect,
+    eval_left_out_of,
     first_success,
     learning_curves,
+    left_out_of,
     paper_clock,
     table1,
     table2,
@@ -80,7 +82,15 @@ def _csv(rows: list[list]) -> str:
     return buf.getvalue()
 
 
-def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
+def _plan_notes(rows: list[tuple[str, int, list[str]]], what: str) -> list[str]:
+    """A line per table row whose runs differ from the plan (none when every row holds what was planned)."""
+    lines = [f"- {name}: {planned - sum(1 for r in reasons if not r.endswith('(not in the plan, included)'))} of "
+             f"the {planned} planned {what}; " + "; ".join(reasons) + "."
+             for name, planned, reasons in rows if reasons]
+    return (["**n differs from the plan** in this table:", ""] + lines + [""]) if lines else []
+
+
+def _table2_md(t2: dict, paper: bool, clock: float = 0.5, data: dict | None = None, split: str = "test") -> list[str]:
     lines = ["| driver | mean lap time (s, simulated) | lap time (s, paper's clock) | mean smoothness | mean reward "
              "| crash rate | completion |"
              + (" paper lap time | paper smoothness | paper reward |" if paper else ""),
@@ -103,6 +113,11 @@ def _table2_md(t2: dict, paper: bool, clock: float = 0.5) -> list[str]:
     lines.append(f"COIL vs RL, one-sided {t2['test']} on the per-trial reward: p = {fmt_p(t2['p_reward'])}"
                  + (f" (paper: {PAPER['table2']['p_reward_coil_vs_rl']:.2e})" if paper else "")
                  + f". {n_trials} trials in all.")
+    if data is not None:
+        notes = _plan_notes([(DRIVER_NAMES.get(d, d), *eval_left_out_of(data, split, d)) for d in DRIVERS],
+                            "evaluations")
+        if notes:
+            lines += [""] + notes[:-1]
     return lines
 
 
@@ -168,6 +183,24 @@ def _bc_md(data: dict) -> list[str]:
     return lines + [""]
 
 
+def _left_out_md(data: dict) -> list[str]:
+    """The runs whose files failed their check, each with the field and the reason (none: no lines)."""
+    left = data.get("left_out") or {}
+    notes = data.get("notes") or []
+    if not left and not notes:
+        return []
+    lines = ["## Runs left out", ""]
+    if left:
+        lines += [f"{len(left)} run{'s' if len(left) != 1 else ''} of this folder ha{'ve' if len(left) != 1 else 's'} "
+                  "a result.json that fails its check, and no table below holds "
+                  f"{'them' if len(left) != 1 else 'it'} (`reproduce` runs {'them' if len(left) != 1 else 'it'} "
+                  "again):", ""]
+        lines += [f"- `{run_id}`: {reason}" for run_id, reason in sorted(left.items())]
+        lines.append("")
+    lines += [f"- {note}" for note in notes] + ([""] if notes else [])
+    return lines
+
+
 def render_markdown(data: dict) -> str:
     cfg = data.get("config", {})
     window = cfg.get("curve_steps")
@@ -185,20 +218,23 @@ def render_markdown(data: dict) -> str:
         lines += [f"Runs finished: {len(planned) - len(left)} of {len(planned)}"
                   + (f" — a partial report; still to run: {', '.join(left[:8])}"
                      + (f" and {len(left) - 8} more" if len(left) > 8 else "") + "." if left else "."), ""]
+    lines += _left_out_md(data)
     lines += ["## Table 1: training (max average episode reward, mean ± std over seeds)", "",
               "| method | ours | seeds | per seed | paper |", "| --- | --- | --- | --- | --- |",
               f"| COIL | {t1['coil'].fmt()} | {t1['coil'].n} | {_per_seed(data, 'coil')} | {PAPER['table1']['coil']} |",
               f"| RL (PPO) | {t1['rl'].fmt()} | {t1['rl'].n} | {_per_seed(data, 'rl')} | {PAPER['table1']['rl']} |",
               "",
               f"One-sided Welch t-test, COIL > RL: p = {fmt_p(t1['p'])} (paper: p = {PAPER['table1']['p']}).", ""]
+    lines += _plan_notes([(DRIVER_NAMES[label], *left_out_of(data, label)) for label in ("coil", "rl")], "seeds")
     clock = paper_clock(cfg)
     lines += ["## Table 2: the unseen test tracks", "",
               f"Lap times are simulated seconds and, for comparison with the paper's Table 2, seconds on the "
               f"paper's clock (× {clock:g}: the original simulator's simulated time ran at twice its wall clock).",
-              ""] + _table2_md(table2(data, "test"), paper=True, clock=clock) + [""]
+              ""] + _table2_md(table2(data, "test"), paper=True, clock=clock, data=data,
+                                                   split="test") + [""]
     if data["eval"].get("train"):
         lines += ["## The same on the training tracks (generalisation gap)", ""]
-        lines += _table2_md(table2(data, "train"), paper=False, clock=clock) + [""]
+        lines += _table2_md(table2(data, "train"), paper=False, clock=clock, data=data, split="train") + [""]
     lines += ["## Steps to the first 3-lap episode", ""] + _first_success_md(data) + [""]
     lines += ["## Figure 6: learning curves", ""]
     if data.get("figure"):
@@ -230,6 +266,13 @@ def _summary_json(s: Summary) -> dict:
 
 def build_report(root: str | Path) -> Path:
     """Write report.md, results.json, the CSVs and figure6.png into ``root``; returns the report's path."""
+    return build_report_data(root)[0]
+
+
+def build_report_data(root: str | Path) -> tuple[Path, dict]:
+    """:func:`build_report`, also returning what it read (:func:`~coil_lab.experiments.tables.collect`'s
+    ``left_out`` and ``notes`` say which runs it left out and why). A manifest that fails its check is a
+    one-line ``ValueError``, before anything is written."""
     root = Path(root)
     data = collect(root)
     cfg = data.get("config", {})
@@ -266,6 +309,8 @@ def build_report(root: str | Path) -> Path:
                 rows.append([d, k, v.mean, v.std, v.n])
         atomic_write_text(root / f"table2_{split}.csv", _csv(rows))
     results["table2_paper"] = PAPER["table2"]
+    if data["left_out"]:
+        results["left_out"] = data["left_out"]
     write_json(root / "results.json", results)
     atomic_write_text(root / "table1.csv", _csv(
         [["method", "seed", "max_avg_reward"]]
@@ -278,5 +323,5 @@ def build_report(root: str | Path) -> Path:
     for label, c in full.items():
         rows += [[label, float(t), float(m), float(s)] for t, m, s in zip(c["t"], c["mean"], c["std"], strict=False)]
     atomic_write_text(root / "curves-full.csv", _csv(rows))
-    return root / "report.md"
+    return root / "report.md", data
 

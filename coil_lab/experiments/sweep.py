@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from coil_lab.experiments.config import SweepConfig
-from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, read_result
+from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, check_result_file
 
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
@@ -111,25 +111,32 @@ def _steps_done(manifest: Manifest, run: RunSpec) -> int:
 
 
 def run_sweep(cfg: SweepConfig, out: str | Path, backend, progress: bool = True,
-              stop_after: int | None = None) -> Manifest:
+              stop_after: int | None = None, on_invalid=None) -> Manifest:
     """Run (or continue) every run of ``cfg`` in ``out`` on ``backend``; returns the final manifest.
 
     ``stop_after`` ends the sweep after that many runs have finished (for tests of resumption). The folder
     is locked while the sweep runs (``out/lock``, :mod:`coil_lab.agents.runlock`): a second sweep into it is
     refused with :class:`~coil_lab.agents.runlock.RunLocked` before it reads the manifest.
+
+    A run whose ``result.json`` fails its check (:mod:`coil_lab.experiments.schema`) is not finished: it runs
+    again, and ``on_invalid(run_id, reason)`` is called for it first.
     """
     from coil_lab.agents.runlock import RunLock
 
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     with RunLock(root, what="sweep"):  # one sweep writes a results folder: a second is refused, naming the first
-        return _run_locked(cfg, root, backend, progress, stop_after)
+        return _run_locked(cfg, root, backend, progress, stop_after, on_invalid)
 
 
-def _run_locked(cfg: SweepConfig, root: Path, backend, progress: bool, stop_after: int | None) -> Manifest:
+def _run_locked(cfg: SweepConfig, root: Path, backend, progress: bool, stop_after: int | None,
+                on_invalid=None) -> Manifest:
     from coil_lab.experiments.tasks import environment_versions
 
     manifest = Manifest(root, {**cfg.to_dict(), "versions": environment_versions()}, plan(cfg))
+    for run_id, problem in sorted(manifest.invalid.items()):
+        if on_invalid is not None:
+            on_invalid(run_id, problem)
     line = ProgressLine() if progress else None
     running: dict = {}
     finished = 0
@@ -147,9 +154,12 @@ def _run_locked(cfg: SweepConfig, root: Path, backend, progress: bool, stop_afte
                 spec = running.pop(handle)
                 try:
                     backend.result(handle)
-                    ok = read_result(manifest.run_dir(spec.id)) is not None
+                    result, problem = check_result_file(manifest.run_dir(spec.id))
+                    ok = result is not None
+                    error = (f"the run wrote an invalid result.json ({problem})" if problem
+                             else "the run ended without writing result.json")
                     manifest.mark(spec.id, DONE if ok else FAILED, finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                  **({} if ok else {"error": "the run ended without writing result.json"}))
+                                  **({} if ok else {"error": error}))
                 except Exception as exc:  # a failed run must not stop the others
                     manifest.mark(spec.id, FAILED, error=f"{type(exc).__name__}: {exc}")
                     manifest.block_dependents()

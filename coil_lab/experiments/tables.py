@@ -19,12 +19,10 @@ Run results (written by :mod:`coil_lab.experiments.tasks`):
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from coil_lab.experiments.manifest import read_result
 from coil_lab.experiments.stats import Summary, paired_greater, summarise, welch_greater
 
 DRIVERS = ("guide", "oil", "rl", "coil", "bc-ppo", "jsrl", "residual", "dagger")  # reproduce --methods adds the last 4
@@ -34,31 +32,56 @@ DRIVER_NAMES = {"guide": "Guide policy", "oil": "OIL (BC)", "rl": "RL (PPO)", "c
 
 
 def collect(root: str | Path) -> dict:
-    """All finished runs of a results folder, grouped for the report."""
+    """All finished runs of a results folder, grouped for the report.
+
+    Every file read is data from elsewhere (:mod:`coil_lab.experiments.schema`): a ``result.json`` that fails
+    its check leaves its run out, with the reason, in ``left_out`` (run id -> ``"field: reason"``); an
+    ``eval.json`` that fails leaves its trial seeds unused, said in ``notes``; a ``manifest.json`` that fails
+    is a one-line ``ValueError`` naming the file, the field and the reason (without it neither the settings nor
+    the plan are known). ``plan`` (from the manifest) gives, per table, the runs it was to hold:
+    ``{"training": {label: [ids]}, "eval": {split: {driver: [ids]}}}``.
+    """
+    from coil_lab.experiments.manifest import check_result_file, read_json_file
+    from coil_lab.experiments.schema import manifest_problem
+
     root = Path(root)
-    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "bc_tracks": None, "demos": None}
+    out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "bc_tracks": None, "demos": None,
+                 "left_out": {}, "notes": []}
     manifest = root / "manifest.json"
     if manifest.exists():
         try:
-            blob = json.loads(manifest.read_text(encoding="utf-8"))
-            out["config"] = blob.get("config", {})
-            out["planned"] = sorted(r["id"] for r in blob.get("runs", []))
-        except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
-            out["config"] = {}
+            blob = read_json_file(manifest, "manifest")
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{manifest}: unreadable manifest ({exc})") from None
+        problem = manifest_problem(blob, sweep=True)
+        if problem:
+            raise ValueError(f"{manifest}: invalid manifest ({problem}); the report needs its settings and plan")
+        out["config"] = blob.get("config", {})
+        runs = blob.get("runs", [])
+        out["planned"] = sorted(r["id"] for r in runs)
+        out["plan"] = _plan_by_table(runs)
     out["finished"] = []
     for run_dir in sorted((root / "runs").glob("*")):
-        result = read_result(run_dir)
+        if not run_dir.is_dir():
+            continue
+        result, problem = check_result_file(run_dir)
+        if result is not None and result.get("id", run_dir.name) != run_dir.name:
+            result, problem = None, (f"id: {result['id'][:60]!r} is another run's result (this folder is "
+                                     f"{run_dir.name!r})")
+        if problem:
+            out["left_out"][run_dir.name] = problem
         if result is None:
             continue
         out["finished"].append(run_dir.name)
         kind = result.get("kind")
         if kind in ("train", "dagger"):
+            result.setdefault("id", run_dir.name)  # results written before they carried their id
             out["training"].setdefault(result["label"], []).append(result)
         elif kind == "eval":
-            _backfill_trial_seeds(result, run_dir)
+            _backfill_trial_seeds(result, run_dir, out["notes"])
             split = out["eval"].setdefault(result["split"], {})
             split.setdefault(result["driver"], []).extend(
-                dict(t, seed=result.get("seed")) for t in result["trials"])
+                dict(t, seed=result.get("seed"), run=run_dir.name) for t in result["trials"])
         elif kind == "bc":
             out["bc"] = result
         elif kind == "bc-tracks":
@@ -70,18 +93,75 @@ def collect(root: str | Path) -> dict:
     return out
 
 
-def _backfill_trial_seeds(result: dict, run_dir: Path) -> None:
+def _plan_by_table(runs: list[dict]) -> dict:
+    """The planned runs of each table: training runs by label, evaluations by split and driver."""
+    plan: dict = {"training": {}, "eval": {}}
+    for r in runs:
+        params = r.get("params", {})
+        if r.get("kind") in ("train", "dagger") and isinstance(params.get("label"), str):
+            plan["training"].setdefault(params["label"], []).append(r["id"])
+        elif r.get("kind") == "eval" and isinstance(params.get("driver"), str) and isinstance(params.get("split"), str):
+            plan["eval"].setdefault(params["split"], {}).setdefault(params["driver"], []).append(r["id"])
+    return plan
+
+
+def _backfill_trial_seeds(result: dict, run_dir: Path, notes: list | None = None) -> None:
     """Results written before trials carried their seed: take it from the run's eval.json (same order)."""
+    from coil_lab.experiments.manifest import read_json_file
+    from coil_lab.experiments.schema import eval_problem
+
     trials = result.get("trials", [])
     if not trials or all("trial_seed" in t for t in trials):
         return
     try:
-        records = json.loads((run_dir / "eval.json").read_text(encoding="utf-8"))["records"]
-    except (OSError, json.JSONDecodeError, KeyError):
+        blob = read_json_file(run_dir / "eval.json", "eval.json")
+    except FileNotFoundError:
         return
+    except (OSError, ValueError) as exc:
+        blob, problem = None, str(exc)
+    else:
+        problem = eval_problem(blob)
+    if problem:
+        if notes is not None:
+            notes.append(f"{run_dir.name}/eval.json: {problem}; its trials' seeds are not used (no paired test)")
+        return
+    records = blob["records"]
     if len(records) == len(trials) and all(r.get("track") == t.get("track") for r, t in zip(records, trials, strict=False)):
         for r, t in zip(records, trials, strict=False):
             t["trial_seed"] = r.get("seed")
+
+
+def left_out_of(data: dict, label: str) -> tuple[int, list[str]]:
+    """Table 1's row ``label`` against the plan: (the seeds planned, why each planned or extra run is not
+    one of the row's values). Empty when there is no plan or the row holds exactly the planned runs."""
+    planned = (data.get("plan") or {}).get("training", {}).get(label)
+    if planned is None:
+        return 0, []
+    used = {r.get("id") for r in data["training"].get(label, [])
+            if r.get("max_avg_reward") is not None}
+    reasons = [f"{rid} ({_why_missing(data, rid)})" for rid in planned if rid not in used]
+    reasons += [f"{rid} (not in the plan, included)" for rid in sorted(used - set(planned)) if rid]
+    return len(planned), reasons
+
+
+def eval_left_out_of(data: dict, split: str, driver: str) -> tuple[int, list[str]]:
+    """Table 2's row ``driver`` on ``split`` against the plan: (the evaluations planned, why each planned or
+    extra one is not in the row)."""
+    planned = (data.get("plan") or {}).get("eval", {}).get(split, {}).get(driver)
+    if planned is None:
+        return 0, []
+    used = {t.get("run") for t in data["eval"].get(split, {}).get(driver, [])}
+    reasons = [f"{rid} ({_why_missing(data, rid)})" for rid in planned if rid not in used]
+    reasons += [f"{rid} (not in the plan, included)" for rid in sorted(used - set(planned)) if rid]
+    return len(planned), reasons
+
+
+def _why_missing(data: dict, run_id: str) -> str:
+    if run_id in data.get("left_out", {}):
+        return f"invalid result.json: {data['left_out'][run_id]}"
+    if run_id in data.get("finished", []):
+        return "no max_avg_reward: no training episode ended"
+    return "not finished"
 
 
 def table1(data: dict) -> dict:
