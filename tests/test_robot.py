@@ -336,10 +336,11 @@ def test_refused_commands_do_not_move_the_car(world):
         sends += [b"COIL\x01" + rng.integers(0, 256, 59, dtype=np.uint8).tobytes() for _ in range(200)]
         for i, data in enumerate(sends):
             s.sendto(data, addr)
-            if i % 100 == 0:
+            if i % 50 == 0:
                 vr._poll_commands()
         time.sleep(0.05)
-        vr._poll_commands()
+        for _ in range(40):  # a poll reads at most MAX_DATAGRAMS_PER_POLL
+            vr._poll_commands()
         for _ in range(10):
             vr._step()
         assert vr.world.pose == pose0 and vr.receiver.verifier.accepted == 0

@@ -142,7 +142,7 @@ def test_a_backlog_is_read_at_once_and_only_its_newest_rotation_driven_on(paper)
             emu.publish(360.0 * np.arange(360) / 360, np.full(360, 900.0))
         time.sleep(0.1)
         sender = FakeSender()
-        link = _link(paper, sender, watchdog_s=5.0)  # a slow first cycle on a busy machine is not the point here
+        link = _link(paper, sender, watchdog_s=2.0)  # (the most allowed) a slow first cycle on a busy machine is not the point
         link.run(lidar, max_time=0.15)
         assert link.stats.cycles == 1 and link.stats.dropped_scans == 10
         assert link.stats.cycles + link.stats.dropped_scans == lidar.decoder.stats.scans == 11

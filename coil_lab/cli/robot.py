@@ -22,7 +22,10 @@ def _mount(text):
             raise ValueError
     except ValueError:
         raise UserError(f"--mount {text!r}: expected X,Y,YAW (metres forward, metres left, degrees)") from None
-    return LidarMount(*parts)
+    try:
+        return LidarMount(*parts)
+    except ValueError as exc:
+        raise UserError(f"--mount {text!r}: {exc}") from None
 
 
 def _key_args(p) -> None:
@@ -116,16 +119,18 @@ def register(sub) -> None:
     e = sub.add_parser("robot-estop", help="e-stop the robot from anywhere: a signed ESTOP frame, latched "
                                            "until the robot side restarts")
     e.add_argument("--cmd", default="udp://127.0.0.1:5601", help="the robot's command address")
+    e.add_argument("--wait", type=float, default=2.0,
+                   help="seconds to keep retrying until the robot acknowledges (default 2)")
     _key_args(e)
     e.set_defaults(func=cmd_estop)
 
 
 # ---------------------------------------------------------------------- helpers
-def _key(args):
+def _key(args, create: bool = True):
     from coil_lab.robot.command import CommandError, load_key
 
     try:
-        return load_key(args.key_file)
+        return load_key(args.key_file, create=create)
     except CommandError as exc:
         raise UserError(str(exc)) from None
 
@@ -133,16 +138,36 @@ def _key(args):
 def _radii(text):
     if not text:
         return None, None
+    from coil_lab.robot.limits import check_cli
+
     try:
         left, right = (float(v) for v in text.split(","))
     except ValueError:
         raise UserError(f"--cone-sizes {text!r}: expected LEFT,RIGHT radii in metres") from None
+    check_cli("--cone-sizes LEFT", left, "left_radius_m")
+    check_cli("--cone-sizes RIGHT", right, "right_radius_m")
+    if not (left > 0 and right > 0):
+        raise UserError(f"--cone-sizes {text!r}: both radii must be > 0 m")
     return left, right
+
+
+def _check_flags(args, table) -> None:
+    """Each given flag of ``table`` ((flag, attribute, limit name), ...) finite and in range, in one line."""
+    from coil_lab.robot.limits import check_cli
+
+    for flag, attr, name in table:
+        check_cli(flag, getattr(args, attr, None), name)
+
+
+_LINK_FLAGS = (("--speed", "speed", "speed"), ("--scale", "scale", "scale"),
+               ("--cone-radius", "cone_radius", "cone_radius_m"), ("--watchdog", "watchdog", "watchdog_s"),
+               ("--max-speed", "max_speed", "max_speed"), ("--max-yaw-rate", "max_yaw_rate", "max_yaw_rate"))
 
 
 def _robot_config(args, env):
     from coil_lab.robot.config import load_robot_config
 
+    _check_flags(args, _LINK_FLAGS)
     left, right = _radii(getattr(args, "cone_sizes", None))
     try:
         return load_robot_config(getattr(args, "config", None), speed=args.speed, scale=args.scale,
@@ -275,9 +300,16 @@ def cmd_robot(args) -> int:
                 raise LidarError(f"lidar {args.lidar} reports health 'error' (code {health.error_code}); "
                                  "power-cycle it")
             try:
-                lidar.get_samplerate()  # the sample period dates each scan's last bytes
+                t_std, _ = lidar.get_samplerate()  # the sample period dates each scan's last bytes
             except LidarError:
-                pass  # older firmware: the A1's standard 0.5 ms is assumed
+                t_std = None  # older firmware: the A1's standard 0.5 ms is assumed
+            if t_std is not None:
+                from coil_lab.robot.limits import problem
+
+                why = problem("sample_us", t_std, "GET_SAMPLERATE")
+                if why:  # every scan would be dated wrong (65535 µs: all "stale", and no word why)
+                    raise LidarError(f"lidar {args.lidar}: {why}; refusing to drive (is it an A1, and is its "
+                                     "motor spinning?)")
             lidar.motor(True)
             lidar.start_scan()
         except LidarError:
@@ -336,10 +368,19 @@ def cmd_virtual(args) -> int:
     from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
     from coil_lab.tracks import TrackError, load_track
 
+    _check_flags(args, (("--timeout", "timeout", "timeout_s"), ("--time-scale", "time_scale", "time_scale"),
+                        ("--lidar-port", "lidar_port", "port"), ("--duration", "duration", "duration_s"),
+                        ("--noise", "noise", "noise_m"), ("--dropout", "dropout", "dropout"),
+                        ("--samples", "samples", "samples"), ("--scan-hz", "scan_hz", "scan_hz"),
+                        ("--laps", "laps", "laps")))
+    from coil_lab.robot.limits import A1_SAMPLE_US
+
+    period_us = 1e6 / (args.samples * args.scan_hz)
+    if not A1_SAMPLE_US[0] <= period_us <= A1_SAMPLE_US[1]:
+        raise UserError(f"--samples {args.samples} at --scan-hz {args.scan_hz:g} is {period_us:.0f} µs a sample; the "
+                        f"link drives only on {A1_SAMPLE_US[0]}-{A1_SAMPLE_US[1]} µs (an A1: 125-500)")
     env = _world(args)
     robot = _robot_config(args, env)
-    if args.timeout is not None and not args.timeout > 0:
-        raise UserError(f"--timeout must be > 0 s, got {args.timeout:g}")
     try:
         track = load_track(args.track)
     except TrackError as exc:
@@ -397,22 +438,35 @@ def cmd_virtual(args) -> int:
 def cmd_transfer(args) -> int:
     import dataclasses
 
+    from coil_lab.cli.args import check_output_dir
     from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.limits import check_cli
     from coil_lab.robot.transfer import format_report, transfer
     from coil_lab.robot.virtual import LidarSimConfig
     from coil_lab.tracks import TrackError, load_track
     from coil_lab.tracks.io import atomic_write_text
 
+    _check_flags(args, (("--attempts", "attempts", "attempts"), ("--laps", "laps", "transfer_laps"),
+                        ("--scan-hz", "scan_hz", "scan_hz"), ("--speed", "speed", "speed"),
+                        ("--scale", "scale", "scale")))
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+    if not policies:
+        raise UserError(f"--policies {args.policies!r}: name at least one driver (guide, bc, ppo, coil or a spec)")
+    check_output_dir(args.out, "--out")  # before any attempt is driven, not after all of them
     try:
-        track = load_track(args.track)
         noise = [float(v) for v in args.noise_levels.split(",") if v.strip()]
-    except TrackError as exc:
-        raise UserError(str(exc)) from None
     except ValueError:
         raise UserError(f"--noise-levels {args.noise_levels!r}: expected numbers in metres, comma-separated") from None
+    if not noise:
+        raise UserError(f"--noise-levels {args.noise_levels!r}: name at least one level (0 = none)")
+    for level in noise:
+        check_cli("--noise-levels", level, "noise_m")
+    try:
+        track = load_track(args.track)
+    except TrackError as exc:
+        raise UserError(str(exc)) from None
     robot = RobotConfig(**{k: v for k, v in (("speed", args.speed), ("scale", args.scale)) if v is not None})
     lidar = dataclasses.replace(LidarSimConfig(), scan_hz=args.scan_hz)
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
 
     def show(row):
         lt = "-" if row["lap_time"] is None else f"{row['lap_time']:.2f} s"
@@ -437,10 +491,9 @@ def cmd_transfer(args) -> int:
 def _limits(args):
     from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
 
+    _check_flags(args, (("--max-speed", "max_speed", "max_speed"), ("--max-yaw-rate", "max_yaw_rate", "max_yaw_rate")))
     speed = DEFAULT_MAX_SPEED if args.max_speed is None else args.max_speed
     yaw = DEFAULT_MAX_YAW_RATE if args.max_yaw_rate is None else args.max_yaw_rate
-    if not (speed > 0 and yaw > 0):
-        raise UserError(f"--max-speed and --max-yaw-rate must be > 0, got {speed:g} and {yaw:g}")
     return speed, yaw
 
 
@@ -449,9 +502,8 @@ def cmd_bridge(args) -> int:
     from coil_lab.robot.ros2_bridge import BridgeError, make_ros_publisher, run_bridge
 
     max_speed, max_yaw = _limits(args)
+    _check_flags(args, (("--timeout", "timeout", "timeout_s"),))
     timeout = DEFAULT_ROBOT_TIMEOUT_S if args.timeout is None else args.timeout
-    if not timeout > 0:
-        raise UserError(f"--timeout must be > 0 s, got {timeout:g}")
     key = _key(args)
     try:
         publish, shutdown = make_ros_publisher(args.topic)
@@ -473,11 +525,18 @@ def cmd_bridge(args) -> int:
 
 
 def cmd_estop(args) -> int:
+    """Exit 0 only when the robot side acknowledged the e-stop (a signed ESTOP_ACK); otherwise 1 and why."""
     from coil_lab.robot.command import CommandError, send_estop
+    from coil_lab.robot.limits import check_cli
 
+    check_cli("--wait", args.wait, "estop_wait_s")
+    key = _key(args, create=False)  # never a new key: one made here could only be the wrong one
     try:
-        send_estop(args.cmd, _key(args), args.allow_remote)
+        result = send_estop(args.cmd, key, args.allow_remote, timeout=args.wait)
     except CommandError as exc:
         raise UserError(str(exc)) from None
-    print(f"E-STOP sent to {args.cmd}: the robot side stays stopped until it is restarted", file=sys.stderr)
+    if not result.acknowledged:
+        print(f"error: E-STOP NOT confirmed: {result.reason}; the robot may still be moving", file=sys.stderr)
+        return 1
+    print(f"E-STOP {result.reason}: the robot side stays stopped until it is restarted", file=sys.stderr)
     return 0

@@ -5,10 +5,12 @@ Frame layout (network byte order, 64 bytes, version 2)::
     offset  size  field
     0       4     magic  b"COIL"
     4       1     version  2
-    5       1     kind  0 COMMAND, 1 HELLO, 2 WELCOME, 3 RESYNC, 4 ESTOP
-    6       1     flags  bit 0 STOP (v and ω are 0), bit 1 E-STOP (latched), bit 2 (WELCOME) hello refused
+    5       1     kind  0 COMMAND, 1 HELLO, 2 WELCOME, 3 RESYNC, 4 ESTOP, 5 ESTOP_ACK
+    6       1     flags  bit 0 STOP (v and ω are 0), bit 1 E-STOP (latched), bit 2 (WELCOME, ESTOP_ACK) refused:
+                         the frame answered could not be verified (another key)
     7       1     reserved, 0
-    8       8     session: COMMAND the receiver's session id; HELLO the sender's nonce; WELCOME the new session
+    8       8     session: COMMAND the receiver's session id; HELLO the sender's nonce; WELCOME the new session;
+                  ESTOP the sender's nonce; ESTOP_ACK that nonce, echoed
     16      8     sequence, uint64: COMMAND 1, 2, 3 ... within a session; WELCOME the HELLO's nonce, echoed
     24      4     v, float32, m/s (forward)
     28      4     ω, float32, rad/s (positive = turning left)
@@ -31,6 +33,18 @@ says HELLO again). Signed STOP and ESTOP frames are obeyed whatever their
 session: replaying them can only stop the robot. The receiver answers every
 HELLO, even one it cannot verify, with a signed WELCOME that carries its key
 id, so a sender with another key learns that at start-up, in one line.
+
+**Acknowledged e-stop.** ``robot-estop`` sends ESTOP with a fresh random
+nonce; the receiver latches stop and answers ESTOP_ACK echoing the nonce,
+signed (an ESTOP it cannot verify is answered with ESTOP_ACK flagged
+refused, carrying its key id, and latches nothing). The sender retries until
+an acknowledgement comes, and reports failure (another key, no answer) when
+none does: :func:`send_estop`.
+
+**Bounded work.** :meth:`CommandReceiver.poll` reads at most
+``MAX_DATAGRAMS_PER_POLL`` datagrams, so a flood of frames (forged or not)
+cannot keep it reading; the robot side's timeout runs from the monotonic
+time of the last *accepted* command, whatever else arrives.
 
 On a serial line the same frames go back to back, both ways; the receiver
 finds them by the magic and resynchronises after garbage
@@ -60,11 +74,12 @@ TAG_LEN = 16
 HEADER = struct.Struct("!4sBBBx8sQffI4sd")  # 48 bytes
 assert HEADER.size + TAG_LEN == FRAME_LEN
 
-COMMAND, HELLO, WELCOME, RESYNC, ESTOP = 0, 1, 2, 3, 4
-KINDS = {COMMAND: "COMMAND", HELLO: "HELLO", WELCOME: "WELCOME", RESYNC: "RESYNC", ESTOP: "ESTOP"}
+COMMAND, HELLO, WELCOME, RESYNC, ESTOP, ESTOP_ACK = 0, 1, 2, 3, 4, 5
+KINDS = {COMMAND: "COMMAND", HELLO: "HELLO", WELCOME: "WELCOME", RESYNC: "RESYNC", ESTOP: "ESTOP",
+         ESTOP_ACK: "ESTOP_ACK"}
 FLAG_STOP = 1
 FLAG_ESTOP = 2
-FLAG_REFUSED = 4  # WELCOME: the HELLO could not be verified (another key)
+FLAG_REFUSED = 4  # WELCOME / ESTOP_ACK: the HELLO / ESTOP could not be verified (another key)
 NO_SCAN = 0xFFFFFFFF
 MAX_SEQ_JUMP = 1_000_000  # a session's sequence number may skip at most this many values
 
@@ -74,6 +89,7 @@ DEFAULT_LIDAR_PORT = 5600
 DEFAULT_MAX_SPEED = 0.5  # m/s: the link clamps to it and the robot side refuses beyond it
 DEFAULT_MAX_YAW_RATE = 3.0  # rad/s
 DEFAULT_ROBOT_TIMEOUT_S = 0.5  # the robot stops itself this long after the last accepted command
+MAX_DATAGRAMS_PER_POLL = 64  # CommandReceiver.poll reads at most this many: a flood cannot hold it
 
 
 class CommandError(ValueError):
@@ -81,24 +97,49 @@ class CommandError(ValueError):
 
 
 # ---------------------------------------------------------------------- keys
+def default_key_file() -> Path:
+    """``~/.config/coil_lab/robot.key``; a :class:`CommandError` (one line) when there is no usable home
+    folder: HOME unset, empty, relative or not a directory (``/dev/null``, a file)."""
+    home = os.environ.get("HOME")
+    if home is None:
+        raise CommandError("HOME is not set, so there is no default key file: pass --key-file FILE")
+    if not home or not os.path.isabs(home) or not os.path.isdir(home):
+        raise CommandError(f"HOME={home!r} is not a directory, so there is no default key file: "
+                           "pass --key-file FILE")
+    return Path(home) / ".config" / "coil_lab" / "robot.key"
+
+
 def load_key(path: str | os.PathLike | None = None, create: bool = True) -> bytes:
-    """The shared key from a key file (hex); created (32 random bytes, mode 0600) when missing and ``create``."""
-    p = Path(os.path.expanduser(str(path or DEFAULT_KEY_FILE)))
+    """The shared key from a key file (hex); created (32 random bytes, mode 0600) when missing and ``create``.
+
+    Every failure (a missing file when not ``create``, a folder that cannot be made, an unreadable or
+    non-hex file, no home folder for the default) is a :class:`CommandError` in one line.
+    """
+    p = Path(os.path.expanduser(str(path))) if path else default_key_file()
     if not p.exists():
         if not create:
-            raise CommandError(f"key file {p} does not exist")
-        p.parent.mkdir(parents=True, exist_ok=True)
+            raise CommandError(f"key file {p} does not exist (copy the robot's key file here, or pass "
+                               "--key-file FILE); no key is made for this command")
         try:
+            p.parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
             with os.fdopen(fd, "w") as f:
                 f.write(os.urandom(32).hex() + "\n")
         except FileExistsError:  # another process made it first
             pass
+        except OSError as exc:
+            raise CommandError(f"key file {p}: cannot create it ({exc.strerror or exc}); "
+                               "pass --key-file FILE") from None
+    if not p.is_file():
+        raise CommandError(f"key file {p}: not a regular file")
     try:
-        text = p.read_text().strip()
+        with open(p, "rb") as f:
+            text = f.read(4096).decode("ascii").strip()
         key = bytes.fromhex(text)
-    except (OSError, ValueError) as exc:
-        raise CommandError(f"key file {p}: not a hex key ({exc})") from None
+    except OSError as exc:
+        raise CommandError(f"key file {p}: cannot read it ({exc.strerror or exc})") from None
+    except ValueError:
+        raise CommandError(f"key file {p}: not a hex key") from None
     if len(key) < 16:
         raise CommandError(f"key file {p}: key is {len(key)} bytes; at least 16 are needed")
     return key
@@ -222,6 +263,8 @@ class CommandVerifier:
             if head is not None and head.kind == HELLO and why == "bad signature":  # tell it our key differs
                 return None, encode(self.key, WELCOME, bytes(8), int.from_bytes(head.session, "big"),
                                     flags=FLAG_REFUSED)
+            if head is not None and head.kind == ESTOP and why == "bad signature":  # NOT stopped: say why
+                return None, encode(self.key, ESTOP_ACK, head.session, flags=FLAG_REFUSED)
             return None, None
         if frame.kind == HELLO:
             if frame.session in self._seen_nonces:
@@ -242,7 +285,9 @@ class CommandVerifier:
         cmd = Command(frame.v, frame.omega, frame.seq, frame.sent_at, frame.flags, frame.scan, frame.kind)
         if cmd.stop:  # signed stops are obeyed from any session: a replay can only stop the robot
             self.accepted += 1
-            return Command(0.0, 0.0, cmd.seq, cmd.sent_at, cmd.flags, cmd.scan, cmd.kind), None
+            ack = encode(self.key, ESTOP_ACK, frame.session, flags=FLAG_STOP | FLAG_ESTOP) \
+                if frame.kind == ESTOP else None  # the receiver latches it in the same poll
+            return Command(0.0, 0.0, cmd.seq, cmd.sent_at, cmd.flags, cmd.scan, cmd.kind), ack
         if self.session is None or frame.session != self.session:
             self._refuse("unknown session (a replay, or a sender from before a restart)")
             return None, encode(self.key, RESYNC, frame.session)
@@ -466,14 +511,67 @@ class CommandSender:
                     pass
 
 
-def send_estop(url: str, key: bytes, allow_remote: bool = False, copies: int = 3) -> None:
-    """A signed ESTOP frame, straight to the robot (no session needed): it latches stop until it restarts."""
+@dataclass(frozen=True)
+class EstopResult:
+    acknowledged: bool
+    tries: int
+    waited_s: float
+    reason: str  # one line: what happened
+
+    def __bool__(self) -> bool:
+        return self.acknowledged
+
+
+def send_estop(url: str, key: bytes, allow_remote: bool = False, timeout: float = 2.0,
+               every: float = 0.2) -> EstopResult:
+    """A signed ESTOP frame with a fresh nonce, straight to the robot (no session needed), repeated every
+    ``every`` seconds until the robot's signed ESTOP_ACK echoing the nonce comes back or ``timeout`` passes.
+
+    Acknowledged means the robot side verified it and latched stop (until it restarts). Not acknowledged
+    (the result is falsy) says why in ``reason``: the robot answered that it uses another key, or no answer.
+    """
     sender = CommandSender(url, key, allow_remote)
+    nonce = os.urandom(8)
+    start = time.monotonic()
+    tries = 0
+    last = -math.inf
+    other_key = None
     try:
-        for _ in range(copies):
-            sender._write(encode(key, ESTOP, flags=FLAG_STOP | FLAG_ESTOP))
+        while True:
+            now = time.monotonic()
+            if now - start >= timeout:
+                break
+            if now - last >= every:
+                sender._write(encode(key, ESTOP, nonce, flags=FLAG_STOP | FLAG_ESTOP))
+                tries += 1
+                last = now
+            for data in sender._read():
+                frame, why = decode(key, data)
+                if frame is None:
+                    head = peek(data)
+                    if head is not None and head.kind == ESTOP_ACK and head.session == nonce \
+                            and why == "bad signature":
+                        other_key = head.key_id  # the robot could not verify ours: it did NOT stop
+                    continue
+                if frame.kind == ESTOP_ACK and frame.session == nonce:
+                    if frame.flags & FLAG_REFUSED:
+                        other_key = frame.key_id
+                        continue
+                    return EstopResult(True, tries, time.monotonic() - start,
+                                       f"acknowledged by the robot at {url} after {tries} "
+                                       f"{'try' if tries == 1 else 'tries'}")
+            if other_key is not None:
+                return EstopResult(False, tries, time.monotonic() - start,
+                                   f"the robot at {url} did not acknowledge it: it uses another key (its key id "
+                                   f"{other_key.hex()}, ours {key_id(key).hex()})")
+            if sender._sock is not None:
+                select.select([sender._sock], [], [], max(0.0, min(every - (time.monotonic() - last), 0.05)))
+            else:
+                time.sleep(0.01)
     finally:
         sender.close()
+    return EstopResult(False, tries, time.monotonic() - start,
+                       f"the robot at {url} did not acknowledge it: no answer in {timeout:g} s ({tries} tries)")
 
 
 class CommandReceiver:
@@ -494,10 +592,11 @@ class CommandReceiver:
         self.arrivals: list = []  # (time.monotonic() at arrival, command) of every accepted frame, oldest first
         self.keep_arrivals = False
 
-    def poll(self) -> Command | None:
-        """Read every waiting datagram; return the newest accepted command (or None if none arrived)."""
+    def poll(self, limit: int = MAX_DATAGRAMS_PER_POLL) -> Command | None:
+        """Read at most ``limit`` waiting datagrams (a flood cannot keep it here); return the newest accepted
+        command (or None if none). ``last_time`` is the monotonic time of the last accepted one."""
         got = None
-        while True:
+        for _ in range(limit):
             try:
                 data, peer = self.sock.recvfrom(2048)
             except (BlockingIOError, InterruptedError):
@@ -520,6 +619,10 @@ class CommandReceiver:
             self.last = got
             self.last_time = time.monotonic()
         return got
+
+    def since_last(self) -> float:
+        """Seconds (monotonic) since the last accepted command; inf before the first."""
+        return time.monotonic() - self.last_time
 
     def close(self) -> None:
         self.sock.close()

@@ -38,6 +38,12 @@ class LidarMount:
     yaw_deg: float = 0.0
     clockwise: bool = True  # RPLidar angles grow clockwise seen from above
 
+    def __post_init__(self) -> None:
+        from coil_lab.robot.limits import check
+
+        for name in ("x_m", "y_m", "yaw_deg"):  # a NaN mount would put every cone at NaN
+            check(f"mount.{name}", getattr(self, name), f"lidar mount {name}")
+
 
 @dataclass(frozen=True)
 class ConeDetectorConfig:

@@ -40,13 +40,20 @@ class RobotConfig:
     max_yaw_rate: float = DEFAULT_MAX_YAW_RATE  # rad/s, likewise
 
     def __post_init__(self) -> None:
-        for name in ("speed", "watchdog_s", "max_speed", "max_yaw_rate"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"robot setting {name} must be > 0, got {getattr(self, name)!r}")
-        if self.scale < 0:
-            raise ValueError(f"robot setting scale must be > 0 (or 0 = automatic), got {self.scale!r}")
+        from coil_lab.robot.limits import check
+
+        for name in ("speed", "scale", "watchdog_s", "max_speed", "max_yaw_rate", "cone_radius_m",
+                     "left_radius_m", "right_radius_m"):
+            check(name, getattr(self, name), f"robot setting {name}")  # finite and in range, or one line
+        if not isinstance(self.mount, LidarMount):
+            raise ValueError(f"robot setting mount must be X,Y,YAW (a LidarMount), got {self.mount!r}")
         if self.classify not in ("side", "size"):
             raise ValueError(f"robot setting classify must be 'side' or 'size', got {self.classify!r}")
+        if self.classify == "size" and not (self.left_radius_m > 0 and self.right_radius_m > 0
+                                            and self.left_radius_m != self.right_radius_m):
+            raise ValueError("robot setting classify 'size' needs two different cone radii > 0 "
+                             f"(left_radius_m {self.left_radius_m:g}, right_radius_m {self.right_radius_m:g}; "
+                             "--cone-sizes LEFT,RIGHT)")
 
     def scale_for(self, env_config) -> float:
         """Metres per simulated unit for this world."""

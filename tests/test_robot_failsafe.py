@@ -1,0 +1,293 @@
+"""The robot link fails safe (issue 26): a blind lidar stops the car, an e-stop is acknowledged, a flood cannot
+hold the last command, every limit is finite and in range, recordings are never destroyed, clutter is bounded
+work. Real sockets and real bytes, as the rest of the robot tests."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from coil_lab.robot.command import (
+    MAX_DATAGRAMS_PER_POLL,
+    CommandReceiver,
+    CommandSender,
+    encode_frame,
+    load_key,
+)
+from coil_lab.robot.ros2_bridge import run_bridge
+
+ROOT = Path(__file__).resolve().parents[1]
+KEY = bytes(range(32))
+
+
+def _free_port(kind=socket.SOCK_DGRAM) -> int:
+    s = socket.socket(socket.AF_INET, kind)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def _key_file(tmp_path, name="robot.key", key=KEY) -> str:
+    p = tmp_path / name
+    p.write_text(key.hex() + "\n")
+    os.chmod(p, 0o600)
+    return str(p)
+
+
+class _Bridge:
+    """``run_bridge`` on a real UDP receiver in a thread; ``published`` is (time.monotonic(), v, omega)."""
+
+    def __init__(self, key=KEY, timeout_s=0.5) -> None:
+        self.receiver = CommandReceiver("udp://127.0.0.1:0", key)
+        self.url = f"udp://127.0.0.1:{self.receiver.address[1]}"
+        self.published: list = []
+        self.stop = threading.Event()
+        self.result: dict = {}
+        self.thread = threading.Thread(target=self._run, args=(timeout_s,), daemon=True)
+        self.thread.start()
+
+    def _run(self, timeout_s) -> None:
+        self.result = run_bridge(self.receiver, lambda v, w: self.published.append((time.monotonic(), v, w)),
+                                 timeout_s, stop_event=self.stop)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=3)
+        self.receiver.close()
+
+
+# ---------------------------------------------------------------------- a flood cannot hold the last command
+def test_a_poll_reads_a_bounded_number_of_datagrams():
+    rx = CommandReceiver("udp://127.0.0.1:0", KEY)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        bad = encode_frame(b"not the key" * 3, 1, 0.1, 0.0)
+        for _ in range(3 * MAX_DATAGRAMS_PER_POLL):
+            tx.sendto(bad, rx.address)
+        time.sleep(0.05)
+        assert rx.poll() is None
+        assert rx.verifier.refused_total == MAX_DATAGRAMS_PER_POLL  # the rest waits for the next poll
+        rx.poll()
+        assert rx.verifier.refused_total == 2 * MAX_DATAGRAMS_PER_POLL
+        assert rx.since_last() == float("inf")  # nothing accepted: the timeout has been running all along
+    finally:
+        tx.close()
+        rx.close()
+
+
+FLOOD = """
+import socket, sys, time
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+frame = bytes.fromhex(sys.argv[2])
+sys.stdin.readline()  # go
+end = time.monotonic() + float(sys.argv[3])
+while time.monotonic() < end:
+    try:
+        s.sendto(frame, ("127.0.0.1", int(sys.argv[1])))
+    except OSError:
+        pass
+"""
+
+
+def test_a_flood_of_forged_frames_cannot_delay_the_bridges_timeout(tmp_path):
+    """A moving command, then at once three processes flood the bridge with 64-byte frames of another key: the
+    bridge publishes zero within its 0.5 s timeout of that command, and nothing moves after (it took 0.61-4.02 s
+    when poll drained the socket without a bound)."""
+    bridge = _Bridge()
+    port = bridge.receiver.address[1]
+    forged = encode_frame(b"not the key" * 3, 5, 0.2, 0.0).hex()
+    floods = [subprocess.Popen([sys.executable, "-c", FLOOD, str(port), forged, "2.5"], stdin=subprocess.PIPE,
+                               text=True) for _ in range(3)]
+    try:
+        sender = CommandSender(bridge.url, KEY)
+        assert sender.connect()
+        time.sleep(1.0)  # the flooders have started and wait
+        sender.send(0.2, 0.0)
+        deadline = time.monotonic() + 2
+        while not [v for _, v, _ in bridge.published if v > 0] and time.monotonic() < deadline:
+            time.sleep(0.001)
+        for f in floods:
+            f.stdin.write("go\n")
+            f.stdin.flush()
+        accepted_at = bridge.receiver.last_time  # monotonic, when the bridge accepted it
+        time.sleep(1.5)
+        refused = bridge.receiver.verifier.refused_total
+        sender.close()
+    finally:
+        for f in floods:
+            f.kill()
+            f.wait()
+        bridge.close()
+    moving = [t for t, v, _ in bridge.published if v > 0]
+    zeros = [t for t, v, _ in bridge.published if v == 0 and t > accepted_at]
+    assert moving, "the valid command was never published"
+    assert refused > 1000, f"only {refused} forged frames reached the receiver: no flood"
+    assert zeros and not [t for t in moving if t > min(zeros)], "a moving command was published after the stop"
+    first_zero = min(zeros) - accepted_at
+    assert first_zero <= 0.5 + 0.15, f"the bridge published zero {first_zero:.2f} s after the last valid command"
+
+
+# ---------------------------------------------------------------------- the acknowledged e-stop
+def test_estop_with_the_right_key_exits_0_only_after_the_acknowledgement(tmp_path, capsys):
+    from coil_lab.cli import main
+
+    bridge = _Bridge()
+    try:
+        assert main(["robot-estop", "--cmd", bridge.url, "--key-file", _key_file(tmp_path)]) == 0
+        assert bridge.receiver.estopped  # the ack came after the receiver latched it
+        err = capsys.readouterr().err
+        assert "acknowledged by the robot" in err
+        # the latched e-stop holds against valid moving commands
+        sender = CommandSender(bridge.url, KEY)
+        assert sender.connect()
+        sender.send(0.2, 0.0)
+        time.sleep(0.1)
+        sender.close()
+        assert all(v == 0 for _, v, _ in bridge.published)
+    finally:
+        bridge.close()
+
+
+def test_estop_with_a_wrong_key_exits_non_zero_and_says_the_robot_did_not_acknowledge(tmp_path, capsys):
+    from coil_lab.cli import main
+
+    bridge = _Bridge()
+    try:
+        wrong = _key_file(tmp_path, "typo.key", bytes(range(100, 132)))
+        assert main(["robot-estop", "--cmd", bridge.url, "--key-file", wrong]) == 1
+        assert not bridge.receiver.estopped
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "did not acknowledge" in err[0] and "another key" in err[0], err
+    finally:
+        bridge.close()
+
+
+def test_estop_without_an_answer_exits_non_zero(tmp_path, capsys):
+    from coil_lab.cli import main
+
+    t0 = time.monotonic()
+    assert main(["robot-estop", "--cmd", f"udp://127.0.0.1:{_free_port()}", "--key-file", _key_file(tmp_path),
+                 "--wait", "0.6"]) == 1
+    assert time.monotonic() - t0 < 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not acknowledge" in err[0] and "no answer" in err[0], err
+
+
+def test_estop_never_creates_a_key(tmp_path, capsys, monkeypatch):
+    from coil_lab.cli import main
+
+    missing = tmp_path / "typo.key"
+    assert main(["robot-estop", "--key-file", str(missing)]) == 2
+    assert not missing.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not exist" in err[0]
+    # no home folder to find the default key in: one line, and --key-file still works
+    bridge = _Bridge()
+    try:
+        for home in (None, "", "/dev/null", str(missing)):
+            if home is None:
+                monkeypatch.delenv("HOME", raising=False)
+            else:
+                monkeypatch.setenv("HOME", home)
+            assert main(["robot-estop", "--cmd", bridge.url]) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and "--key-file" in err[0] and "Traceback" not in err[0], (home, err)
+            assert main(["robot-estop", "--cmd", bridge.url, "--key-file", _key_file(tmp_path)]) == 0
+            capsys.readouterr()
+    finally:
+        bridge.close()
+    # a key that cannot be created (HOME unwritable) is one line too, for the commands that do create one
+    monkeypatch.setenv("HOME", "/proc")
+    with pytest.raises(ValueError, match="cannot create it"):
+        load_key()
+
+
+# ---------------------------------------------------------------------- every limit finite and in range
+@pytest.mark.parametrize("argv, says", [
+    (["robot", "--watchdog", "inf"], "--watchdog inf: must be a finite number in (0, 2] s"),
+    (["robot", "--watchdog", "1e308"], "--watchdog 1e+308"),
+    (["robot", "--watchdog", "nan"], "--watchdog nan"),
+    (["robot", "--speed", "1e308"], "--speed 1e+308"),
+    (["robot", "--max-speed", "inf"], "--max-speed inf"),
+    (["robot", "--cone-radius", "-1"], "--cone-radius -1"),
+    (["robot", "--classify", "size", "--cone-sizes", "0,0"], "--cone-sizes"),
+    (["robot", "--mount", "nan,0,0"], "--mount"),
+    (["virtual-robot", "--time-scale", "0"], "--time-scale 0"),
+    (["virtual-robot", "--time-scale", "nan"], "--time-scale nan"),
+    (["virtual-robot", "--time-scale", "-1"], "--time-scale -1"),
+    (["virtual-robot", "--lidar-port", "70000"], "--lidar-port 70000"),
+    (["virtual-robot", "--duration", "nan"], "--duration nan"),
+    (["virtual-robot", "--speed", "inf"], "--speed inf"),
+    (["virtual-robot", "--scale", "inf"], "--scale inf"),
+    (["virtual-robot", "--noise", "nan"], "--noise nan"),
+    (["virtual-robot", "--timeout", "inf"], "--timeout inf: must be a finite number in (0, 2] s"),
+    (["virtual-robot", "--samples", "16", "--scan-hz", "0.5"], "µs a sample"),
+    (["robot-bridge", "--timeout", "inf"], "--timeout inf"),
+    (["transfer", "--attempts", "0"], "--attempts 0"),
+    (["transfer", "--laps", "0"], "--laps 0"),
+    (["transfer", "--scan-hz", "0"], "--scan-hz 0"),
+    (["transfer", "--policies", ","], "--policies"),
+    (["transfer", "--noise-levels", "nan"], "--noise-levels nan"),
+])
+def test_a_value_cannot_switch_a_limit_off(argv, says, tmp_path, capsys):
+    from coil_lab.cli import main
+
+    keys = [] if argv[0] == "transfer" else ["--key-file", _key_file(tmp_path)]
+    assert main(argv + keys) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
+
+
+def test_transfer_out_that_is_a_file_is_refused_before_any_attempt(tmp_path, capsys):
+    from coil_lab.cli import main
+
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    t0 = time.monotonic()
+    assert main(["transfer", "--policies", "guide", "--out", str(f)]) == 2
+    assert time.monotonic() - t0 < 5 and f.read_text() == "x"
+    assert "--out" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("config, says", [
+    ({"watchdog_s": float("inf")}, "watchdog_s inf"),
+    ({"watchdog_s": 1e308}, "watchdog_s 1e+308"),
+    ({"max_speed": float("inf")}, "max_speed inf"),
+    ({"max_yaw_rate": float("inf")}, "max_yaw_rate inf"),
+    ({"speed": 1e308}, "speed 1e+308"),
+    ({"mount": {"x_m": float("nan")}}, "mount x_m nan"),
+    ({"cone_radius_m": -1}, "cone_radius_m -1"),
+    ({"classify": "size", "left_radius_m": 0, "right_radius_m": 0}, "two different cone radii"),
+])
+def test_the_config_file_is_checked_as_the_command_line(config, says, tmp_path, capsys):
+    from coil_lab.cli import main
+
+    path = tmp_path / "robot.json"
+    path.write_text(json.dumps(config))  # Infinity and NaN as Python's json writes them
+    assert main(["robot", "--config", str(path), "--key-file", _key_file(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
+
+
+def test_a_lidar_reporting_a_sample_rate_out_of_the_a1s_range_is_refused(tmp_path, capsys):
+    """GET_SAMPLERATE of 65535 µs made every scan 'stale' and the robot never drove, with no word why."""
+    from coil_lab.cli import main
+    from coil_lab.robot.emulator import LidarEmulator
+
+    emu = LidarEmulator("127.0.0.1", 0, samples_per_scan=16, scan_hz=0.5)  # 125,000 µs a sample: 65535 said
+    try:
+        assert main(["robot", "--lidar", emu.url, "--cmd", f"udp://127.0.0.1:{_free_port()}",
+                     "--key-file", _key_file(tmp_path), "--log", str(tmp_path / "log.jsonl")]) == 2
+    finally:
+        emu.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "GET_SAMPLERATE 65535" in err[-1] and "refusing to drive" in err[-1], err
