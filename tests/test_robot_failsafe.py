@@ -5,6 +5,7 @@ work. Real sockets and real bytes, as the rest of the robot tests."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -13,6 +14,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from coil_lab.robot.command import (
@@ -291,3 +293,221 @@ def test_a_lidar_reporting_a_sample_rate_out_of_the_a1s_range_is_refused(tmp_pat
         emu.close()
     err = capsys.readouterr().err.strip().splitlines()
     assert "GET_SAMPLERATE 65535" in err[-1] and "refusing to drive" in err[-1], err
+
+
+# ---------------------------------------------------------------------- a blind lidar stops the car
+class _Recorder:
+    def __init__(self) -> None:
+        self.sent = []
+
+    def send(self, v, omega, flags=0, scan=0xFFFFFFFF):
+        self.sent.append("move")
+        return b"x"
+
+    def stop(self, estop=False, scan=0xFFFFFFFF):
+        self.sent.append("stop")
+        return b"x"
+
+
+@pytest.fixture(scope="module")
+def paper():
+    from coil_lab.env.worlds import world_config
+    from coil_lab.tracks import load_track
+
+    return world_config("paper"), load_track("lagoon")
+
+
+def _a_real_scan(paper):
+    from coil_lab.robot.virtual import VirtualRobot
+
+    vr = VirtualRobot(paper[1], paper[0], 0.15, KEY, lidar_port=0, cmd_url="udp://127.0.0.1:0")
+    try:
+        a, d = vr.scan()
+    finally:
+        vr.close()
+    return [(47 if x > 0 else 0, aa, x) for aa, x in zip(a, d, strict=True)]
+
+
+@pytest.mark.parametrize("watchdog, first_stop", [(0.3, 0), (1.0, 4)])
+def test_a_blind_lidar_stops_the_car_within_the_watchdog_time(paper, tmp_path, watchdog, first_stop):
+    """Rotations at 5.5 Hz through the link (a recording, so the clock is the scans' own): 5 that see the track,
+    then every sample "no return". The blind rotations are counted; stop goes out from the first blind rotation
+    after which waiting one more would pass the watchdog time, and the reason is logged and said in one line."""
+    from coil_lab.agents.loading import load_policy
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.link import RobotLink, ScanRecorder
+
+    seen = _a_real_scan(paper)
+    blind = [(0, a, 0.0) for _, a, _ in seen]
+    rec = ScanRecorder(tmp_path / "blind.bin")
+    for k in range(15):
+        rec.write(k / 5.5, seen if k < 5 else blind)
+    rec.close()
+    out = _Recorder()
+    link = RobotLink(load_policy("guide:centre"), paper[0], RobotConfig(watchdog_s=watchdog), out,
+                     log_path=tmp_path / "log.jsonl")
+    said = []
+    link.say = said.append
+    link.replay(tmp_path / "blind.bin")
+    link.close()
+    assert out.sent[:5] == ["move"] * 5
+    stops = [i - 5 for i, s in enumerate(out.sent) if s == "stop"]
+    assert stops and stops[0] == first_stop and out.sent[5 + first_stop:] == ["stop"] * (10 - first_stop)
+    assert (first_stop + 1) / 5.5 <= watchdog + 1 / 5.5  # the stop leaves by the watchdog time of the blindness
+    assert link.stats.blind_scans == 10 and link.stats.blind_stops == 1
+    assert len(said) == 1 and "lidar blind: 0 returns" in said[0] and "stop sent" in said[0]
+    events = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert [e["event"] for e in events if "event" in e] == ["blind_stop"]
+    # and it drives again once the lidar sees the track
+    rec = ScanRecorder(tmp_path / "again.bin")
+    for k in range(3):
+        rec.write(20 + k / 5.5, seen)
+    rec.close()
+    link.replay(tmp_path / "again.bin")
+    assert out.sent[-3:] == ["move"] * 3 and "sees the boundary again" in said[-1]
+
+
+@pytest.mark.slow
+def test_a_blind_lidar_stops_the_virtual_robot_in_real_time(paper, tmp_path):
+    """``virtual-robot --dropout 0.99999`` live: the car is stopped at the robot within the watchdog time of the
+    lidar going blind (it drove on at 0.15 m/s for all 99 cycles before)."""
+    import dataclasses
+
+    from coil_lab.agents.loading import load_policy
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.lidar import RPLidar
+    from coil_lab.robot.link import RobotLink
+    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
+
+    env, track = paper
+    vr = VirtualRobot(track, env, 0.15, KEY, LidarSimConfig(scan_hz=10), lidar_port=0,
+                      cmd_url="udp://127.0.0.1:0", command_timeout_s=5.0)
+    stop = threading.Event()
+    sim = threading.Thread(target=vr.run, kwargs={"stop_event": stop}, daemon=True)
+    lidar = None
+    try:
+        sim.start()
+        lidar = RPLidar(vr.lidar_url, timeout=0.02)
+        lidar.start_scan()
+        sender = CommandSender(f"udp://127.0.0.1:{vr.cmd_address[1]}", KEY)
+        assert sender.connect()
+        link = RobotLink(load_policy("guide:centre"), env, RobotConfig(), sender, log_path=tmp_path / "log.jsonl")
+        link.say = lambda line: None
+        runner = threading.Thread(target=link.run, args=(lidar,), kwargs={"max_time": 10, "stop_event": stop},
+                                  daemon=True)
+        runner.start()
+        deadline = time.monotonic() + 5
+        while vr.v == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert vr.v > 0, "the car never started"
+        vr.lidar = dataclasses.replace(vr.lidar, dropout=0.99999)
+        blind_at = time.monotonic()
+        while vr.v > 0 and time.monotonic() < blind_at + 3:
+            time.sleep(0.002)
+        stopped_after = time.monotonic() - blind_at
+        x0 = vr.world.pose
+        time.sleep(0.4)
+        assert vr.world.pose == x0  # stays stopped while blind
+        stop.set()
+        runner.join(timeout=3)
+    finally:
+        stop.set()
+        sim.join(timeout=3)
+        if lidar is not None:
+            lidar.close()
+        vr.close()
+    assert vr.v == 0 and stopped_after < 0.3 + 0.15, f"stopped {stopped_after:.2f} s after the lidar went blind"
+    assert link.stats.blind_stops >= 1 and link.stats.blind_scans >= 2
+
+
+# ---------------------------------------------------------------------- clutter: bounded work
+def _quadratic_classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0) -> np.ndarray:
+    """The classification as it was before the k-d tree (every pairwise step at once; quadratic memory and
+    time): the reference the k-d tree version must agree with. 0 = left, 1 = right.
+
+    Each chain repeatedly takes the free cone nearest its last one, within
+    ``link_max`` and within ``max_turn_deg`` of the chain's direction (at first
+    the car's heading): a boundary bends gently from cone to cone, while a jump
+    across the track to the other side is a sharp turn. The shortest such step
+    of either chain is taken first. Cones no chain reaches go by the sign of y.
+    """
+    n = len(centres)
+    sides = np.full(n, -1)
+    if n == 0:
+        return sides
+    dist = np.hypot(centres[:, 0], centres[:, 1])
+    cos_max = math.cos(math.radians(max_turn_deg))
+    # every pairwise step once (a scan has a few dozen cones), then the chains grow in plain Python
+    diff = centres[None, :, :] - centres[:, None, :]  # diff[i, j] = centre j - centre i
+    gaps = np.hypot(diff[..., 0], diff[..., 1])
+    near = (gaps <= link_max).tolist()
+    gaps = gaps.tolist()
+    xs, ys = centres[:, 0].tolist(), centres[:, 1].tolist()
+    chains = []  # [side, tip index, direction x, direction y]
+    for side, sel in ((0, centres[:, 1] > 0), (1, centres[:, 1] <= 0)):
+        cand = np.nonzero(sel & (centres[:, 0] > -0.5 * link_max))[0]
+        if len(cand):
+            seed = int(cand[np.argmin(dist[cand])])
+            sides[seed] = side
+            chains.append([side, seed, 1.0, 0.0])
+    free = [j for j in range(n) if sides[j] < 0]  # ascending: the first of equal steps wins, chain 0 first
+    while free:
+        best = None
+        for chain in chains:
+            i, ux, uy = chain[1], chain[2], chain[3]
+            row, reach, xi, yi = gaps[i], near[i], xs[i], ys[i]
+            for j in free:
+                d = row[j]
+                if reach[j] and (xs[j] - xi) * ux + (ys[j] - yi) * uy >= cos_max * d \
+                        and (best is None or d < best[0]):
+                    best = (d, chain, j)
+        if best is None:
+            break
+        d, chain, j = best
+        sides[j] = chain[0]
+        free.remove(j)
+        m = max(d, 1e-12)
+        chain[1], chain[2], chain[3] = j, (xs[j] - xs[chain[1]]) / m, (ys[j] - ys[chain[1]]) / m
+    rest = sides < 0
+    sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
+    return sides
+
+
+def test_the_k_d_tree_chains_classify_as_the_quadratic_ones():
+    from coil_lab.robot.cones import _classify_by_side
+
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        n = int(rng.integers(0, 60))
+        centres = rng.uniform(-1.0, 1.5, (n, 2))
+        if trial % 3 == 0:  # a track: two rows of cones, and some clutter
+            x = np.arange(n // 2) * 0.25
+            centres = np.vstack([np.column_stack([x, 0.2 + 0.02 * x * x]), np.column_stack([x, -0.2 + 0.02 * x * x]),
+                                 centres[: n - 2 * (n // 2)]])
+        link = float(rng.uniform(0.1, 0.6))
+        assert _classify_by_side(centres, link).tolist() == _quadratic_classify_by_side(centres, link).tolist(), trial
+
+
+@pytest.mark.parametrize("returns", [720, 2000, 8000, 20000, 30000])
+def test_clutter_is_one_bounded_cycle(paper, returns):
+    """Isolated returns everywhere (chair legs, line noise): each a cone candidate. 720 took 258 ms, 2,000 3 s and
+    8,000 a MemoryError; now every size is one cycle of the link within the watchdog time (loose: the machine is
+    shared), and beyond the caps the returns and candidates are counted as dropped."""
+    from coil_lab.agents.loading import load_policy
+    from coil_lab.robot.cones import MAX_CONES, MAX_RETURNS
+    from coil_lab.robot.config import RobotConfig
+    from coil_lab.robot.link import RobotLink
+
+    rng = np.random.default_rng(returns)
+    scan = list(zip([47] * returns, np.sort(rng.uniform(0, 360, returns)).tolist(),
+                    rng.uniform(100, 1500, returns).tolist(), strict=True))  # within the link's range
+    out = _Recorder()
+    link = RobotLink(load_policy("guide:centre"), paper[0], RobotConfig(), out, suggest=False)
+    t0 = time.process_time()
+    rec = link.cycle(scan, 0.0)
+    took = time.process_time() - t0
+    assert "error" not in rec and len(out.sent) == 1
+    assert rec["points"] == min(returns, MAX_RETURNS)
+    assert link.stats.dropped_returns == max(0, returns - MAX_RETURNS)
+    assert link.stats.dropped_cones > 0 and len(rec["left"]) + len(rec["right"]) <= MAX_CONES
+    assert took < 3 * link.robot.watchdog_s, f"{returns} returns took {took:.2f} s of CPU"

@@ -15,10 +15,18 @@
    near side of a cone, so a free-radius fit would be badly conditioned.
 5. **Left / right**: ``"side"`` — chains grown from the nearest cone on each
    side of the car, each taking the nearest unassigned cone within
-   ``link_max_m`` of its last one (so a bend's far cones stay on their side);
+   ``link_max_m`` of its last one (so a bend's far cones stay on their side;
+   the neighbours within reach come from a k-d tree, so this is n log n);
    ``"size"`` — by apparent size, nearer ``left_radius_m`` or
    ``right_radius_m`` (two cone sizes, as the paper authors' robot told small
    from big cones).
+
+**Bounded work.** Everything above is linear or n log n in the returns (the
+angle sort, the k-d tree). A rotation holds at most ``MAX_RETURNS`` returns
+(the nearest are kept, the rest counted in ``Cones.dropped_returns``) and at
+most ``MAX_CONES`` cone candidates go to the left/right chains (the nearest;
+the rest counted in ``Cones.dropped_cones``): a room full of chair legs or
+line noise costs one bounded cycle, never a frozen link.
 """
 
 from __future__ import annotations
@@ -27,6 +35,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
+
+MAX_RETURNS = 20000  # returns a rotation (the decoder's cap on samples a scan; an A1 gives 360-1,500)
+MAX_CONES = 300  # cone candidates a rotation (a track in view has a few dozen)
 
 
 @dataclass(frozen=True)
@@ -87,6 +99,8 @@ class Cones:
     points: int  # valid returns in the scan
     clusters: int  # clusters before the size test
     rejected: int  # clusters too large to be a cone
+    dropped_returns: int = 0  # returns beyond MAX_RETURNS (the farthest), not looked at
+    dropped_cones: int = 0  # cone candidates beyond MAX_CONES (the farthest), not classified
 
 
 def scan_to_points(scan, mount: LidarMount = LidarMount(), min_range_m: float = 0.02,
@@ -169,11 +183,7 @@ def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float 
         return sides
     dist = np.hypot(centres[:, 0], centres[:, 1])
     cos_max = math.cos(math.radians(max_turn_deg))
-    # every pairwise step once (a scan has a few dozen cones), then the chains grow in plain Python
-    diff = centres[None, :, :] - centres[:, None, :]  # diff[i, j] = centre j - centre i
-    gaps = np.hypot(diff[..., 0], diff[..., 1])
-    near = (gaps <= link_max).tolist()
-    gaps = gaps.tolist()
+    tree = cKDTree(centres)  # the neighbours within link_max of a chain's tip: n log n in all, not n^2
     xs, ys = centres[:, 0].tolist(), centres[:, 1].tolist()
     chains = []  # [side, tip index, direction x, direction y]
     for side, sel in ((0, centres[:, 1] > 0), (1, centres[:, 1] <= 0)):
@@ -182,22 +192,25 @@ def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float 
             seed = int(cand[np.argmin(dist[cand])])
             sides[seed] = side
             chains.append([side, seed, 1.0, 0.0])
-    free = [j for j in range(n) if sides[j] < 0]  # ascending: the first of equal steps wins, chain 0 first
-    while free:
+    free = np.ones(n, dtype=bool)
+    free[sides >= 0] = False
+    while True:
         best = None
         for chain in chains:
             i, ux, uy = chain[1], chain[2], chain[3]
-            row, reach, xi, yi = gaps[i], near[i], xs[i], ys[i]
-            for j in free:
-                d = row[j]
-                if reach[j] and (xs[j] - xi) * ux + (ys[j] - yi) * uy >= cos_max * d \
-                        and (best is None or d < best[0]):
+            xi, yi = xs[i], ys[i]
+            for j in sorted(tree.query_ball_point((xi, yi), link_max)):  # ascending: the first of equal steps
+                if not free[j]:
+                    continue
+                dx, dy = xs[j] - xi, ys[j] - yi
+                d = math.hypot(dx, dy)
+                if d <= link_max and dx * ux + dy * uy >= cos_max * d and (best is None or d < best[0]):
                     best = (d, chain, j)
         if best is None:
             break
         d, chain, j = best
         sides[j] = chain[0]
-        free.remove(j)
+        free[j] = False
         m = max(d, 1e-12)
         chain[1], chain[2], chain[3] = j, (xs[j] - xs[chain[1]]) / m, (ys[j] - ys[chain[1]]) / m
     rest = sides < 0
@@ -262,6 +275,12 @@ class ConeDetector:
         empty = np.empty((0, 2))
         if n == 0:
             return Cones(empty, empty, 0, 0, 0)
+        dropped_returns = 0
+        if n > MAX_RETURNS:  # keep the nearest, in their angle order
+            near = np.hypot(pts[:, 0] - cfg.mount.x_m, pts[:, 1] - cfg.mount.y_m)
+            keep_idx = np.sort(np.argpartition(near, MAX_RETURNS - 1)[:MAX_RETURNS])
+            pts, theta = pts[keep_idx], theta[keep_idx]
+            dropped_returns, n = n - MAX_RETURNS, MAX_RETURNS
         d = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)  # d[i] = |p[i+1] - p[i]|, the last wraps round
         breaks = np.nonzero(d > cfg.gap)[0]
         if len(breaks):  # rotate so that index 0 starts a cluster: every cluster is then contiguous
@@ -283,6 +302,12 @@ class ConeDetector:
         width = extent + rng * step  # one angular step: the beam between the edge samples and the cone's edge
         keep = extent <= 2 * cfg.largest_radius + rng * step + cfg.size_tolerance_m
         rejected = int((~keep).sum())
+        dropped_cones = 0
+        if int(keep.sum()) > MAX_CONES:  # the nearest candidates only
+            cand = np.nonzero(keep)[0]
+            far = cand[np.argsort(rng[cand], kind="stable")[MAX_CONES:]]
+            keep[far] = False
+            dropped_cones = len(far)
         if cfg.classify == "size":
             sides = np.where(np.abs(width / 2 - cfg.left_radius_m) <= np.abs(width / 2 - cfg.right_radius_m), 0, 1)
             radii = np.where(sides == 0, cfg.left_radius_m, cfg.right_radius_m)
@@ -291,10 +316,11 @@ class ConeDetector:
             radii = np.full(len(starts), cfg.cone_radius_m)
         idx = np.nonzero(keep)[0]
         if not len(idx):
-            return Cones(empty, empty, n, len(starts), rejected)
+            return Cones(empty, empty, n, len(starts), rejected, dropped_returns, dropped_cones)
         sel = keep[labels]
         relabel = np.cumsum(keep) - 1
         centres = fit_circles_known_radius(pts[sel], relabel[labels[sel]], counts[idx].astype(float), radii[idx],
                                            origin)
         sides = sides[idx] if sides is not None else _classify_by_side(centres, self.link_distance())
-        return Cones(centres[sides == 0], centres[sides == 1], n, len(starts), rejected)
+        return Cones(centres[sides == 0], centres[sides == 1], n, len(starts), rejected, dropped_returns,
+                     dropped_cones)

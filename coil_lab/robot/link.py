@@ -22,6 +22,14 @@ counted in ``dropped_scans``. A rotation whose bytes ended longer than
 machine) is not driven on: stop is sent and it is counted in ``stale_scans``.
 Every complete rotation is thus either a cycle or counted.
 
+Blind: a rotation whose perception has fewer than ``MIN_CONES_PER_SIDE`` cone
+on either side cannot see a boundary (a covered, tilted or stalled lidar, every
+sample "no return"). It is counted (``blind_scans``); when the time since the
+last rotation that did see both sides, plus one more rotation, would pass
+``watchdog_s``, stop is sent instead of its command (``blind_stops``, logged as
+``blind_stop`` with the reason, and said in one line on stderr), and again for
+every blind rotation after, until one sees both sides.
+
 Safety: with no valid scan for ``watchdog_s`` (0.3 s) the link sends stop
 and keeps sending it (every 0.1 s) until scans resume. It fires one poll and
 30 ms early, so that the stop reaches the robot within ``watchdog_s`` of the
@@ -40,6 +48,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -51,6 +60,7 @@ from coil_lab.robot.lidar import LidarError
 from coil_lab.robot.protocol import DecoderStats
 
 WATCHDOG_MARGIN_S = 0.03  # the stop leaves this much (plus one poll) before watchdog_s: time to reach the robot
+MIN_CONES_PER_SIDE = 1  # the perception's least on a side (one cone: five samples at it; none: "not seen")
 
 RECORD_MAGIC = b"COILSCN1"
 _REC = struct.Struct("<dI")
@@ -119,6 +129,10 @@ class LinkStats:
     errors: int = 0  # exceptions inside a cycle (logged; the robot is stopped for that cycle)
     unsent: int = 0  # moving commands held back: no session with the robot (yet)
     interrupted: int = 0  # a rotation decoded but not driven on: the loop was stopped in its cycle
+    blind_scans: int = 0  # rotations with fewer than MIN_CONES_PER_SIDE cones on a side in the perception's view
+    blind_stops: int = 0  # times the link stopped the car because the lidar saw no boundary for too long
+    dropped_returns: int = 0  # returns beyond the cone detector's cap (cones.MAX_RETURNS), summed
+    dropped_cones: int = 0  # cone candidates beyond its cap (cones.MAX_CONES), summed
     latencies_ms: list = field(default_factory=list)  # scan's last bytes in -> command sent
     watchdog_delays_s: list = field(default_factory=list)  # last valid scan -> stop sent
 
@@ -127,7 +141,9 @@ class LinkStats:
         return {"cycles": self.cycles, "dropped_scans": self.dropped_scans, "stale_scans": self.stale_scans,
                 "watchdog_stops": self.watchdog_stops, "stops_sent": self.stops_sent,
                 "reconnects": self.reconnects, "lidar_lost": self.lidar_lost, "errors": self.errors,
-                "unsent": self.unsent, "interrupted": self.interrupted,
+                "unsent": self.unsent, "interrupted": self.interrupted, "blind_scans": self.blind_scans,
+                "blind_stops": self.blind_stops, "dropped_returns": self.dropped_returns,
+                "dropped_cones": self.dropped_cones,
                 "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
                 "latency_ms_p99": round(float(np.percentile(lat, 99)), 3)}
 
@@ -161,6 +177,11 @@ class RobotLink:
         self.last: dict | None = None
         self.lidar = None  # the live lidar while :meth:`run` drives (after any reconnect)
         self._decoder_done = DecoderStats()  # the decoder counts of connections already closed
+        self._seen_at: float | None = None  # clock of the last rotation that saw both sides
+        self._last_clock: float | None = None
+        self._period = 1.0 / 5.5  # s a rotation (the A1's slowest), measured as rotations come
+        self._blind = False
+        self.say = lambda line: print(line, file=sys.stderr)  # one-line safety messages
         driver.reset()
 
     # ------------------------------------------------------------------ one cycle
@@ -182,7 +203,10 @@ class RobotLink:
         v_sim, omega = command(self.robot.speed / self.scale, action, self.car)
         v = min(v_sim * self.scale, self.robot.max_speed)
         omega = max(-self.robot.max_yaw_rate, min(self.robot.max_yaw_rate, omega))
+        self.stats.dropped_returns += cones.dropped_returns
+        self.stats.dropped_cones += cones.dropped_cones
         return {"scan_time": scan_time, "points": cones.points, "clusters": cones.clusters,
+                "seen": [len(p.left.cones), len(p.right.cones)],
                 "left": np.round(cones.left, 4).tolist(), "right": np.round(cones.right, 4).tolist(),
                 "observation": np.round(obs.astype(float), 5).tolist(), "suggestion_deg": suggestion,
                 "action_deg": action, "v": v, "omega": omega, "perception": p}
@@ -214,6 +238,9 @@ class RobotLink:
             self._emit(rec)
             return rec
         age = time.monotonic() - m0
+        # replay: the recording's own clock; live: when the rotation's last bytes came in
+        clock = scan_time if scan_end is None and scan_time is not None else m0
+        blind = self._blind_check(rec, clock)
         if self.estopped:
             self._stop("estop", estop=True)
             rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "estop"
@@ -221,6 +248,9 @@ class RobotLink:
             self.stats.stale_scans += 1
             self._stop("stale")
             rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "stale"
+        elif blind:
+            self._stop("blind")
+            rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "blind"
         elif self.sender is not None:
             if self.sender.send(rec["v"], rec["omega"], scan=scan_no) is None:
                 self.stats.unsent += 1
@@ -232,6 +262,34 @@ class RobotLink:
         self.last = rec
         self._emit(rec)
         return rec
+
+    def _blind_check(self, rec: dict, clock: float) -> bool:
+        """Count a rotation that sees no boundary; True when the car must stop for it (see the module doc)."""
+        if self._last_clock is not None and clock > self._last_clock:
+            self._period = min(2.0, max(0.02, 0.8 * self._period + 0.2 * (clock - self._last_clock)))
+        self._last_clock = clock
+        left, right = rec["seen"]
+        if self._seen_at is None:
+            self._seen_at = clock - self._period  # the first rotation: blind since it began
+        if left >= MIN_CONES_PER_SIDE and right >= MIN_CONES_PER_SIDE:
+            if self._blind:
+                self._emit({"event": "blind_cleared", "blind_s": round(clock - self._seen_at, 3)})
+                self.say(f"lidar sees the boundary again ({left} cones left, {right} right): driving")
+            self._seen_at, self._blind = clock, False
+            return False
+        self.stats.blind_scans += 1
+        blind_for = clock - self._seen_at
+        if blind_for + self._period + WATCHDOG_MARGIN_S < self.robot.watchdog_s:
+            return False  # the next rotation may still see it in time
+        if not self._blind:
+            self._blind = True
+            self.stats.blind_stops += 1
+            reason = (f"lidar blind: {rec['points']} returns, {left} cones left and {right} right in view "
+                      f"(needs {MIN_CONES_PER_SIDE} a side) for {blind_for:.2f} s; stop sent "
+                      f"(watchdog {self.robot.watchdog_s:g} s)")
+            self._emit({"event": "blind_stop", "reason": reason, "blind_s": round(blind_for, 3)})
+            self.say(reason)
+        return True
 
     # ------------------------------------------------------------------ the loop
     def run(self, lidar, max_time: float = math.inf, stop_event=None, reopen=None, max_cycles=None) -> dict:
