@@ -262,6 +262,7 @@ class Run:
         self.solved: dict | None = None
         self.wall_offset = 0.0
         self.should_stop = False
+        self.stop_flag = None  # the StopFlag of the training in progress (SIGTERM, Ctrl-C)
         self.model = None
         self.evals: list[dict] = []
         self._eval_env = None
@@ -707,8 +708,12 @@ def _step_of(text: str) -> float:
 
 
 def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
-          tensorboard: bool = True, command: str | None = None) -> TrainResult:
+          tensorboard: bool = True, command: str | None = None, callbacks=()) -> TrainResult:
     """Train as ``config`` says, into ``out`` (see :func:`train_ppo` for what the settings mean).
+
+    ``callbacks``: more SB3 callbacks, run after the run's own; one with a ``bind(run)`` method gets the
+    :class:`Run` first. They must only read (``learn``'s :class:`~coil_lab.agents.learner.LivePublisher`):
+    a callback that draws a random number or changes the model changes the run.
 
     The run folder is locked first (:mod:`coil_lab.agents.runlock`): a second training into it refuses
     with :class:`~coil_lab.agents.runlock.RunLocked` before it touches anything.
@@ -716,11 +721,12 @@ def train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progres
     from coil_lab.agents.runlock import RunLock
 
     with RunLock(Path(str(model_stem(out)) + ".run")):
-        return _train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command)
+        return _train(config, out, resume, progress=progress, tensorboard=tensorboard, command=command,
+                      callbacks=callbacks)
 
 
 def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progress: bool = True,
-           tensorboard: bool = True, command: str | None = None) -> TrainResult:
+           tensorboard: bool = True, command: str | None = None, callbacks=()) -> TrainResult:
     """:func:`train`'s work, with the run folder's lock held.
 
     Resume is exact: checkpoints are written at rollout boundaries with the random generators and each
@@ -779,7 +785,11 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
             if prepared is not None:
                 atomic_write_text(run.dir / "pretrain.json", json.dumps(prepared, indent=1) + "\n")
         stop = StopFlag()
+        run.stop_flag = stop
         callback = RunCallback(run, stop)
+        for extra in callbacks:
+            if hasattr(extra, "bind"):
+                extra.bind(run)
         if state is not None:
             callback.load_resume_state(state["meta"]["callback"])
             if not restore_resume_state(model, state):
@@ -801,7 +811,8 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
         torch.distributions.Distribution.set_default_validate_args(False)
         try:
             if remaining > 0:
-                model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=state is None,
+                model.learn(total_timesteps=remaining, callback=[callback, *callbacks] if callbacks else callback,
+                            reset_num_timesteps=state is None,
                             tb_log_name=config.method, progress_bar=False)
         finally:
             torch.distributions.Distribution.set_default_validate_args(validate)

@@ -131,7 +131,10 @@ def check_train_args(args) -> None:
              f"--test-fraction {args.test_fraction}: must be at least 0 and below 1")
     else:
         need(args.steps >= 1, f"--steps {args.steps}: at least 1")
-        need(args.n_envs >= 1, f"--n-envs {args.n_envs}: at least 1")
+        try:
+            hyperparams.check_n_envs(args.n_envs)  # the table the API checks n_envs with
+        except hyperparams.HyperparameterError as exc:
+            raise UserError(f"--n-envs {args.n_envs}: {str(exc).split(': ', 1)[1]}") from None
         need(args.checkpoint_every >= 0, f"--checkpoint-every {args.checkpoint_every}: 0 (every rollout) or more")
         need(args.best_window >= 1, f"--best-window {args.best_window}: at least 1")
         check_overrides(parse_overrides(args.set), args.algo)
@@ -152,3 +155,16 @@ def check_train_args(args) -> None:
         check_output_file(str(stem) + suffix)
     if args.method not in ("bc", "dagger"):
         check_output_dir(str(stem) + ".run", "run folder")
+
+
+def config_from_args(args):
+    """The :class:`TrainConfig` of ``train``'s parsed arguments (``learn`` builds its learners' with it too)."""
+    from coil_lab.agents.training import TrainConfig
+
+    guides = args.guides if args.guides is not None else ("" if args.method == "ppo" else "centre")
+    return TrainConfig(
+        method=args.method, guides=tuple(g for g in guides.split(",")), steps=args.steps, seed=args.seed,
+        n_envs=args.n_envs, preset=args.preset, algo=args.algo, tracks=args.tracks,
+        eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
+        checkpoint_every=args.checkpoint_every, best_window=args.best_window,
+        stop_when_solved=args.stop_when_solved, overrides=parse_overrides(args.set), vec=args.vec)

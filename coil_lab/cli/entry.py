@@ -16,7 +16,7 @@ from coil_lab.app.options import add_window_options
 from coil_lab.cli.demo import default_demo
 from coil_lab.cli.errors import UserError
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson", "study"]
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson", "study", "learn"]
 
 
 def build_parser() -> argparse.ArgumentParser:

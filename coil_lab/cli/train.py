@@ -7,8 +7,8 @@ import shlex
 import sys
 
 from coil_lab.agents.modelfile import ModelFileError
-from coil_lab.agents.training import ALGOS, DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY, PRESETS, TrainConfig, train
-from coil_lab.cli.args import check_train_args, parse_overrides
+from coil_lab.agents.training import ALGOS, DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY, PRESETS, train
+from coil_lab.cli.args import check_train_args, config_from_args
 from coil_lab.cli.errors import UserError
 from coil_lab.tracks import TrackError
 
@@ -74,14 +74,8 @@ def cmd_train(args) -> int:
         return _train_dagger(args, command)
     if args.demos:
         raise UserError("--demos is for --method bc")
-    guides = args.guides if args.guides is not None else ("" if args.method == "ppo" else "centre")
     try:
-        config = TrainConfig(
-            method=args.method, guides=tuple(g for g in guides.split(",")), steps=args.steps, seed=args.seed,
-            n_envs=args.n_envs, preset=args.preset, algo=args.algo, tracks=args.tracks,
-            eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
-            checkpoint_every=args.checkpoint_every, best_window=args.best_window,
-            stop_when_solved=args.stop_when_solved, overrides=parse_overrides(args.set), vec=args.vec)
+        config = config_from_args(args)
         result = train(config, args.output, args.resume, progress=not args.no_progress, command=command)
     except (ValueError, FileNotFoundError, FileExistsError, TrackError, ModelFileError) as exc:
         raise UserError(str(exc)) from None

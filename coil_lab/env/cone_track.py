@@ -282,6 +282,7 @@ class ConeTrackEnv(gym.Env):
             "distance": float(total),
             "time": state.world.time,
             "steering_deg": state.world.steering_deg,
+            "pose": tuple(float(v) for v in state.world.pose),  # (x, y, heading rad), after the step
             "crash": crash,
             "is_success": finished,
             "reward_terms": terms or {"omega1": 0.0, "omega2": 0.0, "omega3": 0.0, "finish": 0.0, "crash": 0.0,
