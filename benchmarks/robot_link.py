@@ -72,7 +72,7 @@ def drive(track: str, policy: str, laps: int, key_file: str) -> dict:
     threading.Thread(target=watch, daemon=True).start()
     time.sleep(1.5)
     link = _cli("robot", "--lidar", f"socket://127.0.0.1:{lp}", "--cmd", f"udp://127.0.0.1:{cp}",
-                "--key-file", key_file, "--policy", policy, "--log", os.devnull)
+                "--key-file", key_file, "--policy", policy, "--no-log")
     t0 = time.monotonic()
     load_start = os.getloadavg()[0]
     limit = 3.0 * laps * 75.0
@@ -136,7 +136,7 @@ def watchdog(track: str, silences: int, key_file: str) -> None:
     stop = threading.Event()
     threading.Thread(target=vr.run, kwargs={"stop_event": stop}, daemon=True).start()
     link = _cli("robot", "--lidar", vr.lidar_url, "--cmd", f"udp://127.0.0.1:{vr.cmd_address[1]}",
-                "--key-file", key_file, "--log", os.devnull)
+                "--key-file", key_file, "--no-log")
     print(f"watchdog ({load()} at start): 10 Hz lidar, the link in its own process")
     results = {}
     try:

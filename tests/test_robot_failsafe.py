@@ -511,3 +511,94 @@ def test_clutter_is_one_bounded_cycle(paper, returns):
     assert link.stats.dropped_returns == max(0, returns - MAX_RETURNS)
     assert link.stats.dropped_cones > 0 and len(rec["left"]) + len(rec["right"]) <= MAX_CONES
     assert took < 3 * link.robot.watchdog_s, f"{returns} returns took {took:.2f} s of CPU"
+
+
+# ---------------------------------------------------------------------- recordings and logs are never destroyed
+def _recording(path, scans=3, n=360):
+    from coil_lab.robot.link import ScanRecorder
+
+    rec = ScanRecorder(path)
+    scan = [(47, 360.0 * i / n, 800.0) for i in range(n)]
+    for k in range(scans):
+        rec.write(k / 5.5, scan)
+    rec.close()
+    return path.read_bytes()
+
+
+def _robot_cli(tmp_path, *argv):
+    from coil_lab.cli import main
+
+    return main(["robot", "--key-file", _key_file(tmp_path), *argv])
+
+
+@pytest.mark.parametrize("flag", ["--record", "--log"])
+def test_replay_into_its_own_input_is_refused_and_the_recording_unchanged(tmp_path, capsys, flag):
+    x = tmp_path / "rec.bin"
+    before = _recording(x)
+    for force in ([], ["--force"]):
+        assert _robot_cli(tmp_path, "--replay", str(x), flag, str(x), *force) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert "is the --replay input" in err[-1] and x.read_bytes() == before
+    link = tmp_path / "link.bin"
+    link.symlink_to(x)  # another name for the same file
+    assert _robot_cli(tmp_path, "--replay", str(x), flag, str(link), "--force") == 2
+    assert x.read_bytes() == before
+
+
+def test_the_default_log_is_never_overwritten(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    x = tmp_path / "rec.bin"
+    _recording(x)
+    (tmp_path / "robot_log.jsonl").write_text("the live run\n")
+    assert _robot_cli(tmp_path, "--replay", str(x)) == 0
+    assert (tmp_path / "robot_log.jsonl").read_text() == "the live run\n"
+    assert (tmp_path / "robot_log-2.jsonl").read_text().count('"scan_time"') == 3  # three cycles
+    assert "this run logs to robot_log-2.jsonl" in capsys.readouterr().err
+    assert _robot_cli(tmp_path, "--replay", str(x)) == 0
+    assert (tmp_path / "robot_log-3.jsonl").exists()
+    # an existing file named explicitly: refused without --force, replaced with it
+    assert _robot_cli(tmp_path, "--replay", str(x), "--log", "robot_log.jsonl") == 2
+    assert "exists: refusing to overwrite" in capsys.readouterr().err
+    assert (tmp_path / "robot_log.jsonl").read_text() == "the live run\n"
+    assert _robot_cli(tmp_path, "--replay", str(x), "--log", "robot_log.jsonl", "--force") == 0
+    assert (tmp_path / "robot_log.jsonl").read_text().count('"scan_time"') == 3
+
+
+@pytest.mark.parametrize("where, says", [
+    ("DIR", "is a directory"),
+    ("/no/dir/x.jsonl", "does not exist"),
+    ("/proc/self/attr/current", "/proc"),
+    ("/dev/null", "/dev"),
+])
+def test_log_and_record_outputs_are_checked_before_the_run(tmp_path, capsys, where, says):
+    x = tmp_path / "rec.bin"
+    _recording(x)
+    where = str(tmp_path) if where == "DIR" else where
+    for flag in ("--log", "--record"):
+        assert _robot_cli(tmp_path, "--replay", str(x), flag, where, "--force") == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) >= 1 and says in err[-1] and flag in err[-1], err
+        assert "Traceback" not in "".join(err)
+
+
+def test_recording_readers_cap_samples_and_refuse_non_finite_times(tmp_path, capsys):
+    import struct
+
+    from coil_lab.robot.link import RECORD_MAGIC
+
+    cases = {
+        "huge.bin": RECORD_MAGIC + struct.pack("<dI", 0.0, 2 ** 32 - 1),  # claims 2^32-1 samples
+        "big.bin": RECORD_MAGIC + struct.pack("<dI", 0.0, 2_000_000) + bytes(10),  # a 2-million-sample scan
+        "nan.bin": RECORD_MAGIC + struct.pack("<dI", float("nan"), 1) + bytes([1, 1, 0, 0, 0]),
+        "inf.bin": RECORD_MAGIC + struct.pack("<dI", float("inf"), 1) + bytes([1, 1, 0, 0, 0]),
+    }
+    says = {"huge.bin": "claims 4294967295 samples", "big.bin": "claims 2000000 samples",
+            "nan.bin": "not a finite number", "inf.bin": "not a finite number"}
+    for name, blob in cases.items():
+        (tmp_path / name).write_bytes(blob)
+        t0 = time.monotonic()
+        assert _robot_cli(tmp_path, "--replay", str(tmp_path / name), "--log", str(tmp_path / f"{name}.jsonl")) == 2
+        assert time.monotonic() - t0 < 20
+        err = capsys.readouterr().err.strip().splitlines()
+        assert says[name] in err[-1], (name, err)
+        assert not (tmp_path / f"{name}.jsonl").read_text().count("NaN")

@@ -10,6 +10,8 @@ import threading
 
 from coil_lab.cli.errors import UserError
 
+DEFAULT_LOG = "robot_log.jsonl"
+
 
 def _mount(text):
     if text is None:
@@ -64,8 +66,11 @@ def register(sub) -> None:
     p.add_argument("--cone-sizes", help="LEFT,RIGHT cone radii in m, for --classify size")
     p.add_argument("--mount", help="lidar position on the car: X,Y,YAW (m forward, m left, deg)")
     p.add_argument("--watchdog", type=float, help="stop when no valid scan for this long, s (default 0.3)")
-    p.add_argument("--log", default="robot_log.jsonl", help="per-cycle log, JSON lines (default robot_log.jsonl)")
+    p.add_argument("--log", help=f"per-cycle log, JSON lines (default {DEFAULT_LOG}, or {DEFAULT_LOG[:-6]}-2.jsonl "
+                                 "... when that exists: a log is never overwritten)")
+    p.add_argument("--no-log", action="store_true", help="write no per-cycle log")
     p.add_argument("--record", metavar="SCANS.bin", help="save raw scans")
+    p.add_argument("--force", action="store_true", help="let --log and --record replace an existing file")
     p.add_argument("--replay", metavar="SCANS.bin", help="run a recording through the pipeline, offline")
     p.add_argument("--duration", type=float, default=float("inf"), help="seconds to run (default: until Ctrl-C)")
     p.add_argument("--estop", default="e", metavar="KEY",
@@ -261,6 +266,10 @@ def cmd_robot(args) -> int:
 
     env = _world(args, args.policy)
     robot = _robot_config(args, env)
+    _check_flags(args, (("--duration", "duration", "duration_s"),))
+    if args.replay and not os.path.isfile(args.replay):
+        raise UserError(f"--replay {args.replay}: no such recording (a regular file)")
+    log_path, record_path = _outputs(args)  # before the driver loads, the robot is asked or any file opens
     try:
         driver = load_policy(args.policy)
     except (ValueError, ModelFileError) as exc:
@@ -281,7 +290,17 @@ def cmd_robot(args) -> int:
             if sender is not None:
                 sender.close()
             raise UserError(str(exc)) from None
-    link = RobotLink(driver, env, robot, sender, log_path=args.log, record_path=args.record)
+    try:
+        link = RobotLink(driver, env, robot, sender, log_path=log_path, record_path=record_path,
+                         overwrite=args.force)
+    except FileExistsError as exc:  # made between the check and the open: still never cut
+        if sender is not None:
+            sender.close()
+        raise UserError(f"{exc.filename} exists: refusing to overwrite it (pass --force)") from None
+    except OSError as exc:
+        if sender is not None:
+            sender.close()
+        raise UserError(f"cannot open {exc.filename}: {exc.strerror or exc}") from None
     if args.replay:
         try:
             summary = link.replay(args.replay)
@@ -343,6 +362,47 @@ def cmd_robot(args) -> int:
     summary["decoder"] = link.decoder_stats()
     print(json.dumps(summary))
     return 0
+
+
+def _same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _outputs(args) -> tuple[str | None, str | None]:
+    """(log path or None, record path or None), checked before anything opens: never the ``--replay`` input,
+    never each other, never an existing file without ``--force`` (the default log takes a new name instead),
+    a regular file in an existing, writable folder (never in /proc, /sys or /dev)."""
+    from coil_lab.cli.args import check_output_file
+
+    log = None if args.no_log else args.log
+    if args.no_log and args.log:
+        raise UserError("--log and --no-log: choose one")
+    if log is None and not args.no_log:
+        log = DEFAULT_LOG
+        k = 1
+        while os.path.lexists(log):  # the last run's log is kept: this one takes the next free name
+            k += 1
+            log = f"{DEFAULT_LOG[:-6]}-{k}.jsonl"
+        if k > 1:
+            print(f"{DEFAULT_LOG} exists (kept): this run logs to {log}", file=sys.stderr)
+    outputs = [("--log", log), ("--record", args.record)]
+    for flag, path in outputs:
+        if path is None:
+            continue
+        if args.replay and _same_file(path, args.replay):
+            raise UserError(f"{flag} {path} is the --replay input: refusing to overwrite the recording being read")
+        check_output_file(path, flag)
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise UserError(f"{flag} {path}: folder {folder} does not exist")
+        if os.path.lexists(path) and not args.force:
+            raise UserError(f"{flag} {path} exists: refusing to overwrite it (pass --force, or another name)")
+    if log and args.record and _same_file(log, args.record):
+        raise UserError(f"--log and --record are the same file ({log})")
+    return log, args.record
 
 
 def _check_world(policy, env) -> None:

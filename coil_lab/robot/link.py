@@ -69,10 +69,12 @@ _REC = struct.Struct("<dI")
 # ---------------------------------------------------------------------- recordings
 class ScanRecorder:
     """``--record scans.bin``: header ``COILSCN1``, then per scan ``<d I`` (time s, sample count) and the
-    scan's samples as the lidar's own 5-byte standard scan packets (start flag on the first)."""
+    scan's samples as the lidar's own 5-byte standard scan packets (start flag on the first).
 
-    def __init__(self, path) -> None:
-        self.file = open(path, "wb")
+    An existing file is never replaced unless ``overwrite`` (the file is created exclusively otherwise)."""
+
+    def __init__(self, path, overwrite: bool = False) -> None:
+        self.file = open(path, "wb" if overwrite else "xb")
         self.file.write(RECORD_MAGIC)
         self.count = 0
 
@@ -88,8 +90,9 @@ class ScanRecorder:
 
 
 def read_recording(path):
-    """Yield (time, scan) from a ``--record`` file; a truncated or foreign file raises ValueError naming it."""
-    from coil_lab.robot.protocol import SAMPLE_LEN, ProtocolError, decode_sample
+    """Yield (time, scan) from a ``--record`` file; a truncated or foreign file, a scan of more samples than
+    the live decoder takes (``MAX_SCAN_SAMPLES``) or a time that is not finite raise ValueError naming it."""
+    from coil_lab.robot.protocol import MAX_SCAN_SAMPLES, SAMPLE_LEN, ProtocolError, decode_sample
 
     with open(path, "rb") as f:
         if f.read(len(RECORD_MAGIC)) != RECORD_MAGIC:
@@ -102,16 +105,24 @@ def read_recording(path):
             if len(head) < _REC.size:
                 raise ValueError(f"{path}: truncated after scan {k}")
             t, n = _REC.unpack(head)
+            if n > MAX_SCAN_SAMPLES:  # before reading: a header of 2**32-1 samples is not 21 GB to allocate
+                raise ValueError(f"{path}: scan {k} claims {n} samples; a scan holds at most {MAX_SCAN_SAMPLES} "
+                                 "(as the live decoder)")
+            if not math.isfinite(t):
+                raise ValueError(f"{path}: scan {k} has time {t!r}, not a finite number of seconds")
             body = f.read(n * SAMPLE_LEN)
             if len(body) < n * SAMPLE_LEN:
                 raise ValueError(f"{path}: scan {k} truncated ({len(body)} of {n * SAMPLE_LEN} bytes)")
-            scan = []
-            for i in range(n):
+            a = np.frombuffer(body, dtype=np.uint8).reshape(n, SAMPLE_LEN).astype(np.int64)
+            ok = ((a[:, 0] & 1) != ((a[:, 0] >> 1) & 1)) & ((a[:, 1] & 1) == 1)
+            if not ok.all():
+                i = int(np.flatnonzero(~ok)[0])
                 try:
-                    s = decode_sample(body[i * SAMPLE_LEN:(i + 1) * SAMPLE_LEN])
+                    decode_sample(body[i * SAMPLE_LEN:(i + 1) * SAMPLE_LEN])
                 except ProtocolError as exc:
                     raise ValueError(f"{path}: scan {k}: {exc}") from None
-                scan.append((s.quality, s.angle_deg, s.distance_mm))
+            scan = list(zip((a[:, 0] >> 2).tolist(), (((a[:, 1] | (a[:, 2] << 8)) >> 1) / 64.0).tolist(),
+                            ((a[:, 3] | (a[:, 4] << 8)) / 4.0).tolist(), strict=True))
             yield t, scan
             k += 1
 
@@ -152,7 +163,7 @@ class RobotLink:
     """One driver on one robot. ``robot`` is a :class:`~coil_lab.robot.config.RobotConfig` (resolved or not)."""
 
     def __init__(self, driver, env_config, robot, sender=None, log_path=None, record_path=None,
-                 suggest: bool = True) -> None:
+                 suggest: bool = True, overwrite: bool = False) -> None:
         from coil_lab.guides import guide_from_spec
 
         self.env_config = env_config
@@ -170,8 +181,14 @@ class RobotLink:
                             + math.hypot(robot.mount.x_m, robot.mount.y_m))))
         self.guide = guide_from_spec("centre") if suggest else None
         self.stats = LinkStats()
-        self.log = open(log_path, "w", buffering=1) if log_path else None
-        self.recorder = ScanRecorder(record_path) if record_path else None
+        # outputs are created exclusively (an existing file is never cut) unless ``overwrite``
+        self.log = open(log_path, "w" if overwrite else "x", buffering=1) if log_path else None
+        try:
+            self.recorder = ScanRecorder(record_path, overwrite) if record_path else None
+        except BaseException:
+            if self.log is not None:
+                self.log.close()
+            raise
         self.estopped = False
         self.quit = False
         self.last: dict | None = None
