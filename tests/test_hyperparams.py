@@ -18,7 +18,7 @@ GOOD = {"learning_rate": 1e-4, "n_steps": 64, "batch_size": 32, "n_epochs": 2, "
         "train_freq": 2, "gradient_steps": -1, "target_update_interval": 2, "policy_delay": 3,
         "target_policy_noise": 0.1, "target_noise_clip": 0.3, "exploration_fraction": 0.2,
         "exploration_initial_eps": 0.9, "exploration_final_eps": 0.05, "log_std_init": -1.0, "net_arch": [32, 32],
-        "activation_fn": "relu"}
+        "activation_fn": "relu", "squash_output": True, "lr_schedule": "linear"}
 
 
 def _cli_accepts(key, value, algo) -> bool:

@@ -160,14 +160,19 @@ def _stateful_layers(env) -> list:
     return found
 
 
-def exit_with_parent() -> None:
+def exit_with_parent(trainer_pid: int | None = None) -> None:
     """Make this (worker) process die when its parent does, so a SIGKILLed trainer leaves no workers behind.
 
-    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``. Elsewhere (or when prctl is
-    unavailable) a daemon thread polls the parent's pid once a second and
-    exits when it changes.
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` for the process that started this one. Elsewhere (or when prctl
+    is unavailable) a daemon thread polls the parent's pid once a second and exits when it changes.
+
+    ``trainer_pid``: the process whose death must end this one when it is not the parent (a worker started by
+    ``forkserver`` is the fork server's child, not the trainer's): a daemon thread waits for it to end (a pidfd
+    on Linux, else a poll every half second) and exits.
     """
     parent = os.getppid()
+    if trainer_pid is not None and trainer_pid != parent:
+        _watch_process(int(trainer_pid))
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -191,6 +196,46 @@ def exit_with_parent() -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - a pid now another user's: not the trainer any more
+        return False
+    return True
+
+
+def _watch_process(pid: int) -> None:
+    """Exit this process (``os._exit``) as soon as process ``pid`` ends (at once if it has already)."""
+    import threading
+
+    fd = None
+    if hasattr(os, "pidfd_open"):
+        try:
+            fd = os.pidfd_open(pid)
+        except ProcessLookupError:
+            os._exit(1)
+        except OSError:  # pragma: no cover - a kernel without pidfd: poll instead
+            fd = None
+    if fd is None and not _alive(pid):
+        os._exit(1)
+
+    def watch() -> None:
+        if fd is not None:
+            import select
+
+            select.select([fd], [], [])  # readable once the process has ended
+            os._exit(1)
+        import time
+
+        while _alive(pid):  # pragma: no cover - no pidfd
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-trainer", daemon=True).start()
+
+
 class EnvFactory:
     """A picklable ``() -> env`` for ``SubprocVecEnv``; workers ignore Ctrl-C so the trainer can checkpoint."""
 
@@ -202,10 +247,11 @@ class EnvFactory:
         self.config_dict = config_dict
         self.discrete = discrete
         self.subprocess = subprocess
+        self.trainer_pid = os.getpid()  # made in the trainer: its workers end when it does
 
     def __call__(self):
         if self.subprocess:
-            exit_with_parent()
+            exit_with_parent(getattr(self, "trainer_pid", None))
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
                 import torch
@@ -218,16 +264,56 @@ class EnvFactory:
 
 def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int | None = None, vec: str = "auto",
                  wrap=None):
-    """``n_envs`` training environments: ``SubprocVecEnv`` when ``vec="subproc"`` (or auto with n_envs > 1)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """``n_envs`` training environments: ``SubprocVecEnv`` when ``vec="subproc"`` (or auto with n_envs > 1).
+
+    ``n_envs`` is checked first (1..64, :func:`coil_lab.agents.hyperparams.check_n_envs`: a one-line
+    ``ValueError``). When not every worker starts (a process limit, a worker that fails while it builds its
+    environment), those that did are stopped before the one-line ``ValueError`` is raised; each worker also
+    ends when the trainer does (:func:`exit_with_parent`)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from coil_lab.agents.hyperparams import check_n_envs
 
     if vec not in ("auto", "dummy", "subproc"):
         raise ValueError(f"vec must be auto, dummy or subproc, got {vec!r}")
+    check_n_envs(n_envs)
     use_sub = vec == "subproc" or (vec == "auto" and n_envs > 1)
     fns = [EnvFactory(tracks, guides, config.to_dict(), discrete, use_sub, wrap) for _ in range(n_envs)]
     if use_sub:
-        return SubprocVecEnv(fns, start_method=safe_start_method())
+        return start_workers(fns)
     return DummyVecEnv(fns)
+
+
+def start_workers(fns: list, start_method: str | None = None):
+    """A ``SubprocVecEnv`` of ``fns``, or, when not all of its workers start, none left running: the ones
+    that did are killed and reaped, and a one-line ``ValueError`` says how many started."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    class Workers(SubprocVecEnv):
+        def __init__(self, env_fns, method):
+            try:
+                super().__init__(env_fns, start_method=method)
+            except BaseException:
+                self._stop_started()
+                raise
+
+        def _stop_started(self) -> None:
+            for process in getattr(self, "processes", []):
+                if process.is_alive():
+                    process.kill()
+                process.join(timeout=5)
+            for remote in list(getattr(self, "remotes", ())) + list(getattr(self, "work_remotes", ())):
+                try:
+                    remote.close()
+                except OSError:  # pragma: no cover - already closed
+                    pass
+
+    try:
+        return Workers(fns, start_method or safe_start_method())
+    except (OSError, EOFError, RuntimeError) as exc:  # OSError: fork's EAGAIN under a process limit
+        reason = " ".join(str(getattr(exc, "strerror", None) or exc).split())[:160] or type(exc).__name__
+        raise ValueError(f"could not start the {len(fns)} environment workers ({reason}); those that started "
+                         "were stopped: use fewer environments (--n-envs)") from None
 
 
 def safe_start_method() -> str:

@@ -24,12 +24,42 @@ class HyperparameterError(ValueError):
     """An override ``train`` cannot use: an unknown key, one of another algorithm, or a value out of range."""
 
 
+# ---------------------------------------------------------------------------- what this lab can run
+# Ranges sized to what can run here (a laptop or a 2-core lab machine with a few GB of memory), each with the
+# reason a refusal gives. n_steps × n_envs is bounded by bounding each: 64 environments × 65,536 steps.
+MAX_ENVS = 64
+ENVS_WHY = ("each environment is a worker process of about 60 MB (64 is 4 GB), and more workers than cores "
+            "only wait for each other")
+MAX_ROLLOUT_STEPS = 65_536
+ROLLOUT_WHY = (f"a rollout holds n_steps × n_envs transitions in memory, so with up to {MAX_ENVS} environments "
+               f"{MAX_ROLLOUT_STEPS:,} steps each is {MAX_ENVS * MAX_ROLLOUT_STEPS:,} transitions, about 1 GB "
+               "(the paper's n_steps is 2048)")
+MAX_BATCH = 65_536
+BATCH_WHY = "a minibatch goes through the networks at once; 65,536 transitions is already the whole of most rollouts"
+MAX_EPOCHS = 1000
+EPOCHS_WHY = "each epoch is a pass over the whole rollout: 1000 already take minutes per update (the paper's PPO makes 10)"
+MAX_GRADIENT_STEPS = 1000
+GRADIENT_WHY = "gradient steps after each rollout; 1000 per step of the environment is already hours per 1000 steps"
+MAX_BUFFER = 10_000_000
+BUFFER_WHY = "the replay buffer holds two observations a transition: 10,000,000 is about 2 GB"
+
+
+def check_n_envs(n_envs) -> int:
+    """``n_envs`` if it is a whole number 1..:data:`MAX_ENVS`; a one-line :class:`HyperparameterError` with the
+    reason otherwise (the CLI's ``--n-envs`` and the API's ``n_envs``, before any worker starts)."""
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or not 1 <= n_envs <= MAX_ENVS:
+        raise HyperparameterError(f"n_envs={str(n_envs)[:40]}: n_envs must be a whole number 1..{MAX_ENVS}: "
+                                  f"{ENVS_WHY}")
+    return n_envs
+
+
 class _Number:
     """A number check: ``lo``/``hi`` bounds, ``integer`` values only, ``None`` allowed."""
 
-    def __init__(self, lo=None, hi=None, *, lo_open=False, integer=False, allow_none=False, also=()):
+    def __init__(self, lo=None, hi=None, *, lo_open=False, integer=False, allow_none=False, also=(), why=""):
         self.lo, self.hi, self.lo_open, self.integer, self.allow_none = lo, hi, lo_open, integer, allow_none
         self.also = also  # other literal values accepted as they are (gradient_steps=-1)
+        self.why = why  # the reason for the range, given with a refusal
 
     def problem(self, value):
         if (value is None and self.allow_none) or (value in self.also and not isinstance(value, bool)):
@@ -44,7 +74,7 @@ class _Number:
         if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
             return f"{'above' if self.lo_open else 'at least'} {self.lo}"
         if self.hi is not None and value > self.hi:
-            return f"at most {self.hi}"
+            return f"at most {self.hi:,}" + (f": {self.why}" if self.why else "")
         return None
 
     def convert(self, value):
@@ -115,9 +145,9 @@ def _float_or_none(text):
 _NET_ON, _NET_OFF = _NetArch(("pi", "vf")), _NetArch(("pi", "qf"))
 TABLE: dict[str, tuple[object, tuple[str, ...]]] = {
     "learning_rate": (_Number(0, lo_open=True), ALGOS),
-    "n_steps": (_Number(1, integer=True), ON_POLICY),
-    "batch_size": (_Number(2, integer=True), ("ppo",) + OFF_POLICY),
-    "n_epochs": (_Number(1, integer=True), ("ppo",)),
+    "n_steps": (_Number(1, MAX_ROLLOUT_STEPS, integer=True, why=ROLLOUT_WHY), ON_POLICY),
+    "batch_size": (_Number(2, MAX_BATCH, integer=True, why=BATCH_WHY), ("ppo",) + OFF_POLICY),
+    "n_epochs": (_Number(1, MAX_EPOCHS, integer=True, why=EPOCHS_WHY), ("ppo",)),
     "gamma": (_Number(0, 1), ALGOS),
     "gae_lambda": (_Number(0, 1), ON_POLICY),
     "clip_range": (_Number(0, lo_open=True), ("ppo",)),
@@ -127,11 +157,11 @@ TABLE: dict[str, tuple[object, tuple[str, ...]]] = {
     "vf_coef": (_Number(0), ON_POLICY),
     "max_grad_norm": (_Number(0, lo_open=True), ON_POLICY + ("dqn",)),
     "target_kl": (_Number(0, lo_open=True, allow_none=True), ("ppo",)),
-    "buffer_size": (_Number(1, 10_000_000, integer=True), OFF_POLICY),
+    "buffer_size": (_Number(1, MAX_BUFFER, integer=True, why=BUFFER_WHY), OFF_POLICY),
     "learning_starts": (_Number(0, integer=True), OFF_POLICY),
     "tau": (_Number(0, 1, lo_open=True), OFF_POLICY),
     "train_freq": (_Number(1, integer=True), OFF_POLICY),
-    "gradient_steps": (_Number(1, integer=True, also=(-1,)), OFF_POLICY),
+    "gradient_steps": (_Number(1, MAX_GRADIENT_STEPS, integer=True, also=(-1,), why=GRADIENT_WHY), OFF_POLICY),
     "target_update_interval": (_Number(1, integer=True), ("sac", "dqn")),
     "policy_delay": (_Number(1, integer=True), ("td3",)),
     "target_policy_noise": (_Number(0), ("td3",)),
@@ -170,8 +200,8 @@ def check_override(key: str, value, algo: str):
         check = _NET_ON if algo in ON_POLICY else _NET_OFF
     problem = check.problem(value)
     if problem:
-        shown = repr(value) if isinstance(value, str) else str(value)
-        raise HyperparameterError(f"{key}={shown[:60]}: {key} must be {problem} (for {algo})")
+        shown = repr(value) if isinstance(value, str) else f"{value:g}" if isinstance(value, float) else str(value)
+        raise HyperparameterError(f"{key}={shown[:60]}: for {algo}, {key} must be {problem}")
     return check.convert(value)
 
 

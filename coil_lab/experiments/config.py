@@ -102,11 +102,15 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     if isinstance(values.get("methods"), str):
         values["methods"] = tuple(m.strip() for m in values["methods"].split(",") if m.strip())
     if "methods" in values:
-        values["methods"] = tuple(values["methods"])
-        unknown_methods = [m for m in values["methods"] if m not in METHODS]
-        if unknown_methods or not values["methods"]:
-            raise ValueError(f"--methods {','.join(values['methods'])!r}: expected a comma-separated list of "
+        m = values["methods"]
+        if not isinstance(m, (list, tuple)) or not m or not all(isinstance(x, str) for x in m) \
+                or any(x not in METHODS for x in m):
+            shown = ",".join(m) if isinstance(m, (list, tuple)) and all(isinstance(x, str) for x in m) else m
+            where = ("--methods" if (overrides or {}).get("methods") is not None
+                     else f"{config_file or 'the sweep settings'}: methods =")
+            raise ValueError(f"{where} {str(shown)[:60]!r}: expected a comma-separated list (or a list) of "
                              f"{', '.join(METHODS)}")
+        values["methods"] = tuple(m)
     check_types(values, config_file or "the sweep settings")
     if isinstance(values.get("guides"), str):
         values["guides"] = tuple(g for g in values["guides"].split(",") if g)
@@ -120,7 +124,28 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     for name in ("seeds", "steps", "trials", "laps", "demo_laps"):
         if int(getattr(cfg, name)) < 1:
             raise ValueError(f"sweep setting {name} must be at least 1, got {getattr(cfg, name)!r}")
+    check_inputs(cfg, config_file or "the sweep settings")
     return cfg
+
+
+def check_inputs(cfg: SweepConfig, source) -> None:
+    """Every track and guide a sweep names exists, before any run starts (and before a results folder is bound
+    to the settings): a one-line ``ValueError`` naming ``source``, the setting and the reason otherwise."""
+    from coil_lab.guides import guide_from_spec
+    from coil_lab.tracks import TrackError, resolve_tracks
+
+    for key in ("train_tracks", "test_tracks"):
+        try:
+            if not resolve_tracks(getattr(cfg, key)):
+                raise TrackError("names no track")
+        except TrackError as exc:
+            raise ValueError(f"{source}: sweep setting {key} = {getattr(cfg, key)[:60]!r}: "
+                             f"{' '.join(str(exc).split())[:300]}") from None
+    for spec in cfg.guides:
+        try:
+            guide_from_spec(spec)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{source}: sweep setting guides: {' '.join(str(exc).split())[:300]}") from None
 
 
 # every setting's kind and range: a config file is data, checked before anything runs
