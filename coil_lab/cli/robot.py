@@ -290,18 +290,22 @@ def cmd_robot(args) -> int:
             if sender is not None:
                 sender.close()
             raise UserError(str(exc)) from None
-    try:
-        link = RobotLink(driver, env, robot, sender, log_path=log_path, record_path=record_path,
-                         overwrite=args.force)
-    except FileExistsError as exc:  # made between the check and the open: still never cut
-        if sender is not None:
-            sender.close()
-        raise UserError(f"{exc.filename} exists: refusing to overwrite it (pass --force)") from None
-    except OSError as exc:
-        if sender is not None:
-            sender.close()
-        raise UserError(f"cannot open {exc.filename}: {exc.strerror or exc}") from None
+    def make_link():
+        """The link, its log and recording created now (exclusively: an existing file is never cut)."""
+        try:
+            return RobotLink(driver, env, robot, sender, log_path=log_path, record_path=record_path,
+                             overwrite=args.force)
+        except FileExistsError as exc:  # made between the check and the open: still never cut
+            if sender is not None:
+                sender.close()
+            raise UserError(f"{exc.filename} exists: refusing to overwrite it (pass --force)") from None
+        except OSError as exc:
+            if sender is not None:
+                sender.close()
+            raise UserError(f"cannot open {exc.filename}: {exc.strerror or exc}") from None
+
     if args.replay:
+        link = make_link()
         try:
             summary = link.replay(args.replay)
         except (OSError, ValueError) as exc:
@@ -342,6 +346,11 @@ def cmd_robot(args) -> int:
         if sender is not None:
             sender.stop()
         raise UserError(str(exc)) from None
+    try:
+        link = make_link()  # after the lidar answered: a failed start leaves no empty log behind
+    except UserError:
+        lidar.close()
+        raise
     old = signal.signal(signal.SIGTERM, _on_sigterm)
     old_usr1 = _estop_on_signal(link)
     _real_time_process()
