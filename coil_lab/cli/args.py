@@ -21,9 +21,9 @@ from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_floa
 from coil_lab.cli.errors import UserError
 from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
 
-__all__ = ["MAX_SEED", "check_output_dir", "check_output_file", "check_overrides", "check_train_args", "fraction",
-           "nonnegative_int", "output_problem", "parse_overrides", "positive_float", "positive_int", "seed",
-           "track_spec"]
+__all__ = ["MAX_SEED", "OUTPUTS", "check_output_dir", "check_output_file", "check_outputs", "check_overrides",
+           "check_train_args", "fraction", "nonnegative_int", "output_problem", "parse_overrides", "positive_float",
+           "positive_int", "seed", "shown_path", "track_spec"]
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -54,6 +54,9 @@ def output_problem(path, kind: str = "file") -> str | None:
     """
     if not str(path).strip():
         return "an empty path names no file or folder"
+    if any(ord(c) < 32 or ord(c) == 127 for c in str(path)):
+        return ("the path holds a newline or another control character (a pasting slip?); such a name breaks "
+                "every log and listing that shows it: name the output without one")
     p = Path(path)
     if kind == "file" and (p.exists() or p.is_symlink()):
 
@@ -76,18 +79,53 @@ def output_problem(path, kind: str = "file") -> str | None:
     return _writable_dir(base)
 
 
+def shown_path(path) -> str:
+    """``path`` as one line can show it: as it is, or quoted with escapes when it holds a control character."""
+    text = str(path)
+    return ascii(text) if any(ord(c) < 32 or ord(c) == 127 for c in text) else text
+
+
 def check_output_file(path, what: str = "output") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless a file can be written at ``path``."""
     problem = output_problem(path, "file")
     if problem:
-        raise UserError(f"{what} {path}: {problem}")
+        raise UserError(" ".join(f"{what} {shown_path(path)}: {problem}".splitlines()))
 
 
 def check_output_dir(path, what: str = "output folder") -> None:
     """Raise :class:`~coil_lab.cli.UserError` unless ``path`` is, or can be made, a writable directory."""
     problem = output_problem(path, "dir")
     if problem:
-        raise UserError(f"{what} {path}: {problem}")
+        raise UserError(" ".join(f"{what} {shown_path(path)}: {problem}".splitlines()))
+
+
+# Every writing command's output paths, by command: (the parsed argument, "file" or "dir", the flag). The entry
+# point checks them (check_outputs) before a command's own code runs, with the rules above: the ones train
+# follows (check_train_args checks train's -o, whose files are the stem with their suffixes). A command may
+# also check a path it derives (a default folder, a frame prefix's files) itself, before its work.
+OUTPUTS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "demos": (("output", "file", "-o"),),
+    "eval": (("json", "file", "--json"),),
+    "tracks": (("output", "file", "-o"),),  # generate, import and export
+    "reproduce": (("out", "dir", "--out"),),
+    "report": (("folder", "dir", "report folder"),),
+    "study": (("out", "dir", "--out"),),
+    "lesson": (("out", "dir", "--out"),),
+    "learn": (("out", "dir", "--out"),),
+    "editor": (("screenshot", "file", "--screenshot"),),
+    "watch": (("record", "file", "--record"), ("screenshot", "file", "--screenshot")),
+    "compare": (("record", "file", "--record"), ("screenshot", "file", "--screenshot")),
+}
+
+
+def check_outputs(args) -> None:
+    """Raise a one-line :class:`~coil_lab.cli.UserError` unless every output path ``args``'s command names
+    (:data:`OUTPUTS`) can be written; called before the command runs anything."""
+    for dest, kind, flag in OUTPUTS.get(getattr(args, "command", None), ()):
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        (check_output_file if kind == "file" else check_output_dir)(value, flag)
 
 
 # ---------------------------------------------------------------------- train --set KEY=VALUE

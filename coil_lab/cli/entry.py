@@ -13,6 +13,7 @@ import os
 import sys
 
 from coil_lab.app.options import add_window_options
+from coil_lab.cli.args import check_outputs
 from coil_lab.cli.demo import default_demo
 from coil_lab.cli.errors import UserError
 
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command is None:
             return default_demo(args)
+        check_outputs(args)  # every output path, before the command runs anything (cli/args.OUTPUTS)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -94,7 +94,6 @@ def cmd_report(args) -> int:
 
     if not (Path(args.folder) / "runs").is_dir():
         raise UserError(f"{args.folder}: not a results folder (no runs/ inside)")
-    check_output_dir(args.folder, "report folder")  # report.md, results.json, the CSVs and figures go there
     try:
         report, data = build_report_data(args.folder)
     except ValueError as exc:
