@@ -4,6 +4,10 @@
     python main.py lesson 3               # open the app in lesson 3's setting (no display: its headless steps)
     python main.py lesson 3 --headless    # the lesson's headless steps, printed (and figures in runs/lessons/03)
     python main.py lesson check 3         # is my exercise right? (lessons/03-the-guide/exercise.py)
+
+``lesson check N`` runs the student's file in a child process with a time and a memory limit and makes the
+verdict itself (coil_lab.lessons.sandbox). Its last line is ``lesson N: passed``, ``lesson N: not yet`` or
+``lesson N: error``, and its exit code 0, 1 or 2 (TEACHER.md: auto-grading).
 """
 
 from __future__ import annotations
@@ -29,6 +33,11 @@ def register(sub) -> None:
     p.add_argument("--steps", type=int, help="training steps per run (lessons 5 and 6)")
     p.add_argument("--out", help="folder for the lesson's figures and runs (default runs/lessons/NN)")
     p.add_argument("--file", help="with `check`: the exercise file to check (default the lesson's exercise.py)")
+    p.add_argument("--time-limit", type=float, default=20.0, metavar="S",
+                   help="with `check`: seconds the student's code may take for its import or one call (default 20; "
+                        "10 times that in all)")
+    p.add_argument("--memory-mb", type=int, default=2048, metavar="MB",
+                   help="with `check`: the memory the student's code may use (default 2048 MB)")
     p.set_defaults(func=cmd_lesson)
 
 
@@ -100,17 +109,25 @@ def open_in_app(argv: list[str], n: int) -> int:
     return run_app(options, getattr(args, "frames", None))
 
 
-def check_lesson(n: int, file: str | None) -> int:
+def check_lesson(n: int, file: str | None, time_limit: float = 20.0, memory_mb: int = 2048) -> int:
+    """Check the exercise; 0 passed, 1 not yet, 2 the check could not run (the report's last line says which)."""
+    import shlex
+
     from coil_lab.lessons import get_lesson
     from coil_lab.lessons.checks import CHECKS
     from coil_lab.lessons.student import run_check
 
+    if not time_limit > 0 or not time_limit < 3600:
+        raise UserError(f"--time-limit {time_limit:g}: give a number of seconds between 0 and 3600")
+    if memory_mb < 256:
+        raise UserError(f"--memory-mb {memory_mb}: give at least 256 (MB); numpy alone needs about 150")
     lesson = get_lesson(n)
     path = Path(file) if file else lesson.exercise_path
-    print(f"Checking lesson {n}'s exercise ...", flush=True)
-    report = run_check(n, path, CHECKS[n])
-    print(report.text())
-    return 0 if report.passed else 1
+    command = f"python main.py lesson check {n}" + (f" --file {shlex.quote(file)}" if file else "")
+    print(f"Checking lesson {n}'s exercise ({path}) ...", flush=True)
+    report = run_check(n, path, CHECKS[n], time_limit=time_limit, memory_mb=memory_mb, command=command)
+    print(report.text(), flush=True)
+    return report.exit_code
 
 
 def cmd_lesson(args) -> int:
@@ -120,7 +137,7 @@ def cmd_lesson(args) -> int:
     if what[0] == "check":
         if len(what) != 2:
             raise UserError("usage: python main.py lesson check N (N = the lesson number, 1 to 8)")
-        return check_lesson(_number(what[1]), args.file)
+        return check_lesson(_number(what[1]), args.file, args.time_limit, args.memory_mb)
     if len(what) != 1:
         raise UserError("usage: python main.py lesson [N | check N]")
     if args.file:

@@ -42,11 +42,11 @@ def _row(name, ep, env) -> str:
 
 def _student(lesson: int, name: str):
     """The student's exercise function if it loads and runs, else None (headless steps never fail on it)."""
-    from coil_lab.lessons.student import NotYet, load_exercise
+    from coil_lab.lessons.student import CheckError, NotYet, load_exercise
 
     try:
         return getattr(load_exercise(get_lesson(lesson).exercise_path), name, None)
-    except NotYet:
+    except (NotYet, CheckError):
         return None
 
 
