@@ -144,8 +144,11 @@ def options_from_args(args) -> AppOptions:
 
 
 def _ui_scale(value):
-    if value is not None and not 0.6 <= value <= 2.5:
-        raise UserError(f"--ui-scale {value:g}: expected a factor from 0.6 to 2.5")
+    from coil_lab.ui.settings import UI_SCALE_RANGE  # the one range: the saved setting's too
+
+    lo, hi = UI_SCALE_RANGE
+    if value is not None and not lo <= value <= hi:
+        raise UserError(f"--ui-scale {value:g}: expected a factor from {lo:g} to {hi:g}")
     return value
 
 

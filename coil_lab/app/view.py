@@ -210,6 +210,10 @@ class ViewPainter:
     def _draw_notes(self, app, view) -> None:
         """Passing messages (saved files, speed, notes), stacked upwards from the bottom of the free area."""
         free = self.plan.free
+        from coil_lab.ui import settings
+
+        for problem in settings.take_problems():  # a bad settings.json: the default is in use, and it says so
+            app.toast(problem, COLOURS["warn"], 12.0)
         app.toasts = [t for t in app.toasts if t[2] > app.t]
         y = free.bottom - text.px(8)
         width = max(text.px(200), free.width - text.px(24))

@@ -78,23 +78,49 @@ def _load_cached(path: str, mtime: float) -> Track:
     return validate_track(read_track_file(path))
 
 
+def looks_like_path(text: str) -> bool:
+    """Whether a track spec is a file path rather than a name: it holds a path separator (``./lagoon``,
+    ``tracks/x.json``) or ends in ``.json`` or ``.csv``."""
+    return any(sep and sep in text for sep in ("/", os.sep, os.altsep)) or text.lower().endswith((".json", ".csv"))
+
+
 def load_track(name_or_path: str | os.PathLike) -> Track:
-    """A validated track, by shipped name (``"kidney"``) or by file path (JSON or CSV)."""
+    """A validated track, by shipped name (``"kidney"``) or by file path (JSON or CSV).
+
+    A shipped track's name always means the shipped track, whatever the working folder holds (a folder
+    ``lagoon/`` or a file ``harbour`` there does not hide it); a path is a path: ``./harbour`` for that file.
+    """
     text = str(name_or_path)
+    if not looks_like_path(text) and text.strip():
+        shipped = tracks_dir() / f"{text}.json"
+        if shipped.is_file():
+            return _load_cached(str(shipped), shipped.stat().st_mtime).copy()
     path = Path(text)
     if not path.exists():
-        candidate = tracks_dir() / f"{text}.json"
-        if candidate.exists():
-            path = candidate
-        else:
-            raise TrackError(
-                f"no such track; shipped tracks are: {', '.join(track_names())}", text)
+        raise TrackError(f"no such track; shipped tracks are: {', '.join(track_names())}", text)
     return _load_cached(str(path), path.stat().st_mtime).copy()
+
+
+def split_spec(text: str) -> list[str]:
+    """The items of a comma-separated track spec. The comma is the list separator; an item that holds one is
+    given in double quotes (``'"my,track.json",lagoon'``), and a whole spec that is the path of an existing
+    file is that one file (``tracks/a,b.json``)."""
+    if '"' not in text and looks_like_path(text) and Path(text).is_file():
+        return [text]
+    import csv
+
+    try:
+        parts = next(csv.reader([text], skipinitialspace=True, strict=True))
+    except (csv.Error, StopIteration) as exc:
+        raise TrackError(f"cannot read the list of tracks ({exc}); items are comma-separated, and one that "
+                         'holds a comma goes in double quotes: "my,track.json",lagoon', text) from None
+    return [p.strip() for p in parts if p.strip()]
 
 
 def resolve_tracks(spec) -> list[Track]:
     """Tracks for a spec: a set (``"train"``, ``"test"``, ``"classic-train"``, ...), ``"all"`` (train + test),
-    ``"classic"`` (classic-train + classic-test), a name, a path, a comma list, a list, or Track objects."""
+    ``"classic"`` (classic-train + classic-test), a name, a path, a comma list (:func:`split_spec`), a list,
+    or Track objects."""
     if isinstance(spec, Track):
         return [spec]
     if isinstance(spec, (list, tuple)):
@@ -103,12 +129,21 @@ def resolve_tracks(spec) -> list[Track]:
             out.extend(resolve_tracks(item))
         return out
     text = str(spec)
-    if "," in text:
-        return resolve_tracks([s.strip() for s in text.split(",") if s.strip()])
-    sets = track_sets()
-    if text in ("all", "classic"):
-        prefix = "" if text == "all" else "classic-"
-        return [load_track(n) for key in (f"{prefix}train", f"{prefix}test") for n in sets.get(key, [])]
-    if text in sets:
-        return [load_track(n) for n in sets[text]]
+    if "," in text or '"' in text:
+        out = []
+        for item in split_spec(text):
+            out.extend(_resolve_one(item))
+        return out
+    return _resolve_one(text)
+
+
+def _resolve_one(text: str) -> list[Track]:
+    """One item of a spec: a set's tracks, or one track by name or path."""
+    if not looks_like_path(text):
+        sets = track_sets()
+        if text in ("all", "classic"):
+            prefix = "" if text == "all" else "classic-"
+            return [load_track(n) for key in (f"{prefix}train", f"{prefix}test") for n in sets.get(key, [])]
+        if text in sets:
+            return [load_track(n) for n in sets[text]]
     return [load_track(text)]
