@@ -345,6 +345,10 @@ def test_refused_commands_do_not_move_the_car(world):
             vr._step()
         assert vr.world.pose == pose0 and vr.receiver.verifier.accepted == 0
         assert vr.receiver.verifier.refused_total >= 1100
+        assert vr.receiver.floods >= 1  # that was a flood: the car stands still until it has passed
+        from coil_lab.robot.command import FLOOD_HOLD_S
+
+        time.sleep(FLOOD_HOLD_S + 0.05)
         # a valid frame moves it; its replay is refused
         s.sendto(good, addr)
         time.sleep(0.02)

@@ -136,6 +136,38 @@ def test_a_flood_of_forged_frames_cannot_delay_the_bridges_timeout(tmp_path):
     assert zeros and not [t for t in moving if t > min(zeros)], "a moving command was published after the stop"
     first_zero = min(zeros) - accepted_at
     assert first_zero <= 0.5 + 0.15, f"the bridge published zero {first_zero:.2f} s after the last valid command"
+    assert bridge.result["floods"] >= 1  # seen as a flood: zero at once, not only at the timeout
+
+
+def test_a_flood_stops_the_virtual_robot_at_once_and_it_drives_again_after(paper):
+    from coil_lab.robot.command import FLOOD_HOLD_S, FLOOD_REFUSED, HELLO, decode, encode
+    from coil_lab.robot.virtual import VirtualRobot
+
+    vr = VirtualRobot(paper[1], paper[0], 0.15, KEY, lidar_port=0, cmd_url="udp://127.0.0.1:0")
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.sendto(encode(KEY, HELLO, b"n" * 8), vr.cmd_address)
+        time.sleep(0.05)
+        vr._poll_commands()
+        session = decode(KEY, s.recv(100))[0].session
+        s.sendto(encode_frame(KEY, 1, 0.15, 0.0, session=session), vr.cmd_address)
+        time.sleep(0.05)
+        vr._poll_commands()
+        assert vr.v == pytest.approx(0.15)
+        for _ in range(FLOOD_REFUSED):
+            s.sendto(encode_frame(b"forged key, forged key, forged!!", 2, 0.15, 0.0, session=session), vr.cmd_address)
+        s.sendto(encode_frame(KEY, 2, 0.15, 0.0, session=session), vr.cmd_address)  # valid, but in a flood
+        time.sleep(0.05)
+        vr._poll_commands()
+        assert vr.v == 0 and vr.flood_stops == 1 and vr.receiver.verifier.accepted == 2
+        time.sleep(FLOOD_HOLD_S + 0.05)
+        s.sendto(encode_frame(KEY, 3, 0.15, 0.0, session=session), vr.cmd_address)
+        time.sleep(0.05)
+        vr._poll_commands()
+        assert vr.v == pytest.approx(0.15)  # the flood is over
+    finally:
+        s.close()
+        vr.close()
 
 
 # ---------------------------------------------------------------------- the acknowledged e-stop

@@ -44,7 +44,11 @@ none does: :func:`send_estop`.
 **Bounded work.** :meth:`CommandReceiver.poll` reads at most
 ``MAX_DATAGRAMS_PER_POLL`` datagrams, so a flood of frames (forged or not)
 cannot keep it reading; the robot side's timeout runs from the monotonic
-time of the last *accepted* command, whatever else arrives.
+time of the last *accepted* command, whatever else arrives. A poll that
+refuses ``FLOOD_REFUSED`` frames or more is a flood (the link sends ten
+frames a second, and a flood makes the kernel drop its frames anyway): the
+receiver reports ``flooded`` until ``FLOOD_HOLD_S`` after the last such poll,
+and the robot side stands still meanwhile, whatever valid command got through.
 
 On a serial line the same frames go back to back, both ways; the receiver
 finds them by the magic and resynchronises after garbage
@@ -90,6 +94,8 @@ DEFAULT_MAX_SPEED = 0.5  # m/s: the link clamps to it and the robot side refuses
 DEFAULT_MAX_YAW_RATE = 3.0  # rad/s
 DEFAULT_ROBOT_TIMEOUT_S = 0.5  # the robot stops itself this long after the last accepted command
 MAX_DATAGRAMS_PER_POLL = 64  # CommandReceiver.poll reads at most this many: a flood cannot hold it
+FLOOD_REFUSED = 32  # refused frames in one poll that make it a flood: the robot side stops at once ...
+FLOOD_HOLD_S = 0.5  # ... and stays stopped until this long after the last flooded poll
 
 
 class CommandError(ValueError):
@@ -591,11 +597,14 @@ class CommandReceiver:
         self.estopped = False  # an ESTOP (or E-STOP flag) latches until the receiver restarts
         self.arrivals: list = []  # (time.monotonic() at arrival, command) of every accepted frame, oldest first
         self.keep_arrivals = False
+        self.flood_until = -math.inf  # monotonic: a flood was seen; the robot side stands still until then
+        self.floods = 0  # polls that were floods
 
     def poll(self, limit: int = MAX_DATAGRAMS_PER_POLL) -> Command | None:
         """Read at most ``limit`` waiting datagrams (a flood cannot keep it here); return the newest accepted
         command (or None if none). ``last_time`` is the monotonic time of the last accepted one."""
         got = None
+        refused0 = self.verifier.refused_total
         for _ in range(limit):
             try:
                 data, peer = self.sock.recvfrom(2048)
@@ -615,10 +624,18 @@ class CommandReceiver:
                     self.estopped = True
                 if self.keep_arrivals:
                     self.arrivals.append((time.monotonic(), cmd))
+        if self.verifier.refused_total - refused0 >= FLOOD_REFUSED:
+            self.floods += 1
+            self.flood_until = time.monotonic() + FLOOD_HOLD_S
         if got is not None:
             self.last = got
             self.last_time = time.monotonic()
         return got
+
+    @property
+    def flooded(self) -> bool:
+        """A flood of refused frames within the last ``FLOOD_HOLD_S``: stand still."""
+        return time.monotonic() < self.flood_until
 
     def since_last(self) -> float:
         """Seconds (monotonic) since the last accepted command; inf before the first."""

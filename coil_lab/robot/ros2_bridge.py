@@ -5,7 +5,8 @@ each accepted frame is published as ``linear.x = v``, ``angular.z = ω``;
 forged, unsigned, replayed or out-of-limit frames are refused (counted, never
 published); with no accepted frame for ``timeout_s`` (0.5 s, as the virtual
 robot) it publishes a zero Twist every 0.1 s until frames resume; an ESTOP
-frame (``robot-estop``) latches zero until the bridge restarts. ``rclpy`` is imported only when
+frame (``robot-estop``) latches zero until the bridge restarts; a flood of
+refused frames publishes zero at once (:attr:`CommandReceiver.flooded`). ``rclpy`` is imported only when
 the bridge runs, so nothing else needs ROS 2; without it the bridge says so
 in one line.
 """
@@ -58,7 +59,14 @@ def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = DEFAULT_RO
     while time.monotonic() - start < duration and not (stop_event is not None and stop_event.is_set()):
         cmd = receiver.poll()
         now = time.monotonic()
-        if cmd is not None:
+        if receiver.flooded:  # a flood of refused frames: stand still now, not at the timeout
+            if now - last_zero >= 0.1 or (cmd is not None and not cmd.stop):
+                publish(0.0, 0.0)
+                zeros += 1
+                last_zero = now
+            if cmd is not None:
+                last_ok = now
+        elif cmd is not None:
             last_ok = now
             if cmd.stop or receiver.estopped:
                 publish(0.0, 0.0)
@@ -73,4 +81,4 @@ def run_bridge(receiver: CommandReceiver, publish, timeout_s: float = DEFAULT_RO
         time.sleep(0.002)
     publish(0.0, 0.0)
     return {"published": published, "zeros": zeros, "accepted": receiver.verifier.accepted,
-            "refused": dict(receiver.verifier.refused), "estopped": receiver.estopped}
+            "refused": dict(receiver.verifier.refused), "estopped": receiver.estopped, "floods": receiver.floods}

@@ -21,7 +21,9 @@
   world's own steering model (κ = ω / v → δ), so the car moves as the
   simulator's car does; v is the real speed divided by the scale.
 * **Safety**: with no valid command for ``command_timeout_s`` the car stops
-  (counted in ``timeout_stops``); an ESTOP frame latches stop until restart.
+  (counted in ``timeout_stops``), at that moment, not at the next physics
+  step; a flood of refused frames stops it at once (``flood_stops``); an
+  ESTOP frame latches stop until restart.
 * **Time**: ``lockstep`` — after each rotation it waits (up to
   ``lockstep_timeout_s`` of wall time) for the link's next command, so a run
   is as fast as the CPU allows and independent of load; otherwise it runs in
@@ -142,6 +144,7 @@ class VirtualRobot:
         self._last_cmd_wall = -math.inf
         self.scans = 0  # rotations completed on the stream
         self.timeout_stops = 0  # the car stopped itself: no valid command for command_timeout_s
+        self.flood_stops = 0  # the car stopped itself: a flood of refused frames (CommandReceiver.flooded)
         self.latencies_ms: list[float] = []  # rotation's last sample sent -> command computed from it arrives
         self.stop_delays: list[tuple[float, float]] = []  # (stop arrival, lidar's last bytes), after moving
         self.stop_arrivals: list[float] = []  # time.monotonic() of every stop frame's arrival (the last 1000)
@@ -268,6 +271,10 @@ class VirtualRobot:
             self._last_cmd_wall = time.monotonic()
             stop = cmd.stop or self.receiver.estopped
             self.v, self.omega = (0.0, 0.0) if stop else (max(0.0, cmd.v), cmd.omega)
+        if self.receiver.flooded and not self.lockstep:  # a flood of refused frames: stand still at once
+            if self.v != 0.0 or self.omega != 0.0:
+                self.flood_stops += 1
+            self.v, self.omega = 0.0, 0.0
         return cmd is not None
 
     def _step(self) -> None:
@@ -275,10 +282,8 @@ class VirtualRobot:
         from coil_lab.sim.steering import steering_for_curvature
 
         dt = self._base_sim.control_dt
-        if time.monotonic() - self._last_cmd_wall > self.command_timeout_s and not self.lockstep:
-            if self.v != 0.0 or self.omega != 0.0:
-                self.timeout_stops += 1
-            self.v, self.omega = 0.0, 0.0
+        if not self.lockstep:
+            self._check_timeout()
         v_sim = self.v / self.scale
         if self.crash is None and v_sim > 1e-9:
             steer = steering_for_curvature(self.omega / v_sim, self._base_sim.car)
@@ -301,15 +306,28 @@ class VirtualRobot:
                 self._lap_start = self.time + dt
         self.time += dt
 
+    def _check_timeout(self) -> None:
+        """No valid command for ``command_timeout_s`` (monotonic, from the last accepted one, whatever else
+        arrives): the car stops itself."""
+        if time.monotonic() - self._last_cmd_wall > self.command_timeout_s:
+            if self.v != 0.0 or self.omega != 0.0:
+                self.timeout_stops += 1
+            self.v, self.omega = 0.0, 0.0
+
     def _wait_until(self, wall: float) -> None:
-        """Real time: sleep until ``wall`` (time.monotonic()), taking each command the moment it arrives."""
+        """Real time: sleep until ``wall`` (time.monotonic()), taking each command the moment it arrives, and
+        stopping the car the moment its command times out (not only at the next physics step)."""
         while True:
-            left = wall - time.monotonic()
+            now = time.monotonic()
+            left = wall - now
             if left <= 0:
                 return
+            if self.v != 0.0 or self.omega != 0.0:
+                left = min(left, max(0.0, self._last_cmd_wall + self.command_timeout_s - now) + 0.0005)
             ready, _, _ = select.select([self.receiver.sock], [], [], left)
             if ready:
                 self._poll_commands()
+            self._check_timeout()
 
     def run(self, max_time: float = math.inf, laps: int | None = None, stop_event=None,
             on_step=None) -> None:
@@ -360,7 +378,7 @@ class VirtualRobot:
                 "commands_accepted": self.receiver.verifier.accepted,
                 "commands_refused": dict(self.receiver.verifier.refused),
                 "sessions": self.receiver.verifier.sessions, "estopped": self.receiver.estopped,
-                "timeout_stops": self.timeout_stops,
+                "timeout_stops": self.timeout_stops, "flood_stops": self.flood_stops,
                 "latency_ms": {"n": len(lat), "p50": pct(50), "p99": pct(99),
                                "max": round(float(lat.max()), 2) if len(lat) else None},
                 "stop_delays_ms": [round((a - b) * 1000.0, 1) for a, b in self.stop_delays],
