@@ -634,3 +634,22 @@ def test_recording_readers_cap_samples_and_refuse_non_finite_times(tmp_path, cap
         err = capsys.readouterr().err.strip().splitlines()
         assert says[name] in err[-1], (name, err)
         assert not (tmp_path / f"{name}.jsonl").read_text().count("NaN")
+
+
+# ---------------------------------------------------------------------- perception: observations unchanged
+def _digest_cases():
+    from tests.observation_digests import cases
+
+    return cases()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label, world", _digest_cases())
+def test_observations_of_a_guide_lap_are_bit_identical(label, world):
+    """Every step of a centre-guide lap, on every shipped track (each in its own world) and every paper-format and
+    Formula Student file of tests/data/tracks: the observation's sha256 is the committed one, so the shipped models
+    and every committed figure stay valid (tests/data/observation_digests.json, from tests/observation_digests.py)."""
+    from tests.observation_digests import DIGESTS, digest
+
+    want = json.loads(DIGESTS.read_text())[label]
+    assert digest(label, world) == want
