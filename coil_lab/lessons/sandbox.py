@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 MAX_ANSWER_BYTES = 64 * 2**20  # one answer from the child; more is "your function returned too much data"
+STARTUP_S = 60.0  # the most Python and numpy may take to start in the child, on a very busy machine
 MAX_ITEMS = 2_000_000  # elements of a list / dict the child encodes (arrays go as bytes)
 NUMBER_KINDS = "biuf"  # numpy dtype kinds sent as raw bytes (bool, int, unsigned, float)
 
@@ -244,7 +245,8 @@ class Student:
         finally:
             os.close(to_child_r)
             os.close(from_child_w)
-        self._answer("loading your file", first=True)
+        self._answer("the start of Python", limit=STARTUP_S)  # Python and numpy, before the student's file
+        self._answer("the import of your file")
 
     def close(self) -> None:
         proc = self.proc
@@ -329,12 +331,17 @@ class Student:
     def _left(self) -> float:
         return max(0.05, min(self.time_limit, self.total_limit - self.used))
 
-    def _answer(self, what: str, first: bool = False):
+    def _answer(self, what: str, limit: float | None = None):
         t0 = time.monotonic()
-        limit = self._left() + (10.0 if first else 0.0)  # Python's own start is not the student's time
+        startup = limit is not None  # Python's own start is not the student's time
+        limit = self._left() if limit is None else limit
         while b"\n" not in self._buf:
             left = limit - (time.monotonic() - t0)
             if left <= 0:
+                if startup:
+                    self._kill()
+                    raise SandboxError(f"Python did not start within {STARTUP_S:g} s to run your file (is the "
+                                       "machine very busy?)")
                 self._timeout(t0, what)
             ready, _, _ = select.select([self._r], [], [], left)
             if not ready:
@@ -348,7 +355,7 @@ class Student:
                 raise StudentFault(f"{what}: your code returned more than {MAX_ANSWER_BYTES >> 20} MB of data",
                                    "data")
         line, self._buf = self._buf.split(b"\n", 1)
-        if not first:
+        if not startup:
             self.used += time.monotonic() - t0
         try:
             answer = json.loads(line)
@@ -370,7 +377,7 @@ class Student:
         total = self.used + (time.monotonic() - t0) >= self.total_limit - 0.1
         limit = self.total_limit if total else self.time_limit
         at = f" It was at line {line[0]} of {self.path.name}: `{line[1]}`." if line else ""
-        raise StudentFault(f"your code did not finish in {limit:g} s (an endless loop?), {_lower(what)}.{at}",
+        raise StudentFault(f"your code did not finish in {limit:g} s (an endless loop?): {_lower(what)} was still running.{at}",
                            "timeout")
 
     def _stuck_line(self) -> tuple[int, str] | None:
@@ -413,14 +420,14 @@ class Student:
             name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else f"signal {sig}"
             if sig == signal.SIGXCPU:
                 raise StudentFault(f"your code used more than {self.total_limit + 60:g} s of CPU time "
-                                   f"({_lower(what)}): an endless loop?", "timeout")
+                                   f"(in {_lower(what)}): an endless loop?", "timeout")
             if sig == signal.SIGSEGV:
-                raise StudentFault(f"your code crashed Python ({name}) {_lower(what)}: very deep recursion (a function "
+                raise StudentFault(f"your code crashed Python ({name}) in {_lower(what)}: very deep recursion (a function "
                                    "that calls itself without end, with a raised sys.setrecursionlimit)?", "crashed")
             if sig == signal.SIGXFSZ:
-                raise StudentFault(f"your code wrote a file larger than 64 MB {_lower(what)}", "crashed")
-            raise StudentFault(f"your code's Python was stopped by {name} {_lower(what)}", "crashed")
-        raise StudentFault(f"your code ended Python (exit code {code}) {_lower(what)}, before the check was done: "
+                raise StudentFault(f"your code wrote a file larger than 64 MB in {_lower(what)}", "crashed")
+            raise StudentFault(f"your code's Python was stopped by {name} in {_lower(what)}", "crashed")
+        raise StudentFault(f"your code ended Python (exit code {code}) in {_lower(what)}, before the check was done: "
                            "remove sys.exit(), exit(), quit() or os._exit() from your file", "ended")
 
     def _error_text(self, err: dict, what: str) -> str:
@@ -434,7 +441,7 @@ class Student:
             return (f"Python cannot read your file: {message}{at}. Look at that line (and the one before it) for "
                     "a missing bracket, colon or quote.")
         if err.get("exit"):
-            text = (f"your code called sys.exit({message}) (or exit(), quit()) {_lower(what)}: remove it; the check "
+            text = (f"your code called sys.exit({message}) (or exit(), quit()) in {_lower(what)}: remove it; the check "
                     "needs your functions to return their value")
         elif kind == "NotImplementedError":
             text = f"{what}: it still raises NotImplementedError: replace that line with your code"
@@ -608,6 +615,7 @@ def serve(path: str, rfd: int, wfd: int, dump_fd: int, memory_mb: int, time_limi
                               "list nested too deep) to check"}}
 
     name = "coil_lab_lesson_exercise"
+    reply({"ok": {"t": "none"}})  # started: the time limit runs from here
     try:
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
