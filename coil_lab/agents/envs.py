@@ -22,7 +22,9 @@ from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, Gu
 # What training reads of an episode's last info (the episode log: coil_lab.agents.callbacks, and the Monitor's
 # episode record); the rest, and every other step's info, is dropped before SB3 copies the info every step
 # (deepcopy in DummyVecEnv, pickling between SubprocVecEnv workers and the learner).
-TRAINING_INFO = ("track", "laps", "crash", "is_success", "time")
+TRAINING_INFO = ("track", "laps", "crash", "is_success", "time", "pose", "steering_deg")
+# ... and of every other step: where the car is and how it steers (learn's practising view; two small values)
+TRAINING_STEP_INFO = ("pose", "steering_deg")
 
 
 def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None = None, discrete: int | None = None,
@@ -40,7 +42,8 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     if training:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(DropInfo(env, keep=TRAINING_INFO, at_end_only=True), info_keywords=TRAINING_INFO)
+        env = Monitor(DropInfo(env, keep=TRAINING_INFO, at_end_only=True, step_keys=TRAINING_STEP_INFO),
+                      info_keywords=TRAINING_INFO[:5])
         env = Resumable(env)
     return env
 

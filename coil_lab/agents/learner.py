@@ -377,7 +377,7 @@ class LearnerHandle:
                 r.append(float(row["mean_reward"]))
         return t, r
 
-    def end(self, timeout: float = 5.0) -> None:
+    def end(self, timeout: float = 10.0) -> None:
         """Stop the process: SIGTERM (the run checkpoints and can be resumed), then SIGKILL after ``timeout``."""
         p = self.process
         if p is None:

@@ -309,7 +309,8 @@ class DiscreteSteering(gym.ActionWrapper):
 
 class DropInfo(gym.Wrapper):
     """Remove info entries nobody downstream reads: ``keys`` (default ``perception``), or with ``keep`` every
-    entry but those; with ``at_end_only`` as well, an empty info on every step but an episode's last.
+    entry but those; with ``at_end_only`` as well, on every step but an episode's last an info of only
+    ``step_keys`` (default none: empty).
 
     Training keeps only what its logs read, and only when they read it (the
     episode log and SB3's Monitor read an episode's last info): SB3's
@@ -319,9 +320,11 @@ class DropInfo(gym.Wrapper):
     environment's physics costs to step.
     """
 
-    def __init__(self, env: gym.Env, keys=("perception",), keep=None, at_end_only: bool = False) -> None:
+    def __init__(self, env: gym.Env, keys=("perception",), keep=None, at_end_only: bool = False,
+                 step_keys=()) -> None:
         super().__init__(env)
         self.keys = tuple(keys)
+        self.step_keys = tuple(step_keys)
         self.keep = None if keep is None else tuple(keep)
         self.at_end_only = bool(at_end_only)
 
@@ -339,5 +342,5 @@ class DropInfo(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         if self.at_end_only and not (terminated or truncated):
-            return obs, reward, terminated, truncated, {}
+            return obs, reward, terminated, truncated, {k: info[k] for k in self.step_keys if k in info}
         return obs, reward, terminated, truncated, self._drop(info)
