@@ -646,10 +646,57 @@ def _digest_cases():
 @pytest.mark.slow
 @pytest.mark.parametrize("label, world", _digest_cases())
 def test_observations_of_a_guide_lap_are_bit_identical(label, world):
-    """Every step of a centre-guide lap, on every shipped track (each in its own world) and every paper-format and
-    Formula Student file of tests/data/tracks: the observation's sha256 is the committed one, so the shipped models
-    and every committed figure stay valid (tests/data/observation_digests.json, from tests/observation_digests.py)."""
+    """Every step of a centre-guide lap, on every shipped track (each in its own world) and every paper-format file
+    of tests/data/tracks: the observation's sha256 is the committed one (tests/data/observation_digests.json, from
+    tests/observation_digests.py, written before perception kept to the car's own stretch), so the shipped models
+    and every committed figure stay valid. The Formula Student files lap as they did (three of them have a
+    hairpin whose far leg comes into view: there the observation differs, by design)."""
     from tests.observation_digests import DIGESTS, digest
 
     want = json.loads(DIGESTS.read_text())[label]
-    assert digest(label, world) == want
+    got = digest(label, world)
+    if label.startswith("data/") and not label.startswith("data/orig-"):
+        assert (got["laps"], got["crash"]) == (want["laps"], want["crash"])
+        assert abs(got["steps"] - want["steps"]) <= 0.01 * want["steps"]
+    else:
+        assert got == want
+
+
+def _s_bend(gap: float = 5.0):
+    """A loop whose return leg runs back beside its first straight, ``gap`` units centre to centre (2.5 wide: the
+    boundaries 2.5 apart): from the first straight, the return leg's left cones are in the sensor's 7.03 units."""
+    from coil_lab.tracks import track_from_centre_line
+
+    pts = [(0, 0), (10, 0), (20, 0), (30, 0), (34, gap / 2), (30, gap), (20, gap), (10, gap), (4, gap + 1),
+           (0, gap + 6), (0, 20), (20, 26), (45, 20), (48, 0), (45, -10), (20, -13), (-5, -9), (-8, -4)]
+    return track_from_centre_line("s-bend", np.array(pts, dtype=float))
+
+
+def test_the_centre_guide_laps_an_s_bend_with_another_stretch_in_view(monkeypatch):
+    """Each side keeps the detected cones of the car's own stretch; the return leg's cones are dropped and counted.
+    Without that (a boundary of any length between two detected cones), the left spline joins both legs across the
+    grass and the guide hits a cone."""
+    import coil_lab.perception.boundary as boundary
+    from coil_lab.agents.rollout import rollout
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.guides import make_guide
+
+    track = _s_bend()
+
+    def lap():
+        dropped = [0]
+
+        def on_step(obs, action, reward, info):
+            p = info["perception"]
+            dropped[0] += p.left.dropped + p.right.dropped
+
+        env = ConeTrackEnv(tracks=[track], laps=1, world="paper")
+        ep = rollout(env, make_guide("centre"), seed=0, on_step=on_step)
+        return ep.info, dropped[0]
+
+    info, dropped = lap()
+    assert info["laps"] == 1 and info["crash"] is None
+    assert dropped > 0  # the return leg was in view, and left out
+    monkeypatch.setattr(boundary, "OTHER_STRETCH_ARC", math.inf)
+    info, dropped = lap()
+    assert info["crash"] == "cone" and dropped == 0

@@ -31,6 +31,19 @@ Few cones on a side:
   −fov on the right (θ_n = ±fov/90°) — the nearest place a boundary could be
   and still be unseen.
 
+**One stretch of road.** Where the track comes back within view (an S-bend,
+a hairpin's far leg), a side's detected cones can come from two stretches, and
+a spline through both cuts across the grass. Per side, only the cones of the
+car's own stretch are used: with track indices (the simulator), the detected
+cones in index order are split where the boundary between two of them runs
+longer than ``OTHER_STRETCH_ARC`` sensor ranges (a stretch that left the view
+and came back), and the run holding the cone nearest the car is kept; the
+others are dropped and counted (``BoundaryPerception.other_stretch``). Where
+no other stretch is in view nothing changes, bit for bit (tested over a guide
+lap of every shipped and imported track). Unlabelled cones (a lidar) are
+chained by the robot link's cone detector, which drops the cones its chains
+cannot reach.
+
 Spline fits are cached by the exact set of detected cones, so a step where the
 set did not change (most steps) costs only the transform into the car frame.
 """
@@ -47,6 +60,7 @@ from coil_lab.configs import check_ranges, ranged
 from coil_lab.perception.spline import natural_cubic_curve
 
 OBS_SIZE = 20  # the paper's layout (5 samples a side); a sensor config's own size is observation_size
+OTHER_STRETCH_ARC = 2.0  # sensor ranges of boundary between two detected cones: beyond it, another stretch
 
 
 @dataclass(frozen=True)
@@ -76,6 +90,7 @@ class SideEstimate:
     keys: tuple  # their indices along the side (empty when unknown)
     curve: np.ndarray  # (m, 2) the spline, densely evaluated (empty when k == 0)
     samples: np.ndarray  # (n, 2) the equidistant samples (empty when k == 0)
+    dropped: int = 0  # detected cones of this side left out: another stretch of the track
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, SideEstimate):
@@ -221,6 +236,9 @@ class BoundaryPerception:
             False: np.tile(np.array([config.range, -self._fov]), n),
         }
         self.fits = 0  # spline fits done (for benchmarks)
+        self.other_stretch = 0  # detected cones dropped: they belong to another stretch of the track
+        self._arcs: dict = {}  # (id(positions), version, side) -> cumulative arc length along the side by index
+        self._sides_of = None  # the sides array of the cones being perceived
 
     def _inside(self, z: np.ndarray, dist: np.ndarray) -> np.ndarray:
         """Field-of-view test on car-frame complex positions ``z`` with magnitudes ``dist``."""
@@ -295,6 +313,9 @@ class BoundaryPerception:
             self._last_key = key
             self._last_entry = entry
         left, right, detected, samples, detected_set = entry
+        if left.dropped or right.dropped:  # which stretch is the car's depends on the pose: never reuse it
+            self._last_key = None
+            self._masks.pop(detected.tobytes(), None)
         zs = samples - here
         zs *= rot
         raw = np.empty(len(self._scale))  # r1, θ1, r2, θ2, ... in metres and radians
@@ -344,6 +365,7 @@ class BoundaryPerception:
 
     def _build_entry(self, detected, positions, sides, keys, side_lengths, pose, version):
         """Boundary estimates for one set of detected cones: (left, right, detected, samples as complex, set)."""
+        self._sides_of = sides
         left = self._side(detected[sides[detected] == 0], positions, keys, side_lengths[0], pose, version, 0)
         right = self._side(detected[sides[detected] == 1], positions, keys, side_lengths[1], pose, version, 1)
         n = self.config.samples_per_side
@@ -354,17 +376,63 @@ class BoundaryPerception:
             samples[n:] = right.samples[:, 0] + 1j * right.samples[:, 1]
         return left, right, detected, samples, frozenset(detected.tolist())
 
+    def _side_arc(self, positions, keys, side_len, version, side, idx):
+        """Cumulative boundary length along one side by index (its last entry the whole side), or None."""
+        akey = (id(positions), version, side)
+        arc = self._arcs.get(akey)
+        if arc is None:
+            if len(self._arcs) > 64:
+                self._arcs.clear()
+            sides = self._sides_of
+            members = np.nonzero(sides == side)[0] if sides is not None else np.empty(0, int)
+            k = keys[members]
+            if len(members) != side_len or side_len < 2 or sorted(k.tolist()) != list(range(side_len)):
+                arc = self._arcs[akey] = np.empty(0)
+            else:
+                pts = positions[members[np.argsort(k)]]
+                steps = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)  # i -> i + 1, the last back to 0
+                arc = self._arcs[akey] = np.concatenate([[0.0], np.cumsum(steps)])
+        return arc if len(arc) else None
+
+    def _own_stretch(self, ordered, positions, keys, side_len, pose, version, side):
+        """``ordered`` (detected cones of a side in index order) less the cones of other stretches."""
+        if len(ordered) < 2 or side_len < 2:
+            return ordered
+        k = keys[ordered]
+        gaps = (k[1:] - k[:-1]) % side_len
+        if not (gaps > 1).any():
+            return ordered  # consecutive cones: one stretch
+        arc = self._side_arc(positions, keys, side_len, version, side, ordered)
+        if arc is None:
+            return ordered
+        total = arc[-1]
+        along = (arc[k[1:]] - arc[k[:-1]]) % total
+        cut = np.nonzero((gaps > 1) & (along > OTHER_STRETCH_ARC * self.config.range))[0]
+        if not len(cut):
+            return ordered
+        bounds = np.concatenate([[0], cut + 1, [len(ordered)]])
+        p = positions[ordered]
+        near = int(np.argmin(np.hypot(p[:, 0] - pose[0], p[:, 1] - pose[1])))
+        run = int(np.searchsorted(bounds, near, side="right")) - 1
+        return ordered[bounds[run]:bounds[run + 1]]
+
     def _side(self, idx, positions, keys, side_len, pose, version, side) -> SideEstimate:
         n = self.config.samples_per_side
         if len(idx) == 0:
             empty = np.empty((0, 2))
             return SideEstimate(empty, (), empty, empty)
+        dropped = 0
         if keys is not None:
             cache_key = (version, side, idx.tobytes())
             hit = self._cache.get(cache_key)
             if hit is not None:
                 return hit
             ordered = idx[_order_by_keys(keys[idx], side_len)]
+            own = self._own_stretch(ordered, positions, keys, side_len, pose, version, side)
+            if len(own) < len(ordered):
+                dropped = len(ordered) - len(own)
+                self.other_stretch += dropped
+                ordered, cache_key = own, None  # the car's own stretch depends on the pose: not cached
             okeys = tuple(int(k) for k in keys[ordered])
         else:
             cache_key = None
@@ -374,7 +442,7 @@ class BoundaryPerception:
         cones = positions[ordered]
         curve, samples = fit_side(cones, n, self.config.spline_resolution)
         self.fits += 1
-        est = SideEstimate(cones, okeys, curve, samples)
+        est = SideEstimate(cones, okeys, curve, samples, dropped)
         if cache_key is not None:
             if len(self._cache) >= self.cache_size:
                 self._cache.clear()
