@@ -396,6 +396,9 @@ def _clone_hint(features, obs, share: float) -> str:
     if np.mean([np.allclose(a, b, atol=1e-6) for a, b in zip(base, got["mirror"], strict=True)]) > 0.9:
         return ("Your numbers are the same for a bend and its mirror image, so the forest cannot tell a left bend "
                 "from a right one: give it the angles (θ) of the boundary samples, or a number you compute from them.")
+    if same("left angles") and same("right angles"):
+        return ("Your numbers use no angle θ of the boundary samples, and the angles are what say where the track "
+                "goes: give the forest both sides' angles (obs[1::2]), or a number you compute from them.")
     for side in ("right", "left"):
         if same(f"{side} side"):
             return (f"Your numbers ignore the {side} side's samples: a bend shows on both sides, and the clone "

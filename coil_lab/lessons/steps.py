@@ -422,10 +422,31 @@ def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
     report = next((p for p in (Path("results/paper-quick/report.md"), Path("docs/results/paper-quick/report.md"))
                    if p.exists()), None)
     if report is not None:
-        _say(f"\nThe paper-world reproduction ({report}), its verdicts:")
-        text = report.read_text().split("## Verdicts", 1)[-1].split("##", 1)[0]
-        for line in text.strip().splitlines()[2:]:
-            _say("  " + " | ".join(c.strip() for c in line.strip("|").split("|")[:2]))
+        _report_6(report)
+
+
+def _report_6(report: Path) -> None:
+    """The reproduction's verdicts with their p-values, and its test of the head start (first 3-lap episode)."""
+    import re
+
+    full = report.read_text(encoding="utf-8")
+    _say(f"\nThe paper-world reproduction ({report}), its verdicts (claim | verdict at α = 0.05 | evidence):")
+    text = full.split("## Verdicts", 1)[-1].split("\n## ", 1)[0]
+    for line in text.strip().splitlines()[2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        _say("  " + " | ".join(cells[:3]))
+    steps = full.split("## Steps to the first 3-lap episode", 1)
+    if len(steps) == 2:
+        section = steps[1].split("\n## ", 1)[0]
+        medians = [f"{c[0]} {c[2]}" for c in ([x.strip() for x in row.strip().strip("|").split("|")]
+                                              for row in section.splitlines() if row.startswith("| ")) if
+                   len(c) > 2 and c[0] not in ("method", "---")]
+        p = re.findall(r"p = ([0-9.e-]+)", section)
+        if medians and p:
+            verdict = "sooner, significantly" if float(p[-1].rstrip(".")) < 0.05 else "not significantly sooner"
+            _say(f"  the first 3-lap episode (median steps over the seeds): {', '.join(medians)}; one-sided Welch "
+                 f"p = {p[-1].rstrip('.')}: COIL gets there {verdict} (the head start; Figure 6's verdict above is "
+                 "about the mean reward, a different claim)")
 
 
 # ---------------------------------------------------------------- 7

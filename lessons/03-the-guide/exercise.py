@@ -7,8 +7,8 @@ Write a rule of your own that drives using ONLY the observation: 20 numbers,
 normalised (r_n = 2r/7.03 − 1, θ_n = θ/90°; θ > 0 means to the left).
 
 Return a steering angle in degrees, between -80 and 80 (positive = left).
-Your rule passes when it drives one lap of a test track and of a training
-track without touching a cone.
+Your rule passes when it drives one lap of the test track lagoon and of each
+of the 7 training tracks without touching a cone.
 
 Ideas: the middle of the track ahead is between a left sample and the right
 sample with the same number; its angle tells you where to steer. Try a

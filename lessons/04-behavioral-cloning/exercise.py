@@ -5,7 +5,8 @@ the guide did. `features` turns one observation (20 numbers: [r1, θ1, ...,
 r5, θ5] of the left boundary samples, then the right's, normalised to
 [-1, 1]) into the numbers the forest learns from. The check collects the
 centre guide's demonstrations on two training tracks, fits a forest on your
-features, and lets it drive one lap of an unseen test track.
+features, and lets it drive one lap of each of the 3 unseen test tracks and
+of the 2 tracks it was shown.
 
 Right now the forest sees a single number: the distance to the first left
 sample. Can it drive with that? Which numbers does it need? Try the 10
