@@ -239,6 +239,15 @@ class Actions:
     def help_flip(self) -> None:
         self.help_page = 1 - self.help_page
 
+    def record_laps(self) -> None:
+        self.my_laps.toggle()
+
+    def clone_me(self) -> None:
+        self.my_laps.clone_me()
+
+    def open_learn(self) -> None:
+        self.my_laps.learn()
+
     def escape(self) -> None:
         """Esc closes what is open first (the quit question, a list, a file dialog, the help); then asks to quit."""
         if self.quit_question is not None:

@@ -133,6 +133,9 @@ class App(Actions):
         self.joysticks: dict = {}
         self.toasts: list[list] = []
         self.recorder: Recorder | None = None
+        from coil_lab.app.my_laps import MyLaps
+
+        self.my_laps = MyLaps(self)  # your laps as demonstrations, your clone, Learn mode (K, B, F4)
         self._writers: list = []  # GIFs being written in the background
         self._editors: dict = {}  # resolved track path -> the editor process this app started on it
         self.t = 0.0  # wall time the app has run (sum of frame dts)
@@ -431,6 +434,9 @@ class App(Actions):
         self.painter.relayout(self)
         view = self.screen.subsurface(self.view_rect)
         self.painter.draw(self, view)
+        self.my_laps.step()
+        if not self.headless:
+            self.my_laps.draw_badge(view, self.painter.plan.free.centerx - text.px(120), text.px(40))
         self._record_frame(dt)
         self._draw_widgets(dt)
         if not self.headless:

@@ -76,6 +76,7 @@ class CarRun:
         self.total_steps = 0
         self.human_steps = 0  # control steps a person drove, over every episode (the quit question asks)
         self._log_offset = 0.0  # total simulated time of earlier episodes (log timestamps)
+        self.demo = None  # a DemoRecorder taking the steps you drive (coil_lab.app.my_laps)
         self.reset(first=True)
 
     # ------------------------------------------------------------------ properties
@@ -204,6 +205,7 @@ class CarRun:
             return
         suggestions = self.suggestions
         position = self.pose[:2]
+        seen = self.obs
         if self.human_driving:
             human, agent = float(self.human.act(self.obs, self.info)), None
             command = human
@@ -215,6 +217,11 @@ class CarRun:
             if reported:
                 suggestions = tuple(reported)
         self.obs, reward, terminated, truncated, self.info = self.env.step([command])
+        if self.demo is not None:
+            if human is not None:
+                self.demo.add(seen, human, int(self.info["laps"]))
+            elif self.demo.recording:
+                self.demo.unfinished = f"lap {int(self.info['laps']) + 1} was not all yours (the driver drove part)"
         self._record(suggestions, agent, human, reward, position)
         self.suggestions = self._own_suggestions()
         if terminated or truncated:
@@ -244,6 +251,8 @@ class CarRun:
         self.pose = self.world.pose
 
     def _episode_over(self) -> None:
+        if self.demo is not None:
+            self.demo.episode_over(self.info["crash"], int(self.info["laps"]), bool(self.info["is_success"]))
         if self.info["crash"]:
             self.state = "crashed"
             self.crashes += 1

@@ -37,6 +37,14 @@ def build_keymap(app) -> KeyMap:
     km.add("wheel", "H", "take the wheel / hand it back to the driver", h("take_or_hand_back"), section=s)
     km.note("gamepad", "stick steers, button A takes / hands back the wheel", section=s)
 
+    s = "Your laps as the guide"
+    km.add("record_laps", "K", "record the laps you drive as demonstrations (K again stops at the lap line; "
+           "saved to my-laps.npz)", h("record_laps"), section=s)
+    km.add("clone_me", "B", "clone me: Behavioral Cloning on your saved laps (about 5 s) -> runs/me.skops",
+           h("clone_me"), section=s)
+    km.add("learn", "F4", "Learn: watch COIL and RL train live (with your clone as COIL's guide once you have one)",
+           h("open_learn"), section=s)
+
     s = "Simulation"
     km.add("pause", "Space", "pause / resume", h("toggle_pause"), section=s)
     km.add("step", "N", "one control step (pauses)", h("single_step"), section=s)

@@ -42,6 +42,7 @@ class AppOptions:
     fullscreen: bool = False  # open full screen (F11 toggles)
     adaptive: bool | None = None  # drop optional detail when frames cost too much; None: unless fixed_dt is set
     lesson: int | None = None  # open the lesson menu on this lesson (``python main.py lesson N``)
+    demos_out: str = "my-laps.npz"  # where K saves your laps as demonstrations (coil_lab.app.my_laps)
 
 
 POLICY_HELP = ("coil, ppo, bc, guide:NAME (centre, racing, straights, noisy:SIGMA, random), human, "
@@ -98,8 +99,11 @@ def add_commands(sub, func=None) -> None:
     _common(p)
     p.set_defaults(func=func, mode="watch")
 
-    p = sub.add_parser("drive", help="open the app: drive the track yourself, reward shown as you drive")
+    p = sub.add_parser("drive", help="open the app: drive the track yourself, reward shown as you drive; "
+                                     "K records your laps as demonstrations")
     _common(p, record=False)
+    p.add_argument("--demos-out", default="my-laps.npz",
+                   help="where K saves your laps as demonstrations, the .npz `demos` writes (default my-laps.npz)")
     p.set_defaults(func=func, mode="drive", policy="human")
 
     p = sub.add_parser("compare", help="open the app: several drivers on one track as ghost cars, with lap times")
@@ -140,7 +144,7 @@ def options_from_args(args) -> AppOptions:
     return AppOptions(mode=args.mode, drivers=drivers, track=track, laps=args.laps, time_warp=time_warp,
                       guides=[g.strip() for g in args.guides.split(",") if g.strip()]
                       if args.guides else None, sidebar=not args.no_sidebar, follow=not args.free_camera,
-                      seed=args.seed, **window)
+                      seed=args.seed, demos_out=getattr(args, "demos_out", None) or "my-laps.npz", **window)
 
 
 def _ui_scale(value):

@@ -33,6 +33,9 @@ def losses(app) -> list[str]:
             out.append(f"your drive on {run.track.name} ({seconds:.0f} s at the wheel, "
                        f"{laps} lap{'s' if laps != 1 else ''} in all) and its event log")
             break
+    laps = app.my_laps.loss() if hasattr(app, "my_laps") else None
+    if laps:
+        out.append(laps)
     job = app.lessons.job
     if job is not None and job.code is None:
         out.append(f"`python main.py {' '.join(job.argv)}`, still running (the lesson menu started it)")
