@@ -1,6 +1,6 @@
 """Malformed inputs, the way an attacker or a clumsy user makes them, and what COIL Lab does with each.
 
-    python benchmarks/fuzz_inputs.py [--tracks 300] [--seed 0] [--timeout 20] [--only tracks,models,cli]
+    python benchmarks/fuzz_inputs.py [--tracks 300] [--seed 0] [--timeout 20] [--only tracks,models,cli,third,args]
 
 Generates, in a temporary folder:
 
@@ -16,7 +16,12 @@ Generates, in a temporary folder:
   metadata (wrong algorithm, non-dict observation, missing action keys,
   low == high, a forest with 40 inputs, ...), each tried with ``eval`` and
   with ``watch --record``;
-* wrong command lines.
+* wrong command lines;
+* the third hardening pass (``third``): results folders copied from runs/paper-scale with one field changed
+  (``report``), settings beyond what can run, outputs that cannot be written, a settings.json the app must
+  survive, track names that a working folder could hide or a comma could split (:func:`third_pass_cases`);
+* every option of a command given each hostile value in turn (``args``: NaN, inf, -1, 0, 1e308, a 400-digit
+  integer, empty, a directory, /dev/zero; :func:`argument_cases`).
 
 Each case runs ``python main.py ...`` in a worker process (``coil_lab.cli.main``
 with a timeout) and is classed: *clean error* (exit code 2 and at most one
@@ -666,9 +671,12 @@ def _run_main(argv: list[str], marker: str | None) -> dict:
             "marker": bool(marker and os.path.exists(marker))}
 
 
-def _worker(conn, argv, marker):
+def _worker(conn, argv, marker, env=None, cwd=None):
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    os.environ.update(env or {})
+    if cwd:
+        os.chdir(cwd)
     try:
         conn.send(_run_main(argv, marker))
     except BaseException as exc:  # noqa: BLE001 - e.g. an unpicklable result
@@ -682,9 +690,9 @@ class Runner:
         self.timeout = timeout
         self.ctx = mp.get_context("fork")
 
-    def run(self, argv: list[str], marker: str | None = None) -> dict:
+    def run(self, argv: list[str], marker: str | None = None, env: dict | None = None, cwd=None) -> dict:
         parent, child = self.ctx.Pipe(duplex=False)
-        proc = self.ctx.Process(target=_worker, args=(child, argv, marker))
+        proc = self.ctx.Process(target=_worker, args=(child, argv, marker, env, str(cwd) if cwd else None))
         t0 = time.perf_counter()
         proc.start()
         child.close()
@@ -713,7 +721,10 @@ def _is_warning(line: str) -> bool:
 
 
 def classify(result: dict, expect: str) -> str:
-    """``code executed``, ``hang``, ``traceback``, ``clean error``, ``fine`` or ``broken``."""
+    """``code executed``, ``hang``, ``traceback``, ``clean error``, ``fine`` or ``broken``.
+
+    ``expect``: ``"refuse"``, ``"ok"`` (``"load"``: a model that must load), or ``"any"`` (a clean refusal or a
+    run that worked are both correct handling: hostile values given to every option)."""
     if result.get("marker"):
         return "code executed"
     if result.get("hang"):
@@ -753,6 +764,187 @@ def track_broken(path: Path, name: str, steps: int = 30) -> bool:
     return False
 
 
+# ============================================================================ the third pass
+PAPER_SCALE = ROOT / "runs" / "paper-scale"
+
+
+def _tampered(tmp: Path, name: str, run: str, change) -> Path:
+    """A copy of runs/paper-scale (its manifest and every result.json) with ``change`` applied to one file."""
+    root = tmp / "results" / name
+    (root / "runs").mkdir(parents=True)
+    shutil.copy(PAPER_SCALE / "manifest.json", root / "manifest.json")
+    for result in (PAPER_SCALE / "runs").glob("*/result.json"):
+        (root / "runs" / result.parent.name).mkdir()
+        shutil.copy(result, root / "runs" / result.parent.name / "result.json")
+    path = root / "manifest.json" if run == "manifest" else root / "runs" / run / "result.json"
+    data = change(json.loads(path.read_text(encoding="utf-8")))
+    path.write_text(data if isinstance(data, str) else json.dumps(data), encoding="utf-8")
+    return root
+
+
+def _with(path: str, value):
+    def change(data):
+        obj, keys = data, path.split(".")
+        for k in keys[:-1]:
+            obj = obj[int(k)] if k.isdigit() else obj[k]
+        obj[keys[-1]] = value
+        return data
+    return change
+
+
+def third_pass_cases(tmp: Path) -> list[dict]:
+    """The third hardening pass's hostile inputs, by kind (at least 3 each): ``{"kind", "name", "argv", "expect",
+    "say"(a text the output must hold), "env", "cwd"}``."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    cases: list[dict] = []
+
+    def add(kind, name, argv, expect, say=None, env=None, cwd=None):
+        cases.append({"kind": kind, "name": name, "argv": argv, "expect": expect, "say": say, "env": env,
+                      "cwd": cwd})
+
+    # results folders: report leaves the run out by name, with the field; an invalid manifest is refused
+    if PAPER_SCALE.is_dir():
+        for name, run, change, field in [
+            ("result {}", "eval-coil-s4-train", lambda d: {}, "kind: missing"),
+            ("reward NaN", "eval-coil-s1-test", _with("trials.0.reward", math.nan), "trials[0].reward: not a finite"),
+            ("reward 1e308", "eval-rl-s1-test", _with("trials.0.reward", 1e308), "trials[0].reward: 1e+308 is out"),
+            ("negative lap", "eval-coil-s2-test", _with("trials.1.lap_times", [-7045.79]),
+             "trials[1].lap_times[0]: -7045.79"),
+            ("label a list", "train-rl-s1", _with("label", ["rl"]), "label: not a non-empty string"),
+            ("seed a word", "train-rl-s2", _with("seed", "one"), "seed: not an integer"),
+            ("folds null", "bc-tracks", _with("folds", None), "folds: not a list"),
+        ]:
+            root = _tampered(tmp, name.replace(" ", "-"), run, change)
+            add("results folder", name, ["report", str(root)], "ok", f"left out {run}: invalid result.json ({field}")
+        for name, change, field in [("config a list", _with("config", [1]), "config: not an object"),
+                                    ("world an object", _with("config.world", {}), "config.world: not a non-empty")]:
+            root = _tampered(tmp, name.replace(" ", "-"), "manifest", change)
+            add("results folder", f"manifest {name}", ["report", str(root)], "refuse", field)
+    # settings beyond what can run
+    train = ["train", "--method", "coil", "-o", str(tmp / "m"), "--no-progress"]
+    for name, extra, say in [("n_epochs 1e12", ["--set", "n_epochs=1e12"], "n_epochs must be at most 1,000"),
+                             ("n_steps 1e12", ["--set", "n_steps=1e12"], "n_steps must be at most 65,536"),
+                             ("n_envs 1000", ["--n-envs", "1000"], "n_envs must be a whole number 1..64"),
+                             ("batch_size 1e9", ["--set", "batch_size=1e9"], "batch_size must be at most"),
+                             ("steps 10**400", ["--steps", "9" * 400], "--steps")]:
+        add("run settings", name, train + extra, "refuse", say)
+    for name, cfg, say in [("methods [1]", {"methods": [1]}, "methods = '[1]'"),
+                           ("methods null", {"methods": None}, "methods = 'None'"),
+                           ("unknown train track", {"train_tracks": "nowhere"}, "no such track")]:
+        path = tmp / f"sweep-{len(cases)}.json"
+        path.write_text(json.dumps(cfg), encoding="utf-8")
+        add("run settings", f"reproduce {name}", ["reproduce", "--scale", "smoke", "--quiet", "--config", str(path),
+                                                  "--out", str(tmp / "sweep-out")], "refuse", say)
+    # outputs checked before the work
+    afile = tmp / "a-file"
+    afile.write_text("x")
+    add("outputs", "lesson --out a file", ["lesson", "2", "--headless", "--quick", "--out", str(afile)], "refuse",
+        "is not a directory")
+    add("outputs", "lesson --out /proc", ["lesson", "2", "--headless", "--quick", "--out", "/proc/self/nope"],
+        "refuse", "cannot write")
+    add("outputs", "eval --json newline", ["eval", "--policy", "guide:centre", "--tracks", "lagoon", "--json",
+                                           str(tmp / "a\nb.json")], "refuse", "control character")
+    add("outputs", "report into a file", ["report", str(afile)], "refuse", "is not a directory")
+    # a settings.json the app must survive (the default used, said in the HUD)
+    for i, value in enumerate(['"big"', "[2]", "NaN", "1e308"]):
+        folder = tmp / f"config-{i}"
+        folder.mkdir()
+        (folder / "settings.json").write_text('{"app": {"ui_scale": ' + value + "}}", encoding="utf-8")
+        add("app settings", f"ui_scale {value}", ["editor", "lagoon", "--screenshot", str(tmp / f"e{i}.png")], "ok",
+            env={"COIL_LAB_CONFIG_DIR": str(folder)})
+    # track names: a working folder never hides a shipped track, a comma path can be given
+    cwd = tmp / "cwd"
+    cwd.mkdir()
+    (cwd / "lagoon").mkdir()
+    (cwd / "harbour").write_text("not a track")
+    shipped = ROOT / "tracks" / "delta.json"
+    if shipped.is_file():
+        shutil.copy(shipped, cwd / "a,b.json")
+    add("track names", "folder lagoon/ in cwd", ["tracks", "show", "lagoon"], "ok", "lagoon", cwd=cwd)
+    add("track names", "file harbour in cwd", ["demo", "--track", "harbour", "--laps", "1"], "ok", "harbour", cwd=cwd)
+    add("track names", "./harbour is the file", ["tracks", "show", "./harbour"], "refuse", "not valid JSON", cwd=cwd)
+    add("track names", "a comma path", ["tracks", "show", "a,b.json"], "ok", "delta", cwd=cwd)
+    add("track names", "a quoted comma path in a list", ["demo", "--track", '"a,b.json",lagoon', "--laps", "1"], "ok",
+        "delta", cwd=cwd)
+    add("track names", "an unterminated quote", ["demo", "--track", '"a,b.json', "--laps", "1"], "refuse",
+        "double quotes", cwd=cwd)
+    return cases
+
+
+# every option of a command, given each of these in turn ({dir}: a directory)
+HOSTILE = ("nan", "inf", "-1", "0", "1e308", "9" * 400, "", "{dir}", "/dev/zero")
+
+
+def argument_cases(command: list[str], base: list[str], tmp: Path) -> list[tuple[str, list[str]]]:
+    """``(name, argv)`` for every option of ``command`` (``["tracks", "generate"]``) that takes a value, given each
+    :data:`HOSTILE` value in turn over ``base`` (a command line that works). Each must be refused in one line or
+    handled correctly (expectation ``"any"``): never a traceback or a hang."""
+    from coil_lab.cli.entry import build_parser
+
+    sub = build_parser()
+    for word in command:
+        sub = next(a for a in sub._actions if isinstance(a, argparse._SubParsersAction)).choices[word]
+    tmp.mkdir(parents=True, exist_ok=True)
+    cases = []
+    positionals = [a for a in sub._actions if not a.option_strings and not isinstance(a, argparse._SubParsersAction)]
+    if len(positionals) == 1 and positionals[0].nargs is None:  # one positional, the last word of base
+        for value in HOSTILE:
+            v = value.replace("{dir}", str(tmp))
+            shown = {"9" * 400: "10**400", "": "''", str(tmp): "a directory"}.get(v, v)
+            cases.append((f"{' '.join(command)} {positionals[0].dest.upper()} {shown}", base[:-1] + [v]))
+    for action in sub._actions:
+        if not action.option_strings or action.nargs == 0 or "-h" in action.option_strings:
+            continue
+        flag = max(action.option_strings, key=len)
+        kept, skip = [], False
+        for arg in base:  # the option's own value in base is replaced
+            if skip:
+                skip = False
+                continue
+            if arg in action.option_strings:
+                skip = True
+                continue
+            kept.append(arg)
+        for value in HOSTILE:
+            v = value.replace("{dir}", str(tmp))
+            shown = {"9" * 400: "10**400", "": "''", str(tmp): "a directory"}.get(v, v)
+            cases.append((f"{' '.join(command)} {flag} {shown}", kept + [f"{flag}={v}"]))
+    return cases
+
+
+# (command, a cheap command line that works) whose every option the table fuzzes
+ARGUMENT_COMMANDS = [
+    (["tracks", "generate"], ["tracks", "generate", "--seed", "1", "-o", "{tmp}/g.json"]),
+    (["demo"], ["demo", "--track", "lagoon", "--laps", "1"]),
+    (["report"], ["report", "{results}"]),
+    (["train"], ["train", "--method", "coil", "--steps", "64", "--n-envs", "1", "--vec", "dummy", "--eval-tracks",
+                 "none", "--no-progress", "-o", "{tmp}/m"]),
+]
+
+
+def run_third(runner, tmp: Path, record, commands=None, areas=("third", "args")) -> None:
+    """Runs :func:`third_pass_cases` (area ``third``) and :func:`argument_cases` of ``commands`` (default
+    :data:`ARGUMENT_COMMANDS`; area ``args``), recording each (``record(area, name, outcome, result)``)."""
+    for case in third_pass_cases(tmp / "third") if "third" in areas else []:
+        result = runner.run(case["argv"], env=case["env"], cwd=case["cwd"])
+        outcome = classify(result, case["expect"])
+        said = result.get("out", "") + result.get("err", "")
+        if outcome in ("fine", "clean error") and case["say"] and case["say"] not in said:
+            outcome = "broken"
+        record(case["kind"], case["name"], outcome, result)
+    for command, base in (ARGUMENT_COMMANDS if commands is None else commands) if "args" in areas else []:
+        folder = tmp / "args" / "-".join(command)
+        folder.mkdir(parents=True, exist_ok=True)
+        if command == ["report"]:
+            if not PAPER_SCALE.is_dir():
+                continue
+            base = [str(_tampered(folder, "copy", "demos", lambda d: d)) if a == "{results}" else a for a in base]
+        argv = [a.replace("{tmp}", str(folder)) for a in base]
+        for name, case_argv in argument_cases(command, argv, folder / "a-dir"):
+            result = runner.run(case_argv)
+            record(f"every option of {' '.join(command)}", name, classify(result, "any"), result)
+
+
 COLUMNS = ("clean error", "fine", "broken", "traceback", "hang", "code executed")
 
 
@@ -769,7 +961,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tracks", type=int, default=860, help="randomly damaged track files (default 860)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds before a case counts as a hang")
-    ap.add_argument("--only", default="tracks,models,cli")
+    ap.add_argument("--only", default="tracks,models,cli,third,args",
+                    help="areas: tracks, models, cli, third (the third pass's kinds), args (every option's values)")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every case that is not clean / fine")
     args = ap.parse_args(argv)
     areas = set(args.only.split(","))
@@ -833,6 +1026,8 @@ def main(argv=None) -> int:
             for name, argv, expect in cli_cases(tmp / "cli"):
                 result = runner.run(argv)
                 record("CLI arguments", name, classify(result, expect), result)
+        if "third" in areas or "args" in areas:
+            run_third(runner, tmp, record, areas=tuple(areas))
     finally:
         with contextlib.suppress(OSError):
             os.chmod(tmp / "cli" / "readonly", 0o755)

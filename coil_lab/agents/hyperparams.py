@@ -40,6 +40,8 @@ MAX_EPOCHS = 1000
 EPOCHS_WHY = "each epoch is a pass over the whole rollout: 1000 already take minutes per update (the paper's PPO makes 10)"
 MAX_GRADIENT_STEPS = 1000
 GRADIENT_WHY = "gradient steps after each rollout; 1000 per step of the environment is already hours per 1000 steps"
+MAX_TRAIN_STEPS = 10**10
+TRAIN_STEPS_WHY = "the most a sweep trains; at this lab's 1,700 steps a second that is two months"
 MAX_BUFFER = 10_000_000
 BUFFER_WHY = "the replay buffer holds two observations a transition: 10,000,000 is about 2 GB"
 

@@ -52,12 +52,22 @@ def output_problem(path, kind: str = "file") -> str | None:
     Nothing is created: missing parent folders are fine when the nearest
     existing one is a writable directory (the writers create the rest).
     """
+    try:
+        return _output_problem(path, kind)
+    except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL byte
+        return f"cannot use this path ({getattr(exc, 'strerror', None) or exc})"
+
+
+def _output_problem(path, kind: str) -> str | None:
     if not str(path).strip():
         return "an empty path names no file or folder"
     if any(ord(c) < 32 or ord(c) == 127 for c in str(path)):
         return ("the path holds a newline or another control character (a pasting slip?); such a name breaks "
                 "every log and listing that shows it: name the output without one")
     p = Path(path)
+    longest = max((len(part.encode("utf-8", "surrogateescape")) for part in p.parts), default=0)
+    if longest > 255:
+        return f"a file or folder name is at most 255 bytes, and one here has {longest:,}"
     if kind == "file" and (p.exists() or p.is_symlink()):
 
         problem = _special(p)
@@ -82,7 +92,8 @@ def output_problem(path, kind: str = "file") -> str | None:
 def shown_path(path) -> str:
     """``path`` as one line can show it: as it is, or quoted with escapes when it holds a control character."""
     text = str(path)
-    return ascii(text) if any(ord(c) < 32 or ord(c) == 127 for c in text) else text
+    text = ascii(text) if any(ord(c) < 32 or ord(c) == 127 for c in text) else text
+    return text if len(text) <= 200 else text[:100] + "..." + text[-40:]
 
 
 def check_output_file(path, what: str = "output") -> None:
@@ -168,7 +179,9 @@ def check_train_args(args) -> None:
         need(math.isfinite(args.test_fraction) and 0 <= args.test_fraction < 1,
              f"--test-fraction {args.test_fraction}: must be at least 0 and below 1")
     else:
-        need(args.steps >= 1, f"--steps {args.steps}: at least 1")
+        need(1 <= args.steps <= hyperparams.MAX_TRAIN_STEPS,
+             f"--steps {str(args.steps)[:20]}{'...' if len(str(args.steps)) > 20 else ''}: 1 to "
+             f"{hyperparams.MAX_TRAIN_STEPS:,} ({hyperparams.TRAIN_STEPS_WHY})")
         try:
             hyperparams.check_n_envs(args.n_envs)  # the table the API checks n_envs with
         except hyperparams.HyperparameterError as exc:

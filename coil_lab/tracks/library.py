@@ -91,12 +91,16 @@ def load_track(name_or_path: str | os.PathLike) -> Track:
     ``lagoon/`` or a file ``harbour`` there does not hide it); a path is a path: ``./harbour`` for that file.
     """
     text = str(name_or_path)
-    if not looks_like_path(text) and text.strip():
-        shipped = tracks_dir() / f"{text}.json"
-        if shipped.is_file():
-            return _load_cached(str(shipped), shipped.stat().st_mtime).copy()
-    path = Path(text)
-    if not path.exists():
+    try:
+        if not looks_like_path(text) and text.strip():
+            shipped = tracks_dir() / f"{text}.json"
+            if shipped.is_file():
+                return _load_cached(str(shipped), shipped.stat().st_mtime).copy()
+        path = Path(text)
+        found = path.exists()
+    except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL byte
+        raise TrackError(f"no such track ({getattr(exc, 'strerror', None) or exc})", text[:60]) from None
+    if not found:
         raise TrackError(f"no such track; shipped tracks are: {', '.join(track_names())}", text)
     return _load_cached(str(path), path.stat().st_mtime).copy()
 
