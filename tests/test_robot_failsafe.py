@@ -517,11 +517,7 @@ def test_the_k_d_tree_chains_classify_as_the_quadratic_ones():
             centres = np.vstack([np.column_stack([x, 0.2 + 0.02 * x * x]), np.column_stack([x, -0.2 + 0.02 * x * x]),
                                  centres[: n - 2 * (n // 2)]])
         link = float(rng.uniform(0.1, 0.6))
-        assert _classify_by_side(centres, link, drop_unreached=False).tolist() == \
-            _quadratic_classify_by_side(centres, link).tolist(), trial
-        dropped = _classify_by_side(centres, link)
-        kept = dropped >= 0
-        assert (dropped[kept] == _quadratic_classify_by_side(centres, link)[kept]).all(), trial
+        assert _classify_by_side(centres, link).tolist() == _quadratic_classify_by_side(centres, link).tolist(), trial
 
 
 @pytest.mark.parametrize("returns", [720, 2000, 8000, 20000, 30000])
@@ -704,24 +700,3 @@ def test_the_centre_guide_laps_an_s_bend_with_another_stretch_in_view(monkeypatc
     monkeypatch.setattr(boundary, "OTHER_STRETCH_ARC", math.inf)
     info, dropped = lap()
     assert info["crash"] == "cone" and dropped == 0
-
-
-def test_the_lidar_link_drops_the_cones_of_another_stretch_in_view():
-    """From a lidar: the return leg of an S-bend 0.75 m beside the car's own (paper world at 0.15 m a unit: a
-    0.375 m wide track, cones 0.24 m apart). The chains from the car reach only its own stretch; the return leg's
-    cones ahead are dropped and counted, not put on the left."""
-    from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig
-    from coil_lab.robot.virtual import raycast
-
-    r = 0.01425
-    xs = np.arange(0.0, 1.0, 0.24)
-    left = np.column_stack([xs, np.full(len(xs), 0.1875)])
-    right = np.column_stack([xs, np.full(len(xs), -0.1875)])
-    other = np.column_stack([np.arange(0.3, 1.0, 0.24), np.full(3, 0.5625)])
-    centres = np.vstack([left, right, other])
-    d = raycast((0.0, 0.0), 0.0, centres, np.full(len(centres), r), 1440, 12.0)
-    scan = [(47, 360.0 * k / 1440, x * 1000.0 if np.isfinite(x) else 0.0) for k, x in enumerate(d)]
-    cones = ConeDetector(ConeDetectorConfig(cone_radius_m=r, max_range_m=1.6)).detect(scan)
-    assert cones.other_stretch == len(other)
-    assert len(cones.left) == len(left) and np.allclose(cones.left[:, 1], 0.1875, atol=0.01)
-    assert len(cones.right) == len(right)

@@ -16,9 +16,7 @@
 5. **Left / right**: ``"side"`` — chains grown from the nearest cone on each
    side of the car, each taking the nearest unassigned cone within
    ``link_max_m`` of its last one (so a bend's far cones stay on their side;
-   the neighbours within reach come from a k-d tree, so this is n log n); a
-   cone no chain reaches (another stretch of the track in view, clutter) is
-   dropped and counted (``Cones.other_stretch``);
+   the neighbours within reach come from a k-d tree, so this is n log n);
    ``"size"`` — by apparent size, nearer ``left_radius_m`` or
    ``right_radius_m`` (two cone sizes, as the paper authors' robot told small
    from big cones).
@@ -103,7 +101,6 @@ class Cones:
     rejected: int  # clusters too large to be a cone
     dropped_returns: int = 0  # returns beyond MAX_RETURNS (the farthest), not looked at
     dropped_cones: int = 0  # cone candidates beyond MAX_CONES (the farthest), not classified
-    other_stretch: int = 0  # cones no left/right chain reaches from the car (another stretch, clutter): dropped
 
 
 def scan_to_points(scan, mount: LidarMount = LidarMount(), min_range_m: float = 0.02,
@@ -171,17 +168,14 @@ def fit_circle_known_radius(points: np.ndarray, radius: float, origin=(0.0, 0.0)
     return c
 
 
-def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0,
-                      drop_unreached: bool = True) -> np.ndarray:
+def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0) -> np.ndarray:
     """0 = left, 1 = right: chains grown from the nearest cone on each side of the car's heading.
 
     Each chain repeatedly takes the free cone nearest its last one, within
     ``link_max`` and within ``max_turn_deg`` of the chain's direction (at first
     the car's heading): a boundary bends gently from cone to cone, while a jump
     across the track to the other side is a sharp turn. The shortest such step
-    of either chain is taken first. Cones no chain reaches go by the sign of y, but with ``drop_unreached``
-    those ahead of the car (where the perception looks) are -1: another stretch of the track, or clutter,
-    which the link drops.
+    of either chain is taken first. Cones no chain reaches go by the sign of y.
     """
     n = len(centres)
     sides = np.full(n, -1)
@@ -220,8 +214,6 @@ def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float 
         m = max(d, 1e-12)
         chain[1], chain[2], chain[3] = j, (xs[j] - xs[chain[1]]) / m, (ys[j] - ys[chain[1]]) / m
     rest = sides < 0
-    if drop_unreached:  # ahead of the car, where the perception looks: dropped; beside and behind: by y
-        rest &= centres[:, 0] <= 0
     sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
     return sides
 
@@ -331,4 +323,4 @@ class ConeDetector:
                                            origin)
         sides = sides[idx] if sides is not None else _classify_by_side(centres, self.link_distance())
         return Cones(centres[sides == 0], centres[sides == 1], n, len(starts), rejected, dropped_returns,
-                     dropped_cones, int((sides < 0).sum()))
+                     dropped_cones)
