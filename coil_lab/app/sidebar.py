@@ -195,6 +195,9 @@ class Sidebar:
         self._heading("Record")
         self._buttons([("PNG", "shot", "P: save a screenshot (PNG)"), ("GIF", "gif", "V: start / stop a GIF"),
                        ("MP4", "mp4", "Shift+V: start / stop an MP4")])
+        self._buttons([("My laps", "record_laps", "K: record the laps you drive as demonstrations"),
+                       ("Clone me", "clone_me", "B: Behavioral Cloning on your laps (about 5 s)"),
+                       ("Learn live", "learn", "F4: watch COIL and RL train live, side by side")], h=text.px(26))
         self._buttons([("Help (F1)", "help", "keys, and what is on screen"),
                        ("Lessons (F3)", "lessons", "the lessons: goals, steps, your exercise's check")],
                       h=text.px(26))
