@@ -73,18 +73,38 @@ def editor_theme() -> dict:
     return theme
 
 
+DEFAULT_SIZE = (1360, 860)  # the window where the screen's size is not known
+SCREEN_SHARE = 0.85  # the window takes this much of the screen's width and height (room for its panels)
+MIN_SIZE = (900, 600)  # the smallest window the editor lays out well (a smaller screen gets what it has)
+
+
+def fitting_size(desktop=None) -> tuple[int, int]:
+    """A window for the screen the editor opens on: 85 % of its width and height (1632×918 on a 1080p
+    screen, 3264×1836 on a 4K one, drawn ×2), at least 900×600 where the screen has room for it (900×552 on
+    a 1024×600 netbook)."""
+    if desktop is None:
+        sizes = pygame.display.get_desktop_sizes() if pygame.display.get_init() else []
+        desktop = sizes[0] if sizes and min(sizes[0]) > 0 else DEFAULT_SIZE
+    dw, dh = int(desktop[0]), int(desktop[1])
+    w = max(min(MIN_SIZE[0], int(dw * 0.96)), int(dw * SCREEN_SHARE))  # a small screen: as much as it can hold
+    h = max(min(MIN_SIZE[1], int(dh * 0.92)), int(dh * SCREEN_SHARE))
+    return w, h
+
+
 class EditorApp(EditCommands, FileCommands):
     """The editor: a window, a document, the tools, the canvas, the panel and the dialogs."""
 
-    def __init__(self, path: str | None = None, size: tuple[int, int] = (1360, 860),
+    def __init__(self, path: str | None = None, size: tuple[int, int] | None = None,
                  document: Document | None = None, driver: str = DEFAULT_DRIVER, laps: int = 1,
-                 ui_scale: float | None = None) -> None:
+                 ui_scale: float | None = None, fullscreen: bool = False) -> None:
         pygame.display.init()
         pygame.font.init()
         pygame.display.set_caption("COIL Lab — track editor")
         self.ui_factor = ui_scale  # None: the app's saved setting (one settings file for both)
         text.set_scale(1.0)  # the editor draws in its own pixels; the whole-number enlargement does the rest
-        self._open_window(size)
+        self.windowed_size = tuple(size) if size is not None else fitting_size()  # None: fit the screen
+        self.fullscreen = False
+        self._open_window(self.windowed_size)
         self.manager = pygame_gui.UIManager(self.size, editor_theme())
         self.manager.mouse_pos_scale_factor = [1.0 / self.ui, 1.0 / self.ui]
         self.world = EnvConfig()  # the default world: its car and cone sizes are what the editor draws
@@ -112,6 +132,8 @@ class EditorApp(EditCommands, FileCommands):
         self.import_scale = 1.0
         self._time = 0.0
         self.panel.build(self.size, self)
+        if fullscreen:
+            self.toggle_fullscreen()
         if path is not None:
             self.open_path(path)
         elif self.doc.state.cone_count:
@@ -127,9 +149,12 @@ class EditorApp(EditCommands, FileCommands):
     def cone_radius(self) -> float:
         return float(self.world.sim.cone_radius)
 
-    def _open_window(self, size) -> None:
-        """The window at ``size``; the editor draws at ``size / ui`` and each pixel is shown ``ui`` × ``ui``."""
-        self.window = pygame.display.set_mode(size, pygame.RESIZABLE)
+    def _open_window(self, size, fullscreen: bool = False) -> None:
+        """The window at ``size`` (full screen: the screen's size); the editor draws at ``size / ui`` and each
+        pixel is shown ``ui`` × ``ui``."""
+        self.window = pygame.display.set_mode((0, 0) if fullscreen else size,
+                                              pygame.FULLSCREEN if fullscreen else pygame.RESIZABLE)
+        size = self.window.get_size()
         self.ui = editor_scale(size, self.ui_factor)
         self.size = (size[0] // self.ui, size[1] // self.ui)
         self.screen = self.window if self.ui == 1 else pygame.Surface(self.size).convert()
@@ -149,8 +174,27 @@ class EditorApp(EditCommands, FileCommands):
         note = "" if self.ui != before else " (this window keeps its size: a whole-number enlargement needs room)"
         self.set_status(f"text size ×{factor:g}, shown ×{self.ui} here{note}; the app uses it too")
 
+    def toggle_fullscreen(self) -> None:
+        """F11: full screen at the screen's size, or back to the window it was."""
+        if not self.fullscreen:
+            self.windowed_size = self.window.get_size()
+        self.fullscreen = not self.fullscreen
+        self._relayout(self.windowed_size, self.fullscreen)
+        w, h = self.window.get_size()
+        self.set_status(f"full screen {w}×{h}, shown ×{self.ui} (F11: back to the window)" if self.fullscreen
+                        else f"window {w}×{h} (F11: full screen)")
+
     def resize(self, size: tuple[int, int]) -> None:
-        self._open_window((max(900, size[0]), max(640, size[1])))
+        if self.fullscreen:  # full screen keeps the screen's size
+            return
+        sizes = pygame.display.get_desktop_sizes() if pygame.display.get_init() else []
+        screen = sizes[0] if sizes and min(sizes[0]) > 0 else MIN_SIZE
+        floor = (min(MIN_SIZE[0], screen[0]), min(MIN_SIZE[1], screen[1]))
+        self.windowed_size = (max(floor[0], size[0]), max(floor[1], size[1]))
+        self._relayout(self.windowed_size)
+
+    def _relayout(self, size, fullscreen: bool = False) -> None:
+        self._open_window(size, fullscreen)
         size = self.size
         self.manager.set_window_resolution(size)
         self.manager.mouse_pos_scale_factor = [1.0 / self.ui, 1.0 / self.ui]
@@ -385,10 +429,12 @@ class EditorApp(EditCommands, FileCommands):
         pygame.image.save(self.window, path)
 
 
-def run(path: str | None = None, size: tuple[int, int] = (1360, 860), screenshot: str | None = None,
-        driver: str = DEFAULT_DRIVER, ui_scale: float | None = None) -> int:
-    """Open the editor window and run it until the user quits."""
-    app = EditorApp(path, size=size, driver=driver, ui_scale=ui_scale)
+def run(path: str | None = None, size: tuple[int, int] | None = None, screenshot: str | None = None,
+        driver: str = DEFAULT_DRIVER, ui_scale: float | None = None, fullscreen: bool = False) -> int:
+    """Open the editor window (``size`` None: fitting the screen) and run it until the user quits."""
+    if size is None and screenshot:
+        size = DEFAULT_SIZE  # no screen to fit: a screenshot's size does not depend on the machine
+    app = EditorApp(path, size=size, driver=driver, ui_scale=ui_scale, fullscreen=fullscreen)
     clock = pygame.time.Clock()
     if screenshot:
         for _ in range(3):

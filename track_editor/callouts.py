@@ -66,6 +66,7 @@ def plain(problem) -> tuple[str, str]:
         return "Centre line not closed yet", "Click at least 3 points to make a loop."
     texts = {
         "too_few_cones": ("Not enough cones", f"The {edge} side needs more cones: add some, or draw a centre line."),
+        "loop_too_small": ("Loop too small", _loop_sentence(problem)),
         "not_closed": ("Gap in the edge", f"The {edge} edge does not join up. Add cones to close the gap."),
         "too_sparse": ("Cones too far apart", f"The car cannot see the {edge} edge here. Add a cone in the gap "
                                               "or lower the spacing."),
@@ -96,6 +97,17 @@ def plain(problem) -> tuple[str, str]:
         return texts[problem.code]
     first = problem.message.split(":")[0].strip()
     return problem.code.replace("_", " ").capitalize(), (first[:1].upper() + first[1:] + ".") if first else ""
+
+
+def _loop_sentence(problem) -> str:
+    """The centre line's loop is too small for enough cones: how big it is and how big it should be."""
+    import re
+
+    sizes = re.findall(r"(\d+(?:\.\d+)?) m round", problem.message)
+    if len(sizes) == 2:
+        return (f"The loop is {sizes[0]} m round, too small to hold enough cones. Drag its points out to about "
+                f"{sizes[1]} m round, or lower the cone spacing.")
+    return "The loop is too small to hold enough cones. Drag its points out, or lower the cone spacing."
 
 
 def detail(problem) -> str:

@@ -154,6 +154,23 @@ def nearest_on_polyline(points: np.ndarray, p) -> tuple[np.ndarray, np.ndarray, 
     return pts[i] + t * d[i], tangent, math.sqrt(dist2)
 
 
+def _loop_too_small(state: EditorState, problem: Problem) -> Problem:
+    """A drawn centre line whose loop gives too few cones: its length, and the length that would do."""
+    import re
+
+    from coil_lab.tracks.validate import MIN_CONES_PER_SIDE
+
+    length = float(np.hypot(*np.diff(geo.closed_spline(state.control_points, 0.1), axis=0).T).sum())
+    shortest = min(len(state.left), len(state.right))
+    found = re.search(r"at least (\d+)", problem.message)
+    need = int(found.group(1)) if found else MIN_CONES_PER_SIDE
+    # the inner edge of a loop is about π × width shorter than its centre line
+    wanted = need * state.spacing + math.pi * state.width
+    return Problem("loop_too_small", f"the centre line's loop is {length:.1f} m round: at {state.spacing:.2f} m "
+                   f"spacing its shorter side gets {shortest} cones, and a track needs at least {need} a side; "
+                   f"a loop of about {math.ceil(wanted)} m round or more gives them", "centre line", problem.point)
+
+
 def build_from_centre_line(state: EditorState) -> EditorState:
     """Rebuild ``state``'s cones from its control points, width and spacing."""
     ctrl = state.control_points
@@ -278,10 +295,13 @@ class Document:
             p = state.control_points[-1] if len(state.control_points) else state.start_position
             return [Problem("centre_line", state.build_error, "centre line", (float(p[0]), float(p[1])))], []
         try:
-            return inspect_track(state.to_track())
+            errors, warnings = inspect_track(state.to_track())
         except (ValueError, IndexError, FloatingPointError) as exc:  # degenerate geometry, e.g. all cones in one spot
             return [Problem("degenerate", f"the cones cannot be checked: {exc}", "track",
                             tuple(float(v) for v in state.start_position))], []
+        if state.has_centre_line:  # too few cones from a drawn centre line: the loop is too small, say so
+            errors = [_loop_too_small(state, p) if p.code == "too_few_cones" else p for p in errors]
+        return errors, warnings
 
     @property
     def valid(self) -> bool:

@@ -8,12 +8,28 @@ from __future__ import annotations
 
 import numpy as np
 
+from track_editor.callouts import plain
 from track_editor.canvas import fmt_step
 from track_editor.document import LEFT, RIGHT, SIDES
 
 
 class EditCommands:
     """Selection, editing and view commands (mixed into the editor)."""
+
+    # ------------------------------------------------------------------ after an edit
+    def after_edit(self, done: str | None = None) -> None:
+        """The status line after a drag (or any edit): what was done, and what the track is like now."""
+        if done is None:
+            done = self.doc.undo_stack[-1].label if self.doc.undo_stack else "done"
+        problems = self.doc.problems()
+        if problems:
+            title, _ = plain(problems[0])
+            more = f" and {len(problems) - 1} more problem{'s' if len(problems) > 2 else ''}" if len(problems) > 1 else ""
+            self.set_status(f"{done}: {title.lower()}{more} (red on the canvas; click it for details)", error=True)
+            return
+        warnings = self.doc.warnings()
+        note = f", {len(warnings)} warning{'s' if len(warnings) != 1 else ''} (amber)" if warnings else ""
+        self.set_status(f"{done}: the track is valid{note}; Space test-drives it")
 
     # ------------------------------------------------------------------ selection
     def _sel_lists(self) -> dict[str, list[int]]:

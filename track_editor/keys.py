@@ -69,6 +69,7 @@ def build_keymap(ed) -> KeyMap:
     km.add("zoom_in", ["+", "="], "zoom in", h("zoom", 1.25), section=s)
     km.add("zoom_out", "-", "zoom out", h("zoom", 0.8), section=s)
     km.add("fit", ["Home", "0"], "fit the track in the view", h("fit_view"), section=s)
+    km.add("fullscreen", "F11", "full screen / window", h("toggle_fullscreen"), section=s)
     km.add("ui_bigger", ["Ctrl+=", "Ctrl++"], "larger text and panels (the app's setting too)", h("ui_step", 1.5),
            section=s, label="Ctrl++")
     km.add("ui_smaller", "Ctrl+-", "smaller text and panels", h("ui_step", 1 / 1.5), section=s, label="Ctrl+−")

@@ -50,6 +50,8 @@ MOVE_PX = 3  # a press that moves less than this is a click, not a drag
 class Gesture:
     """One press, drag and release on the canvas. Subclasses override :meth:`drag` and :meth:`release`."""
 
+    edits = False  # a drag of it changes the track: on release the status line says what it did and how the track is
+
     def __init__(self, ed, pos, world, number: int | None = None) -> None:
         self.ed = ed
         self.press_px = tuple(pos)
@@ -68,6 +70,8 @@ class Gesture:
         pass
 
     def release(self, pos, world, button: int) -> None:
+        if self.moved and self.edits:
+            self.ed.after_edit()
         self.ed.doc.end_gesture()
 
     def draw(self, surface) -> None:
@@ -94,6 +98,8 @@ class Pan(Gesture):
 
 
 class MoveControlPoint(Gesture):
+    edits = True
+
     def __init__(self, ed, pos, world, index: int, grab, number: int | None = None) -> None:
         super().__init__(ed, pos, world, number)
         self.index = index
@@ -102,10 +108,13 @@ class MoveControlPoint(Gesture):
     def drag(self, pos, world) -> None:
         p = self.ed.canvas.snapped(self.grab + (world - self.press_world))
         self.ed.doc.move_control_point(self.index, p, merge=("control", self.number))
+        self.ed.set_status(f"moving control point {self.index}")
 
 
 class MoveCones(Gesture):
     """Drag the selected cones together; with snap on, the grabbed cone lands on the grid."""
+
+    edits = True
 
     def __init__(self, ed, pos, world, grab, number: int | None = None) -> None:
         super().__init__(ed, pos, world, number)
@@ -118,6 +127,7 @@ class MoveCones(Gesture):
         moves = {side: {i: p + delta for i, p in self.originals[side].items()} for side in SIDES}
         n = sum(len(v) for v in moves.values())
         self.ed.doc.set_cone_positions(moves, f"move {n} cone{'s' if n != 1 else ''}", merge=("cones", self.number))
+        self.ed.set_status(f"moving {n} cone{'s' if n != 1 else ''}")
 
 
 class BoxSelect(Gesture):

@@ -199,7 +199,7 @@ class Recorder:
         label = f"writing {self.path.name}"
         if self.progress is not None:
             self.progress.say(f"{label}: {total} of {len(self._gif)} frames at {plan['size'][0]}x{plan['size'][1]}, "
-                              f"{self.fps / plan['step']:g} frames a second")
+                              f"{self.fps / plan['step']:.3g} frames a second")
 
         def frames():
             for i, img in enumerate(self._indexed(keep, plan["size"], plan["palette"])):
