@@ -25,7 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, read_result, write_json
+from coil_lab.experiments.manifest import (
+    DONE,
+    FAILED,
+    RUNNING,
+    Manifest,
+    RunSpec,
+    check_result_file,
+    read_result,
+    write_json,
+)
 from coil_lab.tracks.io import atomic_write_text
 
 SWEEP_KINDS = ("demos", "bc", "train", "eval", "dagger")
@@ -115,9 +124,12 @@ def run_jobs(out: Path, config: dict, jobs: list[RunSpec], workers: int = 1, pro
 def _finish(manifest: Manifest, spec: RunSpec, get_result: Callable) -> None:
     try:
         get_result()
-        ok = read_result(manifest.run_dir(spec.id)) is not None
+        result, problem = check_result_file(manifest.run_dir(spec.id))
+        ok = result is not None
+        error = (f"the run wrote an invalid result.json ({problem})" if problem
+                 else "the run ended without writing result.json")
         manifest.mark(spec.id, DONE if ok else FAILED, finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
-                      **({} if ok else {"error": "the run ended without writing result.json"}))
+                      **({} if ok else {"error": error}))
     except Exception as exc:  # noqa: BLE001 - a failed run must not stop the others
         manifest.mark(spec.id, FAILED, error=f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}")
         manifest.block_dependents()
