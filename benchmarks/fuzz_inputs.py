@@ -940,8 +940,10 @@ def run_third(runner, tmp: Path, record, commands=None, areas=("third", "args"))
                 continue
             base = [str(_tampered(folder, "copy", "demos", lambda d: d)) if a == "{results}" else a for a in base]
         argv = [a.replace("{tmp}", str(folder)) for a in base]
+        work = folder / "cwd"  # an accepted value may name an output in the working folder (-o nan): keep it here
+        work.mkdir(exist_ok=True)
         for name, case_argv in argument_cases(command, argv, folder / "a-dir"):
-            result = runner.run(case_argv)
+            result = runner.run(case_argv, cwd=work)
             record(f"every option of {' '.join(command)}", name, classify(result, "any"), result)
 
 
