@@ -23,12 +23,17 @@ machine) is not driven on: stop is sent and it is counted in ``stale_scans``.
 Every complete rotation is thus either a cycle or counted.
 
 Blind: a rotation whose perception has fewer than ``MIN_CONES_PER_SIDE`` cone
-on either side cannot see a boundary (a covered, tilted or stalled lidar, every
-sample "no return"). It is counted (``blind_scans``); when the time since the
-last rotation that did see both sides, plus one more rotation, would pass
+on both sides cannot see a boundary (a covered, tilted or stalled lidar, every
+sample "no return"), and so is one with a side unseen whose returns fell below
+``BLIND_RETURNS_FRACTION`` of the usual (a lidar going blind in the middle of a
+rotation: the right side's samples come first). One side unseen with the usual
+returns is not blind: the perception says "not seen" for it, as in training
+(a stopped car would otherwise stay stopped where its own cones hide a side).
+It is counted (``blind_scans``); when the time since the last rotation that did see
+a boundary, plus one more rotation, would pass
 ``watchdog_s``, stop is sent instead of its command (``blind_stops``, logged as
 ``blind_stop`` with the reason, and said in one line on stderr), and again for
-every blind rotation after, until one sees both sides.
+every blind rotation after, until one sees a boundary again.
 
 Safety: with no valid scan for ``watchdog_s`` (0.3 s) the link sends stop
 and keeps sending it (every 0.1 s) until scans resume. It fires one poll and
@@ -61,6 +66,7 @@ from coil_lab.robot.protocol import DecoderStats
 
 WATCHDOG_MARGIN_S = 0.03  # the stop leaves this much (plus one poll) before watchdog_s: time to reach the robot
 MIN_CONES_PER_SIDE = 1  # the perception's least on a side (one cone: five samples at it; none: "not seen")
+BLIND_RETURNS_FRACTION = 0.6  # a side unseen and fewer returns than this of the usual: the lidar is failing
 
 RECORD_MAGIC = b"COILSCN1"
 _REC = struct.Struct("<dI")
@@ -194,10 +200,11 @@ class RobotLink:
         self.last: dict | None = None
         self.lidar = None  # the live lidar while :meth:`run` drives (after any reconnect)
         self._decoder_done = DecoderStats()  # the decoder counts of connections already closed
-        self._seen_at: float | None = None  # clock of the last rotation that saw both sides
+        self._seen_at: float | None = None  # clock of the last rotation that saw a boundary
         self._last_clock: float | None = None
         self._period = 1.0 / 5.5  # s a rotation (the A1's slowest), measured as rotations come
         self._blind = False
+        self._usual_returns: float | None = None  # returns a rotation has, lately (EWMA over rotations)
         self.say = lambda line: print(line, file=sys.stderr)  # one-line safety messages
         driver.reset()
 
@@ -288,7 +295,13 @@ class RobotLink:
         left, right = rec["seen"]
         if self._seen_at is None:
             self._seen_at = clock - self._period  # the first rotation: blind since it began
-        if left >= MIN_CONES_PER_SIDE and right >= MIN_CONES_PER_SIDE:
+        both = left >= MIN_CONES_PER_SIDE and right >= MIN_CONES_PER_SIDE
+        u = self._usual_returns
+        failing = u is not None and rec["points"] < BLIND_RETURNS_FRACTION * u
+        # the usual follows every rotation (a second or so): a sudden fall is a failing lidar, a lasting
+        # change (clutter gone, the car stopped where fewer returns come back) is the new usual
+        self._usual_returns = rec["points"] if u is None else 0.8 * u + 0.2 * rec["points"]
+        if both or ((left >= MIN_CONES_PER_SIDE or right >= MIN_CONES_PER_SIDE) and not failing):
             if self._blind:
                 self._emit({"event": "blind_cleared", "blind_s": round(clock - self._seen_at, 3)})
                 self.say(f"lidar sees the boundary again ({left} cones left, {right} right): driving")
@@ -302,7 +315,7 @@ class RobotLink:
             self._blind = True
             self.stats.blind_stops += 1
             reason = (f"lidar blind: {rec['points']} returns, {left} cones left and {right} right in view "
-                      f"(needs {MIN_CONES_PER_SIDE} a side) for {blind_for:.2f} s; stop sent "
+                      f"(needs {MIN_CONES_PER_SIDE} on a side) for {blind_for:.2f} s; stop sent "
                       f"(watchdog {self.robot.watchdog_s:g} s)")
             self._emit({"event": "blind_stop", "reason": reason, "blind_s": round(blind_for, 3)})
             self.say(reason)
