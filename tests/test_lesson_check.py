@@ -132,8 +132,8 @@ HANGS = [
         "\n\nimport sys\nsys.setrecursionlimit(10**6)\n\n\ndef deeper(n):\n    return deeper(n + 1)\n")),
      ["your code"]),
     ("3-an-endless-loop-mid-lap", 3, variant(3, old=L3_RETURN, new=("return float(np.clip(2.5 * angle, -80.0, 80.0)) "
-                                                                     "if abs(angle) < 20 else hang()"),
-                                             append="\n\ndef hang():\n    while True:\n        pass\n"),
+                                                                     "if len(CALLS.append(1) or CALLS) < 300 else hang()"),
+                                             append="\n\nCALLS = []\n\n\ndef hang():\n    while True:\n        pass\n"),
      ["did not finish in 2 s"]),
 ]
 

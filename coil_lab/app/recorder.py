@@ -1,7 +1,7 @@
 """Screenshots (PNG) and recordings (MP4 with imageio-ffmpeg, GIF with Pillow), overlays included.
 
 MP4 is the kind to send (:func:`default_kind`: MP4 wherever imageio-ffmpeg's wheel, which ships ffmpeg,
-is installed): it streams to ffmpeg as it goes, about 0.3 MB a second of the app's view. A GIF keeps its
+is installed): it streams to ffmpeg as it goes, about 0.12 MB a second of the app's view at 1280×720. A GIF keeps its
 frames in memory until it is written, so each frame is stored zlib-compressed (the dark picture
 compresses about tenfold) and the recording stops itself after ``max_seconds``. When it is written the
 GIF is made to fit ``max_bytes`` (default under 10 MB: a lap of the app): one palette for the whole
@@ -30,6 +30,7 @@ GIF_MIN_FPS = 6.5  # frames are dropped to fit, down to this rate (every third f
 GIF_COLOURS = 96  # one palette for the whole recording: the app's dark views need few (fewer compress better)
 GIF_MIN_WIDTH = 480  # then the picture is scaled down, down to this width
 TRANSPARENT = 255  # the palette index of "unchanged since the last frame"
+MP4_QUALITY = 5  # imageio's 0-10 (x264's CRF 25): the app's flat colours and text stay sharp, a lap about 5 MB
 PROGRESS_EVERY_S = 5.0  # a line of progress per this many seconds of recorded video
 
 
@@ -158,7 +159,7 @@ class Recorder:
                 import imageio.v2 as iio
 
                 self._writer = iio.get_writer(str(self._tmp), format="FFMPEG", fps=self.fps, codec="libx264",
-                                              quality=7, macro_block_size=2, pixelformat="yuv420p")
+                                              quality=MP4_QUALITY, macro_block_size=2, pixelformat="yuv420p")
             import numpy as np
 
             self._writer.append_data(np.frombuffer(raw, np.uint8).reshape(self._size[1], self._size[0], 3))

@@ -27,11 +27,12 @@ from __future__ import annotations
 import base64
 import json
 import os
-import select
+import queue
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +43,24 @@ MAX_ANSWER_BYTES = 64 * 2**20  # one answer from the child; more is "your functi
 STARTUP_S = 60.0  # the most Python and numpy may take to start in the child, on a very busy machine
 MAX_ITEMS = 2_000_000  # elements of a list / dict the child encodes (arrays go as bytes)
 NUMBER_KINDS = "biuf"  # numpy dtype kinds sent as raw bytes (bool, int, unsigned, float)
+POSIX = os.name == "posix"  # resource limits, a process group, a stack dump on SIGUSR1
+_TOO_LONG = object()  # an answer line over MAX_ANSWER_BYTES
+
+
+def _pump(stream, answers: queue.Queue) -> None:
+    """The parent's reader of the child's answers: one line each, None when the child's stdout closes."""
+    try:
+        while True:
+            line = stream.readline(MAX_ANSWER_BYTES + 1)
+            if not line:
+                break
+            if len(line) > MAX_ANSWER_BYTES and not line.endswith(b"\n"):
+                answers.put(_TOO_LONG)
+                return
+            answers.put(line)
+    except (OSError, ValueError):
+        pass
+    answers.put(None)
 
 
 class SandboxError(Exception):
@@ -209,7 +228,10 @@ class Student:
 
     ``Student(path).function("steer")`` is a callable: calling it sends the arguments to the child and
     returns the decoded answer, or raises :class:`StudentFault` (the student's exception with its line,
-    a timeout, the child ending) in plain words.
+    a timeout, the child ending) in plain words. Requests go to the child's stdin and answers come from
+    its stdout, one JSON line each; the child sends the student's own prints (its stdout and stderr) to
+    a file. On POSIX the child also gets resource limits, its own process group (killed whole) and a
+    stack dump on SIGUSR1 (the line an endless loop is at); elsewhere only the time limit applies.
     """
 
     def __init__(self, path: Path, time_limit: float = 20.0, memory_mb: int = 2048) -> None:
@@ -219,32 +241,28 @@ class Student:
         self.memory_mb = int(memory_mb)
         self.used = 0.0  # seconds the student's code has taken, as the parent measures it
         self.proc: subprocess.Popen | None = None
-        self._buf = b""
+        self._answers: queue.Queue = queue.Queue()
         self._out = tempfile.TemporaryFile()
-        self._dump = tempfile.TemporaryFile()
+        fd, self._dump = tempfile.mkstemp(prefix="coil-lab-check-", suffix=".txt")
+        os.close(fd)
 
     # -------------------------------------------------------------- life
     def start(self) -> None:
-        to_child_r, self._w = os.pipe()
-        self._r, from_child_w = os.pipe()
         root = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             env[var] = "1"  # no thread pools: the address-space limit stays meaningful
-        env["PYTHONDONTWRITEBYTECODE"] = "1"
-        env["PYTHONIOENCODING"] = "utf-8"
-        cmd = [sys.executable, "-m", "coil_lab.lessons.sandbox", str(self.path), str(to_child_r),
-               str(from_child_w), str(self._dump.fileno()), str(self.memory_mb), str(self.time_limit)]
+        env.update(PYTHONDONTWRITEBYTECODE="1", PYTHONIOENCODING="utf-8", PYTHONUNBUFFERED="1")
+        cmd = [sys.executable, "-m", "coil_lab.lessons.sandbox", str(self.path), self._dump, str(self.memory_mb),
+               str(self.time_limit)]
         try:
-            self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._out, stderr=subprocess.STDOUT,
-                                         pass_fds=(to_child_r, from_child_w, self._dump.fileno()), env=env,
-                                         start_new_session=True)
+            self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._out,
+                                         env=env, start_new_session=POSIX)
         except OSError as exc:
             raise SandboxError(f"could not start Python to run your file: {exc}") from None
-        finally:
-            os.close(to_child_r)
-            os.close(from_child_w)
+        threading.Thread(target=_pump, args=(self.proc.stdout, self._answers), name="coil-lab-check-answers",
+                         daemon=True).start()
         self._answer("the start of Python", limit=STARTUP_S)  # Python and numpy, before the student's file
         self._answer("the import of your file")
 
@@ -252,20 +270,22 @@ class Student:
         proc = self.proc
         if proc is not None and proc.poll() is None:
             try:
-                os.write(self._w, b'{"op": "bye"}\n')
-            except OSError:
-                pass
-            try:
+                proc.stdin.write(b'{"op": "bye"}\n')
+                proc.stdin.flush()
                 proc.wait(timeout=1.0)
-            except subprocess.TimeoutExpired:
+            except (OSError, ValueError, subprocess.TimeoutExpired):
                 pass
         self._kill()
-        for fd in ("_r", "_w"):
-            try:
-                os.close(getattr(self, fd))
-            except (OSError, AttributeError):
-                pass
-            setattr(self, fd, -1)
+        if proc is not None:
+            for stream in (proc.stdin, proc.stdout):
+                try:
+                    stream.close()
+                except (OSError, ValueError):
+                    pass
+        try:
+            os.unlink(self._dump)
+        except OSError:
+            pass
 
     def __enter__(self) -> Student:
         self.start()
@@ -279,8 +299,11 @@ class Student:
         if proc is None:
             return
         try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
+            if POSIX:
+                os.killpg(proc.pid, signal.SIGKILL)  # the child and anything it started
+            else:
+                proc.kill()
+        except (ProcessLookupError, PermissionError, OSError):
             pass
         try:
             proc.wait(timeout=5.0)
@@ -312,21 +335,36 @@ class Student:
     def request(self, msg: dict, what: str):
         if self.proc is None:
             raise SandboxError("the student's process is not started")
-        data = (json.dumps(msg) + "\n").encode("utf-8")
-        try:
-            os.write(self._w, data) if len(data) < 65536 else self._write_all(data)
-        except (BrokenPipeError, OSError):
-            self._ended(what)
+        self._send((json.dumps(msg) + "\n").encode("utf-8"), what)
         return self._answer(what)
 
-    def _write_all(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view:
-            _, ready, _ = select.select([], [self._w], [], self._left())
-            if not ready:
-                self._timeout(time.monotonic())
-            n = os.write(self._w, view[:65536])
-            view = view[n:]
+    def _send(self, data: bytes, what: str) -> None:
+        """Write a request; the child is reading (it answered the last one), so only a large one may wait."""
+        stdin = self.proc.stdin
+        if len(data) < 4096:
+            try:
+                stdin.write(data)
+                stdin.flush()
+            except (OSError, ValueError):
+                self._ended(what)
+            return
+        failed = []
+
+        def write():
+            try:
+                stdin.write(data)
+                stdin.flush()
+            except (OSError, ValueError) as exc:
+                failed.append(exc)
+
+        t0 = time.monotonic()
+        writer = threading.Thread(target=write, name="coil-lab-check-request", daemon=True)
+        writer.start()
+        writer.join(self._left())
+        if writer.is_alive():
+            self._timeout(t0, what)
+        if failed:
+            self._ended(what)
 
     def _left(self) -> float:
         return max(0.05, min(self.time_limit, self.total_limit - self.used))
@@ -334,29 +372,21 @@ class Student:
     def _answer(self, what: str, limit: float | None = None):
         t0 = time.monotonic()
         startup = limit is not None  # Python's own start is not the student's time
-        limit = self._left() if limit is None else limit
-        while b"\n" not in self._buf:
-            left = limit - (time.monotonic() - t0)
-            if left <= 0:
-                if startup:
-                    self._kill()
-                    raise SandboxError(f"Python did not start within {STARTUP_S:g} s to run your file (is the "
-                                       "machine very busy?)")
-                self._timeout(t0, what)
-            ready, _, _ = select.select([self._r], [], [], left)
-            if not ready:
-                continue
-            chunk = os.read(self._r, 1 << 20)
-            if not chunk:
-                self._ended(what)
-            self._buf += chunk
-            if len(self._buf) > MAX_ANSWER_BYTES:
+        try:
+            line = self._answers.get(timeout=self._left() if limit is None else limit)
+        except queue.Empty:
+            if startup:
                 self._kill()
-                raise StudentFault(f"{what}: your code returned more than {MAX_ANSWER_BYTES >> 20} MB of data",
-                                   "data")
-        line, self._buf = self._buf.split(b"\n", 1)
+                raise SandboxError(f"Python did not start within {STARTUP_S:g} s to run your file (is the "
+                                   "machine very busy?)") from None
+            self._timeout(t0, what)
         if not startup:
             self.used += time.monotonic() - t0
+        if line is None:
+            self._ended(what)
+        if line is _TOO_LONG:
+            self._kill()
+            raise StudentFault(f"{what}: your code returned more than {MAX_ANSWER_BYTES >> 20} MB of data", "data")
         try:
             answer = json.loads(line)
         except (ValueError, RecursionError):
@@ -377,23 +407,24 @@ class Student:
         total = self.used + (time.monotonic() - t0) >= self.total_limit - 0.1
         limit = self.total_limit if total else self.time_limit
         at = f" It was at line {line[0]} of {self.path.name}: `{line[1]}`." if line else ""
-        raise StudentFault(f"your code did not finish in {limit:g} s (an endless loop?): {_lower(what)} was still running.{at}",
-                           "timeout")
+        raise StudentFault(f"your code did not finish in {limit:g} s (an endless loop?): {_lower(what)} was still "
+                           f"running.{at}", "timeout")
 
     def _stuck_line(self) -> tuple[int, str] | None:
-        """Where the student's code is: the child dumps its stack (faulthandler) on SIGUSR1."""
+        """Where the student's code is: the child dumps its stack (faulthandler) on SIGUSR1 (POSIX only)."""
+        if not hasattr(signal, "SIGUSR1"):
+            return None
         try:
-            self._dump.seek(0, os.SEEK_END)
-            before = self._dump.tell()
+            before = os.path.getsize(self._dump)
             os.kill(self.proc.pid, signal.SIGUSR1)
             for _ in range(20):
                 time.sleep(0.025)
-                self._dump.seek(0, os.SEEK_END)
-                if self._dump.tell() > before:
+                if os.path.getsize(self._dump) > before:
                     time.sleep(0.05)
                     break
-            self._dump.seek(before)
-            text = self._dump.read().decode("utf-8", "replace")
+            with open(self._dump, "rb") as f:
+                f.seek(before)
+                text = f.read().decode("utf-8", "replace")
         except (OSError, ProcessLookupError):
             return None
         here = str(self.path.resolve())
@@ -418,13 +449,14 @@ class Student:
         if code is not None and code < 0:
             sig = -code
             name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else f"signal {sig}"
-            if sig == signal.SIGXCPU:
+            if sig == getattr(signal, "SIGXCPU", None):
                 raise StudentFault(f"your code used more than {self.total_limit + 60:g} s of CPU time "
                                    f"(in {_lower(what)}): an endless loop?", "timeout")
-            if sig == signal.SIGSEGV:
-                raise StudentFault(f"your code crashed Python ({name}) in {_lower(what)}: very deep recursion (a function "
-                                   "that calls itself without end, with a raised sys.setrecursionlimit)?", "crashed")
-            if sig == signal.SIGXFSZ:
+            if sig == getattr(signal, "SIGSEGV", None):
+                raise StudentFault(f"your code crashed Python ({name}) in {_lower(what)}: very deep recursion (a "
+                                   "function that calls itself without end, with a raised sys.setrecursionlimit)?",
+                                   "crashed")
+            if sig == getattr(signal, "SIGXFSZ", None):
                 raise StudentFault(f"your code wrote a file larger than 64 MB in {_lower(what)}", "crashed")
             raise StudentFault(f"your code's Python was stopped by {name} in {_lower(what)}", "crashed")
         raise StudentFault(f"your code ended Python (exit code {code}) in {_lower(what)}, before the check was done: "
@@ -514,7 +546,10 @@ def attribute(student: Student, obj: Ref, dotted: str, what: str):
 
 # ----------------------------------------------------------------------------------------- the child
 def _limits(memory_mb: int, time_limit: float) -> None:
-    import resource
+    try:
+        import resource
+    except ImportError:  # not POSIX: the parent's time limit is the only one
+        return
 
     def cap(which, value):
         try:
@@ -585,17 +620,30 @@ def _make(what: str, kw: dict):
     raise ValueError(f"unknown object {what!r}")
 
 
-def serve(path: str, rfd: int, wfd: int, dump_fd: int, memory_mb: int, time_limit: float) -> None:
+def serve(path: str, dump_path: str, memory_mb: int, time_limit: float) -> None:
     """The child: load the student's file, then answer requests until "bye" (or the parent kills it)."""
     import faulthandler
     import importlib.util
 
     dumps, loads, write, exit_now = json.dumps, json.loads, os.write, os._exit  # before the student's code runs
-    faulthandler.register(signal.SIGUSR1, file=os.fdopen(dump_fd, "w", closefd=False), all_threads=True)
+    rfd, wfd = os.dup(0), os.dup(1)  # the requests and answers, on descriptors of their own
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)  # input() gets an end of file
+    os.dup2(2, 1)  # the student's prints go where its stderr goes: the parent's file, never the answers
+    dump = open(dump_path, "w")  # noqa: SIM115 - open for the child's whole life
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, file=dump, all_threads=True)
     _limits(memory_mb, time_limit)
     path = str(Path(path).resolve())
     reader = os.fdopen(rfd, "rb", buffering=1 << 16)
     objects: dict = {}
+
+    def flush_prints() -> None:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except BaseException:  # noqa: BLE001 - the student may have replaced them
+                pass
 
     def reply(obj) -> None:
         try:
@@ -625,6 +673,7 @@ def serve(path: str, rfd: int, wfd: int, dump_fd: int, memory_mb: int, time_limi
         reply({"ok": {"t": "none"}})
     except BaseException as exc:  # noqa: BLE001 - a student's file may raise anything, SystemExit included
         reply({"error": _describe(exc, path, at_load=True)})
+        flush_prints()
         exit_now(0)
 
     def target(t):
@@ -642,6 +691,7 @@ def serve(path: str, rfd: int, wfd: int, dump_fd: int, memory_mb: int, time_limi
         except BaseException:  # noqa: BLE001
             exit_now(3)
         if op == "bye":
+            flush_prints()
             exit_now(0)
         try:
             if op == "has":
@@ -678,4 +728,4 @@ def serve(path: str, rfd: int, wfd: int, dump_fd: int, memory_mb: int, time_limi
 
 
 if __name__ == "__main__":
-    serve(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), float(sys.argv[6]))
+    serve(sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4]))
