@@ -25,7 +25,7 @@ class EditCommands:
         if problems:
             title, _ = plain(problems[0])
             more = f" and {len(problems) - 1} more problem{'s' if len(problems) > 2 else ''}" if len(problems) > 1 else ""
-            self.set_status(f"{done}: {title.lower()}{more} (red on the canvas; click it for details)", error=True)
+            self.set_status(f"{done}: {title.lower()}{more} — see the red callout", error=True)
             return
         warnings = self.doc.warnings()
         note = f", {len(warnings)} warning{'s' if len(warnings) != 1 else ''} (amber)" if warnings else ""
