@@ -16,7 +16,8 @@ Limits, set in the child before the student's file is read: address space (``--m
 2048 MB: a ``MemoryError`` in the student's code), CPU time (the total time limit + 60 s, a backstop),
 file size (64 MB) and no core dumps. The time limit is per call: the file's import or one call of the
 student's function may take ``time_limit`` seconds (default 20) of the wall clock, all of them together
-``10 × time_limit``.
+``10 × time_limit`` (a request that calls the function on thousands of inputs at once may take what is
+left of that).
 
 This is the protection of an autograder (nbgrader, Otter-Grader), not a security boundary: the child
 runs as the same user, and a student who wants to read the reference solution can.
@@ -241,6 +242,7 @@ class Student:
         self.memory_mb = int(memory_mb)
         self.used = 0.0  # seconds the student's code has taken, as the parent measures it
         self.proc: subprocess.Popen | None = None
+        self._many = False  # the request in flight calls the student's code many times (a map)
         self._answers: queue.Queue = queue.Queue()
         self._out = tempfile.TemporaryFile()
         fd, self._dump = tempfile.mkstemp(prefix="coil-lab-check-", suffix=".txt")
@@ -332,9 +334,12 @@ class Student:
         self.request({"op": "make", "what": what, "as": name, "kw": kw}, f"preparing {what}")
         return Ref(name)
 
-    def request(self, msg: dict, what: str):
+    def request(self, msg: dict, what: str, many: bool = False):
+        """Send one request and return its decoded answer; ``many``: it calls the student's code many times
+        (a map), so it may take what is left of the whole time limit, not one call's."""
         if self.proc is None:
             raise SandboxError("the student's process is not started")
+        self._many = many
         self._send((json.dumps(msg) + "\n").encode("utf-8"), what)
         return self._answer(what)
 
@@ -367,7 +372,8 @@ class Student:
             self._ended(what)
 
     def _left(self) -> float:
-        return max(0.05, min(self.time_limit, self.total_limit - self.used))
+        whole = self.total_limit - self.used
+        return max(0.05, whole if self._many else min(self.time_limit, whole))
 
     def _answer(self, what: str, limit: float | None = None):
         t0 = time.monotonic()
@@ -404,7 +410,7 @@ class Student:
     def _timeout(self, t0: float, what: str = "your code") -> None:
         line = self._stuck_line()
         self._kill()
-        total = self.used + (time.monotonic() - t0) >= self.total_limit - 0.1
+        total = self._many or self.used + (time.monotonic() - t0) >= self.total_limit - 0.1
         limit = self.total_limit if total else self.time_limit
         at = f" It was at line {line[0]} of {self.path.name}: `{line[1]}`." if line else ""
         raise StudentFault(f"your code did not finish in {limit:g} s (an endless loop?): {_lower(what)} was still "
@@ -533,7 +539,7 @@ class Remote:
 
     def map(self, arg_lists: list[list], what: str) -> list:
         """The function called on each argument list, in one request (thousands of observations)."""
-        return self.student.request({"op": "map", "target": self.target, "args": encode(arg_lists)}, what)
+        return self.student.request({"op": "map", "target": self.target, "args": encode(arg_lists)}, what, many=True)
 
 
 def method(student: Student, obj: Ref, name: str, what: str) -> Remote:
