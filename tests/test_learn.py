@@ -160,3 +160,22 @@ def test_sigterm_to_the_app_and_quitting_mid_training_leave_no_learner_process(t
         finally:
             if proc.poll() is None:
                 proc.kill()
+
+
+def test_the_numpy_actor_gives_sb3s_deterministic_action(tmp_path):
+    import numpy as np
+
+    from coil_lab.agents.drivers import ModelDriver
+    from coil_lab.agents.learner import _actor_weights
+    from coil_lab.agents.numpy_actor import NumpyActor
+
+    driver = ModelDriver.load(ROOT / "models" / "coil.zip")
+    actor = NumpyActor(driver.layout.size)
+    actor.load(_actor_weights(driver.model))
+    x = np.random.default_rng(0).normal(size=(300, driver.layout.size)).astype(np.float32) * 2
+    ref, _ = driver.model.predict(x, deterministic=True)
+    got, _ = actor.predict(x)
+    assert np.abs(ref - got).max() < 1e-5
+    other = driver.layout.size + 1  # another observation layout: refused, not driven
+    with pytest.raises(ValueError, match=f"does not take {other} inputs"):
+        NumpyActor(other).load(_actor_weights(driver.model))

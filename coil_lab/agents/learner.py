@@ -27,7 +27,7 @@ current weights to ``OUT/<name>-step<N>.zip``, with metadata, now),
 ``stop`` (the run ends at once with what it has: the best checkpoint is
 exported, and ``--resume`` can continue it later).
 
-The learner runs at a lower priority than its client (``nice`` 10) and stops
+The learner runs at a lower priority than its client (``nice`` 1) and stops
 when its parent dies (Linux: ``PR_SET_PDEATHSIG``; elsewhere a thread that
 watches the parent's pid), so no learner outlives the app.
 """
@@ -45,7 +45,10 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-NICE = 10  # the learner's priority below its client's
+# The learner's priority below its client's: 1 step of nice. The window wakes for a few ms each frame and gets
+# the CPU at once (the scheduler favours a task that sleeps); a larger nice would hand a learner's share to any
+# other busy process instead (at nice 10, a learner gets a tenth of what a nice-0 CPU hog beside it gets).
+NICE = 1
 PRACTICE_EVERY = 5  # updates between two practising episodes sent
 
 

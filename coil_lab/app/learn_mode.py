@@ -44,7 +44,7 @@ class LearnOptions:
     fullscreen: bool = False
     fit_screen: bool = False
     headless: bool = False  # draw off-screen (benchmarks, screenshots)
-    fps: int = 60
+    fps: int = 30  # the display cars move smoothly at 30; the rest of the CPU is the learners'
 
 
 class LearnApp:
@@ -75,6 +75,7 @@ class LearnApp:
         self.cars: list[LiveCar] = []
         self.track_panel = lv.TrackPanel()
         self.practice_panel = lv.TrackPanel()
+        self.chart = lv.ChartCache()
         self.practice_of = 0  # whose practising episode is shown
         self._practice_i = 0.0
         self._practice_tracks: dict = {}
@@ -266,7 +267,7 @@ class LearnApp:
             t, r = hd.curve()
             series.append({"name": car.label, "colour": car.colour, "t": t, "r": r, "first": hd.first_success})
         x_max = max([hd.target_steps for hd in self.handles] or [1])
-        lv.draw_chart(surf, pygame.Rect(right.x, right.y, right.w, chart_h), series, x_max)
+        self.chart.draw(surf, pygame.Rect(right.x, right.y, right.w, chart_h), series, x_max)
         y = right.y + chart_h + text.px(8)
         for hd, car in zip(self.handles, self.cars, strict=True):
             for line, colour in lv.learner_lines(hd, car):

@@ -48,6 +48,22 @@ def steps_label(v: float) -> str:
     return f"{v / 1e6:g}M" if v >= 1e6 else f"{v / 1e3:g}k" if v >= 1e3 else f"{v:g}"
 
 
+class ChartCache:
+    """The chart drawn again only when its data or size changed (a frame then costs one blit)."""
+
+    def __init__(self) -> None:
+        self._key = None
+        self._image: pygame.Surface | None = None
+
+    def draw(self, surf, rect: pygame.Rect, series: list[dict], x_max: int) -> None:
+        key = (rect.size, x_max, tuple((s["name"], len(s["t"]), s.get("first")) for s in series))
+        if key != self._key or self._image is None:
+            self._image = pygame.Surface(rect.size, pygame.SRCALPHA)
+            draw_chart(self._image, self._image.get_rect(), series, x_max)
+            self._key = key
+        surf.blit(self._image, rect.topleft)
+
+
 def draw_chart(surf, rect: pygame.Rect, series: list[dict], x_max: int) -> None:
     """The live Figure 6: mean training-episode reward per update against steps, one line per learner; each
     learner's first 3-lap episode marked with its step count. ``series``: dicts of name, colour, t, r, first."""
@@ -142,6 +158,7 @@ class TrackPanel:
         self.ground = GroundPainter()
         self.camera = Camera((10, 10), 10.0)
         self._fit = None
+        self._image: pygame.Surface | None = None  # ground and cones, drawn once per track and size
 
     def draw_track(self, surf, rect: pygame.Rect, track) -> pygame.Surface:
         view = surf.subsurface(rect)
@@ -150,11 +167,14 @@ class TrackPanel:
             self.camera = Camera(rect.size, 10.0)
             self.camera.fit(self.ground.geometry(track).outline, margin=0.03)
             self._fit = key
-        self.ground.draw(view, self.camera, track)
-        cam = self.camera
-        for side, left in ((track.left, True), (track.right, False)):
-            if len(side):
-                draw_cones(view, cam.to_screen(np.asarray(side)), left, max(2.0, 0.12 * cam.scale))
+            image = pygame.Surface(rect.size).convert() if pygame.display.get_surface() else pygame.Surface(rect.size)
+            self.ground.draw(image, self.camera, track)
+            cam = self.camera
+            for side, left in ((track.left, True), (track.right, False)):
+                if len(side):
+                    draw_cones(image, cam.to_screen(np.asarray(side)), left, max(2.0, 0.12 * cam.scale))
+            self._image = image
+        view.blit(self._image, (0, 0))
         return view
 
     def draw_car(self, view, pose, spec, steering_deg: float, colour, crashed: bool = False):

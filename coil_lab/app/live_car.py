@@ -1,9 +1,10 @@
 """A display car driven by a learner's newest weights: deterministic, on a track the learner never trains on.
 
-:class:`LiveCar` rebuilds the learner's policy once from the metadata its
-learner sent (:func:`coil_lab.agents.safe_load.build_policy`: the same rebuild
-as a model file's, no code loaded) and then only copies the newest weights into
-it (:meth:`LiveCar.take_weights`), so the car always drives the latest update.
+:class:`LiveCar` rebuilds the learner's actor once from the metadata its
+learner sent (:class:`~coil_lab.agents.numpy_actor.NumpyActor`: its layers and
+activation, no code loaded; the same mean action as SB3's ``predict``, to 1e-8)
+and then only copies the newest weights into it (:meth:`LiveCar.take_weights`),
+so the car always drives the latest update.
 It steps a :class:`~coil_lab.app.car_run.CarRun` of its own; after a crash or
 its last lap the car coasts a moment and starts again.
 
@@ -25,6 +26,16 @@ from coil_lab.app.drivers import DriverChoice
 from coil_lab.env import EnvConfig
 
 RESTART_STEPS = 30  # control steps of coasting after a crash or the last lap, then a new episode
+
+
+def _live_driver(base):
+    """A :class:`~coil_lab.agents.drivers.ModelDriver` whose network is a NumpyActor (its own ``predict``)."""
+
+    class LiveDriver(base):
+        def predict(self, x):
+            return self.model.predict(np.asarray(x, dtype=np.float32).reshape(-1))[0]
+
+    return LiveDriver
 
 
 class LiveCar:
@@ -54,11 +65,16 @@ class LiveCar:
     def _build(self, meta: dict) -> None:
         from coil_lab.agents.drivers import ModelDriver
         from coil_lab.agents.influence import InfluenceProbe, has_guide_input
-        from coil_lab.agents.safe_load import build_policy
+        from coil_lab.agents.modelfile import layout_of
+        from coil_lab.agents.numpy_actor import NumpyActor
 
         path = Path(self.handle.spec["out"] + ".zip")
-        policy = build_policy(meta, path)
-        self.driver = ModelDriver(policy, meta, path, deterministic=True)
+        pk = (meta.get("hyperparameters") or {}).get("policy_kwargs") or {}
+        action = meta["action"]
+        policy = NumpyActor(layout_of(meta).size, str(pk.get("activation_fn", "tanh")), bool(pk.get("squash_output")),
+                            float(action.get("low", -1.0)), float(action.get("high", 1.0)))
+        policy.load(self.handle.weights["weights"])
+        self.driver = _live_driver(ModelDriver)(policy, meta, path, deterministic=True)
         config = EnvConfig.from_dict(meta["env"]["config"]) if meta.get("env", {}).get("config") else None
         kind = meta.get("method", "model")
         choice = DriverChoice(f"live:{self.handle.name}", self.label, self.driver,
@@ -69,16 +85,13 @@ class LiveCar:
 
     def take_weights(self) -> bool:
         """Load the learner's newest weights when they are newer than the car's; True when it did."""
-        import torch
-
         w = self.handle.weights
         if w is None or w["update"] == self.update or self.handle.meta is None:
             return False
         try:
             if self.driver is None:
                 self._build(self.handle.meta)
-            tensors = {k: torch.as_tensor(v) for k, v in w["weights"].items()}
-            self.driver.model.load_state_dict(tensors, strict=False)
+            self.driver.model.load(w["weights"])
         except Exception as exc:  # noqa: BLE001 - the car says why it cannot drive; the app goes on
             self.error = f"cannot drive its policy: {' '.join(str(exc).split())}"[:200]
             return False

@@ -191,7 +191,7 @@ def _get(res: dict, rid: str, key: str):
     return None if r is None else r.get(key)
 
 
-def report(cfg: dict, res: dict) -> tuple[str, dict]:
+def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict]:
     seeds = range(cfg["seeds"])
     data: dict = {}
     rows, diag_rows, vs_rows, verdict_lines = [], [], [], []
@@ -274,7 +274,7 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
           "\n## What PPO did\n\nFrom each run's `iterations.csv`, averaged over seeds: over the whole run / over "
           "the updates from the reward's peak to its trough (the fall-back). σ: whole-run mean / last update.\n\n",
           common.table(["variant", "method", "σ (°)", "clipped actions %", "mean beyond ±1 %", "approx KL",
-                        "clip fraction", "explained variance"], diag_rows),
+                        "clip fraction", "explained variance"], diag_rows), *_figures(cfg, res, out_dir),
           "\n## COIL vs RL\n\nOne-sided Welch p-values over seeds (COIL better), as in the reproduction report: "
           "Table 1, first 3-lap episode (fewer steps; seeds that never lapped left out), Figure 6 over the whole "
           "run (mean per-update reward), test reward of each checkpoint.\n\n",
@@ -286,5 +286,24 @@ def report(cfg: dict, res: dict) -> tuple[str, dict]:
     return "".join(md), data
 
 
+def _figures(cfg: dict, res: dict, out_dir: Path | None) -> list[str]:
+    """Per method, the diagnostics over training of each variant (mean over seeds), drawn into ``out_dir``."""
+    from coil_lab.experiments import diagnostics
+
+    if out_dir is None:
+        return []
+    lines = []
+    for method, label in METHODS:
+        groups = {VARIANT_NAMES[v]: [res[f"train-{v}-{method}-s{s}"]["diagnostics"] for s in range(cfg["seeds"])
+                                     if (res.get(f"train-{v}-{method}-s{s}") or {}).get("diagnostics")]
+                  for v in VARIANTS}
+        name = diagnostics.draw(Path(out_dir) / f"diagnostics-{method}.png", groups,
+                                f"{label}: PPO's diagnostics per update, mean over seeds")
+        if name:
+            lines.append(f"\n![{label}: σ, clipped actions, approx KL and explained variance over training]({name})\n")
+    return lines
+
+
 def run(scale: str, out, workers: int = 1):
-    return common.run_study("stability", scale, SCALES, plan, report, out, workers)
+    out = Path(out)
+    return common.run_study("stability", scale, SCALES, plan, lambda cfg, res: report(cfg, res, out), out, workers)
