@@ -37,13 +37,7 @@ def _same_run(a: Path, b: Path):
     ra, rb = Path(str(a) + ".run"), Path(str(b) + ".run")
     assert _rows(ra / "episodes.csv") == _rows(rb / "episodes.csv")
     assert _rows(ra / "evals.csv") == _rows(rb / "evals.csv")
-    # PPO's diagnostics: one row per update (768 steps / (64 steps x 2 envs)), the same but for wall_s
-    iterations = _rows(ra / "iterations.csv")
-    assert [int(r["update"]) for r in iterations] == [1, 2, 3, 4, 5, 6]
-    assert [int(r["step"]) for r in iterations] == [128, 256, 384, 512, 640, 768]
-    assert all(r["approx_kl"] and r["value_loss"] and r["sigma_deg"] for r in iterations)
-    assert iterations == _rows(rb / "iterations.csv")
-    assert (ra / "checkpoints" / "best-iteration.zip").exists() and (rb / "checkpoints" / "best-iteration.zip").exists()
+    _same_iterations(ra, rb)
     sa, sb = (load_resume_state(r / "checkpoints" / "last.resume.pt") for r in (ra, rb))
     for part in ("policy", "optimizers", "variables"):
         flat_a, flat_b = _flatten(sa[part]), _flatten(sb[part])
@@ -56,6 +50,22 @@ def _same_run(a: Path, b: Path):
     assert meta_a == meta_b
     state_a, state_b = (json.loads((r / "state.json").read_text()) for r in (ra, rb))
     assert {k: v for k, v in state_a.items() if k != "wall_s"} == {k: v for k, v in state_b.items() if k != "wall_s"}
+
+
+def _same_iterations(ra: Path, rb: Path):
+    """PPO's diagnostics (on-policy runs only): one row per update, every update once, the same but for wall_s."""
+    assert (ra / "iterations.csv").exists() == (rb / "iterations.csv").exists()
+    if not (ra / "iterations.csv").exists():
+        assert not (ra / "checkpoints" / "best-iteration.zip").exists()  # off-policy: neither
+        return
+    iterations = _rows(ra / "iterations.csv")
+    updates = [int(r["update"]) for r in iterations]
+    assert len(updates) >= 2 and updates == list(range(1, len(updates) + 1))
+    rollout = int(iterations[0]["step"])
+    assert [int(r["step"]) for r in iterations] == [rollout * u for u in updates]
+    assert all(r["approx_kl"] and r["value_loss"] and r["sigma_deg"] for r in iterations)
+    assert iterations == _rows(rb / "iterations.csv")
+    assert (ra / "checkpoints" / "best-iteration.zip").exists() and (rb / "checkpoints" / "best-iteration.zip").exists()
 
 
 def _flatten(d, prefix=""):
@@ -295,3 +305,31 @@ def test_a_resume_file_whose_replay_buffer_does_not_fit_is_one_line(tmp_path):
         train_ppo("coil", GUIDES, steps=200, out=out, algo="sac", resume=True, **OFF_POLICY)
     text = str(exc.value)
     assert "\n" not in text and "last.resume.pt" in text and "actions" in text and "expected 60x2x1" in text
+
+
+def _folder_bytes(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_foreign_resume_file_is_refused_in_one_line_and_the_run_folder_is_untouched(tmp_path):
+    """A resume file copied from a run with another seed, or from another algorithm's run, is refused before
+    anything in the run folder changes (issue 27)."""
+    import shutil
+
+    fast = dict(vec="dummy", n_envs=1, progress=False, tensorboard=False, eval_tracks=None)
+    ppo = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
+    train_ppo("coil", ["centre"], steps=192, out=tmp_path / "mine", seed=1, overrides=ppo, **fast)
+    train_ppo("coil", ["centre"], steps=192, out=tmp_path / "other", seed=2, overrides=ppo, **fast)
+    train_ppo("coil", ["centre"], steps=192, out=tmp_path / "sac", seed=1, algo="sac",
+              overrides={"learning_starts": 32}, checkpoint_every=64, **fast)
+    mine = tmp_path / "mine.run"
+    for source, what in (("other", "seed 2, this run's 1"), ("sac", "algorithm 'sac', this run's 'ppo'")):
+        shutil.copyfile(tmp_path / f"{source}.run" / "checkpoints" / "last.resume.pt",
+                        mine / "checkpoints" / "last.resume.pt")
+        before = _folder_bytes(mine)
+        with pytest.raises(ValueError) as info:
+            train_ppo("coil", ["centre"], steps=384, out=tmp_path / "mine", seed=1, overrides=ppo, resume=True,
+                      **fast)
+        message = str(info.value)
+        assert "belongs to another run" in message and what in message and "\n" not in message
+        assert _folder_bytes(mine) == before  # nothing written, nothing cut

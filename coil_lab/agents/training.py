@@ -322,6 +322,7 @@ class Run:
         steps = int(self.model.num_timesteps)
         save_resume_state(self.ckpt_dir / "last.resume.pt", self.model, {
             "steps": steps, "wall_s": wall_s, "run": self.state(steps, wall_s), "callback": callback.resume_state(),
+            "identity": run_identity(self.config, self.derived),
         }, self.best_policy)
         self.write_state(steps, wall_s)
         return path
@@ -656,8 +657,34 @@ def normalise(config: TrainConfig) -> tuple[TrainConfig, dict]:
     return config, derived
 
 
+def run_identity(config: TrainConfig, derived: dict) -> dict:
+    """What a resume file must share with the run it resumes: the seed, algorithm, method, guides, the
+    observation and action layouts, and a hash of every setting that must match on resume (``config.json``
+    without the ``RESUMABLE`` keys). Stored in each resume file; :func:`_check_resume` compares it first."""
+    import hashlib
+
+    fixed = {k: v for k, v in config.to_dict().items() if k not in TrainConfig.RESUMABLE}
+    digest = hashlib.sha256(json.dumps(fixed, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+    return {"seed": int(config.seed), "algorithm": config.algo, "method": config.method,
+            "guides": list(config.guides), "observation_size": int(derived["observation_size"]),
+            "action": derived["action"], "config_sha256": digest}
+
+
+def _identity_differences(saved: dict, mine: dict) -> list[str]:
+    names = {"seed": "seed", "algorithm": "algorithm", "method": "method", "guides": "guides",
+             "observation_size": "observation layout", "action": "action layout", "config_sha256": "settings"}
+    out = []
+    for key, name in names.items():
+        if key in saved and saved[key] != mine[key]:
+            out.append(f"{name} {saved[key]!r}, this run's {mine[key]!r}" if key != "config_sha256"
+                       else "settings (its config hash differs from this run's)")
+    return out
+
+
 def _check_resume(run: Run, config: TrainConfig) -> dict:
-    """The resume file of ``run``, after checking that ``config`` is the run's own (one error listing every difference)."""
+    """The resume file of ``run``, after checking that ``config`` is the run's own (one error listing every
+    difference) and that the resume file belongs to this run (its identity: :func:`run_identity`). Nothing in
+    the run folder is touched before both checks pass."""
     resume_file = run.ckpt_dir / "last.resume.pt"
     if not resume_file.exists():
         what = "checkpoints/last.resume.pt" + (" (it was written by an older COIL Lab, which could not resume "
@@ -665,6 +692,8 @@ def _check_resume(run: Run, config: TrainConfig) -> dict:
         raise FileNotFoundError(f"--resume: {run.dir} has no checkpoint ({what}) to resume from")
     try:
         saved_dict = json.loads((run.dir / "config.json").read_text(encoding="utf-8"))
+        if not isinstance(saved_dict, dict):
+            raise ValueError(f"a JSON object was expected, not {type(saved_dict).__name__}")
         saved = TrainConfig.from_dict(saved_dict)
     except (OSError, ValueError, TypeError) as exc:
         raise ValueError(f"--resume: cannot read {run.dir / 'config.json'} ({exc})") from None
@@ -674,7 +703,16 @@ def _check_resume(run: Run, config: TrainConfig) -> dict:
     if changed:
         raise ValueError(f"--resume: the run in {run.dir} was started with different settings "
                          f"({', '.join(changed)}); resume it with its own settings, or choose another output")
-    return load_resume_state(resume_file)
+    state = load_resume_state(resume_file)
+    saved_identity = state["meta"].get("identity")  # (a resume file of an older COIL Lab has none)
+    if saved_identity is not None:
+        if not isinstance(saved_identity, dict):
+            raise ValueError(f"--resume: {resume_file}: its identity is not an object")
+        differ = _identity_differences(saved_identity, run_identity(config, run.derived))
+        if differ:
+            raise ValueError(f"--resume: {resume_file} belongs to another run ({'; '.join(differ)}); nothing was "
+                             "changed: put the run's own checkpoints back, or start afresh in another output")
+    return state
 
 
 def _truncate_csv(path: Path, max_step: int) -> None:
