@@ -16,6 +16,7 @@ import argparse
 import json
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -47,8 +48,14 @@ def headless_pair(steps: int, out: Path) -> float:
         procs.append(subprocess.Popen([sys.executable, "main.py", "train", "--method", method, "--steps", str(steps),
                                        "--seed", "0", "--eval-tracks", "none", "-o", str(out / method),
                                        "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL))
-    for p in procs:
-        p.wait()
+    try:
+        for p in procs:
+            p.wait()
+    finally:  # interrupted: the trainings stop too
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+                p.wait()
     rates = []
     for method in ("coil", "ppo"):
         state = json.loads((out / f"{method}.run" / "state.json").read_text())
@@ -72,7 +79,7 @@ def in_app(steps: int, out: Path, size, screenshots: str | None, tag: str) -> di
     shot_at = {20.0, 60.0, 120.0}
     try:
         while app.running and app.training:
-            dt = app._clock.tick(60) / 1000.0
+            dt = app._clock.tick(app.options.fps) / 1000.0
             app.frame(min(dt, 0.1))
             now = time.perf_counter() - t0
             for h in app.handles:
@@ -83,18 +90,23 @@ def in_app(steps: int, out: Path, size, screenshots: str | None, tag: str) -> di
                     path = Path(screenshots) / f"learn-{size[0]}x{size[1]}-{int(s)}s{tag}.png"
                     pygame.image.save(app.screen, str(path))
                     shot_at.discard(s)
+        if screenshots:  # the last frame: every learner done, the first 3-lap episodes marked
+            app.draw()
+            pygame.image.save(app.screen, str(Path(screenshots) / f"learn-{size[0]}x{size[1]}-end{tag}.png"))
         rates = [h.steps / max(1e-9, h.weights["wall_s"]) for h in app.handles if h.weights]
         frames = sorted(app.frame_ms[60:])  # after start-up
+        gaps = sorted(app.frame_gaps_ms[60:])
     finally:
         app.close()
     p50 = frames[len(frames) // 2] if frames else float("nan")
     p95 = frames[int(len(frames) * 0.95)] if frames else float("nan")
-    print(f"  in the app: frame time p50 {p50:.1f} ms, p95 {p95:.1f} ms ({len(frames)} frames at "
-          f"{size[0]}x{size[1]}); learners {sum(rates):,.0f} steps/s ({' + '.join(f'{r:,.0f}' for r in rates)})",
-          flush=True)
+    gap95 = gaps[int(len(gaps) * 0.95)] if gaps else float("nan")
+    print(f"  in the app: frame time (the work of a frame) p50 {p50:.1f} ms, p95 {p95:.1f} ms; time between "
+          f"frames p95 {gap95:.1f} ms at 30 fps ({len(frames)} frames at {size[0]}x{size[1]}); learners "
+          f"{sum(rates):,.0f} steps/s ({' + '.join(f'{r:,.0f}' for r in rates)})", flush=True)
     for name, t in first.items():
         print(f"  {name}: first 3-lap training episode {t:.0f} s after the command", flush=True)
-    return {"p50": p50, "p95": p95, "steps_per_s": sum(rates), "first": first}
+    return {"p50": p50, "p95": p95, "gap95": gap95, "steps_per_s": sum(rates), "first": first}
 
 
 def main() -> int:
@@ -104,6 +116,7 @@ def main() -> int:
     ap.add_argument("--only", choices=["quiet", "busy"])
     ap.add_argument("--screenshots", help="a folder: screenshots at 20, 60 and 120 s")
     a = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stopped: the finally blocks end the trainings
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     size = tuple(int(v) for v in a.size.split("x"))

@@ -17,6 +17,7 @@ so no learner process outlives the window.
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from dataclasses import dataclass, field
@@ -31,6 +32,7 @@ from coil_lab.ui.palette import COLOURS, driver_colour
 
 LABELS = {"coil": "COIL", "ppo": "RL (PPO)", "bc-ppo": "BC→PPO", "jsrl": "JSRL", "residual": "Residual"}
 WARPS = (0.5, 1.0, 2.0, 4.0, 8.0)
+BACKGROUND = (12, 14, 18)
 
 
 @dataclass
@@ -59,6 +61,10 @@ class LearnApp:
         if o.headless:
             self.screen = pygame.Surface(o.size)
         else:
+            # SDL's window surface without its renderer: where the renderer is a software OpenGL (a virtual
+            # display, a machine without a GPU driver) it costs ~7 ms of CPU per update even of a 10x10
+            # rectangle, against 0.05 ms (measured under Xvfb); the learners need that CPU.
+            os.environ.setdefault("SDL_FRAMEBUFFER_ACCELERATION", "0")
             pygame.display.init()
             pygame.display.set_caption("COIL Lab: Learn — RL and COIL training, live")
             from coil_lab.app.app import fit_to_screen
@@ -87,6 +93,14 @@ class LearnApp:
         self._owed = 0.0
         self._signalled = None
         self._clock = pygame.time.Clock()
+        self._full = True  # the next frame draws the whole window
+        self._car_rects: list = []
+        self._panel_sig = None
+        self._panel_t = self._practice_t = 0.0
+        self._practice_rect = None
+        self._title_sig = None
+        self.frame_gaps_ms: list[float] = []  # wall time between frames (what the eye sees)
+        self._last_frame = None
         self._old_term = signal.signal(signal.SIGTERM, self._on_sigterm)
         self.start(o.specs)
 
@@ -183,6 +197,8 @@ class LearnApp:
 
     def events(self) -> None:
         for event in pygame.event.get():
+            if event.type in (pygame.KEYDOWN, pygame.VIDEORESIZE, pygame.WINDOWEXPOSED, pygame.QUIT):
+                self._full = True
             if event.type == pygame.QUIT:
                 self.ask_quit()
             elif event.type == pygame.KEYDOWN:
@@ -208,12 +224,21 @@ class LearnApp:
         for car in self.cars:
             car.step(n)
         self._practice_i += dt * self.warp / control_dt
-        self.draw()
-        if not self.options.headless:
-            pygame.display.flip()
+        if self._full or self.help or self.question is not None:
+            self.draw()
+            if not self.options.headless:
+                pygame.display.flip()
+        else:
+            dirty = self.draw_changes()
+            if not self.options.headless:
+                pygame.display.update(dirty)
         if self.options.quit_when_done and self.handles and not self.training:
             self.running = False
-        self.frame_ms.append((time.perf_counter() - t0) * 1000.0)
+        end = time.perf_counter()
+        self.frame_ms.append((end - t0) * 1000.0)
+        if self._last_frame is not None:
+            self.frame_gaps_ms.append((end - self._last_frame) * 1000.0)
+        self._last_frame = end
 
     def run_loop(self, max_frames: int | None = None) -> int:
         try:
@@ -238,29 +263,102 @@ class LearnApp:
             pygame.display.quit()
 
     # ------------------------------------------------------------------ drawing
-    def draw(self) -> None:
-        surf = self.screen
-        surf.fill((12, 14, 18))
-        w, h = surf.get_size()
+    PANEL_S = 0.5  # the figures are drawn again at least this often (steps/s, time left)
+    PRACTICE_S = 0.1  # the practising car moves at 10 frames a second
+
+    def _layout(self):
+        w, h = self.screen.get_size()
         bar = text.line_height(12) + text.px(10)
         split = int(w * 0.58)
-        track_rect = pygame.Rect(0, 0, split, h - bar)
-        view = self.track_panel.draw_track(surf, track_rect, self.track)
-        taken: list = []
-        for car in self.cars:
-            if car.ready:
-                run = car.run
-                box = self.track_panel.draw_car(view, run.pose, run.config.sim.car, run.world.steering_deg,
-                                                car.colour, crashed=run.state == "crashed")
-                if box is not None:
-                    label = f"{car.label} · update {car.update} · {car.update_steps:,} steps"
-                    text.place_label(view, label, [((box.right + 4, box.y), "bottomleft"),
-                                                   ((box.x - 4, box.bottom + 2), "topright"),
-                                                   ((box.right + 4, box.bottom + 2), "topleft"),
-                                                   ((box.x - 4, box.y), "bottomright")], taken, 12, car.colour,
-                                     backdrop=(12, 14, 18))
-        self._draw_title(view)
+        track = pygame.Rect(0, 0, split, h - bar)
         right = pygame.Rect(split + text.px(8), text.px(8), w - split - text.px(16), h - bar - text.px(16))
+        return track, right, pygame.Rect(0, h - bar, w, bar)
+
+    def draw(self) -> None:
+        """The whole window (the first frame, after a key, with the help or the question open, screenshots)."""
+        surf = self.screen
+        surf.fill(BACKGROUND)
+        track_rect, right, bar = self._layout()
+        view = self.track_panel.draw_track(surf, track_rect, self.track)
+        self._car_rects = self._draw_cars(view)
+        self._draw_title(view)
+        self._draw_panel(surf, right)
+        self._draw_controls(surf, bar)
+        if self.help:
+            lv.draw_help(surf)
+        if self.question == "quit":
+            n = len(self.training)
+            lv.draw_question(surf, [f"{n} learner{'s are' if n != 1 else ' is'} still training.",
+                                    "Y: quit (each run keeps its last checkpoint: `train ... --resume` continues it)",
+                                    "S: save the models now, then quit", "N: keep training"])
+        self._full = False
+
+    def draw_changes(self) -> list[pygame.Rect]:
+        """Only what moved or changed since the last frame; the screen rectangles it drew.
+
+        The cars and their labels are drawn again over the cached track; the figures when their data changed
+        or every ``PANEL_S``; the practising car every ``PRACTICE_S``. A frame then sends a few small
+        rectangles to the display instead of the whole window, which leaves the CPU to the learners."""
+        surf = self.screen
+        track_rect, right, _ = self._layout()
+        view = surf.subsurface(track_rect)
+        image = self.track_panel._image
+        dirty = []
+        for r in self._car_rects:
+            r = r.clip(view.get_rect())
+            view.blit(image, r, r)
+            dirty.append(r.move(track_rect.topleft))
+        self._car_rects = self._draw_cars(view)
+        dirty += [r.move(track_rect.topleft) for r in self._car_rects]
+        title = pygame.Rect(0, 0, track_rect.w, text.px(48))
+        title_sig = (tuple(c.ready or c.handle.finished for c in self.cars), self.warp)
+        if any(r.colliderect(title) for r in dirty) or title_sig != self._title_sig:
+            self._title_sig = title_sig
+            view.blit(image, title, title)
+            self._draw_title(view)
+            dirty.append(title)
+        now = time.perf_counter()
+        signature = self._signature()
+        if signature != self._panel_sig or now - self._panel_t >= self.PANEL_S:
+            self._panel_sig, self._panel_t = signature, now
+            self._draw_panel(surf, right)
+            dirty.append(right.inflate(text.px(4), text.px(4)))
+        elif now - self._practice_t >= self.PRACTICE_S and self._practice_rect is not None:
+            self._practice_t = now
+            surf.fill(BACKGROUND, self._practice_rect)
+            self._draw_practice(surf, self._practice_rect)
+            dirty.append(self._practice_rect)
+        return dirty
+
+    def _signature(self):
+        return tuple((h.state, h.weights_received, len(h.iterations), h.first_success, len(h.saved), h.error,
+                      len(c.influence), c.error) for h, c in zip(self.handles, self.cars, strict=True))
+
+    def _draw_cars(self, view) -> list[pygame.Rect]:
+        taken: list = []
+        boxes = []
+        for car in self.cars:
+            if not car.ready:
+                continue
+            run = car.run
+            box = self.track_panel.draw_car(view, run.pose, run.config.sim.car, run.world.steering_deg,
+                                            car.colour, crashed=run.state == "crashed")
+            if box is None:
+                continue
+            boxes.append(box.inflate(4, 4))
+            label = f"{car.label} · update {car.update} · {car.update_steps:,} steps"
+            placed = text.place_label(view, label, [((box.right + 4, box.y), "bottomleft"),
+                                                    ((box.x - 4, box.bottom + 2), "topright"),
+                                                    ((box.right + 4, box.bottom + 2), "topleft"),
+                                                    ((box.x - 4, box.y), "bottomright")], taken, 12, car.colour,
+                                      backdrop=BACKGROUND)
+            if placed is not None:
+                boxes.append(placed.inflate(2, 2))
+        return boxes
+
+    def _draw_panel(self, surf, right: pygame.Rect) -> None:
+        """The live Figure 6, each learner's figures and the practising view, in the right column."""
+        surf.fill(BACKGROUND, right.inflate(text.px(4), text.px(4)))
         chart_h = int(right.h * 0.42)
         series = []
         for hd, car in zip(self.handles, self.cars, strict=True):
@@ -278,15 +376,8 @@ class LearnApp:
                 lv.draw_influence(surf, pygame.Rect(right.x + text.px(4), y, right.w - text.px(8), text.px(22)), car)
                 y += text.px(26)
             y += text.px(4)
-        self._draw_practice(surf, pygame.Rect(right.x, y, right.w, max(text.px(60), right.bottom - y)))
-        self._draw_controls(surf, pygame.Rect(0, h - bar, w, bar))
-        if self.help:
-            lv.draw_help(surf)
-        if self.question == "quit":
-            n = len(self.training)
-            lv.draw_question(surf, [f"{n} learner{'s are' if n != 1 else ' is'} still training.",
-                                    "Y: quit (each run keeps its last checkpoint: `train ... --resume` continues it)",
-                                    "S: save the models now, then quit", "N: keep training"])
+        self._practice_rect = pygame.Rect(right.x, y, right.w, max(text.px(60), right.bottom - y))
+        self._draw_practice(surf, self._practice_rect)
 
     def _draw_title(self, view) -> None:
         warp = f"display ×{self.warp:g}"

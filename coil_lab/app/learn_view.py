@@ -91,8 +91,10 @@ def draw_chart(surf, rect: pygame.Rect, series: list[dict], x_max: int) -> None:
     for v in nice_ticks(0, x_max, 5):
         x = px(v, lo)[0]
         pygame.draw.line(surf, (48, 53, 64), (x, plot.y), (x, plot.bottom))
-        text.blit(surf, steps_label(v), (x - text.px(10), plot.bottom + text.px(3)), 11, DIM)
-    text.blit(surf, "timesteps", (plot.right - text.px(60), plot.bottom + text.px(15)), 11, DIM)
+        label = steps_label(v)
+        lx = min(x - text.width(label, 11) / 2, rect.right - text.width(label, 11) - text.px(4))
+        text.blit(surf, label, (lx, plot.bottom + text.px(3)), 11, DIM)
+    text.blit(surf, "timesteps", (plot.right - text.width("timesteps", 11), plot.bottom + text.px(15)), 11, DIM)
     taken: list = []
     for s in series:
         pts = [px(t, r) for t, r in zip(s["t"], s["r"], strict=True)]
