@@ -15,7 +15,7 @@ import json
 import numpy as np
 import pytest
 
-from coil_lab.agents.envs import TRAINING_INFO, make_policy_env
+from coil_lab.agents.envs import TRAINING_INFO, TRAINING_STEP_INFO, make_policy_env
 
 # sha256 of 6,000 seeded steps of each training stack (observations, rewards, ends, the logged info at each
 # episode's end), measured on the code before the throughput work of issue 17.
@@ -60,7 +60,8 @@ def test_training_stacks_give_the_trajectories_they_gave_before(stack):
 
 
 def test_the_training_info_holds_what_the_logs_read_when_they_read_it_and_nothing_else():
-    """The logs read an episode's last info; every other step's info is empty (SB3 copies it each step)."""
+    """The logs read an episode's last info; every other step's info holds only the car's pose and steering
+    (learn's practising view reads them; SB3 copies each step's info)."""
     env = make_policy_env("kidney", ["centre"], training=True)
     _, info = env.reset(seed=0)
     assert info == {}
@@ -68,9 +69,9 @@ def test_the_training_info_holds_what_the_logs_read_when_they_read_it_and_nothin
         _, _, te, tr, info = env.step(np.array([0.6], np.float32))
         if te or tr:
             break
-        assert info == {}, step
+        assert set(info) == set(TRAINING_STEP_INFO) and len(info["pose"]) == 3, step
     assert te or tr, "the episode should have ended (a crash, steering hard left)"
-    assert set(info) == set(TRAINING_INFO) | {"episode"}
+    assert set(info) == set(TRAINING_INFO) | set(TRAINING_STEP_INFO) | {"episode"}
     assert info["crash"] is not None and info["track"] == "kidney"
 
 
@@ -92,7 +93,7 @@ def test_slim_and_full_info_give_the_same_learning(tmp_path, monkeypatch):
         return {k: v.clone() for k, v in model.policy.state_dict().items()}
 
     slim = weights(tmp_path / "slim")
-    monkeypatch.setattr(envs, "DropInfo", lambda env, keep=None, at_end_only=False: DropInfo(env, keys=("perception",)))
+    monkeypatch.setattr(envs, "DropInfo", lambda env, keep=None, at_end_only=False, step_keys=(): DropInfo(env, keys=("perception",)))
     full = weights(tmp_path / "full")
     assert slim.keys() == full.keys()
     for k in slim:

@@ -22,8 +22,8 @@ from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, Gu
 # What training reads of an episode's last info (the episode log: coil_lab.agents.callbacks, and the Monitor's
 # episode record); the rest, and every other step's info, is dropped before SB3 copies the info every step
 # (deepcopy in DummyVecEnv, pickling between SubprocVecEnv workers and the learner).
-TRAINING_INFO = ("track", "laps", "crash", "is_success", "time", "pose", "steering_deg")
-# ... and of every other step: where the car is and how it steers (learn's practising view; two small values)
+TRAINING_INFO = ("track", "laps", "crash", "is_success", "time")
+# ... and of every step: where the car is and how it steers (learn's practising view; two small values)
 TRAINING_STEP_INFO = ("pose", "steering_deg")
 
 
@@ -42,8 +42,8 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
     if training:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(DropInfo(env, keep=TRAINING_INFO, at_end_only=True, step_keys=TRAINING_STEP_INFO),
-                      info_keywords=TRAINING_INFO[:5])
+        env = Monitor(DropInfo(env, keep=TRAINING_INFO + TRAINING_STEP_INFO, at_end_only=True,
+                               step_keys=TRAINING_STEP_INFO), info_keywords=TRAINING_INFO)
         env = Resumable(env)
     return env
 
