@@ -246,8 +246,10 @@ class RobotLink:
         self.stats.stops_sent += 1
 
     def cycle(self, scan, scan_time: float, scan_end: float | None = None, scan_index: int | None = None) -> dict:
-        """Process one scan and send its command (or stop, when e-stopped, the cycle failed, or the scan is
-        older than the watchdog by now). ``scan_end``: time.monotonic() when its last bytes came in."""
+        """Process one scan and send its command (or stop, when e-stopped, the cycle failed, or, live, the scan
+        is older than the watchdog by now). ``scan_end``: time.monotonic() when its last bytes came in (live);
+        None for a replay, which runs on the recording's clock (a slow machine's processing time is no stale
+        scan there, so a replay gives the same commands on any machine)."""
         t0 = time.perf_counter()
         m0 = time.monotonic() if scan_end is None else scan_end
         scan_no = 0xFFFFFFFF if scan_index is None or scan_index < 0 else scan_index & 0xFFFFFFFF
@@ -268,7 +270,7 @@ class RobotLink:
         if self.estopped:
             self._stop("estop", estop=True)
             rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "estop"
-        elif age > self.robot.watchdog_s:
+        elif scan_end is not None and age > self.robot.watchdog_s:  # live only: a replay runs on its own clock
             self.stats.stale_scans += 1
             self._stop("stale")
             rec["v"], rec["omega"], rec["stopped"] = 0.0, 0.0, "stale"
