@@ -333,3 +333,12 @@ def test_a_foreign_resume_file_is_refused_in_one_line_and_the_run_folder_is_unto
         message = str(info.value)
         assert "belongs to another run" in message and what in message and "\n" not in message
         assert _folder_bytes(mine) == before  # nothing written, nothing cut
+
+
+def test_the_api_refuses_too_many_envs_and_steps_before_the_run_folder_exists(tmp_path):
+    """``train_ppo(n_envs=1000)`` and a step count beyond the table's are refused before anything is written."""
+    with pytest.raises(ValueError, match="n_envs must be a whole number 1..64"):
+        train_ppo("ppo", [], steps=1000, n_envs=1000, out=tmp_path / "many", progress=False, tensorboard=False)
+    with pytest.raises(ValueError, match="steps=100000000000: at most"):
+        train_ppo("ppo", [], steps=10**11, out=tmp_path / "long", progress=False, tensorboard=False)
+    assert not list(tmp_path.iterdir())

@@ -632,6 +632,11 @@ def normalise(config: TrainConfig) -> tuple[TrainConfig, dict]:
             raise ValueError(f"{key} must be a whole number >= 0, got {value!r}")
     if not isinstance(config.seed, int) or config.seed < 0:
         raise ValueError(f"seed must be a whole number >= 0, got {config.seed!r}")
+    from coil_lab.agents.hyperparams import MAX_TRAIN_STEPS, TRAIN_STEPS_WHY, check_n_envs
+
+    check_n_envs(config.n_envs)  # the CLI's table, for the API too: before the run folder is written
+    if config.steps > MAX_TRAIN_STEPS:
+        raise ValueError(f"steps={config.steps}: at most {MAX_TRAIN_STEPS:,}: {TRAIN_STEPS_WHY}")
     if config.vec not in ("auto", "dummy", "subproc"):
         raise ValueError(f"vec must be auto, dummy or subproc, got {config.vec!r}")
     discrete = config.discrete
