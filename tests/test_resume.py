@@ -342,3 +342,29 @@ def test_the_api_refuses_too_many_envs_and_steps_before_the_run_folder_exists(tm
     with pytest.raises(ValueError, match="steps=100000000000: at most"):
         train_ppo("ppo", [], steps=10**11, out=tmp_path / "long", progress=False, tensorboard=False)
     assert not list(tmp_path.iterdir())
+
+
+def test_sigterm_inside_a_long_update_stops_within_a_minibatch_and_the_run_resumes(tmp_path):
+    """An update of 1000 epochs (about 40 s here; without the check between minibatches SIGTERM waited for all of
+    it) answers SIGTERM between two minibatches: the trainer exits with 143 in seconds, at its last checkpoint
+    (issue 27)."""
+    out = tmp_path / "long"
+    cmd = [sys.executable, "main.py", "train", "--method", "ppo", "--steps", "4096", "--n-envs", "1", "--vec", "dummy",
+           "--eval-tracks", "none", "--set", "n_steps=1024", "--set", "batch_size=64", "--set", "n_epochs=1000",
+           "-o", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    run = Path(str(out) + ".run")
+    deadline = time.monotonic() + 120
+    while not (run / "episodes.csv").exists():  # written at the first rollout's end: its update starts then
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
+        time.sleep(0.1)
+    time.sleep(1.0)
+    assert proc.poll() is None
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    code = proc.wait(timeout=60)
+    took = time.monotonic() - t0
+    assert code == 143, proc.stderr.read()[-2000:]
+    assert took < 10.0, f"SIGTERM took {took:.1f} s to stop the update"
+    assert json.loads((run / "state.json").read_text())["steps"] == 0  # the checkpoint before the first update

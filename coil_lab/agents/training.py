@@ -41,6 +41,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -852,12 +853,18 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
         # torch re-checks every action distribution's parameters at each step (a few % of PPO's time); the
         # numbers are the same without it, and a NaN action is still refused by the environment.
         torch.distributions.Distribution.set_default_validate_args(False)
+        hooks = _stop_between_minibatches(model, stop)
         try:
             if remaining > 0:
                 model.learn(total_timesteps=remaining, callback=[callback, *callbacks] if callbacks else callback,
                             reset_num_timesteps=state is None,
                             tb_log_name=config.method, progress_bar=False)
+        except StoppedInUpdate:  # SIGTERM / Ctrl-C inside an update: the run is where its last checkpoint is
+            callback.stopped_by = signal.Signals(stop.signal).name
+            callback.stopped_early = True
         finally:
+            for hook in hooks:
+                hook.remove()
             torch.distributions.Distribution.set_default_validate_args(validate)
             stop.restore()
         wall = callback.wall_s() if remaining > 0 else run.wall_offset
@@ -879,6 +886,27 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
                            run.best_reward, run.best_step, run.solved, interrupted, run.evals)
     finally:
         vec_env.close()
+
+
+class StoppedInUpdate(Exception):
+    """SIGTERM or Ctrl-C arrived while the algorithm was updating (between two minibatches)."""
+
+
+def _stop_between_minibatches(model, stop) -> list:
+    """A hook before every optimizer step that ends the update when a signal has arrived, so a long update
+    (many epochs, a large rollout) answers SIGTERM and Ctrl-C within one minibatch; it reads a flag and draws
+    nothing. The interrupted update is thrown away: the run resumes from its last checkpoint."""
+    def check(optimizer, args, kwargs):
+        if stop.signal is not None:
+            raise StoppedInUpdate
+
+    hooks = []
+    for owner in (model.policy, getattr(model.policy, "actor", None), getattr(model.policy, "critic", None),
+                  getattr(model.policy, "q_net", None)):
+        optimizer = getattr(owner, "optimizer", None) if owner is not None else None
+        if optimizer is not None and hasattr(optimizer, "register_step_pre_hook"):
+            hooks.append(optimizer.register_step_pre_hook(check))
+    return hooks
 
 
 def _read_csv(path: Path) -> list[dict]:
