@@ -51,6 +51,7 @@ def test_report_for_a_hand_made_folder(tmp_path):
     assert "![Figure 6](figure6.png)" in report and "![Figure 6 over the whole run](figure6-full.png)" in report
     for name in ("figure6.png", "figure6-full.png"):
         assert (tmp_path / name).stat().st_size > 1000
+    assert "diagnostics" not in report and not (tmp_path / "diagnostics.png").exists()  # its runs have no iterations.csv
     assert "| COIL reaches a higher max average episode reward than RL in training (Table 1) | **holds** |" in report
     assert "| COIL 477.6 vs RL 414.2 (6 seeds each), p = 0.034 |" in report  # the paper's value beside the verdict
     assert "| COIL has the lowest mean lap time of the four drivers (Table 2) | **" in report

@@ -81,6 +81,9 @@ def test_smoke_sweep_killed_midway_then_completed_without_redoing_runs(tmp_path)
         assert driver in report
     assert "| COIL reaches a higher max average episode reward than RL in training (Table 1) | **" in report
     assert (out / "figure6.png").stat().st_size > 1000
+    # PPO's diagnostics beside Figure 6, from each training run's iterations.csv (issue 29)
+    assert "![PPO's diagnostics per update](diagnostics.png)" in report
+    assert (out / "diagnostics.png").stat().st_size > 1000
     results = json.loads((out / "results.json").read_text())
     assert len(results["table1"]["rl_values"]) == 2 and len(results["table1"]["coil_values"]) == 2
     assert set(results["table2_test"]["rows"]) == {"guide", "oil", "rl", "coil"}

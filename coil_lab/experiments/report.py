@@ -246,6 +246,11 @@ def render_markdown(data: dict) -> str:
             lines += ["![Figure 6 over the whole run](figure6-full.png)", "",
                       f"The same over the whole run: to {int(data['curve_horizon_full']):,} steps "
                       f"(where every run has reached; each run has {cfg.get('steps', 0):,} steps when done).", ""]
+        if data.get("diagnostics_figure"):
+            lines += [f"![PPO's diagnostics per update]({data['diagnostics_figure']})", "",
+                      "What PPO did, per update, beside Figure 6 (each training run's `iterations.csv`, mean over "
+                      "seeds): σ, the policy's exploration noise in degrees of steering; the share of sampled "
+                      "actions clipped at ±1; approx KL; the value function's explained variance.", ""]
     else:
         lines += ["No training curves yet.", ""]
     lines += _bc_md(data)
@@ -258,6 +263,23 @@ def render_markdown(data: dict) -> str:
     if versions:
         lines += ["## Settings and versions", "", "```json", json.dumps(cfg, indent=1, sort_keys=True), "```", ""]
     return "\n".join(lines)
+
+
+def _diagnostics_figure(root: Path, data: dict) -> str | None:
+    """``diagnostics.png`` from the training runs' ``iterations.csv`` (runs made before it existed have none:
+    then no figure), a line per method; its file name, or None."""
+    from coil_lab.experiments import diagnostics
+
+    groups = {}
+    for label, runs in data["training"].items():
+        found = [diagnostics.read_iterations(root / "runs" / str(r.get("id")) / "model.run" / "iterations.csv")
+                 for r in runs]
+        found = [f for f in found if f]
+        if found:
+            groups[DRIVER_NAMES.get(label, label)] = found
+    if not groups:
+        return None
+    return diagnostics.draw(root / "diagnostics.png", groups, "PPO's diagnostics per update, mean over seeds")
 
 
 def _summary_json(s: Summary) -> dict:
@@ -282,6 +304,7 @@ def build_report_data(root: str | Path) -> tuple[Path, dict]:
     full = learning_curves(data, None, points=200)  # 2M steps: a point every 10k
     data["figure_full"] = _figure(full, root / "figure6-full.png", "Figure 6 over the whole run")
     data["curve_horizon_full"] = float(max((c["t"][-1] for c in full.values()), default=0.0))
+    data["diagnostics_figure"] = _diagnostics_figure(root, data)
     atomic_write_text(root / "report.md", render_markdown(data))
 
     t1 = table1(data)
