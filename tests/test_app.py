@@ -216,14 +216,17 @@ def test_screenshot_and_recording_keys(tmp_path):
     app = make(mode="watch", output_dir=str(tmp_path))
     frames(app, 5)
     tap(app, pygame.K_p, "p", n=0)
-    tap(app, pygame.K_v, "v", n=10)
-    assert app.recorder is not None and app.recorder.frames == 10
+    tap(app, pygame.K_v, "v", n=10)  # V: a video, an MP4 where ffmpeg is installed (it is, by requirements.txt)
+    assert app.recorder is not None and app.recorder.kind == "mp4" and app.recorder.frames == 10
     tap(app, pygame.K_v, "v")
-    app.close()  # waits for the GIF being written in the background
+    tap(app, pygame.K_v, "V", mod=pygame.KMOD_LSHIFT, n=10)  # Shift+V: a GIF
+    assert app.recorder is not None and app.recorder.kind == "gif" and app.recorder.frames == 10
+    tap(app, pygame.K_v, "V", mod=pygame.KMOD_LSHIFT)
+    app.close()  # waits for the files being written in the background
     from PIL import Image
 
-    gifs = list(tmp_path.glob("*.gif"))
-    assert list(tmp_path.glob("*.png")) and len(gifs) == 1
+    gifs, mp4s = list(tmp_path.glob("*.gif")), list(tmp_path.glob("*.mp4"))
+    assert list(tmp_path.glob("*.png")) and len(gifs) == 1 and len(mp4s) == 1 and mp4s[0].stat().st_size > 1000
     with Image.open(gifs[0]) as gif:
         assert gif.n_frames == 10
 

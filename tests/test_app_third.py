@@ -89,7 +89,7 @@ def test_a_recording_in_progress_is_named_in_the_question(tmp_path):
     tap(app, pygame.K_v, "v", n=5)
     assert app.recorder is not None
     tap(app, pygame.K_q, "q")
-    assert app.running and "GIF being recorded" in app.quit_question[0]
+    assert app.running and "MP4 being recorded" in app.quit_question[0]
     tap(app, pygame.K_ESCAPE)
     tap(app, pygame.K_v, "v")  # stopped: written in the background, nothing to lose
     tap(app, pygame.K_q, "q")

@@ -291,7 +291,13 @@ class Actions:
         self.toast(f"saved {path}", COLOURS["good"])
         return path
 
-    def toggle_recording(self, kind: str = "gif") -> None:
+    def toggle_recording(self, kind: str | None = None) -> None:
+        """Start or stop a recording of the view: ``kind`` "mp4", "gif", or None for the default (an MP4 where
+        imageio-ffmpeg is installed, else a GIF: :func:`coil_lab.app.recorder.default_kind`)."""
+        if kind is None:
+            from coil_lab.app.recorder import default_kind
+
+            kind = default_kind()
         if self.recorder is not None:
             rec, self.recorder = self.recorder, None
             self.toast(f"writing {rec.path} …", COLOURS["muted"], 30.0)

@@ -92,8 +92,10 @@ def _view_and_window(km: KeyMap, h, helping) -> None:
     km.add("fullscreen", "F11", "full screen / window", h("toggle_fullscreen"), section=s)
     km.add("edit_track", "E", "edit this track in the track editor", h("edit_track"), section=s)
     km.add("shot", "P", "save a screenshot (PNG)", h("screenshot"), section=s)
-    km.add("gif", "V", "start / stop recording a GIF", h("toggle_recording", "gif"), section=s)
-    km.add("mp4", "Shift+V", "start / stop recording an MP4", h("toggle_recording", "mp4"), section=s)
+    km.add("video", "V", "start / stop recording a video: an MP4 (a GIF where ffmpeg is missing)",
+           h("toggle_recording", None), section=s)
+    km.add("gif", "Shift+V", "start / stop recording a GIF (under 10 MB a lap)", h("toggle_recording", "gif"),
+           section=s)
 
 
 def value_actions(app) -> dict:

@@ -193,8 +193,8 @@ class Sidebar:
 
     def _record_rows(self) -> None:
         self._heading("Record")
-        self._buttons([("PNG", "shot", "P: save a screenshot (PNG)"), ("GIF", "gif", "V: start / stop a GIF"),
-                       ("MP4", "mp4", "Shift+V: start / stop an MP4")])
+        self._buttons([("PNG", "shot", "P: save a screenshot (PNG)"), ("Video", "video", "V: start / stop an MP4"),
+                       ("GIF", "gif", "Shift+V: start / stop a GIF")])
         self._buttons([("My laps", "record_laps", "K: record the laps you drive as demonstrations"),
                        ("Clone me", "clone_me", "B: Behavioral Cloning on your laps (about 5 s)"),
                        ("Learn live", "learn", "F4: watch COIL and RL train live, side by side")], h=text.px(26))
@@ -221,8 +221,8 @@ class Sidebar:
         if b is not None:
             (b.disable if state["mode"] == "drive" else b.enable)()
         self._text("follow", "Free camera" if state["follow"] else "Follow camera")
-        for key in ("gif", "mp4"):
-            self._text(key, "Stop" if state["recording"] == key else key.upper())
+        for key, kind, label in (("video", "mp4", "Video"), ("gif", "gif", "GIF")):
+            self._text(key, "Stop" if state["recording"] == kind else label)
         for layer in LAYERS:
             box = self._by_id.get(f"layer:{layer.key}")
             if box is not None and bool(box.get_state()) != state["layers"][layer.key]:
