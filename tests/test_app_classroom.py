@@ -231,3 +231,17 @@ def until_lap(app):
 
     until(app, lambda: app.run.lap_listening, 400, steps_per_frame=60)
     frames(app, 2)
+
+
+def test_drive_mode_starts_at_x1_and_watch_at_the_papers_rate():
+    """A first-timer drives at x1 (at x2 a 0.4 s press of Left crashed the car 3 s later: issue 28)."""
+    app = make(mode="drive", drivers=["human"], track="lagoon")
+    assert app.clock.time_warp == 1.0
+    app.set_mode("watch")
+    assert app.clock.time_warp == 2.0  # the paper's rate in its world
+    app.set_mode("drive")
+    assert app.clock.time_warp == 1.0
+    app.clock.set_time_warp(4.0)  # a speed the student chose stays
+    app.set_mode("watch")
+    assert app.clock.time_warp == 4.0
+    app.close()

@@ -202,7 +202,7 @@ def _drive(app):
 
 @pytest.mark.slow
 def test_keyboard_steering_a_student_can_hold():
-    app = make(mode="drive", drivers=["human"], track="summit")  # the paper's rate, x2: 60 steps a second
+    app = make(mode="drive", drivers=["human"], track="summit", time_warp=2.0)  # x2: 60 steps a second
     run = _drive(app)
     assert app.clock.time_warp == 2.0 and run.last.human == 0.0
     tap(app, pygame.K_LEFT, n=1)  # a tap (down and up in one frame) still turns the wheel

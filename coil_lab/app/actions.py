@@ -31,6 +31,10 @@ class Actions:
     def set_mode(self, mode: str) -> None:
         if mode == self.mode:
             return
+        if abs(self.clock.time_warp - self.mode_rate(self.mode)) < 1e-9:  # the speed was the mode's own: follow
+            self.clock.set_time_warp(self.mode_rate(mode))
+            if mode == "drive":
+                self.toast(f"Drive mode runs at ×{self.clock.time_warp:g}: ] or + makes it faster")
         self.mode = mode
         if mode == "compare" and len(self.driver_specs) < 2:
             self.driver_specs = list(dict.fromkeys(self.driver_specs + ["coil", "guide:centre", "ppo", "bc"]))[:4]

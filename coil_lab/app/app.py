@@ -48,6 +48,7 @@ from coil_lab.ui.palette import COLOURS, driver_colour
 MODES = ("watch", "drive", "compare")
 RESTART_AFTER_S = {"crashed": 2.5, "finished": 1.5, "timeout": 1.0}  # simulated seconds of coasting, then reset
 MAX_CARS = 6
+DRIVE_WARP = 1.0  # Drive mode's (and so lesson 1's) starting speed
 UI_STEPS = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4, 1.6, 1.8, 2.0, 2.5)
 
 
@@ -106,7 +107,7 @@ class App(Actions):
         track = self._load_track(o.track) if o.track is not None else None
         self.config = self._world(o, track)
         self.track = track if track is not None else self._load_track(default_track(self.config))
-        self.clock = SimClock(self.config.sim.control_dt, o.time_warp or paper_rate(self.config.sim.paper_clock))
+        self.clock = SimClock(self.config.sim.control_dt, o.time_warp or self.mode_rate(o.mode))
         from coil_lab.ui.camera import Camera
 
         self.camera = Camera(o.size, o.zoom or 40.0)
@@ -205,6 +206,11 @@ class App(Actions):
         old = self.sidebar
         self.sidebar = Sidebar(self.manager)
         self.sidebar.visible = visible if old is None else old.visible
+
+    def mode_rate(self, mode: str) -> float:
+        """A mode's starting time warp: ×1 for Drive (a first-timer laps at ×1; ×2 crashed them: issue 28), the
+        paper's rate for the others."""
+        return DRIVE_WARP if mode == "drive" else paper_rate(self.config.sim.paper_clock)
 
     def _load_track(self, spec):
         from coil_lab.tracks import Track, load_track
@@ -367,7 +373,7 @@ class App(Actions):
         self.focus = 0
         self.config = self._world(o, o.track)
         self.track = o.track if o.track is not None else self._load_track(default_track(self.config))
-        self.clock.set_time_warp(o.time_warp or paper_rate(self.config.sim.paper_clock))
+        self.clock.set_time_warp(o.time_warp or self.mode_rate(o.mode))
         self.clock.control_dt = self.config.sim.control_dt
         self.build_runs()
         self.layout()

@@ -55,7 +55,8 @@ def _common(p, record: bool = True) -> None:
     p.add_argument("--laps", type=positive_int, default=3, help="laps per episode (default 3, as in the paper)")
     p.add_argument("--time-warp", "--speed", dest="time_warp", type=float, default=None,
                    choices=[0.25, 0.5, 1, 2, 4, 8, 16],
-                   help="simulated seconds per wall-clock second (default: the paper's rate, x2 in its world); "
+                   help="simulated seconds per wall-clock second (default: the paper's rate, x2 in its world; "
+                        "x1 in drive); "
                         "the physics step never changes (--speed: its old name, still taken)")
     p.add_argument("--guides", help="comma list of guides whose suggestions are drawn (default: the driver's)")
     add_window_options(p)
