@@ -245,3 +245,16 @@ def test_drive_mode_starts_at_x1_and_watch_at_the_papers_rate():
     app.set_mode("watch")
     assert app.clock.time_warp == 4.0
     app.close()
+
+
+def test_watching_yourself_offers_no_hand_back():
+    """Watch with driver "You" has nobody to hand the wheel back to: the button is off (issue 28, item 2)."""
+    app = make(mode="watch", drivers=["human"], track="lagoon")
+    frames(app, 3)
+    button = app.sidebar._by_id["wheel"]
+    assert app.run.choice.is_human and not button.is_enabled
+    app.close()
+    app = make(mode="watch", drivers=["guide:centre"], track="lagoon")
+    frames(app, 3)
+    assert app.sidebar._by_id["wheel"].is_enabled
+    app.close()

@@ -326,6 +326,7 @@ class App(Actions):
             "paper_rate": paper_rate(self.config.sim.paper_clock),
             "paused": self.clock.paused,
             "human_driving": run.human_driving,
+            "human_only": run.choice.is_human,  # nobody to hand the wheel back to
             "follow": self.camera.follow,
             "recording": self.recorder.kind if self.recorder else None,
             "layers": dict(self.overlays.enabled),

@@ -219,7 +219,7 @@ class Sidebar:
         self._text("wheel", "Hand back" if state["human_driving"] else "Take the wheel")
         b = self._by_id.get("wheel")
         if b is not None:
-            (b.disable if state["mode"] == "drive" else b.enable)()
+            (b.disable if state["mode"] == "drive" or state.get("human_only") else b.enable)()
         self._text("follow", "Free camera" if state["follow"] else "Follow camera")
         for key, kind, label in (("video", "mp4", "Video"), ("gif", "gif", "GIF")):
             self._text(key, "Stop" if state["recording"] == kind else label)
