@@ -258,3 +258,32 @@ def test_watching_yourself_offers_no_hand_back():
     frames(app, 3)
     assert app.sidebar._by_id["wheel"].is_enabled
     app.close()
+
+
+@pytest.mark.parametrize("change", ["mode", "driver", "track"])
+def test_a_change_that_would_lose_your_drive_asks_first(change):
+    """Driving yourself, then a mode, driver or track change: the question comes up first (issue 28, item 2);
+    Esc keeps the drive, Return makes the change."""
+    app = make(mode="drive", drivers=["human"], track="lagoon")
+    tap(app, pygame.K_UP, n=40)  # start driving: the wheel is yours for 40 frames
+    assert app.run.human_steps > 0
+    do = {"mode": lambda: app.set_mode("watch"), "driver": lambda: app.set_mode("compare"),
+          "track": lambda: app.set_track("harbour")}[change]
+    if change == "driver":  # in drive mode a driver change is a mode change; choose one from watch instead
+        app.set_mode("watch")
+        assert app.quit_question is not None and app.mode == "drive"
+        tap(app, pygame.K_ESCAPE)
+        do = lambda: app.set_driver("guide:racing")  # noqa: E731
+    do()
+    assert app.quit_question is not None and "your drive on lagoon" in app.quit_question[0]
+    assert app.mode == "drive" and app.track.name == "lagoon" and app.run.human_steps > 0
+    tap(app, pygame.K_ESCAPE)  # stay: nothing changed, the drive is still there
+    assert app.quit_question is None and app.mode == "drive" and app.run.human_steps > 0
+    do()
+    tap(app, pygame.K_RETURN)  # yes: the change is made
+    assert app.quit_question is None and app.running
+    if change == "track":
+        assert app.track.name == "harbour"
+    else:
+        assert app.mode == "watch"
+    app.close()

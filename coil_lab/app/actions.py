@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from coil_lab.app.clock import paper_rate, warp_label
-from coil_lab.app.quitting import losses
+from coil_lab.app.quitting import drive_losses, forget_drive, losses
 from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
 from coil_lab.ui.palette import COLOURS
 
@@ -28,8 +28,35 @@ class Actions:
         del self.toasts[:-4]
 
     # ------------------------------------------------------------------ mode, drivers, track
+    def ask_first(self, what: str, action) -> bool:
+        """Before a change that would throw away your drive (a mode, driver, track or lesson change), ask as
+        quitting does: True when the question is now up (``action`` runs on yes), False when nothing would be
+        lost and the caller goes on."""
+        if getattr(self, "_confirmed", False):
+            return False
+        reasons = drive_losses(self)
+        if not reasons:
+            return False
+        self.quit_question = reasons
+        self.pending_change = (what, action)
+        self.sync_ui(rebuild=True)  # the menus show the state that stays until the answer
+        return True
+
+    def confirm_change(self) -> None:
+        """Yes to the question before a change: the drive is let go and the change is made."""
+        what, action = self.pending_change
+        self.pending_change, self.quit_question = None, None
+        forget_drive(self)
+        self._confirmed = True
+        try:
+            action()
+        finally:
+            self._confirmed = False
+
     def set_mode(self, mode: str) -> None:
         if mode == self.mode:
+            return
+        if self.ask_first(f"Switch to {mode.capitalize()}?", lambda: self.set_mode(mode)):
             return
         if abs(self.clock.time_warp - self.mode_rate(self.mode)) < 1e-9:  # the speed was the mode's own: follow
             self.clock.set_time_warp(self.mode_rate(mode))
@@ -45,6 +72,8 @@ class Actions:
     def set_driver(self, spec: str) -> None:
         if self.mode == "compare":
             self.add_car(spec)
+            return
+        if self.ask_first("Change the driver?", lambda: self.set_driver(spec)):
             return
         if spec.lower() in ("human", "you"):
             self.set_mode("drive")
@@ -78,6 +107,8 @@ class Actions:
         """Drive ``track`` (a name, a file or a Track); a bad file says why and the menu keeps the old track."""
         from coil_lab.tracks import TrackError
 
+        if self.ask_first("Change the track?", lambda: self.set_track(track)):
+            return
         try:
             self.track = self._load_track(track)
         except (TrackError, OSError, ValueError) as exc:
@@ -254,6 +285,7 @@ class Actions:
 
     def escape(self) -> None:
         """Esc closes what is open first (the quit question, a list, a file dialog, the help); then asks to quit."""
+        self.pending_change = None
         if self.quit_question is not None:
             self.quit_question = None
         elif self.sidebar is not None and self.sidebar.close_open():

@@ -124,6 +124,7 @@ class App(Actions):
         self.help_visible = False
         self.help_page = 0
         self.quit_question: list | None = None  # what a quit would lose, while the quit question is up
+        self.pending_change = None  # (question, action) while the question before a change is up
         self.lessons = LessonMenu()
         if o.lesson is not None:
             self.lessons.current = o.lesson

@@ -53,11 +53,16 @@ def _text_entry_focused(app) -> bool:
 
 
 def _key_down(app, event) -> None:
-    if app.quit_question is not None:  # the quit question takes every key until answered
-        if event.key in QUIT_KEYS:
+    if app.quit_question is not None:  # the question takes every key until answered
+        change = getattr(app, "pending_change", None)
+        if change is not None and event.key in (pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_y):
+            app.confirm_change()  # yes: the change the question was about (not a quit)
+        elif change is None and event.key in QUIT_KEYS:
             app.running = False
         elif event.key in STAY_KEYS:
             app.quit_question = None
+            app.pending_change = None
+            app.sync_ui(rebuild=True)
         return
     if app.lessons.visible:  # the lesson menu takes the keys while it is open
         app.lessons.key(app, event)

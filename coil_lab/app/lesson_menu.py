@@ -151,6 +151,9 @@ class LessonMenu:
             app.toast(f"could not run python main.py {' '.join(argv)}: {exc}", COLOURS["bad"], 6.0)
 
     def _in_app(self, app, argv, lesson) -> None:
+        if app.ask_first(f"Open lesson {lesson}'s step?", lambda: self._in_app(app, argv, lesson)):
+            self.visible = False  # the question, and your drive behind it
+            return
         if app.apply_command(argv):
             self.current = lesson
             self.visible = False

@@ -26,6 +26,13 @@ def losses(app) -> list[str]:
     rec = app.recorder
     if rec is not None:
         out.append(f"the {rec.kind.upper()} being recorded ({rec.frames / rec.fps:.1f} s, not yet written)")
+    return out + drive_losses(app) + _other_losses(app)
+
+
+def drive_losses(app) -> list[str]:
+    """What a mode, driver, track or lesson change would lose: your drive and the laps being recorded (a
+    recording of the view goes on across those changes)."""
+    out = []
     for run in app.runs:
         if run.human_steps:
             laps = run.laps_total
@@ -36,6 +43,19 @@ def losses(app) -> list[str]:
     laps = app.my_laps.loss() if hasattr(app, "my_laps") else None
     if laps:
         out.append(laps)
+    return out
+
+
+def forget_drive(app) -> None:
+    """The student said yes to losing their drive: nothing of it is kept for the next question."""
+    for run in app.runs:
+        run.human_steps = 0
+    if hasattr(app, "my_laps"):
+        app.my_laps.recorder = None
+
+
+def _other_losses(app) -> list[str]:
+    out = []
     job = app.lessons.job
     if job is not None and job.code is None:
         out.append(f"`python main.py {' '.join(job.argv)}`, still running (the lesson menu started it)")
@@ -44,8 +64,10 @@ def losses(app) -> list[str]:
     return out
 
 
-def draw_question(surf: pygame.Surface, area: pygame.Rect, reasons: list[str]) -> pygame.Rect:
-    """The quit question over ``area`` (shaded behind); returns the card's rect."""
+def draw_question(surf: pygame.Surface, area: pygame.Rect, reasons: list[str], title: str = "Quit COIL Lab?",
+                  yes: str = "quit") -> pygame.Rect:
+    """The quit question (or, with ``title`` and ``yes``, the question before a change that would lose your
+    drive) over ``area`` (shaded behind); returns the card's rect."""
     shade = pygame.Surface(area.size, pygame.SRCALPHA)
     shade.fill((0, 0, 0, 150))
     surf.blit(shade, area.topleft)
@@ -54,14 +76,14 @@ def draw_question(surf: pygame.Surface, area: pygame.Rect, reasons: list[str]) -
     body = []
     for reason in reasons or ["nothing will be lost"]:
         body += text.wrap(("You would lose " if reasons else "") + reason + ".", width - 2 * pad, 13)
-    keys = "Return / Q: quit    Esc: stay"
+    keys = f"Return / Y: {yes}    Esc: stay" if yes != "quit" else "Return / Q: quit    Esc: stay"
     line = text.line_height(13) + text.px(2)
     height = pad + text.line_height(18, True) + text.px(10) + line * len(body) + text.px(12) + line + pad
     card = pygame.Rect(0, 0, width, min(height, area.height - 2 * text.px(12)))
     card.center = area.center
     draw.panel(surf, card, alpha=245, border=COLOURS["warn"] if reasons else (70, 78, 94))
     y = card.top + pad
-    text.blit(surf, "Quit COIL Lab?", (card.left + pad, y), 18, COLOURS["title"], bold=True)
+    text.blit(surf, title, (card.left + pad, y), 18, COLOURS["title"], bold=True)
     y += text.line_height(18, True) + text.px(10)
     for part in body:
         text.blit(surf, part, (card.left + pad, y), 13, (215, 218, 226))

@@ -165,7 +165,9 @@ class ViewPainter:
         if app.lessons.visible:
             self.shown["lesson_menu"] = app.lessons.draw(view, view.get_rect())
         if app.quit_question is not None:
-            self.shown["quit_question"] = draw_question(view, view.get_rect(), app.quit_question)
+            change = getattr(app, "pending_change", None)
+            self.shown["quit_question"] = draw_question(view, view.get_rect(), app.quit_question,
+                                                        *((change[0], "go on") if change else ()))
 
     def _keep(self, name, result) -> None:
         self.shown[name] = result[1]
