@@ -287,3 +287,14 @@ def test_a_change_that_would_lose_your_drive_asks_first(change):
     else:
         assert app.mode == "watch"
     app.close()
+
+
+def test_the_lesson_badge_goes_when_you_leave_the_lessons_setting():
+    """ "Lesson 1" stayed on screen after the student switched to Watch (issue 28, item 2)."""
+    app = make(mode="drive", drivers=["human"], track="lagoon", lesson=1)
+    app.lessons.visible = False
+    frames(app, 2)
+    assert app.lessons.current == 1
+    app.set_mode("watch")  # nothing driven yet: no question
+    assert app.lessons.current is None and app.mode == "watch"
+    app.close()

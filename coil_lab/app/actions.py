@@ -58,6 +58,7 @@ class Actions:
             return
         if self.ask_first(f"Switch to {mode.capitalize()}?", lambda: self.set_mode(mode)):
             return
+        self.lessons.current = None  # you left the lesson's setting: its badge goes
         if abs(self.clock.time_warp - self.mode_rate(self.mode)) < 1e-9:  # the speed was the mode's own: follow
             self.clock.set_time_warp(self.mode_rate(mode))
             if mode == "drive":
@@ -75,6 +76,7 @@ class Actions:
             return
         if self.ask_first("Change the driver?", lambda: self.set_driver(spec)):
             return
+        self.lessons.current = None
         if spec.lower() in ("human", "you"):
             self.set_mode("drive")
             return
@@ -109,6 +111,7 @@ class Actions:
 
         if self.ask_first("Change the track?", lambda: self.set_track(track)):
             return
+        self.lessons.current = None
         try:
             self.track = self._load_track(track)
         except (TrackError, OSError, ValueError) as exc:
