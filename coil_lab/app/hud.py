@@ -139,8 +139,10 @@ def draw_leaderboard(surf: pygame.Surface, pos, runs, focus: int) -> tuple[pygam
     x, y = x0 + text.px(12), y0 + text.px(8)
     text.blit(surf, "Leaderboard", (x, y), 14, COLOURS["title"], bold=True)
     cols = [x + text.px(v) for v in (18, 128, 160, 218, 272)]
-    for label, cx in (("laps", cols[1]), ("best", cols[2]), ("last", cols[3]), ("crash", cols[4])):
+    for label, cx in (("laps", cols[1]), ("best", cols[2]), ("last", cols[3])):
         text.blit(surf, label, (cx, y + text.px(3)), 11, COLOURS["muted"])
+    right = rect.right - text.px(10)  # the last column ends inside the panel at any UI scale ("crasl": issue 28)
+    text.blit(surf, "crashes", (right, y + text.px(3)), 11, COLOURS["muted"], anchor="topright")
     y += text.px(26)
     for rank, r in enumerate(rows):
         if r["index"] == focus:
@@ -153,7 +155,7 @@ def draw_leaderboard(surf: pygame.Surface, pos, runs, focus: int) -> tuple[pygam
         text.blit(surf, fmt_time(r["best"]), (cols[2], y), 13, COLOURS["good"] if rank == 0 and r["best"] else white)
         text.blit(surf, "CRASH" if r["crashed"] else fmt_time(r["last"]), (cols[3], y), 13,
                   COLOURS["bad"] if r["crashed"] else white, bold=r["crashed"])
-        text.blit(surf, f"{r['crashes']}", (cols[4] + text.px(10), y), 13,
-                  COLOURS["bad"] if r["crashes"] else COLOURS["muted"])
+        text.blit(surf, f"{r['crashes']}", (right, y), 13, COLOURS["bad"] if r["crashes"] else COLOURS["muted"],
+                  anchor="topright")
         y += row_h
     return rect, rows
