@@ -298,3 +298,15 @@ def test_the_lesson_badge_goes_when_you_leave_the_lessons_setting():
     app.set_mode("watch")  # nothing driven yet: no question
     assert app.lessons.current is None and app.mode == "watch"
     app.close()
+
+
+def test_the_lesson_panel_shows_readme_text_without_its_markdown_marks():
+    """"*drive*" showed with its asterisks in the lesson panel (issue 28, item 7)."""
+    from coil_lab.app.lesson_menu import LessonMenu, plain_markdown
+
+    assert plain_markdown("You *drive*, the **guide** steers; run `lesson check 1` ([docs](x.md)); 2 * 3") == \
+        "You drive, the guide steers; run lesson check 1 (docs); 2 * 3"
+    menu = LessonMenu()
+    menu.open(1)
+    lines = [line[3] for line in menu._lines(900)]
+    assert lines and not any("*" in line or "`" in line for line in lines)

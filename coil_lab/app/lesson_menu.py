@@ -12,6 +12,7 @@ open the simulation waits; a command it started runs on.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import threading
@@ -24,6 +25,15 @@ from coil_lab.ui.palette import COLOURS
 
 APP_COMMANDS = ("watch", "drive", "compare")
 MAIN = str(Path(__file__).resolve().parents[2] / "main.py")
+
+
+def plain_markdown(message: str) -> str:
+    """A README's sentence as the panel shows it: **bold**, *emphasis* and `code` marks taken off, [links](…)
+    as their words ("*drive*" showed with its asterisks: issue 28)."""
+    message = re.sub(r"\[([^\]]+)\]\([^)]*\)", r"\1", message)
+    message = re.sub(r"(\*\*|__)(?=\S)(.+?)(?<=\S)\1", r"\2", message)
+    message = re.sub(r"(?<![\w*])\*(?=\S)([^*]+?)(?<=\S)\*(?![\w*])", r"\1", message)
+    return message.replace("`", "")
 
 
 class Job:
@@ -191,6 +201,7 @@ class LessonMenu:
         out = []
 
         def para(message, size=13, colour=body, bold=False, indent=""):
+            message = plain_markdown(message)
             for i, part in enumerate(text.wrap(message, width - text.px(24), size, bold)):
                 out.append((size, colour, bold, (indent if i == 0 else " " * len(indent)) + part))
 
