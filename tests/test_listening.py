@@ -292,7 +292,7 @@ def test_the_app_colours_a_coil_path_by_influence_and_shift_l_switches_to_agreem
     shown = app.painter.listening.shown
     assert shown["mode"] == "influence" and shown["points"] > 300
     lines = shown["lines"]
-    assert lines[0].startswith("so far: straights ") and lines[1] == "(° of steering per ° of advice)"
+    assert lines[0].startswith("so far: straights ") and lines[1].startswith("(° of steering per ° of advice: ")
     straights = float(lines[0].split("straights ")[1].split(" ")[0])
     assert 0.1 < straights < 1.0  # the shipped COIL's steering moves with its guide's advice
     on_influence = _count_any(app, _INFLUENCE_COLOURS)

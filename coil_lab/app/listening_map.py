@@ -75,7 +75,8 @@ def switch_colouring(app) -> None:
     if mode == "influence":
         app.toast("Listening map: influence — how much the guide's advice moves the steering")
     elif app.run.has_guide_input:
-        app.toast("Listening map: agreement — how close the steering is to the guide's advice")
+        app.toast("Listening map: agreement — how close the steering is to the guide's advice "
+                  "(the % are the steps within 2° of it)")
     else:
         app.toast("Listening map: agreement (this driver never sees the advice, so influence does not apply)")
 
@@ -196,7 +197,8 @@ class ListeningMap:
 
         if not have or np.all(np.isnan(v)):
             return ["(figures after the first steps)"]
-        return [f"so far: straights {mean(~c)} · corners {mean(c)}", "(° of steering per ° of advice)"]
+        return [f"so far: straights {mean(~c)} · corners {mean(c)}",
+                "(° of steering per ° of advice: how far the steering moves when the advice moves)"]
 
     @staticmethod
     def _agreement_lines(run) -> list[str]:
@@ -205,6 +207,8 @@ class ListeningMap:
         now = run.lap_meter.summary()
         if now["steps"]:
             lines.append(_lap_line(None, now))
+        if lines:  # what the percentages are (issue 28: "0 %" said nothing on its own)
+            lines.append(f"(share of steps within {run.lap_meter.tolerance:g}° of the guide's advice)")
         return lines or ["(figures after the first steps)"]
 
     def height(self, run) -> int:
