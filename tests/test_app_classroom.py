@@ -310,3 +310,20 @@ def test_the_lesson_panel_shows_readme_text_without_its_markdown_marks():
     menu.open(1)
     lines = [line[3] for line in menu._lines(900)]
     assert lines and not any("*" in line or "`" in line for line in lines)
+
+
+def test_a_screenshot_alone_needs_no_display(tmp_path, monkeypatch, capsys):
+    """`watch ... --screenshot out.png` without --record draws the window off-screen (it gave the generic
+    no-display message: issue 28, item 7)."""
+    from PIL import Image
+
+    from coil_lab.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    out = tmp_path / "shot.png"
+    assert main(["watch", "--policy", "guide:centre", "--track", "lagoon", "--screenshot", str(out),
+                 "--frames", "10"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with Image.open(out) as im:
+        pixels = np.asarray(im.convert("RGB"))
+    assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # the track, the car, the panels: a real frame

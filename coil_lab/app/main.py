@@ -122,6 +122,30 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
     return summary
 
 
+def screenshot(options, path, frames: int | None = None, fps: float = 30.0) -> dict:
+    """Draw the app's view off-screen for ``frames`` frames (default 2 s) and save the last as a PNG at
+    ``path``; needs no display (``watch ... --screenshot out.png`` without ``--record``)."""
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    from dataclasses import replace
+
+    from coil_lab.app.app import App
+    from coil_lab.app.recorder import save_png
+
+    options = replace(options, headless=True, fixed_dt=1.0 / fps, remember=False)
+    app = App(options)
+    try:
+        if app.notes:
+            raise RecordRefused("; ".join(app.notes).replace(" The centre guide drives instead.", "")
+                                + " (no screenshot)")
+        n = int(frames if frames is not None else 2 * fps)
+        for _ in range(max(1, n)):
+            app.frame(1.0 / fps)
+        save_png(app.screen, path)
+        return {"path": str(path), "frames": n, "size": app.screen.get_size()}
+    finally:
+        app.close()
+
+
 def _record_frames(app, frames: int, fps: float, until_lap: bool) -> None:
     after = None  # frames still to record once the first lap is done (or the episode ended)
     for _ in range(frames):

@@ -70,7 +70,8 @@ def _common(p, record: bool = True) -> None:
                        help="length of a --record run (default: until the first lap is done, and 1 s more)")
         p.add_argument("--fps", type=positive_float,
                        help="frames per second of a --record run (default: 20 GIF, 30 MP4)")
-        p.add_argument("--screenshot", metavar="PNG", help="with --record: also save the last frame as a PNG")
+        p.add_argument("--screenshot", metavar="PNG", help="save the last frame as a PNG: with --record, of the recording; alone, of the window "
+                            "drawn off-screen for --frames frames (default 2 s; no display needed)")
 
 
 def add_window_options(p, dest: str = "") -> None:

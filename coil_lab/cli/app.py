@@ -43,6 +43,17 @@ def cmd_app(args) -> int:
             raise UserError(f"--record {args.record}: the recording was not written")  # never claim a file
         print(summary_line(summary))
         return 0
+    if getattr(args, "screenshot", None):  # a screenshot alone: drawn off-screen, no display needed
+        from coil_lab.app.main import screenshot
+
+        check_output_file(args.screenshot, "--screenshot")
+        try:
+            shot = screenshot(options, args.screenshot, frames=args.frames)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        print(f"wrote {shot['path']}: the app's window ({shot['size'][0]}x{shot['size'][1]}) after "
+              f"{shot['frames']} frames")
+        return 0
     from coil_lab.app.main import run_app
 
     return run_app(options, args.frames)
