@@ -210,7 +210,7 @@ def test_the_listening_map_colours_the_path_and_sums_up_each_lap():
     app = make(mode="watch", drivers=["guide:centre"], track="lagoon", laps=2)
     until_lap(app)
     lines = app.painter.listening.shown["lines"]
-    assert lines[0] == "lap 1: straights 100 % · corners 100 %"
+    assert lines[0] == "lap 1 within 2°: straights 100 % · corners 100 %"
     assert _count(app, diff_colour(0.0)) > 100  # the path behind the car, white: right on the guide
     summary = app.run.lap_listening[0]
     assert summary["within"] == 1.0 and summary["straights"]["steps"] > 0 and summary["corners"]["steps"] > 0

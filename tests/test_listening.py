@@ -292,14 +292,14 @@ def test_the_app_colours_a_coil_path_by_influence_and_shift_l_switches_to_agreem
     shown = app.painter.listening.shown
     assert shown["mode"] == "influence" and shown["points"] > 300
     lines = shown["lines"]
-    assert lines[0].startswith("so far: straights ") and lines[1].startswith("(° of steering per ° of advice: ")
+    assert lines[0].startswith("so far: straights ") and lines[1] == "(° the steering moves per ° of advice)"
     straights = float(lines[0].split("straights ")[1].split(" ")[0])
     assert 0.1 < straights < 1.0  # the shipped COIL's steering moves with its guide's advice
     on_influence = _count_any(app, _INFLUENCE_COLOURS)
     assert on_influence > 100
     tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)  # the real key press
     assert app.painter.listening.shown["mode"] == "agreement" and app.painter.listening.colouring == "agreement"
-    assert app.painter.listening.shown["lines"][0].startswith("this lap: straights ")
+    assert app.painter.listening.shown["lines"][0].startswith("this lap within 2°: straights ")
     assert _count_any(app, _BIN_COLOURS) > 100 and _count_any(app, _INFLUENCE_COLOURS) < on_influence // 4
     assert app.overlays.on("listening")  # Shift+L switches the colouring; it does not hide the map (L does)
     tap(app, pygame.K_l, unicode="L", mod=pygame.KMOD_SHIFT, n=2)

@@ -197,8 +197,7 @@ class ListeningMap:
 
         if not have or np.all(np.isnan(v)):
             return ["(figures after the first steps)"]
-        return [f"so far: straights {mean(~c)} · corners {mean(c)}",
-                "(° of steering per ° of advice: how far the steering moves when the advice moves)"]
+        return [f"so far: straights {mean(~c)} · corners {mean(c)}", "(° the steering moves per ° of advice)"]
 
     @staticmethod
     def _agreement_lines(run) -> list[str]:
@@ -207,8 +206,6 @@ class ListeningMap:
         now = run.lap_meter.summary()
         if now["steps"]:
             lines.append(_lap_line(None, now))
-        if lines:  # what the percentages are (issue 28: "0 %" said nothing on its own)
-            lines.append(f"(share of steps within {run.lap_meter.tolerance:g}° of the guide's advice)")
         return lines or ["(figures after the first steps)"]
 
     def height(self, run) -> int:
@@ -296,8 +293,11 @@ def _pct(v) -> str:
 
 
 def _lap_line(lap, s) -> str:
+    """A lap's agreement: the share of its steps within the tolerance (2°) of the advice, said as such (a bare
+    "0 %" said nothing: issue 28)."""
     head = "this lap" if lap is None else f"lap {lap}"
-    return f"{head}: straights {_pct(s['straights']['within'])} · corners {_pct(s['corners']['within'])}"
+    return (f"{head} within 2°: straights {_pct(s['straights']['within'])} · "
+            f"corners {_pct(s['corners']['within'])}")
 
 
 def _thin(screen: np.ndarray, min_px: float) -> np.ndarray:
