@@ -130,9 +130,6 @@ class LivePublisher(BaseCallback):
     def _on_rollout_start(self) -> None:
         self._publish()
 
-    def _on_rollout_end(self) -> None:
-        pass
-
     def _on_training_end(self) -> None:
         self._publish()
 
