@@ -63,9 +63,9 @@ class ZeroFactory:
 def measure(vec_env, hp: dict, steps: int, seed: int, warmup: int) -> float:
     from stable_baselines3 import PPO
 
-    from coil_lab.agents.training import _sb3_kwargs
+    from coil_lab.agents.hyperparams import sb3_kwargs
 
-    model = PPO("MlpPolicy", vec_env, seed=seed, device="cpu", verbose=0, **_sb3_kwargs(hp))
+    model = PPO("MlpPolicy", vec_env, seed=seed, device="cpu", verbose=0, **sb3_kwargs(hp))
     model.learn(warmup)  # warm-up: torch start-up, first rollouts, perception spline caches
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)

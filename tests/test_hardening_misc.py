@@ -60,7 +60,7 @@ def test_record_fps_1e_300_is_refused_and_no_gif_is_claimed(tmp_path, capsys):
 def test_a_torch_save_onto_a_full_disk_is_an_os_error(tmp_path):
     import torch
 
-    from coil_lab.agents.training import torch_save
+    from coil_lab.agents.resume_state import torch_save
 
     with pytest.raises(OSError) as err:
         torch_save({"x": torch.zeros(100_000)}, "/dev/full")

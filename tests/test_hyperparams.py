@@ -92,7 +92,7 @@ def test_train_set_tau_with_sac_trains_records_it_and_resumes(tmp_path, capsys):
     meta = json.loads((tmp_path / "sac.json").read_text())
     assert meta["hyperparameters"]["tau"] == 0.01
     # its checkpoint holds every optimizer SAC has (it once crashed on PPO's policy.optimizer) and resumes
-    from coil_lab.agents.training import load_resume_state
+    from coil_lab.agents.resume_state import load_resume_state
 
     state = load_resume_state(tmp_path / "sac.run" / "checkpoints" / "last.resume.pt")
     assert {"actor.optimizer", "critic.optimizer", "ent_coef_optimizer"} <= set(state["optimizers"])

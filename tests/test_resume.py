@@ -18,7 +18,8 @@ import pytest
 import torch
 
 from coil_lab.agents.callbacks import RunCallback
-from coil_lab.agents.training import load_resume_state, train_ppo
+from coil_lab.agents.resume_state import load_resume_state
+from coil_lab.agents.training import train_ppo
 
 ROOT = Path(__file__).resolve().parents[1]
 # Two environments, a noisy guide and random starts: every random generator a run has takes part.
@@ -286,7 +287,8 @@ def test_an_off_policy_run_stopped_midway_resumes_exactly_with_its_replay_buffer
 
 
 def test_an_off_policy_run_checkpoints_every_10000_steps_by_default_not_every_single_step_rollout(tmp_path):
-    from coil_lab.agents.training import OFF_POLICY_CHECKPOINT_EVERY, Run, TrainConfig, normalise
+    from coil_lab.agents.run_folder import Run
+    from coil_lab.agents.train_config import OFF_POLICY_CHECKPOINT_EVERY, TrainConfig, normalise
 
     config, derived = normalise(TrainConfig(method="coil", algo="sac", eval_tracks=None))
     assert Run(tmp_path / "r", config, derived).checkpoint_every == OFF_POLICY_CHECKPOINT_EVERY == 10_000

@@ -86,7 +86,7 @@ class StopFlag:
 
 
 class RunCallback(BaseCallback):
-    """The run's bookkeeping (see the module docstring). ``run`` is the trainer's :class:`~coil_lab.agents.training.Run`."""
+    """The run's bookkeeping (see the module docstring). ``run`` is the trainer's :class:`~coil_lab.agents.run_folder.Run`."""
 
     def __init__(self, run, stop: StopFlag | None = None) -> None:
         super().__init__()

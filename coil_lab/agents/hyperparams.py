@@ -1,7 +1,8 @@
-"""The one table of hyperparameters ``train --set KEY=VALUE`` may change, per SB3 algorithm.
+"""The presets (``PRESETS``), and the one table of hyperparameters ``train --set KEY=VALUE`` may change, per SB3
+algorithm.
 
 Both the command line (:func:`coil_lab.cli.args.check_train_args`, before anything runs) and training
-(:func:`coil_lab.agents.training.hyperparameters`, for the Python API and ``reproduce``) check overrides
+(:func:`hyperparameters`, for the Python API and ``reproduce``) check overrides
 with :func:`check_override` against :data:`TABLE`, so a key the CLI accepts is one training accepts.
 
 Each entry: the key, the algorithms it applies to, and a check that returns what the value must be
@@ -12,7 +13,10 @@ numbers as ``float``).
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+from dataclasses import dataclass
 
 ON_POLICY = ("ppo", "a2c")
 OFF_POLICY = ("sac", "td3", "dqn")
@@ -212,3 +216,92 @@ def check_overrides(overrides: dict, algo: str) -> dict:
     if not isinstance(overrides, dict):
         raise HyperparameterError(f"overrides must be an object of KEY: VALUE, not {type(overrides).__name__}")
     return {key: check_override(key, value, algo) for key, value in overrides.items()}
+
+
+# ---------------------------------------------------------------------------- the presets
+@dataclass(frozen=True)
+class Preset:
+    """PPO's hyperparameters (the network: actor and critic MLPs of ``net_arch``, ``activation_fn``)."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 2048
+    batch_size: int = 64
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    net_arch: tuple[int, ...] = (64, 64)
+    activation_fn: str = "tanh"
+    log_std_init: float = 0.0
+
+    def hyperparameters(self) -> dict:
+        """SB3's keyword arguments, JSON-friendly (the activation as a name)."""
+        d = dataclasses.asdict(self)
+        arch = [int(n) for n in d.pop("net_arch")]
+        policy = {"net_arch": {"pi": arch, "vf": list(arch)}, "activation_fn": d.pop("activation_fn"),
+                  "log_std_init": d.pop("log_std_init")}
+        return {**d, "policy_kwargs": policy}
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset(learning_rate=1e-5),  # paper §3.1; SB3's PPO defaults for the rest
+    "fast": Preset(learning_rate=3e-4, n_steps=1024, batch_size=256, log_std_init=-1.6),
+}
+
+# Other SB3 algorithms: the same network, SB3's defaults otherwise (learning rate from the preset).
+OTHER_ALGOS = {
+    "a2c": {"policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": "tanh",
+                              "log_std_init": -1.6}},
+    "sac": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
+    "td3": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
+    "dqn": {"policy_kwargs": {"net_arch": [64, 64], "activation_fn": "tanh"}, "learning_starts": 1000},
+}
+
+
+def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> dict:
+    """The keyword arguments for the SB3 algorithm (JSON-friendly: activation as a name)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; known presets: {', '.join(PRESETS)}")
+    algo = algo.lower()
+    if algo == "ppo":
+        hp = PRESETS[preset].hyperparameters()
+    elif algo in OTHER_ALGOS:
+        hp = copy.deepcopy(OTHER_ALGOS[algo])
+        hp["learning_rate"] = PRESETS[preset].learning_rate
+    else:
+        raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
+    for k, v in check_overrides(overrides or {}, algo).items():  # the table the CLI checks --set with
+        if k in POLICY_KEYS:
+            if k == "net_arch" and isinstance(v, list) and isinstance(hp.get("policy_kwargs", {}).get("net_arch"),
+                                                                       dict):
+                v = {"pi": list(v), "vf": list(v)}
+            hp.setdefault("policy_kwargs", {})[k] = v
+        else:
+            hp[k] = v
+    return hp
+
+
+def sb3_kwargs(hp: dict) -> dict:
+    """SB3's keyword arguments from :func:`hyperparameters`' JSON-friendly ones (the activation as a class,
+    a linear schedule as a callable)."""
+    import torch  # heavy: only when a model is built
+
+    kw = copy.deepcopy(hp)
+    pk = kw.get("policy_kwargs", {})
+    if isinstance(pk.get("activation_fn"), str):
+        pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
+    if kw.pop("lr_schedule", "constant") == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
+        kw["learning_rate"] = LinearSchedule(float(kw["learning_rate"]))
+    return kw
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """A learning rate decaying linearly from ``start`` to 0 over the run (``--set lr_schedule=linear``): SB3
+    evaluates it at the progress remaining, which a resumed run continues (it is 1 - steps / total steps)."""
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * float(progress_remaining)

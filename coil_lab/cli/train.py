@@ -6,8 +6,10 @@ import errno
 import shlex
 import sys
 
+from coil_lab.agents.hyperparams import ALGOS, PRESETS
 from coil_lab.agents.modelfile import ModelFileError
-from coil_lab.agents.training import ALGOS, DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY, PRESETS, train
+from coil_lab.agents.train_config import DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY
+from coil_lab.agents.training import train
 from coil_lab.cli.args import check_train_args, config_from_args
 from coil_lab.cli.errors import UserError
 from coil_lab.tracks import TrackError

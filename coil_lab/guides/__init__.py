@@ -29,6 +29,10 @@ from coil_lab.guides.straights import StraightsGuide
 from coil_lab.guides.tuned import from_spec as tuned_from_spec
 from coil_lab.guides.wrong_corners import WrongCornersGuide
 
+#: The guide a COIL run, a guided driver and a Behavioral Cloning demonstration use when none is named: the
+#: paper's safety policy.
+DEFAULT_GUIDE = "centre"
+
 GUIDES = {
     "centre": CentreGuide,
     "racing": RacingGuide,
