@@ -232,7 +232,7 @@ def other_editor(tmp_path):
     import sys
 
     from coil_lab.tracks.library import PROJECT_ROOT
-    from track_editor import locks
+    from coil_lab.ui import editor_claims as locks
 
     path = tmp_path / "lagoon.json"
     path.write_bytes((PROJECT_ROOT / "tracks" / "lagoon.json").read_bytes())
@@ -280,7 +280,7 @@ def test_e_twice_from_one_app_starts_one_editor(tmp_path, monkeypatch):
 
 
 def test_an_editor_will_not_open_or_save_over_a_file_another_editor_has_open(other_editor, tmp_path):
-    from track_editor import locks
+    from coil_lab.ui import editor_claims as locks
     from track_editor.app import EditorApp
 
     path, pid = other_editor

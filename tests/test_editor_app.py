@@ -21,7 +21,7 @@ SHIPPED = tracks_dir()
 
 @pytest.fixture(autouse=True)
 def _settings_in_tmp(tmp_path, monkeypatch):
-    """The settings file and the editors' file claims (track_editor.locks) in a temporary folder."""
+    """The settings file and the editors' file claims (coil_lab.ui.editor_claims) in a temporary folder."""
     monkeypatch.setenv("COIL_LAB_CONFIG_DIR", str(tmp_path / "config"))
 
 

@@ -29,10 +29,9 @@ import pygame
 import pygame_gui
 
 from coil_lab.env import EnvConfig
-from coil_lab.ui import text
+from coil_lab.ui import editor_claims, text
 from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.theme import gui_theme
-from track_editor import locks
 from track_editor.callouts import Callouts
 from track_editor.canvas import Canvas
 from track_editor.dialogs import Dialogs
@@ -237,14 +236,14 @@ class EditorApp(EditCommands, FileCommands):
         self.present()
 
     def _claim_file(self) -> None:
-        """Hold the claim on the file being edited (track_editor.locks), and only on it."""
+        """Hold the claim on the file being edited (coil_lab.ui.editor_claims), and only on it."""
         path = self.doc.path
         if path != getattr(self, "_claimed", None):
-            locks.release(getattr(self, "_claimed", None))
-            self._claimed = path if path is not None and locks.claim(path) else None
+            editor_claims.release(getattr(self, "_claimed", None))
+            self._claimed = path if path is not None and editor_claims.claim(path) else None
 
     def release_claims(self) -> None:
-        locks.release(getattr(self, "_claimed", None))
+        editor_claims.release(getattr(self, "_claimed", None))
         self._claimed = None
 
     def handle_event(self, event: pygame.event.Event) -> None:

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from coil_lab.tracks import TrackError, tracks_dir
 from coil_lab.tracks.library import PROJECT_ROOT
-from track_editor import files, locks
+from coil_lab.ui import editor_claims
+from track_editor import files
 from track_editor.document import Document
 from track_editor.drive import DEFAULT_DRIVER
 
@@ -58,7 +59,7 @@ class FileCommands:
             Document(), "new track: click on the canvas to draw its centre line (C), or add cones (L, R)"))
 
     def open_path(self, path: str) -> bool:
-        other = locks.holder(path)
+        other = editor_claims.holder(path)
         if other is not None:
             self.set_status(f"{Path(path).name} is already open in another editor window (process {other}): "
                             "switch to that window, or close it first", error=True)
@@ -91,7 +92,7 @@ class FileCommands:
             self.dialogs.confirm(f"'{Path(path).stem}' is one of the shipped tracks (the paper's training and test "
                                  "sets). Overwrite it?", "Overwrite", lambda _: self.save_to(path, confirmed=True))
             return False
-        other = locks.holder(path)
+        other = editor_claims.holder(path)
         if other is not None:
             self.set_status(f"not saved: {Path(path).name} is open in another editor window (process {other}); "
                             "saving here would overwrite its work", error=True)

@@ -16,23 +16,13 @@ import sys
 import time
 from pathlib import Path
 
+from coil_lab.processes import pid_alive
+
 LOCK_NAME = "lock"
 
 
 class RunLocked(FileExistsError):
     """Another training writes this run folder; the message names it."""
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    except (OverflowError, ValueError):
-        return False
-    return True
 
 
 def _holder(text: str) -> tuple[int | None, str]:
@@ -113,7 +103,7 @@ class RunLock:
             raise RunLocked(f"{self.path} names a {self.what} on host {host} (pid {pid}); if it is no longer "
                             "running, remove that file and start again")
         if pid is not None and pid != os.getpid():
-            state = "no longer running" if not _alive(pid) else "running, but not holding the lock"
+            state = "no longer running" if not pid_alive(pid) else "running, but not holding the lock"
             print(f"note: {self.dir}: taking over the lock left by pid {pid} ({state})", file=sys.stderr)
         os.ftruncate(fd, 0)
         os.lseek(fd, 0, os.SEEK_SET)

@@ -146,9 +146,9 @@ class Actions:
 
     def _editor_on(self, path) -> str | None:
         """Who has ``path`` open in an editor: " (process N)", "" for one this app started, None for nobody."""
-        from track_editor import locks
+        from coil_lab.ui import editor_claims
 
-        pid = locks.holder(path)
+        pid = editor_claims.holder(path)
         if pid is not None:
             return f" (process {pid})"
         proc = self._editors.get(str(Path(path).resolve()))

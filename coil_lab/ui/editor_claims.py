@@ -15,24 +15,13 @@ import json
 import os
 from pathlib import Path
 
+from coil_lab.processes import pid_alive
 from coil_lab.ui.settings import config_dir
 
 
 def _claim_file(path) -> Path:
     key = hashlib.sha1(str(Path(path).resolve()).encode("utf-8", "backslashreplace")).hexdigest()[:20]
     return config_dir() / "editor-open" / f"{key}.json"
-
-
-def _alive(pid: int) -> bool:
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OSError):
-        return True  # a process we may not signal still exists
-    return True
 
 
 def holder(path) -> int | None:
@@ -43,7 +32,7 @@ def holder(path) -> int | None:
         pid = int(json.loads(_claim_file(path).read_text(encoding="utf-8")).get("pid", 0))
     except (OSError, ValueError, TypeError, AttributeError):
         return None
-    return pid if pid != os.getpid() and _alive(pid) else None
+    return pid if pid != os.getpid() and pid_alive(pid) else None
 
 
 def claim(path) -> bool:
