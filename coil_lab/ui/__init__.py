@@ -1,8 +1,8 @@
 """The UI layer both programs share — the desktop app (``coil_lab.app``) and the track editor (``track_editor``).
 
 It uses pygame (never the display itself: everything draws on a Surface you
-pass in), so ``coil_lab.render.topdown`` (the headless ``rgb_array`` frames)
-can use it too. Nothing in ``sim/``, ``perception/``, ``env/`` or ``agents/``
+pass in), so ``coil_lab.ui.topdown`` (the environment's headless ``rgb_array``
+frames) draws with it too. Nothing in ``sim/``, ``perception/``, ``env/`` or ``agents/``
 imports it. Each module is one idea, with a small API:
 
 ``camera``   — :class:`~coil_lab.ui.camera.Camera` ``(size, scale)``: ``to_screen(pts)``, ``point(x, y)``,

@@ -109,6 +109,3 @@ def dimmed(colour, amount: float = 0.6) -> tuple:
 def hex_colour(rgb) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb[:3])
 
-
-# The older name (``coil_lab.render.palette.PALETTE``) for the same table.
-PALETTE = COLOURS
