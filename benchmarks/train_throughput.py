@@ -134,7 +134,7 @@ def main() -> None:
               f"{m['zero_cost_steps_per_s']:7.0f} steps/s, ratio {m['ratio']:.3f} (goal >= 0.8; of the medians "
               f"{m['ratio_of_medians']:.3f}, of the fastest {m['ratio_of_fastest']:.3f})")
     if args.json:
-        from coil_lab.tracks.io import atomic_write_text
+        from coil_lab.fileio import atomic_write_text
 
         atomic_write_text(args.json, json.dumps(out, indent=1) + "\n")
 

@@ -8,7 +8,8 @@
   :func:`read_limited` reads at most ``limit + 1`` bytes, so the caller can
   tell "too large" from "just fits" without ever holding more.
 * **Outputs are replaced atomically, and only where a regular file is.**
-  :func:`atomic_write_bytes` / :func:`atomic_write_text` write a temporary file
+  :func:`atomic_write_bytes` / :func:`atomic_write_text` (and :func:`atomic_output`, for a writer that
+  takes a file name) write a temporary file
   beside the target and rename it over the target. A target that exists and
   is not a regular file (a FIFO, a device such as ``/dev/stdout``, a socket, a
   directory) is refused, never replaced; a symbolic link to a regular file is
@@ -25,10 +26,12 @@ is the one-line reason, so every ``except OSError`` that prints
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
 import re
+import shutil
 import stat
 import tempfile
 from pathlib import Path
@@ -197,8 +200,6 @@ def publish(tmp, path) -> None:
         if exc.errno != errno.EXDEV:
             raise
         # a link to another file system: copy beside the target first, so the final step is still a rename
-        import shutil
-
         fd, near = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
         os.close(fd)
         try:
@@ -219,18 +220,28 @@ def temp_beside(path, suffix: str = ".tmp") -> tuple[int, str]:
     return tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename: a crash or a full disk never
-    leaves half a file, and what is at ``path`` is replaced only if it is a regular file."""
-    fd, tmp = temp_beside(path)
+@contextlib.contextmanager
+def atomic_output(path, suffix: str = ".tmp"):
+    """The temporary-file-then-rename pattern for a writer that takes a file name (``model.save``,
+    ``torch.save``, ``fig.savefig``, ``skops.dump``): yields a new temporary file's name beside ``path``, ending
+    in ``suffix`` (a writer that picks its format from the extension needs it: ``".tmp.png"``); when the block
+    ends it is published onto ``path`` (:func:`publish`), and when the block raises it is removed."""
+    fd, tmp = temp_beside(path, suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+        yield tmp
         publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename: a crash or a full disk never
+    leaves half a file, and what is at ``path`` is replaced only if it is a regular file."""
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
 
 
 def atomic_write_text(path, text: str) -> None:

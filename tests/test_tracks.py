@@ -278,7 +278,7 @@ def test_generator_is_seeded_and_valid_and_of_the_papers_kind():
 def test_atomic_write_gives_the_permissions_open_would(tmp_path):
     import os
 
-    from coil_lab.tracks.io import atomic_write_text
+    from coil_lab.fileio import atomic_write_text
 
     atomic_write_text(tmp_path / "a.txt", "x")
     with open(tmp_path / "b.txt", "w") as fh:

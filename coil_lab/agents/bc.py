@@ -22,9 +22,9 @@ the same numbers in tens of microseconds.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,12 +35,12 @@ from coil_lab.agents.modelfile import (
     box_action,
     library_versions,
     model_stem,
-    publish,
     read_metadata,
     to_degrees,
     write_metadata,
 )
 from coil_lab.env.config import EnvConfig
+from coil_lab.fileio import atomic_output, atomic_write_bytes
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
 MAX_SKOPS_BYTES = 256 * 2**20  # the file, and all its members decompressed together
@@ -178,15 +178,9 @@ def save_demos(path, demos: dict) -> Path:
         path = path.with_suffix(".npz")
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {k: v for k, v in demos.items() if k != "meta"}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
-    os.close(fd)
-    try:
-        np.savez_compressed(tmp, meta=np.array(json.dumps(demos["meta"], default=str)), **arrays)
-        publish(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, meta=np.array(json.dumps(demos["meta"], default=str)), **arrays)
+    atomic_write_bytes(path, buffer.getvalue())
     return path
 
 
@@ -411,15 +405,8 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     file = stem.with_suffix(".skops")
-    fd, tmp = tempfile.mkstemp(dir=stem.parent, prefix=f".{stem.name}.", suffix=".tmp.skops")
-    os.close(fd)
-    try:
+    with atomic_output(file, ".tmp.skops") as tmp:
         sio.dump(forest, tmp)
-        publish(tmp, file)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     from coil_lab.env.wrappers import ObservationLayout
 
     write_metadata(file, {

@@ -45,6 +45,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from coil_lab.fileio import atomic_output
+
 # The learner's priority below its client's: 1 step of nice. The window wakes for a few ms each frame and gets
 # the CPU at once (the scheduler favours a task that sleeps); a larger nice would hand a learner's share to any
 # other busy process instead (at nice 10, a learner gets a tenth of what a nice-0 CPU hog beside it gets).
@@ -194,9 +196,8 @@ class LivePublisher(BaseCallback):
 
         steps = int(self.num_timesteps)
         stem = Path(str(self.run.stem) + f"-step{steps}")
-        tmp = stem.parent / f".{stem.name}.tmp.zip"
-        self.model.save(str(tmp))
-        os.replace(tmp, stem.with_suffix(".zip"))
+        with atomic_output(stem.with_suffix(".zip"), ".tmp.zip") as tmp:
+            self.model.save(str(tmp))
         write_metadata(stem.with_suffix(".zip"), self.run.metadata(steps, f"step{steps}", 0.0))
         return stem.with_suffix(".zip")
 

@@ -40,9 +40,8 @@ import numpy as np
 from coil_lab.env.config import EnvConfig
 from coil_lab.env.worlds import world_mismatch
 from coil_lab.env.wrappers import ObservationLayout
-from coil_lab.fileio import is_regular, kind_of, read_limited
+from coil_lab.fileio import atomic_write_text, is_regular, kind_of, read_limited
 from coil_lab.fileio import publish as publish_file
-from coil_lab.tracks.io import atomic_write_text
 
 FORMAT = "coil-lab-model"
 VERSION = 1

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import errno
 import json
-import os
 import random
 import shutil
 from collections import deque
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from coil_lab.agents.offpolicy_state import counters_state, replay_state, restore_counters
+from coil_lab.fileio import atomic_output
 
 
 def _tensor(a):
@@ -100,13 +100,8 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
     }
     if replay:
         data["replay_buffer"] = replay[0]
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+    with atomic_output(path) as tmp:
         torch_save(data, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _json_default(o):

@@ -22,7 +22,7 @@ from coil_lab.agents.modelfile import library_versions, model_stem, write_metada
 from coil_lab.agents.resume_state import load_resume_state, save_resume_state
 from coil_lab.agents.train_config import OFF_POLICY_CHECKPOINT_EVERY, TrainConfig, run_identity
 from coil_lab.env import ObservationLayout, check_layout
-from coil_lab.fileio import atomic_write_text
+from coil_lab.fileio import atomic_output, atomic_write_text
 from coil_lab.tracks import resolve_tracks
 
 
@@ -115,15 +115,9 @@ class Run:
 
     def save_model(self, which: str, wall_s: float) -> Path:
         """``checkpoints/{which}.zip`` (SB3's format, for ``eval`` / ``watch``) + its metadata, atomically."""
-        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         path = self.ckpt_dir / f"{which}.zip"
-        tmp = self.ckpt_dir / f".{which}.tmp.zip"
-        try:
+        with atomic_output(path, ".tmp.zip") as tmp:
             self.model.save(str(tmp))
-            os.replace(tmp, path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
         write_metadata(path, self.metadata(int(self.model.num_timesteps), which, wall_s))
         return path
 
@@ -268,7 +262,6 @@ def export_final(run: Run, stem: Path) -> None:
     meta.update({"trained_steps": state["steps"], "trained_wall_s": state["wall_s"], "solved": state["solved"],
                  "run_dir": os.path.relpath(run.dir, stem.parent)})
     meta.pop("format", None), meta.pop("version", None)
-    tmp = stem.parent / f".{stem.name}.tmp.zip"
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, stem.with_suffix(".zip"))
+    with atomic_output(stem.with_suffix(".zip"), ".tmp.zip") as tmp:
+        shutil.copyfile(src, tmp)
     write_metadata(stem.with_suffix(".zip"), meta)

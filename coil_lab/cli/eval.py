@@ -184,7 +184,7 @@ def cmd_eval(args) -> int:
         print(ablation_table(results))
         result = {"policy": args.policy, "guide_inputs": list(results), "results": results}
     if args.json:
-        from coil_lab.tracks.io import atomic_write_text
+        from coil_lab.fileio import atomic_write_text
 
         try:
             atomic_write_text(args.json, json.dumps(result, indent=1) + "\n")

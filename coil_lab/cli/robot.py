@@ -508,12 +508,12 @@ def cmd_transfer(args) -> int:
     import dataclasses
 
     from coil_lab.cli.args import check_output_dir
+    from coil_lab.fileio import atomic_write_text
     from coil_lab.robot.config import RobotConfig
     from coil_lab.robot.limits import check_cli
     from coil_lab.robot.transfer import format_report, transfer
     from coil_lab.robot.virtual import LidarSimConfig
     from coil_lab.tracks import TrackError, load_track
-    from coil_lab.tracks.io import atomic_write_text
 
     _check_flags(args, (("--attempts", "attempts", "attempts"), ("--laps", "laps", "transfer_laps"),
                         ("--scan-hz", "scan_hz", "scan_hz"), ("--speed", "speed", "speed"),

@@ -10,10 +10,11 @@ a method, or a method under a variant).
 from __future__ import annotations
 
 import csv
-import os
 from pathlib import Path
 
 import numpy as np
+
+from coil_lab.fileio import atomic_output
 
 PANELS = (("sigma_deg", "σ (° of steering)", 1.0), ("clipped_share", "sampled actions clipped (%)", 100.0),
           ("approx_kl", "approx KL", 1.0), ("explained_variance", "explained variance", 1.0))
@@ -78,8 +79,7 @@ def draw(path: Path, groups: dict[str, list[dict]], title: str) -> str | None:
     axes[0][0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, metadata={"Software": None})
+    with atomic_output(path, ".tmp.png") as tmp:
+        fig.savefig(tmp, metadata={"Software": None})
     plt.close(fig)
-    os.replace(tmp, path)
     return path.name

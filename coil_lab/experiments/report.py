@@ -34,7 +34,7 @@ from coil_lab.experiments.tables import (
     table2,
 )
 from coil_lab.experiments.verdicts import verdicts
-from coil_lab.tracks.io import atomic_write_text
+from coil_lab.fileio import atomic_output, atomic_write_text
 
 # the names other modules and tests import from here
 __all__ = ["DRIVERS", "DRIVER_NAMES", "build_report", "coil_vs_rl", "collect", "render_markdown", "table1",
@@ -67,10 +67,9 @@ def _figure(curves: dict, path: Path, title: str) -> bool:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp)
+    with atomic_output(path, ".tmp.png") as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    tmp.replace(path)
     return True
 
 

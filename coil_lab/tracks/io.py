@@ -179,14 +179,8 @@ def _decode(blob: bytes, source: str) -> str:
     return text[1:] if text.startswith("\ufeff") else text
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename, so a crash never leaves half a file;
-    what is at ``path`` is replaced only when it is a regular file (see :mod:`coil_lab.fileio`)."""
-    fileio.atomic_write_text(path, text)
-
-
 def save_track_json(track: Track, path: str | os.PathLike) -> None:
-    atomic_write_text(path, json.dumps(track_to_dict(track), indent=1) + "\n")
+    fileio.atomic_write_text(path, json.dumps(track_to_dict(track), indent=1) + "\n")
 
 
 # ---------------------------------------------------------------------------- CSV helpers
@@ -615,7 +609,7 @@ def export_fs_csv(track: Track, path: str | os.PathLike, marker_offset: float = 
     lines += [f"yellow,{x:.6f},{y:.6f}" for x, y in track.right]
     for p in (track.start_position + n * half, track.start_position - n * half):
         lines.append(f"big_orange,{p[0]:.6f},{p[1]:.6f}")
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    fileio.atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------- one entry point

@@ -22,6 +22,7 @@ import numpy as np
 
 from coil_lab.experiments.manifest import RunSpec, write_json
 from coil_lab.experiments.studies import common
+from coil_lab.fileio import atomic_output
 
 DESCRIPTION = ("COIL's guide input replaced at test time (zero, flipped, noise, random, offset): completion and "
                "reward beside the real input, paired over the same trials")
@@ -184,10 +185,9 @@ def _figure(out_dir: Path, label: str, data: dict, tracks: list[str]) -> str | N
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     name = f"ablation-{label}.png"
-    tmp = out_dir / f".{name}.tmp.png"
-    fig.savefig(tmp, metadata={"Software": None})
+    with atomic_output(out_dir / name, ".tmp.png") as tmp:
+        fig.savefig(tmp, metadata={"Software": None})
     plt.close(fig)
-    tmp.replace(out_dir / name)
     return name
 
 

@@ -16,7 +16,6 @@ import importlib
 import json
 import math
 import multiprocessing
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -35,7 +34,7 @@ from coil_lab.experiments.manifest import (
     read_result,
     write_json,
 )
-from coil_lab.tracks.io import atomic_write_text
+from coil_lab.fileio import atomic_output, atomic_write_text
 
 SWEEP_KINDS = ("demos", "bc", "train", "eval", "dagger")
 
@@ -303,10 +302,9 @@ def plot(path: Path, series: dict[str, tuple[list, list]], xlabel: str, ylabel: 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, metadata={"Software": None})
+    with atomic_output(path, ".tmp.png") as tmp:
+        fig.savefig(tmp, metadata={"Software": None})
     plt.close(fig)
-    os.replace(tmp, path)
     return path.name
 
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from coil_lab.experiments.manifest import RunSpec
 from coil_lab.experiments.studies import ablation, common
+from coil_lab.fileio import atomic_output
 
 DESCRIPTION = ("COIL checkpoints at fixed steps: completion, reward, agreement and influence against training steps "
                "(when it copies its guide, departs from it, and still depends on it)")
@@ -85,9 +86,8 @@ def train_stage(params: dict, run_dir: Path, root: Path) -> dict:
         raise RuntimeError(f"training interrupted by {result.interrupted}; it resumes on the next run")
     last = train_dir / "model.run" / "checkpoints" / "last.zip"
     for src, dst in ((last, run_dir / "ckpt.zip"), (last.with_suffix(".json"), run_dir / "ckpt.json")):
-        tmp = dst.with_name(f".{dst.name}.tmp")
-        shutil.copyfile(src, tmp)
-        tmp.replace(dst)
+        with atomic_output(dst) as tmp:
+            shutil.copyfile(src, tmp)
     return {"steps": int(result.steps), "wall_s": float(result.wall_s), "model": "ckpt.zip"}
 
 
@@ -144,10 +144,9 @@ def _figure(out_dir: Path, data: dict) -> str | None:
     fig.suptitle("COIL over training: does it copy its guide (agreement), use it (influence)?", fontsize=10)
     fig.tight_layout()
     name = "listening-over-training.png"
-    tmp = out_dir / f".{name}.tmp.png"
-    fig.savefig(tmp, metadata={"Software": None})
+    with atomic_output(out_dir / name, ".tmp.png") as tmp:
+        fig.savefig(tmp, metadata={"Software": None})
     plt.close(fig)
-    tmp.replace(out_dir / name)
     return name
 
 
