@@ -6,6 +6,6 @@ returning an exit code). Add a module name to ``COMMANDS`` to add a subcommand.
 """
 
 from coil_lab.cli.entry import COMMANDS, build_parser, main
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 __all__ = ["COMMANDS", "UserError", "build_parser", "main"]

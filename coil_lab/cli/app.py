@@ -13,7 +13,7 @@ from pathlib import Path
 
 from coil_lab.app.options import add_commands, options_from_args
 from coil_lab.cli.args import check_output_file
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 MAX_RECORD_FPS = 120
 

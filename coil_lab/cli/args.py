@@ -18,7 +18,7 @@ from pathlib import Path
 
 from coil_lab.agents import hyperparams
 from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_float, positive_int, seed, track_spec
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
 
 __all__ = ["MAX_SEED", "OUTPUTS", "check_output_dir", "check_output_file", "check_outputs", "check_overrides",

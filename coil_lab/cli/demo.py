@@ -9,7 +9,7 @@ import sys
 
 from coil_lab.app.options import window_options
 from coil_lab.cli.args import check_output_file, positive_int, track_spec
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

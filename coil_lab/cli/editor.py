@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

@@ -1,8 +1,8 @@
 """``python main.py``'s parser and entry point (re-exported by :mod:`coil_lab.cli`).
 
 The subcommand modules are imported by name (``COMMANDS``) as the parser is built; they import
-:class:`~coil_lab.cli.errors.UserError` from :mod:`coil_lab.cli.errors`, never this module or the
-package, so no two modules of the CLI import each other.
+:class:`~coil_lab.errors.UserError` from :mod:`coil_lab.errors` (the lowest layer, so the app raises the
+same one), never this module or the package, so no two modules of the CLI import each other.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import sys
 from coil_lab.app.options import add_window_options
 from coil_lab.cli.args import check_outputs
 from coil_lab.cli.demo import default_demo
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson", "study", "learn"]
 

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from coil_lab.cli.args import check_output_dir, check_train_args, config_from_args
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 LEARN_METHODS = ("coil", "ppo", "bc-ppo", "jsrl", "residual")
 

@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

@@ -8,7 +8,7 @@ import signal
 import sys
 import threading
 
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 DEFAULT_LOG = "robot_log.jsonl"
 

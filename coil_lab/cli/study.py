@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from coil_lab.cli.args import check_output_dir, positive_int
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

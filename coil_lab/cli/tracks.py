@@ -6,7 +6,7 @@ import json
 import sys
 
 from coil_lab.cli.args import check_output_file, positive_float, seed
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:

@@ -11,7 +11,7 @@ from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.agents.train_config import DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY
 from coil_lab.agents.training import train
 from coil_lab.cli.args import check_train_args, config_from_args
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 from coil_lab.tracks import TrackError
 
 
