@@ -517,7 +517,12 @@ def test_the_k_d_tree_chains_classify_as_the_quadratic_ones():
             centres = np.vstack([np.column_stack([x, 0.2 + 0.02 * x * x]), np.column_stack([x, -0.2 + 0.02 * x * x]),
                                  centres[: n - 2 * (n // 2)]])
         link = float(rng.uniform(0.1, 0.6))
-        assert _classify_by_side(centres, link).tolist() == _quadratic_classify_by_side(centres, link).tolist(), trial
+        kept = _classify_by_side(centres, link, drop_unreached=False)
+        assert kept.tolist() == _quadratic_classify_by_side(centres, link).tolist(), trial
+        # the link's own rule: the same chains; a cone ahead that no chain reaches is dropped (-1), no other changes
+        dropped = _classify_by_side(centres, link)
+        ahead_unreached = (dropped != kept) & (centres[:, 0] > 0) if n else np.zeros(0, bool)
+        assert ((dropped == kept) | ahead_unreached).all() and (dropped[ahead_unreached] == -1).all(), trial
 
 
 @pytest.mark.parametrize("returns", [720, 2000, 8000, 20000, 30000])
@@ -700,3 +705,132 @@ def test_the_centre_guide_laps_an_s_bend_with_another_stretch_in_view(monkeypatc
     monkeypatch.setattr(boundary, "OTHER_STRETCH_ARC", math.inf)
     info, dropped = lap()
     assert info["crash"] == "cone" and dropped == 0
+
+
+# ---------------------------------------------------------------------- the lidar keeps to the car's own stretch
+def _lidar_rotation(track, pose, scale, radius, n=360):
+    """One whole rotation of a 360-sample lidar at the car's centre, at ``pose`` (simulated units), as the link gets it."""
+    from coil_lab.robot.virtual import raycast
+
+    cones = np.vstack([track.left, track.right]) * scale
+    d = raycast((pose[0] * scale, pose[1] * scale), pose[2], cones, np.full(len(cones), radius), n, 12.0)
+    return [(47, 360.0 * i / n, v * 1000.0 if np.isfinite(v) else 0.0) for i, v in enumerate(d)]
+
+
+def _lidar_setup(world: str = "paper"):
+    from coil_lab.env.worlds import world_config
+    from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig
+
+    env = world_config(world)
+    scale = 0.15  # the paper robot's 0.15 m/s at 1 unit/s: the link's default
+    radius = env.sim.cone_radius * scale
+    # as the link builds its detector
+    det = ConeDetector(ConeDetectorConfig(cone_radius_m=radius, max_range_m=1.5 * env.sensor.range * scale))
+    return env, scale, radius, det
+
+
+def _no_rule(monkeypatch):
+    """The link's cone detector as it was: a cone no chain reaches goes to a side by the sign of y."""
+    import functools
+
+    import coil_lab.robot.cones as cones
+
+    monkeypatch.setattr(cones, "_classify_by_side", functools.partial(cones._classify_by_side,
+                                                                      drop_unreached=False))
+
+
+@pytest.mark.parametrize("rule", [True, False])
+def test_each_rotation_of_a_guide_lap_keeps_the_lidars_sides_to_the_cars_own_stretch(monkeypatch, rule):
+    """The S-bend (its return leg within the sensor's 7.03 units of the first straight), every third pose of a
+    centre-guide lap, each seen by a whole lidar rotation through the link's cone detector. Each side's cones in
+    the perception's view, matched to the track's cones, are one run of that side's boundary (no index gap over 3:
+    a missed cone or two) and on their own side. Without the rule (an unreached cone by the sign of y) the return
+    leg's cones join a side at hundreds of poses."""
+    from scipy.spatial import cKDTree
+
+    from coil_lab.agents.rollout import rollout
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.guides import make_guide
+
+    if not rule:
+        _no_rule(monkeypatch)
+    env, scale, radius, det = _lidar_setup()
+    track = _s_bend()
+    poses = []
+    rollout(ConeTrackEnv(tracks=[track], laps=1, world="paper"), make_guide("centre"), seed=0,
+            on_step=lambda obs, action, reward, info: poses.append(info["perception"].pose))
+    truth = np.vstack([track.left, track.right])
+    side_of = np.r_[np.zeros(len(track.left), int), np.ones(len(track.right), int)]
+    index_of = np.r_[np.arange(len(track.left)), np.arange(len(track.right))]
+    tree = cKDTree(truth)
+    mixed = wrong = dropped = 0
+    for x, y, h in poses[::3]:
+        cones = det.detect(_lidar_rotation(track, (x, y, h), scale, radius))
+        dropped += cones.other_stretch
+        for side, found in ((0, cones.left), (1, cones.right)):
+            p = found / scale
+            p = p[(np.hypot(*p.T) <= env.sensor.range) & (np.abs(np.arctan2(p[:, 1], p[:, 0])) <= math.radians(env.sensor.fov_deg))]
+            if not len(p):
+                continue
+            c, s = math.cos(h), math.sin(h)
+            dist, j = tree.query(np.column_stack([x + p[:, 0] * c - p[:, 1] * s, y + p[:, 0] * s + p[:, 1] * c]))
+            assert dist.max() < 0.2  # every cone found is a cone of the track
+            wrong += int((side_of[j] != side).sum())
+            k = np.unique(index_of[j[side_of[j] == side]])
+            if len(k) > 1:
+                gaps = np.diff(np.r_[k, k[0] + (len(track.left), len(track.right))[side]])
+                mixed += int((gaps > 3).sum() > 1)  # more than the one gap round the rest of the loop
+    if rule:
+        assert mixed == 0 and wrong == 0 and dropped > 0
+    else:
+        assert mixed > 100 and dropped == 0
+
+
+@pytest.mark.parametrize("rule", [True, False])
+def test_the_centre_guide_drives_the_s_bend_from_lidar_rotations(monkeypatch, rule):
+    """The car of the simulator, steered by the centre guide on what a whole lidar rotation shows through the link's
+    cone detector and perception (a new rotation every 6 steps: 5.5 Hz), laps the S-bend with the rule; without it
+    the return leg's cones pull the left boundary over and it leaves the road before the end of the leg."""
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.guides import make_guide
+    from coil_lab.perception import BoundaryPerception
+
+    if not rule:
+        _no_rule(monkeypatch)
+    env_config, scale, radius, det = _lidar_setup()
+    track = _s_bend()
+    env = ConeTrackEnv(tracks=[track], laps=1, world="paper")
+    env.reset(seed=0)
+    perception, guide = BoundaryPerception(env_config.sensor), make_guide("centre")
+    guide.reset()
+    action, dropped = 0.0, 0
+    for step in range(20000):
+        if step % 6 == 0:
+            cones = det.detect(_lidar_rotation(track, env.world.pose, scale, radius))
+            dropped += cones.other_stretch
+            p = perception.perceive_points((0.0, 0.0, 0.0), cones.left / scale, cones.right / scale)
+            action = float(guide.act(p.observation, {"perception": p}))
+        _, _, term, trunc, info = env.step(np.array([action], np.float32))
+        if term or trunc:
+            break
+    if rule:
+        assert info["laps"] == 1 and info["crash"] is None and dropped > 0
+    else:
+        assert info["crash"] is not None and info["laps"] == 0
+
+
+def test_the_link_counts_the_cones_of_another_stretch(tmp_path):
+    """Through the robot link's own path (virtual robot in lockstep, its RPLidar bytes, UDP commands) on an S-bend
+    whose return leg, 6 units beside the first straight, is in view: 30 s of driving, no crash, the dropped cones
+    summed in the link's ``other_stretch`` and the rotations with any in ``other_stretch_scans``. (The 5-unit
+    S-bend's hairpin is too tight for the lidar's left/right chains, with or without the rule: its apex puts the
+    outer boundary ahead of the car on both sides of its heading.)"""
+    from coil_lab.env.worlds import world_config
+    from coil_lab.robot.transfer import drive_attempt
+    from coil_lab.robot.virtual import LidarSimConfig
+
+    r = drive_attempt("guide:centre", _s_bend(6.0), world_config("paper"), lidar=LidarSimConfig(scan_hz=5.5),
+                      laps=1, max_time=30.0)
+    link = r["link"]
+    assert r["crash"] is None and link["errors"] == 0 and link["blind_stops"] == 0
+    assert link["other_stretch"] > 0 and 0 < link["other_stretch_scans"] <= link["cycles"]

@@ -20,6 +20,16 @@
    ``"size"`` — by apparent size, nearer ``left_radius_m`` or
    ``right_radius_m`` (two cone sizes, as the paper authors' robot told small
    from big cones).
+6. **One stretch of road** (``"side"``): a side is the one chain along its
+   boundary from the car, which stops at a gap larger than the track's cone
+   spacing allows (``link_max_m``) or a turn sharper than a boundary makes.
+   Where the track comes back within view (an S-bend's return leg, a
+   hairpin's far leg) its cones are reached by neither chain: a cone ahead of
+   the car that no chain reaches is another stretch of the track (or clutter)
+   and is dropped, counted in ``Cones.other_stretch`` (the link's
+   ``other_stretch``), so a spline never joins two stretches across the grass.
+   Cones beside and behind the car (x ≤ 0, out of the perception's view) that
+   no chain reaches go by the sign of y, as the chains never grow backwards.
 
 **Bounded work.** Everything above is linear or n log n in the returns (the
 angle sort, the k-d tree). A rotation holds at most ``MAX_RETURNS`` returns
@@ -32,7 +42,7 @@ line noise costs one bounded cycle, never a frozen link.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -101,6 +111,12 @@ class Cones:
     rejected: int  # clusters too large to be a cone
     dropped_returns: int = 0  # returns beyond MAX_RETURNS (the farthest), not looked at
     dropped_cones: int = 0  # cone candidates beyond MAX_CONES (the farthest), not classified
+    other: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))  # ahead, reached by no chain: dropped
+
+    @property
+    def other_stretch(self) -> int:
+        """Cones ahead of the car that neither left/right chain reaches (another stretch of road, clutter)."""
+        return len(self.other)
 
 
 def scan_to_points(scan, mount: LidarMount = LidarMount(), min_range_m: float = 0.02,
@@ -168,14 +184,17 @@ def fit_circle_known_radius(points: np.ndarray, radius: float, origin=(0.0, 0.0)
     return c
 
 
-def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0) -> np.ndarray:
-    """0 = left, 1 = right: chains grown from the nearest cone on each side of the car's heading.
+def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float = 50.0,
+                      drop_unreached: bool = True) -> np.ndarray:
+    """0 = left, 1 = right, -1 = dropped: chains grown from the nearest cone on each side of the car's heading.
 
     Each chain repeatedly takes the free cone nearest its last one, within
     ``link_max`` and within ``max_turn_deg`` of the chain's direction (at first
     the car's heading): a boundary bends gently from cone to cone, while a jump
     across the track to the other side is a sharp turn. The shortest such step
-    of either chain is taken first. Cones no chain reaches go by the sign of y.
+    of either chain is taken first. Cones no chain reaches ahead of the car (x > 0, where the perception looks)
+    are -1 with ``drop_unreached`` (another stretch of the track, or clutter: the link drops them); the others
+    (all of them without ``drop_unreached``) go by the sign of y.
     """
     n = len(centres)
     sides = np.full(n, -1)
@@ -214,6 +233,8 @@ def _classify_by_side(centres: np.ndarray, link_max: float, max_turn_deg: float 
         m = max(d, 1e-12)
         chain[1], chain[2], chain[3] = j, (xs[j] - xs[chain[1]]) / m, (ys[j] - ys[chain[1]]) / m
     rest = sides < 0
+    if drop_unreached:  # ahead of the car, where the perception looks: another stretch, dropped
+        rest &= centres[:, 0] <= 0
     sides[rest] = np.where(centres[rest, 1] > 0, 0, 1)
     return sides
 
@@ -323,4 +344,4 @@ class ConeDetector:
                                            origin)
         sides = sides[idx] if sides is not None else _classify_by_side(centres, self.link_distance())
         return Cones(centres[sides == 0], centres[sides == 1], n, len(starts), rejected, dropped_returns,
-                     dropped_cones)
+                     dropped_cones, centres[sides < 0])

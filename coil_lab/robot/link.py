@@ -150,6 +150,8 @@ class LinkStats:
     blind_stops: int = 0  # times the link stopped the car because the lidar saw no boundary for too long
     dropped_returns: int = 0  # returns beyond the cone detector's cap (cones.MAX_RETURNS), summed
     dropped_cones: int = 0  # cone candidates beyond its cap (cones.MAX_CONES), summed
+    other_stretch: int = 0  # cones ahead that neither left/right chain reached (another stretch, clutter), summed
+    other_stretch_scans: int = 0  # rotations that had such a cone
     latencies_ms: list = field(default_factory=list)  # scan's last bytes in -> command sent
     watchdog_delays_s: list = field(default_factory=list)  # last valid scan -> stop sent
 
@@ -160,7 +162,8 @@ class LinkStats:
                 "reconnects": self.reconnects, "lidar_lost": self.lidar_lost, "errors": self.errors,
                 "unsent": self.unsent, "interrupted": self.interrupted, "blind_scans": self.blind_scans,
                 "blind_stops": self.blind_stops, "dropped_returns": self.dropped_returns,
-                "dropped_cones": self.dropped_cones,
+                "dropped_cones": self.dropped_cones, "other_stretch": self.other_stretch,
+                "other_stretch_scans": self.other_stretch_scans,
                 "latency_ms_p50": round(float(np.percentile(lat, 50)), 3),
                 "latency_ms_p99": round(float(np.percentile(lat, 99)), 3)}
 
@@ -229,9 +232,12 @@ class RobotLink:
         omega = max(-self.robot.max_yaw_rate, min(self.robot.max_yaw_rate, omega))
         self.stats.dropped_returns += cones.dropped_returns
         self.stats.dropped_cones += cones.dropped_cones
+        self.stats.other_stretch += cones.other_stretch
+        self.stats.other_stretch_scans += cones.other_stretch > 0
         return {"scan_time": scan_time, "points": cones.points, "clusters": cones.clusters,
                 "seen": [len(p.left.cones), len(p.right.cones)],
                 "left": np.round(cones.left, 4).tolist(), "right": np.round(cones.right, 4).tolist(),
+                "other_stretch": np.round(cones.other, 4).tolist(),
                 "observation": np.round(obs.astype(float), 5).tolist(), "suggestion_deg": suggestion,
                 "action_deg": action, "v": v, "omega": omega, "perception": p}
 
