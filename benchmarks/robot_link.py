@@ -370,7 +370,9 @@ def faults(track: str, repeats: int, key_file: str) -> None:
         lk = json.loads(link_out.strip().splitlines()[-1])
         print(f"  the link over all faults: {lk['cycles']} cycles, {lk['stale_scans']} stale, {lk['watchdog_stops']} "
               f"watchdog stops, {lk['blind_stops']} blind stops ({lk['blind_scans']} blind rotations), "
-              f"{lk['dropped_cones']} cone candidates dropped, {lk['errors']} errors; its own latency (scan in -> "
+              f"{lk['dropped_cones']} cone candidates dropped, {lk['other_stretch']} cones ahead no left/right chain "
+              f"reached dropped (another stretch, clutter; in {lk['other_stretch_scans']} rotations), "
+              f"{lk['errors']} errors; its own latency (scan in -> "
               f"command out) p50 {lk['latency_ms_p50']:.1f} / p99 {lk['latency_ms_p99']:.1f} ms; decoder: "
               f"{lk['decoder']['bad_samples']} bad samples, {lk['decoder']['skipped_bytes']} bytes skipped")
     except (IndexError, KeyError, json.JSONDecodeError):

@@ -264,7 +264,7 @@ def test_warnings_have_plain_words_without_numbers():
     from track_editor.callouts import AMBER, RED, colour, plain
 
     warnings = inspect_track(read_track_file(HAIRPINS))[1]
-    assert {w.code for w in warnings} == {"tight_centre", "thin_view"}
+    assert {w.code for w in warnings} == {"tight_centre", "thin_view", "other_stretch"}  # a hairpin's far leg
     for w in warnings:
         title, sentence = plain(w)
         assert title and sentence and not any(ch.isdigit() for ch in title + sentence), (title, sentence)
@@ -273,3 +273,5 @@ def test_warnings_have_plain_words_without_numbers():
     assert plain(tight)[0] == "Tight for the guide" and "centre guide" in plain(tight)[1]
     thin = next(w for w in warnings if w.code == "thin_view")
     assert plain(thin)[0] == "Few cones in view" and f"{thin.location.split()[0]} (" in plain(thin)[1]
+    other = next(w for w in warnings if w.code == "other_stretch")
+    assert plain(other)[0] == "Another stretch in view" and f"{other.location.split()[0]} (" in plain(other)[1]

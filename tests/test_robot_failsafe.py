@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -834,3 +835,87 @@ def test_the_link_counts_the_cones_of_another_stretch(tmp_path):
     link = r["link"]
     assert r["crash"] is None and link["errors"] == 0 and link["blind_stops"] == 0
     assert link["other_stretch"] > 0 and 0 < link["other_stretch_scans"] <= link["cycles"]
+
+
+# ---------------------------------------------------------------------- validation says where
+def _cli(*argv):
+    """``python main.py ARGV`` in this process: (exit code, stdout, stderr)."""
+    import contextlib
+    import io
+
+    from coil_lab.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(list(argv))
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+_OTHER = re.compile(r"another stretch of the track in view (?:from (\d+\.\d) to )?(\d+\.\d) m along the lap, near "
+                    r"\(-?\d+\.\d, -?\d+\.\d\): (left|right) cone \d+ \(-?\d+\.\d, -?\d+\.\d\) is (\d+\.\d) m away, "
+                    r"within the sensor's 7\.03 m \(±60°\), but \d+\.\d m along the \3 boundary")
+
+
+def test_validation_warns_where_another_stretch_is_in_view_naming_the_place():
+    """The S-bend: a warning for each stretch where perception leaves another stretch's cones out, naming the
+    car's own cone, the distance along the lap, x, y, the other stretch's cone and how far it is (within the
+    sensor's 7.03 m). Every step of a guide lap where the perception did leave cones out lies in a warned stretch."""
+    from coil_lab.agents.rollout import rollout
+    from coil_lab.env import ConeTrackEnv
+    from coil_lab.guides import make_guide
+    from coil_lab.tracks import inspect_track
+
+    track = _s_bend()
+    errors, warnings = inspect_track(track)
+    others = [w for w in warnings if w.code == "other_stretch"]
+    assert errors == [] and others and all(w.severity == "warning" for w in others)
+    stretches = []
+    for w in others:
+        m = _OTHER.search(w.message)
+        assert m and re.fullmatch(r"(left|right) cone \d+", w.location), w.message
+        assert w.location.split()[0] == m.group(3) and float(m.group(4)) <= 7.04
+        first, last = float(m.group(1) or m.group(2)), float(m.group(2))
+        stretches.append((first, last) if first <= last else (first, last + track.length))  # one over the start
+    dropped_at = []
+
+    def on_step(obs, action, reward, info):
+        p = info["perception"]
+        if p.left.dropped or p.right.dropped:
+            dropped_at.append(info["distance"] % track.length)
+
+    rollout(ConeTrackEnv(tracks=[track], laps=1, world="paper"), make_guide("centre"), seed=0, on_step=on_step)
+    assert dropped_at
+    for d in dropped_at:  # the car is near the centre line: within a couple of metres of a warned stretch
+        assert any(a - 2.0 <= d + shift <= b + 2.0 for a, b in stretches for shift in (0, track.length)), d
+
+
+def test_validate_and_import_warn_of_a_hairpins_far_leg_and_shipped_tracks_of_nothing(tmp_path):
+    """A Formula Student file whose hairpin's far leg is in view: `tracks validate` and `tracks import` say it on
+    stderr, one line naming the place, and the track is valid. No shipped track and no paper-format file has one."""
+    from coil_lab.env.track_rules import world_track_rules
+    from coil_lab.tracks import inspect_track, load_track, read_track_file
+    from coil_lab.tracks.library import track_sets
+
+    path = ROOT / "tests" / "data" / "tracks" / "eufs-Hairpin_02_03_2023.csv"
+    for argv in (("tracks", "validate", str(path)), ("tracks", "import", str(path), "-o", str(tmp_path / "h.json"))):
+        rc, stdout, stderr = _cli(*argv)
+        lines = [line for line in stderr.splitlines() if "another stretch" in line]
+        assert rc == 0 and len(lines) == 1, (argv, stdout, stderr)
+        assert lines[0].startswith(f"warning: {path}: right cone ") and _OTHER.search(lines[0])
+    sets = track_sets()
+    for names, world in ((sets["train"] + sets["test"], "paper"), (sets["classic-train"] + sets["classic-test"],
+                                                                    "classic")):
+        for name in names:
+            assert "other_stretch" not in {w.code for w in inspect_track(load_track(name), world_track_rules(world))[1]}
+    for f in sorted((ROOT / "tests" / "data" / "tracks").glob("orig-*.csv")):
+        assert "other_stretch" not in {w.code for w in inspect_track(read_track_file(f))[1]}, f.name
+
+
+def test_validation_and_perception_use_the_same_stretch_rule():
+    from coil_lab.perception.boundary import OTHER_STRETCH_ARC
+    from coil_lab.tracks.validate import TrackRules
+
+    assert TrackRules().other_stretch_arc == OTHER_STRETCH_ARC

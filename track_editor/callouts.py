@@ -92,6 +92,10 @@ def plain(problem) -> tuple[str, str]:
         "tight_centre": ("Tight for the guide", "The centre line bends tighter than the car can steer here, so the "
                                                 "centre guide (the test-drive's driver) leaves the track. Give the "
                                                 "bend a bigger radius."),
+        "other_stretch": ("Another stretch in view", f"The car sees {edge} cones of another part of the track "
+                                                     "from here. It keeps to its own stretch and leaves them out, "
+                                                     "so it drives differently from a car that uses every cone it "
+                                                     "sees. Move the two parts further apart to avoid it."),
     }
     if problem.code in texts:
         return texts[problem.code]

@@ -43,7 +43,8 @@ class Problem:
     """One rule a track breaks."""
 
     code: str  # not_sane | too_few_cones | not_closed | too_sparse | crossing | too_narrow | too_tight | unseen |
-    # wrong_order | wrong_side | wound | start_off_track | start_heading | thin_view, tight_centre (warnings)
+    # wrong_order | wrong_side | wound | start_off_track | start_heading | thin_view, tight_centre,
+    # other_stretch (warnings)
     message: str
     location: str  # e.g. "left cone 12"
     point: tuple[float, float]  # where to highlight, metres
@@ -66,6 +67,9 @@ class TrackRules:
     sensor_range: float = 225.0 / 32.0
     fov_deg: float = 60.0
     min_visible: int = 2  # cones each side the sensor must see from every point of the centre line
+    # sensor ranges of boundary between two cones in view beyond which they are two stretches of the track
+    # (coil_lab.perception.boundary.OTHER_STRETCH_ARC: the perception keeps the car's own, a warning says where)
+    other_stretch_arc: float = 2.0
 
     max_start_heading_deg: float = 45.0  # the start heading within this of the track's direction there
 
@@ -200,6 +204,8 @@ def _inspect(track: Track, rules: TrackRules | None) -> list[Problem]:
         centre = geo.resample_closed(track.centre_line, CENTRE_SAMPLE)
         problems.extend(_check_corners(track, rules, centre))
         problems.extend(_check_visibility(track, rules, centre))
+        if not any(p.severity == "error" for p in problems):
+            problems.extend(_check_other_stretch(track, rules, centre))
     return problems
 
 
@@ -299,6 +305,70 @@ def _check_visibility(track: Track, rules: TrackRules, centre: np.ndarray) -> li
 
 
 MAX_WARNINGS = 10  # thin stretches reported a side
+
+
+def _check_other_stretch(track: Track, rules: TrackRules, centre: np.ndarray) -> list[Problem]:
+    """Where another stretch of the track is in the sensor's view from the centre line (an S-bend's return leg, a
+    hairpin's far leg): a warning a stretch, naming the place and the other stretch's cones.
+
+    The perception's rule, from each centre-line point facing along the track: a side's cones in view, in index
+    order, are two stretches where the boundary between two of them (not neighbours) runs longer than
+    ``other_stretch_arc`` sensor ranges; the car keeps the run with the cone nearest it and leaves the other out,
+    so there the observation differs from one of every cone in view. Where this never happens (every shipped
+    track) the observation is that of every cone in view, bit for bit.
+    """
+    tangent = geo.tangents_closed(centre)
+    cos_fov = math.cos(math.radians(rules.fov_deg))
+    limit = rules.other_stretch_arc * rules.sensor_range
+    out: list[Problem] = []
+    for side, cones in (("left", track.left), ("right", track.right)):
+        n = len(cones)
+        steps = np.hypot(*(np.roll(cones, -1, axis=0) - cones).T)
+        arc = np.concatenate([[0.0], np.cumsum(steps)])  # boundary length from cone 0 to cone i (arc[n]: the lap)
+        tree = cKDTree(cones)
+        other = np.full(len(centre), np.inf)  # metres to the nearest cone of another stretch in view
+        which: dict[int, tuple[int, int, float]] = {}  # centre point -> (own nearest cone, other's nearest, along)
+        for k, idx in enumerate(tree.query_ball_point(centre, rules.sensor_range)):
+            if len(idx) < 2:
+                continue
+            idx = np.asarray(idx)
+            rel = cones[idx] - centre[k]
+            dist = np.maximum(np.hypot(*rel.T), 1e-9)
+            seen = (rel @ tangent[k]) / dist >= cos_fov - 1e-12
+            if seen.sum() < 2:
+                continue
+            idx, dist = idx[seen], dist[seen]
+            order = np.argsort(idx)
+            idx, dist = idx[order], dist[order]
+            gaps = np.diff(np.concatenate([idx, [idx[0] + n]]))  # the last: round the end of the list to the first
+            along = (arc[np.roll(idx, -1)] - arc[idx]) % arc[n]
+            cut = np.nonzero((gaps > 1) & (along > limit))[0]
+            if len(cut) < 2:  # one gap is the rest of the loop: one stretch in view
+                continue
+            # the runs between cuts; the car's own holds the nearest cone, every other is another stretch
+            run_of = np.searchsorted(cut, np.arange(len(idx)), side="left") % len(cut)
+            own = run_of[np.argmin(dist)]
+            others = np.nonzero(run_of != own)[0]
+            j = others[np.argmin(dist[others])]
+            near = int(idx[np.argmin(dist)])
+            other[k] = dist[j]
+            which[k] = (near, int(idx[j]), float((arc[idx[j]] - arc[near]) % arc[n]))
+        for first, last in _merged(_runs(np.isfinite(other)), len(centre))[:MAX_WARNINGS]:
+            k = _lowest_in_run(other, first, last)
+            near, far, along = which[k]
+            along = min(along, arc[n] - along)
+            start_m, end_m = first * CENTRE_SAMPLE, last * CENTRE_SAMPLE
+            stretch = (f"{start_m:.1f} m along the lap" if first == last
+                       else f"from {start_m:.1f} to {end_m:.1f} m along the lap")
+            out.append(Problem(
+                "other_stretch",
+                f"another stretch of the track in view {stretch}, near ({centre[k][0]:.1f}, {centre[k][1]:.1f}): "
+                f"{side} cone {far} ({cones[far][0]:.1f}, {cones[far][1]:.1f}) is {other[k]:.1f} m away, within the "
+                f"sensor's {rules.sensor_range:.2f} m (±{rules.fov_deg:g}°), but {along:.1f} m along the {side} "
+                f"boundary from the car's own {side} cone {near}; the perception keeps to the car's own stretch and "
+                "leaves it out, so the observation there is not that of every cone in view",
+                f"{side} cone {near}", _pt(centre[k]), severity="warning"))
+    return out
 
 
 def _lowest_in_run(values: np.ndarray, first: int, last: int) -> int:
