@@ -2,7 +2,8 @@
 world) and the imported files of
 ``tests/data/tracks`` (the paper's own format, ``orig-*``, and the Formula Student files). ``tests/test_robot_failsafe.py`` checks that they do not change
 (perception must keep every shipped model and committed figure valid); ``python tests/observation_digests.py``
-rewrites ``tests/data/observation_digests.json`` (only ever from a checkout whose perception is known good).
+rewrites ``tests/data/observation_digests.json`` (only ever from a checkout whose perception is known good), and
+``--add`` adds the digests of track files that have none yet, leaving the others untouched.
 """
 
 from __future__ import annotations
@@ -50,12 +51,18 @@ def digest(label: str, world: str) -> dict:
     return {"steps": steps[0], "laps": int(ep.info["laps"]), "crash": ep.info["crash"], "sha256": h.hexdigest()}
 
 
-def main() -> None:
-    out = {label: digest(label, world) for label, world in cases()}
+def main(argv: list[str]) -> None:
+    """No arguments: rewrite every digest. ``--add``: compute only the tracks the file lacks (a new track file),
+    leaving every digest already there as it is (a changed one is a change of behaviour, never re-blessed)."""
+    if argv not in ([], ["--add"]):
+        raise SystemExit("usage: python tests/observation_digests.py [--add]")
+    out = json.loads(DIGESTS.read_text()) if argv else {}
+    added = {label: digest(label, world) for label, world in cases() if label not in out}
+    out.update(added)
     DIGESTS.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
-    print(f"{len(out)} tracks -> {DIGESTS}", file=sys.stderr)
+    print(f"{len(added)} tracks added, {len(out)} in all -> {DIGESTS}", file=sys.stderr)
 
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
-    main()
+    main(sys.argv[1:])

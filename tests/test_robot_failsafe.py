@@ -668,6 +668,18 @@ def test_observations_of_a_guide_lap_are_bit_identical(label, world):
         assert got == want
 
 
+def test_the_digests_hold_every_shipped_track_and_10_paper_format_ones():
+    """20 shipped tracks and 10 paper-format files (6 of the original simulator's, 4 generated in its format), each
+    with its committed digest: a track without one would not be checked."""
+    from tests.observation_digests import DIGESTS, cases
+
+    labels = [label for label, _ in cases()]
+    want = json.loads(DIGESTS.read_text())
+    assert set(labels) == set(want)
+    assert len([x for x in labels if not x.startswith("data/")]) == 20
+    assert len([x for x in labels if x.startswith("data/orig-")]) == 10
+
+
 def _s_bend(gap: float = 5.0):
     """A loop whose return leg runs back beside its first straight, ``gap`` units centre to centre (2.5 wide: the
     boundaries 2.5 apart): from the first straight, the return leg's left cones are in the sensor's 7.03 units."""

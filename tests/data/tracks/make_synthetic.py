@@ -16,6 +16,10 @@ Each has one property that real files have and that the importer must handle
   walk jumps across the hairpin's two legs (its inside cones are 4.5 m apart
   along the boundary and less than that across it), so the file's order must
   be kept.
+* ``orig-synth-kite.csv``, ``orig-synth-peanut.csv``, ``orig-synth-long.csv``,
+  ``orig-synth-chicane.csv``: original-simulator CSVs of loops of the paper's
+  proportions (``PAPER_LOOPS``), two clockwise, two counter-clockwise: with the
+  six ``orig-*`` files, the 10 paper-format tracks of the observation digests.
 
 It also writes four tracks no car can start on into ``tests/corpus/tracks/``
 (each must be refused in one line, ``tests/test_fuzz_tracks.py``): lagoon with
@@ -77,6 +81,34 @@ def thin_corner() -> list[str]:
     return rows
 
 
+# More tracks in the original simulator's own format, for the observation digests (tests/observation_digests.py):
+# loops of the paper's proportions (65-140 units, 2.2-2.8 wide, cones 1.65 apart, corner radii of 3 and more), each
+# starting at the original's (7, 10) facing +x; two turn clockwise and two counter-clockwise, so the inside of the
+# loop is the left side on two and the right side on two, as among the original's own files.
+PAPER_LOOPS = {  # name: (centre line in the original's frame flipped to y up, from the start; width)
+    "orig-synth-kite.csv": ([(7, -10), (20, -10), (32, -8), (38, 0), (34, 10), (22, 14), (10, 12), (0, 6), (-4, -2),
+                             (-1, -8)], 2.4),
+    "orig-synth-peanut.csv": ([(7, -10), (18, -10), (28, -13), (34, -20), (32, -28), (24, -32), (16, -28), (8, -30),
+                               (0, -34), (-7, -28), (-8, -18), (-3, -12)], 2.6),
+    "orig-synth-long.csv": ([(7, -10), (25, -10), (40, -9), (47, -3), (45, 5), (35, 8), (25, 5), (15, 8), (5, 8),
+                             (-3, 4), (-5, -4), (0, -9)], 2.2),
+    "orig-synth-chicane.csv": ([(7, -10), (16, -10), (24, -12), (30, -10), (36, -13), (40, -20), (36, -27),
+                                (26, -28), (16, -24), (6, -28), (-2, -25), (-5, -17), (-1, -11)], 2.8),
+}
+
+
+def paper_loop(name: str) -> list[str]:
+    pts, width = PAPER_LOOPS[name]
+    t = track_from_centre_line("paper", np.array(pts, float), width=width, spacing=1.65)
+    rows = [",Cone_Type,Cone_X,Cone_Y"]
+    i = 0
+    for kind, cones in (("LEFT", t.left), ("RIGHT", t.right)):
+        for x, y in cones:
+            rows.append(f"{i},{kind},{x:.5f},{-y:.5f}")
+            i += 1
+    return rows
+
+
 def _curvature(points: np.ndarray) -> np.ndarray:
     prev, nxt = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
     a, b = points - prev, nxt - points
@@ -117,7 +149,8 @@ def unstartable() -> dict:
 
 def main() -> None:
     for name, rows in (("orig-thin-corner.csv", thin_corner()), ("fs-closing-repeat.csv", closing_repeat()),
-                       ("fs-hairpin-file-order.csv", hairpin_file_order())):
+                       ("fs-hairpin-file-order.csv", hairpin_file_order()),
+                       *((name, paper_loop(name)) for name in PAPER_LOOPS)):
         (HERE / name).write_text("\n".join(rows) + "\n", encoding="utf-8")
         print(f"wrote {name}: {len(rows) - 1} rows")
     for name, track in unstartable().items():
