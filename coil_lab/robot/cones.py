@@ -79,7 +79,7 @@ class ConeDetectorConfig:
     classify: str = "side"  # "side" | "size"
     left_radius_m: float = 0.0  # "size" mode: the two cone sizes
     right_radius_m: float = 0.0
-    link_max_m: float = 0.0  # 0 = automatic: 6 cone diameters... see ``link_distance``
+    link_max_m: float = 0.0  # the chains' largest gap; 0 = automatic: 20 cone radii (see ``link_distance``)
     mount: LidarMount = LidarMount()
 
     def __post_init__(self) -> None:
