@@ -18,6 +18,13 @@ from coil_lab.ui.palette import COLOURS
 MAX_CARS = 6
 
 
+def _forget_lap_recording(app) -> None:
+    rec, app.my_laps.recorder = app.my_laps.recorder, None
+    for run in app.runs:
+        if run.demo is rec:
+            run.demo = None
+
+
 class Actions:
     """Handlers; ``self`` is the :class:`~coil_lab.app.app.App`."""
 
@@ -28,25 +35,26 @@ class Actions:
         del self.toasts[:-4]
 
     # ------------------------------------------------------------------ mode, drivers, track
-    def ask_first(self, what: str, action) -> bool:
-        """Before a change that would throw away your drive (a mode, driver, track or lesson change), ask as
-        quitting does: True when the question is now up (``action`` runs on yes), False when nothing would be
-        lost and the caller goes on."""
+    def ask_first(self, what: str, action, reasons=None, forget=forget_drive) -> bool:
+        """Before a change that would throw away your drive (a mode, driver, track or lesson change, a car
+        added or removed) or a recording of your laps, ask as quitting does: True when the question is now up
+        (``action`` runs on yes, after ``forget``), False when nothing would be lost and the caller goes on.
+        ``reasons``: what this change would lose (default :func:`~coil_lab.app.quitting.drive_losses`)."""
         if getattr(self, "_confirmed", False):
             return False
-        reasons = drive_losses(self)
+        reasons = drive_losses(self) if reasons is None else reasons
         if not reasons:
             return False
         self.quit_question = reasons
-        self.pending_change = (what, action)
+        self.pending_change = (what, action, forget)
         self.sync_ui(rebuild=True)  # the menus show the state that stays until the answer
         return True
 
     def confirm_change(self) -> None:
         """Yes to the question before a change: the drive is let go and the change is made."""
-        what, action = self.pending_change
+        what, action, forget = self.pending_change
         self.pending_change, self.quit_question = None, None
-        forget_drive(self)
+        forget(self)
         self._confirmed = True
         try:
             action()
@@ -90,6 +98,8 @@ class Actions:
         if len(self.runs) >= MAX_CARS:
             self.toast(f"at most {MAX_CARS} cars", COLOURS["warn"])
             return
+        if self.ask_first("Add a car?", lambda: self.add_car(spec)):  # every car starts again
+            return
         self.driver_specs = self.driver_specs[:len(self.runs)] + [spec]
         self.build_runs()
         self.focus = len(self.runs) - 1
@@ -97,6 +107,8 @@ class Actions:
 
     def remove_car(self) -> None:
         if len(self.runs) <= 1:
+            return
+        if self.ask_first("Remove this car?", self.remove_car):
             return
         del self.driver_specs[self.focus]
         self.build_runs()
@@ -181,6 +193,11 @@ class Actions:
 
     # ------------------------------------------------------------------ simulation
     def reset(self) -> None:
+        """R: every car back to the start. Your drive's laps stay; a recording of your laps (K) would end
+        mid-lap, so that asks first."""
+        lap_rec = self.my_laps.loss() if hasattr(self, "my_laps") else None
+        if lap_rec and self.ask_first("Reset the car?", self.reset, reasons=[lap_rec], forget=_forget_lap_recording):
+            return
         for run in self.runs:
             run.reset()
         self.clock.reset()
@@ -206,14 +223,84 @@ class Actions:
 
     # ------------------------------------------------------------------ the wheel
     def steer_key(self, direction: float = 0.0) -> None:
-        """A steering key went down: you have the wheel (it starts where the driver had it) and it turns a
-        tap's worth that way (left +1, right −1)."""
+        """A steering key went down: when the wheel is yours it turns a tap's worth that way (left +1,
+        right −1). While a driver drives, a tap only says how to take the wheel: holding the key
+        (:data:`~coil_lab.app.wheel.TAKEOVER_HOLD_S`) or T takes it (an accidental tap crashed a lap: issue 28)."""
         run = self.run
         if not run.human_driving:
-            run.take_wheel()
+            from coil_lab.app.wheel import TAKEOVER_HOLD_S
+
+            self.toast(f"hold ← → ({TAKEOVER_HOLD_S:g} s) or press T to drive {run.choice.label}'s car",
+                       COLOURS["human"])
+            return
         run.waiting = False
         if direction:
             run.human.nudge(direction)
+
+    def take_wheel(self) -> None:
+        """T: you drive from now on (it starts where the driver had it); H hands it back."""
+        run = self.run
+        run.waiting = False
+        if run.take_wheel():
+            self.toast(f"you have the wheel: H hands it back to {run.choice.label}", COLOURS["human"])
+
+    def set_steer_sensitivity(self, value: float) -> None:
+        """How far a tap, a hold, the stick and the mouse turn the wheel (, softer · . sharper; remembered)."""
+        from coil_lab.app.human import SENSITIVITY_STEPS
+
+        self.steer_sensitivity = min(SENSITIVITY_STEPS, key=lambda v: abs(v - value))
+        if self.options.remember:
+            from coil_lab.ui import settings
+
+            settings.save("app", {"steer_sensitivity": self.steer_sensitivity})
+        self.toast(f"steering sensitivity ×{self.steer_sensitivity:g}  (, softer · . sharper; remembered)")
+
+    def steer_softer(self) -> None:
+        from coil_lab.app.human import SENSITIVITY_STEPS as steps
+
+        i = steps.index(min(steps, key=lambda v: abs(v - self.steer_sensitivity)))
+        self.set_steer_sensitivity(steps[max(0, i - 1)])
+
+    def steer_sharper(self) -> None:
+        from coil_lab.app.human import SENSITIVITY_STEPS as steps
+
+        i = steps.index(min(steps, key=lambda v: abs(v - self.steer_sensitivity)))
+        self.set_steer_sensitivity(steps[min(len(steps) - 1, i + 1)])
+
+    def toggle_mouse_steering(self) -> None:
+        """M: the pointer's place left or right of the view's middle steers (a touchpad needs no click)."""
+        self.mouse_steering = not self.mouse_steering
+        self.dragging = False
+        if self.mouse_steering:
+            self.toast("mouse steering on: the pointer left / right of the middle of the road view is the wheel "
+                       "(click to start; M turns it off)", COLOURS["human"], 6.0)
+        else:
+            self.toast("mouse steering off: drag pans again")
+
+    def export_drives(self, path=None):
+        """X: your laps and crashes this session (the laps you drove all or part of) as CSV, written atomically
+        to the recordings folder; returns the path (None when there is nothing or it cannot be written)."""
+        import time
+
+        from coil_lab.app.class_board import student_name, write_drives
+        from coil_lab.fileio import safe_filename
+
+        rows = [r for run in self.runs for r in run.lap_records if r["your_steps"]]
+        if not rows:
+            self.toast("no drive of yours to export yet: drive a lap (or take the wheel), then X", COLOURS["warn"])
+            return None
+        student = student_name()
+        path = path or Path(self.options.output_dir) / (f"drives-{safe_filename(student, 'student')}-"
+                                                        f"{time.strftime('%Y%m%d-%H%M%S')}.csv")
+        try:
+            write_drives(path, rows, student)
+        except OSError as exc:
+            self.toast(f"cannot write {path}: {exc.strerror or exc}", COLOURS["bad"], 8.0)
+            return None
+        laps = sum(1 for r in rows if r["result"] == "lap")
+        self.toast(f"saved {path}: {laps} lap{'s' if laps != 1 else ''}, {len(rows) - laps} crash"
+                   f"{'es' if len(rows) - laps != 1 else ''}", COLOURS["good"], 6.0)
+        return path
 
     def straighten(self) -> None:
         self.run.human.centre()
@@ -221,7 +308,7 @@ class Actions:
     def start_driving(self) -> None:
         self.run.waiting = False
 
-    def take_or_hand_back(self) -> None:
+    def take_or_hand_back(self) -> None:  # H
         run = self.run
         if run.human_driving:
             if not run.hand_back():

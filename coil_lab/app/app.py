@@ -28,14 +28,13 @@ import time
 
 import pygame
 
-from coil_lab.app import events
+from coil_lab.app import events, wheel
 from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, warp_label
 from coil_lab.app.commands import build_keymap, value_actions
 from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
-from coil_lab.app.human import key_input, stick_input
 from coil_lab.app.lesson_menu import LessonMenu
 from coil_lab.app.options import AppOptions, parse_command
 from coil_lab.app.recorder import Recorder
@@ -96,6 +95,11 @@ class App(Actions):
         self.headless = o.headless
         saved = settings.load("app") if o.remember else {}
         self.ui_factor = float(o.ui_scale if o.ui_scale is not None else saved.get("ui_scale", 1.0))
+        self.steer_sensitivity = float(saved.get("steer_sensitivity", 1.0))  # , and . (coil_lab.app.wheel)
+        self.mouse_steering = False  # M: the pointer's place over the view steers
+        self.held_since: dict[int, float] = {}  # key -> app time it went down (a deliberate hold takes the wheel)
+        self.stick_since: float | None = None
+        self.class_board = None  # the class leaderboard, loaded on first use (coil_lab.app.wheel.board)
         pygame.font.init()
         self._open_window(o)
         text.set_scale(self.ui_scale_for(self.screen.get_size()))
@@ -391,21 +395,7 @@ class App(Actions):
 
     # ------------------------------------------------------------------ simulation
     def _human_input(self) -> None:
-        run = self.run
-        held = self.held
-        left = self.keymap.codes("steer_left")
-        right = self.keymap.codes("steer_right")
-        value = key_input(_HeldKeys(held), left, right)
-        analog = None
-        for js in self.joysticks.values():
-            analog = stick_input(js)
-            if analog is not None:
-                break
-        if analog is not None and not run.human_driving and self.mode != "drive":
-            run.take_wheel()
-        if analog is not None:
-            run.waiting = False
-        run.human.set_input(value, analog)
+        wheel.human_input(self)  # keys, stick, mouse; a takeover only once deliberate
 
     def simulate(self, steps: int) -> None:
         """Run ``steps`` control steps of every car, resetting episodes that are over."""
@@ -433,6 +423,7 @@ class App(Actions):
         self._human_input()
         steps = self.clock.advance(0.0 if self.ui_pauses else dt)
         self.simulate(steps)
+        wheel.credit_laps(self)
         self._frame_times.append((self.t, steps))
         self._frame_times = [x for x in self._frame_times if x[0] > self.t - 1.0]
         pose = self.run.drawn_pose(self.clock.alpha)
@@ -553,12 +544,3 @@ class App(Actions):
         text.blit(view, f"REC {rec.kind.upper()} {rec.frames / rec.fps:4.1f} s", (x - text.px(46), y), 13,
                   COLOURS["bad"], bold=True)
 
-
-class _HeldKeys:
-    """``pressed[k]`` for the keys the app saw go down and not yet up (posted events included)."""
-
-    def __init__(self, held: set) -> None:
-        self.held = held
-
-    def __getitem__(self, key) -> bool:
-        return key in self.held

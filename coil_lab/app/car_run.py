@@ -75,7 +75,12 @@ class CarRun:
         self.laps_total = 0  # laps completed over every episode
         self.total_steps = 0
         self.human_steps = 0  # control steps a person drove, over every episode (the quit question asks)
+        # every lap completed and every crash, with who drove it (class_board.YOURS / SHARED / the driver's
+        # label), its time and its Ω1-Ω3: the laps credited to you, the CSV export, the class leaderboard
+        self.lap_records: list[dict] = []
+        self.own_best: float | None = None  # the driver's best lap that nobody took over (the leaderboard's)
         self._log_offset = 0.0  # total simulated time of earlier episodes (log timestamps)
+        self.new_laps: list[dict] = []  # laps completed that the app has not yet seen
         self.demo = None  # a DemoRecorder taking the steps you drive (coil_lab.app.my_laps)
         self.reset(first=True)
 
@@ -152,6 +157,7 @@ class CarRun:
         self._laps_seen = 0
         self.episode_return = 0.0
         self.episode_terms = {"omega1": 0.0, "omega2": 0.0, "omega3": 0.0}
+        self._new_lap()
         self.step_reward = 0.0
         self.step_terms = dict(self.info["reward_terms"])
         self.crash = None
@@ -163,6 +169,43 @@ class CarRun:
         self.path: list[tuple[float, float, float, int]] = []
         self.inputs: list = []  # per path point: the network input a COIL agent saw (None elsewhere), for influence
         self.lap_meter = ListeningMeter([n for n, _ in self.guides], corners=self.corners)
+
+    def _new_lap(self) -> None:
+        self.lap_terms = {"omega1": 0.0, "omega2": 0.0, "omega3": 0.0}
+        self.lap_steps = {"you": 0, "driver": 0}  # who drove the lap under way, in control steps
+
+    def lap_driver(self) -> str:
+        """Who drove the lap under way (or the one just finished): "you" for all of it, "shared" when you and
+        the driver both did, else the driver's label."""
+        from coil_lab.app.class_board import SHARED, YOURS
+
+        you, driver = self.lap_steps["you"], self.lap_steps["driver"]
+        if you and not driver:
+            return YOURS
+        if you:
+            return SHARED
+        return self.choice.label
+
+    @property
+    def your_laps(self) -> int:
+        from coil_lab.app.class_board import YOURS
+
+        return sum(1 for r in self.lap_records if r["result"] == "lap" and r["driver"] == YOURS)
+
+    @property
+    def shared_laps(self) -> int:
+        from coil_lab.app.class_board import SHARED
+
+        return sum(1 for r in self.lap_records if r["result"] == "lap" and r["driver"] == SHARED)
+
+    def _lap_record(self, result: str, seconds: float) -> dict:
+        record = {"track": self.track.name, "episode": self.episodes + 1, "lap": len(self.info["lap_times"])
+                  + (0 if result == "lap" else 1), "driver": self.lap_driver(), "result": result,
+                  "time": float(seconds), **{k: float(v) for k, v in self.lap_terms.items()},
+                  "your_steps": self.lap_steps["you"], "driver_steps": self.lap_steps["driver"]}
+        self.lap_records.append(record)
+        del self.lap_records[:-5000]
+        return record
 
     def take_wheel(self) -> bool:
         """The human drives from the next step on, starting from the wheel's current angle."""
@@ -210,9 +253,11 @@ class CarRun:
             human, agent = float(self.human.act(self.obs, self.info)), None
             command = human
             self.human_steps += 1
+            self.lap_steps["you"] += 1
         else:
             agent, human = float(self.agent.act(self.obs, self.info)), None
             command = agent
+            self.lap_steps["driver"] += 1
             reported = reported_suggestions(self.agent)
             if reported:
                 suggestions = tuple(reported)
@@ -235,6 +280,7 @@ class CarRun:
         self.episode_return += reward
         for k in self.episode_terms:
             self.episode_terms[k] += terms[k]
+            self.lap_terms[k] += terms[k]
         self.history.append(StepRecord(self.world.time, float(self.info["steering_deg"]), agent, human,
                                        suggestions, reward, terms))
         if agent is not None:  # the listening map measures the agent, not you
@@ -257,6 +303,7 @@ class CarRun:
             self.state = "crashed"
             self.crashes += 1
             self.crash = self.info["crash"]
+            self._lap_record(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}", self.lap_time_now)
             self._note(f"crash: {CRASH_TEXT.get(self.crash, self.crash)}")
         elif self.info["is_success"]:
             self.state = "finished"
@@ -272,9 +319,18 @@ class CarRun:
         best = self.best_lap is None or t < self.best_lap
         if best:
             self.best_lap = t
+        record = self._lap_record("lap", t)
+        who = record["driver"]
+        if who == self.choice.label and (self.own_best is None or t < self.own_best):
+            self.own_best = t
         self.lap_listening.append(self.lap_meter.summary())
         self.lap_meter.reset()
-        self._note(f"lap {len(laps)}: {t:.2f} s" + ("  best" if best else ""))
+        credit = {"you": "  yours", "shared": f"  shared with {self.choice.label}"}.get(who, "")
+        if self.choice.is_human:
+            credit = ""  # Drive mode: every lap is yours
+        self._note(f"lap {len(laps)}: {t:.2f} s" + ("  best" if best else "") + credit)
+        self._new_lap()
+        self.new_laps.append(record)  # the app takes them (the class leaderboard)
 
     # ------------------------------------------------------------------ drawing helpers
     def drawn_pose(self, alpha: float) -> tuple[float, float, float]:

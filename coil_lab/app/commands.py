@@ -28,20 +28,30 @@ def build_keymap(app) -> KeyMap:
         return a is None or not a.help_visible
 
     s = "Driving"
-    km.add("steer_left", ["Left", "A"], "steer left: a tap nudges, holding turns further (takes the wheel)",
-           h("steer_key", 1), section=s, when=not_helping, label="Left / A")
+    km.add("steer_left", ["Left", "A"], "steer left: a tap nudges, holding turns further (while a driver "
+           "drives, holding ½ s takes the wheel)", h("steer_key", 1), section=s, when=not_helping, label="Left / A")
     km.add("steer_right", ["Right", "D"], "steer right (let go: the wheel returns to the centre)",
            h("steer_key", -1), section=s, when=not_helping, label="Right / D")
     km.add("straighten", ["Down", "S"], "straighten the wheel at once", h("straighten"), section=s)
     km.add("start", ["Up", "W", "Return"], "start driving (Drive mode waits for you)", h("start_driving"), section=s)
+    km.add("take", "T", "take the wheel (Watch, Compare): you drive from the driver's angle", h("take_wheel"),
+           section=s)
     km.add("wheel", "H", "take the wheel / hand it back to the driver", h("take_or_hand_back"), section=s)
-    km.note("gamepad", "stick steers, button A takes / hands back the wheel", section=s)
+    km.add("softer", ",", "steering sensitivity lower: a tap, a hold, the stick and the mouse turn less "
+           "(remembered)", h("steer_softer"), section=s)
+    km.add("sharper", ".", "steering sensitivity higher (×0.35 to ×2; the HUD shows it)", h("steer_sharper"),
+           section=s)
+    km.add("mouse_steer", "M", "mouse steering on / off: the pointer left or right of the road view's middle "
+           "is the wheel (a touchpad too; a click starts the car)", h("toggle_mouse_steering"), section=s)
+    km.note("gamepad", "stick steers (held ½ s takes the wheel), button A takes / hands back the wheel", section=s)
 
     s = "Your laps as the guide"
     km.add("record_laps", "K", "record the laps you drive as demonstrations (K again stops at the lap line; "
            "saved to my-laps.npz)", h("record_laps"), section=s)
     km.add("clone_me", "B", "clone me: Behavioral Cloning on your saved laps (about 5 s) -> runs/me.skops",
            h("clone_me"), section=s)
+    km.add("export", "X", "export your drives to CSV (laps, lap times, Ω1–Ω3, crashes; who drove each lap) "
+           "in recordings/", h("export_drives"), section=s)
     km.add("learn", "F4", "Learn: watch COIL and RL train live (with your clone as COIL's guide once you have one)",
            h("open_learn"), section=s)
 

@@ -43,6 +43,7 @@ def _resize(app, event) -> None:
 
 def _focus_lost(app, event) -> None:
     app.held.clear()
+    app.held_since.clear()
 
 
 def _text_entry_focused(app) -> bool:
@@ -74,12 +75,14 @@ def _key_down(app, event) -> None:
     if _text_entry_focused(app):
         return
     app.held.add(event.key)
+    app.held_since.setdefault(event.key, app.t)
     if app.keymap.dispatch(event):
         app.sync_ui()
 
 
 def _key_up(app, event) -> None:
     app.held.discard(event.key)
+    app.held_since.pop(event.key, None)
 
 
 def _mouse_down(app, event) -> None:
@@ -89,6 +92,9 @@ def _mouse_down(app, event) -> None:
     chip = app.painter.chip_at(local)
     if chip is not None:
         app.painter.pins.add(chip)
+        return
+    if app.mouse_steering:  # the pointer steers (M): a click starts Drive mode's car, a drag does not pan
+        app.start_driving()
         return
     app.dragging = True
 

@@ -110,17 +110,21 @@ def _status(run, clock) -> tuple[str, tuple]:
     if run.state == "timeout":
         return "TIME LIMIT", COLOURS["warn"]
     if run.waiting:
-        return "Press Left / Right (or A / D) to start", COLOURS["human"]
+        return "Press Up (or Left / Right) to start", COLOURS["human"]
     paused = "   PAUSED" if clock.paused else ""
-    return f"t {info['time']:.1f} s   sim {warp_label(clock.time_warp)}{paused}", COLOURS["muted"]
+    if not run.human_driving and not paused:  # a takeover is deliberate: say how (issue 28)
+        return f"t {info['time']:.0f} s  {warp_label(clock.time_warp)} · hold ← → or T to drive", COLOURS["human"]
+    steer = f"   steer ×{run.human.sensitivity:g}" if run.human_driving else ""
+    return f"t {info['time']:.1f} s   sim {warp_label(clock.time_warp)}{steer}{paused}", COLOURS["muted"]
 
 
 def leaderboard_rows(runs) -> list[dict]:
     """Every car, best lap first: name, colour, laps, best, last lap (kept across episodes), crashes."""
-    order = sorted(range(len(runs)), key=lambda i: (runs[i].best_lap is None, runs[i].best_lap or 0.0,
+    # a lap you took over is not the driver's: its best is over the laps it drove all of (issue 28)
+    order = sorted(range(len(runs)), key=lambda i: (runs[i].own_best is None, runs[i].own_best or 0.0,
                                                     -runs[i].laps_total, -runs[i].info["progress"]))
     return [{"index": i, "name": runs[i].choice.label, "colour": runs[i].colour, "laps": runs[i].laps_total,
-             "best": runs[i].best_lap, "last": runs[i].last_lap, "crashes": runs[i].crashes,
+             "best": runs[i].own_best, "last": runs[i].last_lap, "crashes": runs[i].crashes,
              "crashed": runs[i].state == "crashed"} for i in order]
 
 
@@ -159,3 +163,48 @@ def draw_leaderboard(surf: pygame.Surface, pos, runs, focus: int) -> tuple[pygam
                   anchor="topright")
         y += row_h
     return rect, rows
+
+
+CLASS_ROWS = 5
+
+
+def class_board_rows(board, track: str, name: str) -> list[tuple[str, str, bool]]:
+    """(place and name, lap time, is this student) rows of the class leaderboard for ``track``: the best
+    :data:`CLASS_ROWS`, and this student's place below them when it is further down."""
+    entries = board.tracks.get(track, [])
+    rows = [(f"{i + 1}. {e['name'][:16]}", fmt_time(e["time"]), e["name"] == name)
+            for i, e in enumerate(entries[:CLASS_ROWS])]
+    place = board.rank(track, name)
+    if place is not None and place > CLASS_ROWS:
+        e = entries[place - 1]
+        rows.append((f"{place}. {e['name'][:16]}", fmt_time(e["time"]), True))
+    return rows
+
+
+def class_board_height(n_rows: int) -> int:
+    return text.px(34) + (text.line_height(13) + text.px(3)) * (max(1, n_rows) + 1) + text.px(6)
+
+
+def draw_class_board(surf: pygame.Surface, pos, board, run, name: str) -> pygame.Rect:
+    """Drive mode: the class's best laps on this track (this machine), and whose laps this drive's were."""
+    x0, y0 = pos
+    rows = class_board_rows(board, run.track.name, name)
+    row_h = text.line_height(13) + text.px(3)
+    rect = pygame.Rect(x0, y0, hud_width(), class_board_height(len(rows)))
+    draw.panel(surf, rect)
+    x, y = x0 + text.px(12), y0 + text.px(8)
+    text.blit(surf, f"Class best laps · {run.track.name}", (x, y), 14, COLOURS["title"], bold=True)
+    y += text.px(26)
+    right = rect.right - text.px(12)
+    if not rows:
+        text.blit(surf, "none yet: a whole lap of yours goes here", (x, y), 13, COLOURS["muted"])
+        y += row_h
+    for label, value, mine in rows:
+        colour = COLOURS["human"] if mine else COLOURS["text"]
+        text.blit(surf, label, (x, y), 13, colour, bold=mine)
+        text.blit(surf, value, (right, y), 13, colour, bold=mine, anchor="topright")
+        y += row_h
+    from coil_lab.app.quitting import lap_credit
+
+    text.blit(surf, f"this drive: {lap_credit(run)}", (x, y), 12, COLOURS["muted"])
+    return rect

@@ -11,13 +11,21 @@ in *simulated* seconds, so a run is reproducible from the key timeline):
 * **letting go** returns the wheel to the centre at ``return_rate``, as a
   car's wheel does; ``centre()`` (↓ / S) straightens it at once.
 
-When you take the wheel (H, or the sidebar's button) it starts at the angle
+The **sensitivity** (``,`` softer, ``.`` sharper in the app; saved like the UI scale) multiplies how far a
+tap and a hold turn the wheel, and how much lock a gamepad's stick or the mouse gives at full throw: at ×0.5 a
+hold turns half as fast and a full stick gives half the lock. The return to the centre is the car's own and
+does not change.
+
+When you take the wheel (H or T, or the sidebar's button) it starts at the angle
 the driver was steering and stays there until you use a steering key, so a
 takeover in a curve goes on turning. A gamepad's first axis sets the angle
 directly.
 """
 
 from __future__ import annotations
+
+SENSITIVITY_STEPS = (0.35, 0.5, 0.7, 0.85, 1.0, 1.2, 1.4, 1.7, 2.0)  # what , and . step through
+SENSITIVITY_RANGE = (SENSITIVITY_STEPS[0], SENSITIVITY_STEPS[-1])  # = settings.STEER_SENSITIVITY_RANGE
 
 
 class HumanDriver:
@@ -27,14 +35,15 @@ class HumanDriver:
 
     def __init__(self, max_steer_deg: float, rate: float = 20.0, max_rate: float = 100.0,
                  ramp_s: float = 1.0, return_rate: float = 30.0, tap_deg: float = 5.0,
-                 control_dt: float = 0.1) -> None:
+                 control_dt: float = 0.1, sensitivity: float = 1.0) -> None:
         self.max_steer_deg = max_steer_deg
         self.rate, self.max_rate, self.ramp_s = rate, max_rate, ramp_s
         self.return_rate = return_rate
         self.tap_deg = tap_deg
         self.control_dt = control_dt
+        self.sensitivity = sensitivity  # × the rates, the tap and the stick's lock (not the return)
         self.input = 0.0  # -1 .. 1, from keys
-        self.analog: float | None = None  # -1 .. 1, from a gamepad (overrides keys)
+        self.analog: float | None = None  # -1 .. 1, from a gamepad or the mouse (overrides keys)
         self.steering = 0.0
         self.centring = False
         self.self_centring = False  # after a steering key: a released wheel returns to the centre
@@ -59,7 +68,8 @@ class HumanDriver:
     def nudge(self, direction: float) -> None:
         """A steering key went down: the wheel turns ``tap_deg`` that way at once."""
         limit = self.max_steer_deg
-        self.steering = max(-limit, min(limit, self.steering + (1.0 if direction > 0 else -1.0) * self.tap_deg))
+        tap = self.tap_deg * self.sensitivity
+        self.steering = max(-limit, min(limit, self.steering + (1.0 if direction > 0 else -1.0) * tap))
         self.self_centring = True
         self.centring = False
 
@@ -70,13 +80,14 @@ class HumanDriver:
 
     def act(self, observation=None, info=None) -> float:
         if self.analog is not None:
-            self.steering = self.analog * self.max_steer_deg
+            value = max(-1.0, min(1.0, self.analog * self.sensitivity))
+            self.steering = value * self.max_steer_deg
             return self.steering
         dt = self.control_dt
         if self.input != 0.0:
             self.held_s += dt
             target = self.input * self.max_steer_deg
-            rate = self.rate + (self.max_rate - self.rate) * min(1.0, self.held_s / self.ramp_s)
+            rate = (self.rate + (self.max_rate - self.rate) * min(1.0, self.held_s / self.ramp_s)) * self.sensitivity
             if self.steering * self.input < 0:  # counter-steering: at least as fast as the wheel returns
                 rate = max(rate, self.return_rate)
         elif self.self_centring:

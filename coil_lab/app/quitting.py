@@ -35,14 +35,23 @@ def drive_losses(app) -> list[str]:
     out = []
     for run in app.runs:
         if run.human_steps:
-            laps = run.laps_total
             seconds = run.human_steps * run.config.sim.control_dt
-            out.append(f"your drive on {run.track.name} ({seconds:.0f} s at the wheel, "
-                       f"{laps} lap{'s' if laps != 1 else ''} in all) and its event log")
+            out.append(f"your drive on {run.track.name} ({seconds:.0f} s at the wheel, {lap_credit(run)}) "
+                       "and its event log")
             break
     laps = app.my_laps.loss() if hasattr(app, "my_laps") else None
     if laps:
         out.append(laps)
+    return out
+
+
+def lap_credit(run) -> str:
+    """Whose laps they were: "2 laps yours, 1 shared with COIL" (a lap is yours when you drove all of it,
+    shared when the driver drove part; the driver's own laps are not yours at all)."""
+    yours, shared = run.your_laps, run.shared_laps
+    out = f"{yours} lap{'s' if yours != 1 else ''} yours"
+    if shared:
+        out += f", {shared} shared with {run.choice.label}"
     return out
 
 

@@ -7,16 +7,27 @@ import pygame
 
 from coil_lab.app import layout
 from coil_lab.app.chart import StripChart
+from coil_lab.app.class_board import student_name
 from coil_lab.app.detail import CHART_EVERY, PANEL_EVERY
 from coil_lab.app.dial import dial_width, draw_dial
 from coil_lab.app.helpscreen import draw_help
-from coil_lab.app.hud import draw_hud, draw_leaderboard, hud_height, hud_width, leaderboard_height
+from coil_lab.app.hud import (
+    class_board_height,
+    class_board_rows,
+    draw_class_board,
+    draw_hud,
+    draw_leaderboard,
+    hud_height,
+    hud_width,
+    leaderboard_height,
+)
 from coil_lab.app.legend import Legend
 from coil_lab.app.listening_map import ListeningMap
 from coil_lab.app.minimap import Minimap
 from coil_lab.app.observation import draw_observation, observation_height, panel_width
 from coil_lab.app.overlays import LAYERS, OverlayRenderer
 from coil_lab.app.quitting import draw_question
+from coil_lab.app.wheel import board as class_board
 from coil_lab.sim import LEFT
 from coil_lab.ui import draw, text
 from coil_lab.ui.car import draw_car
@@ -25,7 +36,7 @@ from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
 
 STRIP_H = 132
 KEY = (1, 2, 3)  # the colour key of cached panels' corners
-CHIPS = {"hud": "HUD (8)", "leaderboard": "Leaderboard", "observation": "Observation (4)",
+CHIPS = {"hud": "HUD (8)", "leaderboard": "Leaderboard", "class": "Class best", "observation": "Observation (4)",
          "minimap": "Minimap (0)", "legend": "Legend (9)", "listening": "Listening (L)"}
 
 
@@ -55,6 +66,11 @@ class ViewPainter:
         if app.mode == "compare":
             left.append(layout.Panel("leaderboard", (hud_width(), leaderboard_height(len(app.runs))),
                                      CHIPS["leaderboard"], priority=8))
+        board = class_board(app) if app.mode == "drive" else None
+        if board is not None:  # Drive mode: the class's best laps on this track (coil_lab.app.class_board)
+            rows = class_board_rows(board, app.track.name, student_name())
+            left.append(layout.Panel("class", (hud_width(), class_board_height(len(rows))), CHIPS["class"],
+                                     priority=7))
         if ov.on("samples"):
             left.append(layout.Panel("observation", (panel_width(), observation_height(run)),
                                      CHIPS["observation"], priority=3))
@@ -143,6 +159,7 @@ class ViewPainter:
         painters = {
             "hud": lambda s, p: draw_hud(s, p, run, app.clock),
             "leaderboard": lambda s, p: self._keep("leaderboard", draw_leaderboard(s, p, app.runs, app.focus)),
+            "class": lambda s, p: draw_class_board(s, p, class_board(app), run, student_name()),
             "observation": lambda s, p: self._keep("observation", draw_observation(s, p, run, app.obs_normalised)),
             "minimap": lambda s, p: self.minimap.draw(s, p, self.ground.geometry(app.track), app.runs, app.focus,
                                                       app.camera),

@@ -123,6 +123,7 @@ OUTPUTS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "study": (("out", "dir", "--out"),),
     "lesson": (("out", "dir", "--out"),),
     "learn": (("out", "dir", "--out"),),
+    "leaderboard": (("csv", "file", "--csv"),),
     "editor": (("screenshot", "file", "--screenshot"),),
     "watch": (("record", "file", "--record"), ("screenshot", "file", "--screenshot")),
     "compare": (("record", "file", "--record"), ("screenshot", "file", "--screenshot")),

@@ -1,4 +1,4 @@
-"""A small settings file in the user's config folder (the UI scale and such), remembered between runs.
+"""A small settings file in the user's config folder (the UI scale, the steering sensitivity and such), remembered between runs.
 
 ``~/.config/coil-lab/settings.json`` on Linux (``$XDG_CONFIG_HOME`` when set),
 ``~/Library/Application Support/coil-lab`` on macOS, ``%APPDATA%\\coil-lab`` on
@@ -32,9 +32,20 @@ def _ui_scale_problem(value) -> str | None:
     return None
 
 
+STEER_SENSITIVITY_RANGE = (0.35, 2.0)  # the app's steering sensitivity (, and .): coil_lab.app.human
+
+
+def _sensitivity_problem(value) -> str | None:
+    lo, hi = STEER_SENSITIVITY_RANGE
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or not lo <= value <= hi:
+        return f"a number from {lo:g} to {hi:g}"
+    return None
+
+
 # section -> key -> (what the value must be, or None when it is fine; the default a program uses instead)
 FIELDS: dict[str, dict[str, tuple]] = {
-    "app": {"ui_scale": (_ui_scale_problem, 1.0)},
+    "app": {"ui_scale": (_ui_scale_problem, 1.0), "steer_sensitivity": (_sensitivity_problem, 1.0)},
 }
 _problems: list[str] = []
 
