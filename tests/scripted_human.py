@@ -48,11 +48,12 @@ class ScriptedHuman:
             self.presses += 1
         self.held = want
 
-    def drive(self, app, seconds: float, until=None) -> int:
-        """Drive for ``seconds`` of wall time (frames of DT), or until ``until()``; returns the frames run."""
-        every = max(1, round(1.0 / (self.decisions_per_s * DT)))
-        lag = max(0, round(self.delay_s / (every * DT)))
-        n = int(seconds / DT)
+    def drive(self, app, seconds: float, until=None, dt: float = DT) -> int:
+        """Drive for ``seconds`` of wall time (frames of ``dt``: the app's fixed frame), or until ``until()``;
+        returns the frames run."""
+        every = max(1, round(1.0 / (self.decisions_per_s * dt)))
+        lag = max(0, round(self.delay_s / (every * dt)))
+        n = int(seconds / dt)
         if app.run.waiting:  # Drive mode waits for the first key: Up starts, as the HUD says
             key(pygame.K_UP)
             key(pygame.K_UP, down=False)
@@ -61,10 +62,10 @@ class ScriptedHuman:
                 self._seen.append(self.look(app))
                 if len(self._seen) > lag:
                     self.press(self.decide(self._seen.pop(0)))
-            app.frame(DT)
+            app.frame(dt)
             if until is not None and until():
                 self.press(None)
-                app.frame(DT)
+                app.frame(dt)
                 return i + 1
         self.press(None)
         return n
