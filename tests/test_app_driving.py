@@ -160,11 +160,11 @@ def test_watch_takes_the_wheel_on_a_hold_or_t_never_on_a_tap():
 
     app = make(mode="watch", drivers=["guide:centre"])
     frames(app, 5)
-    assert "hold ← → or T to drive" in _status(app.run, app.clock)[0]
+    assert _status(app.run, app.clock)[0] == "hold Left / Right or press T to drive"
     for k in (pygame.K_LEFT, pygame.K_RIGHT, pygame.K_a, pygame.K_d):
         tap(app, k, n=20)  # an accidental tap, then a third of a second
         assert not app.run.human_driving, pygame.key.name(k)
-    assert any("hold ← →" in t[0] and "press T" in t[0] for t in app.toasts)
+    assert any("hold Left / Right" in t[0] and "press T" in t[0] for t in app.toasts)
     key(pygame.K_LEFT)  # a hold: 0.2 s is not yet deliberate, 0.6 s is
     frames(app, 12)
     assert not app.run.human_driving
@@ -174,7 +174,7 @@ def test_watch_takes_the_wheel_on_a_hold_or_t_never_on_a_tap():
     tap(app, pygame.K_h, "h")  # H hands it back
     assert not app.run.human_driving
     tap(app, pygame.K_t, "t")  # T takes it at once
-    assert app.run.human_driving and "YOU" not in _status(app.run, app.clock)[0]
+    assert app.run.human_driving and "press T" not in _status(app.run, app.clock)[0]
     app.close()
 
 

@@ -230,11 +230,12 @@ class Actions:
         if not run.human_driving:
             from coil_lab.app.wheel import TAKEOVER_HOLD_S
 
-            self.toast(f"hold ← → ({TAKEOVER_HOLD_S:g} s) or press T to drive {run.choice.label}'s car",
-                       COLOURS["human"])
+            self.toast(f"hold Left / Right ({TAKEOVER_HOLD_S:g} s) or press T to take the wheel from "
+                       f"{run.choice.label}", COLOURS["human"])
             return
         run.waiting = False
         if direction:
+            run.human.sensitivity = self.steer_sensitivity
             run.human.nudge(direction)
 
     def take_wheel(self) -> None:

@@ -113,7 +113,7 @@ def _status(run, clock) -> tuple[str, tuple]:
         return "Press Up (or Left / Right) to start", COLOURS["human"]
     paused = "   PAUSED" if clock.paused else ""
     if not run.human_driving and not paused:  # a takeover is deliberate: say how (issue 28)
-        return f"t {info['time']:.0f} s  {warp_label(clock.time_warp)} · hold ← → or T to drive", COLOURS["human"]
+        return "hold Left / Right or press T to drive", COLOURS["human"]
     steer = f"   steer ×{run.human.sensitivity:g}" if run.human_driving else ""
     return f"t {info['time']:.1f} s   sim {warp_label(clock.time_warp)}{steer}{paused}", COLOURS["muted"]
 

@@ -11,6 +11,12 @@ in *simulated* seconds, so a run is reproducible from the key timeline):
 * **letting go** returns the wheel to the centre at ``return_rate``, as a
   car's wheel does; ``centre()`` (↓ / S) straightens it at once.
 
+The rates (20°/s, up to 40°/s after 1 s held, back to the centre at 90°/s) were chosen with a scripted
+first-timer who looks 5 times a second and acts on what it saw 0.2 s before (``tests/scripted_human.py``;
+``benchmarks/scripted_human_laps.py`` prints the table): with the old wheel (up to 100°/s, back at 30°/s) it
+swung from lock to lock and crashed at ×2 on all 5 tracks, as the issue's tester did (issue 28); with these it
+laps all 5 at ×1 and ×2. A quick return is what damps a late driver: the wheel comes back as soon as they let go.
+
 The **sensitivity** (``,`` softer, ``.`` sharper in the app; saved like the UI scale) multiplies how far a
 tap and a hold turn the wheel, and how much lock a gamepad's stick or the mouse gives at full throw: at ×0.5 a
 hold turns half as fast and a full stick gives half the lock. The return to the centre is the car's own and
@@ -33,8 +39,8 @@ class HumanDriver:
 
     name = "you"
 
-    def __init__(self, max_steer_deg: float, rate: float = 20.0, max_rate: float = 100.0,
-                 ramp_s: float = 1.0, return_rate: float = 30.0, tap_deg: float = 5.0,
+    def __init__(self, max_steer_deg: float, rate: float = 20.0, max_rate: float = 40.0,
+                 ramp_s: float = 1.0, return_rate: float = 90.0, tap_deg: float = 5.0,
                  control_dt: float = 0.1, sensitivity: float = 1.0) -> None:
         self.max_steer_deg = max_steer_deg
         self.rate, self.max_rate, self.ramp_s = rate, max_rate, ramp_s

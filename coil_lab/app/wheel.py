@@ -2,7 +2,7 @@
 
 * **Taking the wheel is deliberate.** While a driver drives (Watch, Compare), a steering key or the stick
   takes the wheel only once held :data:`TAKEOVER_HOLD_S` (wall seconds), or at once with T or H; a tap of an
-  arrow or A / D only says how (the HUD says it too: "hold ← → or press T to drive").
+  arrow or A / D only says how (the HUD says it too: "hold Left / Right or press T to drive").
 * **The mouse steers** once ``M`` turns mouse steering on: the pointer's distance left or right of the
   middle of the road view is the wheel (full lock at :data:`MOUSE_FULL_LOCK` of the view's width from it), so
   a touchpad steers without a click. It steers only while the pointer is over the view; a left click there
