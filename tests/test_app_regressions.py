@@ -124,7 +124,7 @@ def test_taking_the_wheel_in_a_curve_keeps_the_agents_angle_until_you_steer():
     frames(app, 20)
     assert run.last.human == pytest.approx(angle)  # no key: the wheel stays put
     key(pygame.K_LEFT)
-    frames(app, 2)
+    frames(app, 1)  # one step held: the wheel (back at 90°/s since issue 28) is not yet at the centre
     key(pygame.K_LEFT, down=False)
     frames(app, 1)
     held = run.last.human

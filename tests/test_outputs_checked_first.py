@@ -36,6 +36,7 @@ COMMANDS = [
     ("study", ["study", "ablation", "--scale", "smoke", "--out", "{p}"], "dir", ""),
     ("lesson --out", ["lesson", "2", "--headless", "--quick", "--out", "{p}"], "dir", ""),
     ("learn", ["learn", "--headless", "--steps", "64", "--out", "{p}"], "dir", ""),
+    ("leaderboard --csv", ["leaderboard", "--csv", "{p}"], "file", ".csv"),
 ]
 BAD = ("a file where a folder goes", "a read-only folder", "a /proc path", "a path with a newline")
 

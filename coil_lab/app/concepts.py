@@ -67,6 +67,16 @@ def concept_sections(run) -> list[tuple[str, list[str]]]:
             "in all 9 test trials (python main.py study ablation). It departs from its guide and still depends "
             "on it: it uses the advice as information, not as an order.",
         ]),
+        ("Driving it yourself", [
+            "Hold Left / Right (or A / D) half a second, or press T, to take the wheel from a driver: a tap alone "
+            "never takes it. H hands it back. A held key turns the wheel further the longer you hold it; let go "
+            "and it comes back to the centre.",
+            f"The steering sensitivity is ×{getattr(getattr(run, 'human', None), 'sensitivity', 1.0):g}: the comma key (,) turns it down, the full "
+            "stop (.) up, and it is remembered. M steers "
+            "with the mouse or touchpad: the pointer left or right of the middle of the road view is the wheel.",
+            "A lap is yours when you drove all of it; one the driver drove part of is shared. Your laps in Drive "
+            "mode go on the class leaderboard of this computer; X saves your drives as a CSV file.",
+        ]),
         ("The reward, term by term", _reward_lines(run)),
         ("The numbers the network sees", _observation_lines(run)),
         ("Drivers and colours", [
