@@ -74,7 +74,9 @@ def test_steering_keys_take_the_wheel_and_h_hands_it_back():
     frames(app, 30)
     assert not run.human_driving and run.last.agent is not None and run.last.human is None
     key(pygame.K_LEFT)
-    frames(app, 3)
+    frames(app, 20)  # a third of a second: not yet deliberate (a tap or a short press never takes it: issue 28)
+    assert not run.human_driving
+    frames(app, 20)  # held over half a second: you have the wheel
     assert run.human_driving
     rec = run.last
     assert rec.human is not None and rec.agent is None

@@ -190,7 +190,7 @@ def _follow_the_guide(app, steps: int) -> None:
         app.simulate(1)
 
 
-def test_laps_are_credited_to_whoever_drove_them_and_the_class_board_keeps_yours(tmp_path):
+def test_laps_are_credited_to_whoever_drove_them_and_the_class_board_keeps_yours(tmp_path, capsys):
     app = make(mode="watch", drivers=["guide:centre"], remember=True, laps=3)
     frames(app, 2)
     run = app.run
@@ -226,6 +226,8 @@ def test_laps_are_credited_to_whoever_drove_them_and_the_class_board_keeps_yours
     assert float(rows[0]["lap_time_s"]) == pytest.approx(run.lap_records[0]["time"], abs=1e-3)
     assert float(rows[0]["omega1"]) > 0 and {"omega2", "omega3", "reward"} <= set(rows[0])
     app.close()
+    out = capsys.readouterr().out  # the terminal's summary as the window closes
+    assert "your drive on lagoon: 1 lap yours, your best" in out and "number 1 on the class leaderboard" in out
 
 
 def test_x_exports_your_drives_with_their_crashes_into_the_recordings_folder(tmp_path):

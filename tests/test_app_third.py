@@ -175,7 +175,7 @@ def test_the_dial_shows_every_guide_and_names_you_y_when_you_drive():
     app = make(mode="watch", drivers=["guide:centre"], guides=["centre", "racing"], track="summit")
     frames(app, 20)
     assert [n for n, _ in app.dial_shown["guides"]] == ["centre", "racing"]
-    tap(app, pygame.K_LEFT, n=5)
+    tap(app, pygame.K_t, "t", n=5)  # T takes the wheel (a tap of Left no longer does: issue 28)
     assert app.run.human_driving and app.dial_shown["driver"] is not None and "delta" in app.dial_shown
     app.close()
 
@@ -206,17 +206,17 @@ def test_keyboard_steering_a_student_can_hold():
     run = _drive(app)
     assert app.clock.time_warp == 2.0 and run.last.human == 0.0
     tap(app, pygame.K_LEFT, n=1)  # a tap (down and up in one frame) still turns the wheel
-    assert run.last.human >= 3.0
+    assert run.last.human >= 1.5  # its 5°, less one step of the return (90°/s since issue 28)
     frames(app, 30)  # and then the wheel comes back to the centre
     assert run.last.human == pytest.approx(0.0)
     key(pygame.K_LEFT)
     frames(app, 9)  # a hold of 0.15 s: a small correction, not 30 degrees
     short = run.last.human
     assert 5.0 <= short <= 18.0, short
-    frames(app, 51)  # a one-second hold: full lock
+    frames(app, 60)  # a hold of 1.15 s (2.3 simulated): full lock (40°/s at most since issue 28)
     assert run.last.human == pytest.approx(run.config.sim.car.max_steer_deg)
     key(pygame.K_LEFT, down=False)
-    frames(app, 30)
+    frames(app, 10)
     half = run.human.steering
     assert 0.0 < half < 80.0  # returning smoothly, not snapping
     frames(app, 120)

@@ -523,6 +523,10 @@ class App(Actions):
         return 0
 
     def close(self) -> None:
+        summary = wheel.drive_summary(self) if not self.headless and self.runs else None
+        if summary and not getattr(self, "_summarised", False):  # whose laps they were, on the terminal too
+            self._summarised = True
+            print(summary, flush=True)
         if self.recorder is not None:
             rec, self.recorder = self.recorder, None
             rec.close()

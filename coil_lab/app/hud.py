@@ -63,7 +63,7 @@ def hud_height(run, compact: bool = False) -> int:
             + len(_note_lines(run)) * text.line_height(12))
 
 
-def draw_hud(surf: pygame.Surface, pos, run, clock, compact: bool = False) -> pygame.Rect:
+def draw_hud(surf: pygame.Surface, pos, run, clock, compact: bool = False, hint: bool = True) -> pygame.Rect:
     """The HUD card for ``run`` with its top-left at ``pos``; returns its rect."""
     x0, y0 = pos
     w = hud_width()
@@ -92,7 +92,7 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, compact: bool = False) -> py
             text.blit(surf, f"step {terms.get(key, 0.0):+.3f}", (x + text.px(196), y + text.px(1)), 12,
                       COLOURS["muted"])
             y += line
-    msg, c = _status(run, clock)
+    msg, c = _status(run, clock, hint)
     text.blit(surf, msg, (x, y), 13, c, bold=c != COLOURS["muted"])
     y += line
     for part in note:
@@ -101,7 +101,8 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, compact: bool = False) -> py
     return rect
 
 
-def _status(run, clock) -> tuple[str, tuple]:
+def _status(run, clock, hint: bool = True) -> tuple[str, tuple]:
+    """The HUD's last line; ``hint``: say how to take the wheel while a driver drives (not in a recording)."""
     info = run.info
     if run.state == "crashed":
         return f"CRASH: {CRASH_TEXT.get(run.crash, run.crash)}", COLOURS["bad"]
@@ -112,7 +113,7 @@ def _status(run, clock) -> tuple[str, tuple]:
     if run.waiting:
         return "Press Up (or Left / Right) to start", COLOURS["human"]
     paused = "   PAUSED" if clock.paused else ""
-    if not run.human_driving and not paused:  # a takeover is deliberate: say how (issue 28)
+    if hint and not run.human_driving and not paused:  # a takeover is deliberate: say how (issue 28)
         return "hold Left / Right or press T to drive", COLOURS["human"]
     steer = f"   steer ×{run.human.sensitivity:g}" if run.human_driving else ""
     return f"t {info['time']:.1f} s   sim {warp_label(clock.time_warp)}{steer}{paused}", COLOURS["muted"]

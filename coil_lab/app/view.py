@@ -157,7 +157,7 @@ class ViewPainter:
         rects = plan.rects
         self.shown = {k: v for k, v in self.shown.items() if k in ("leaderboard", "observation")}
         painters = {
-            "hud": lambda s, p: draw_hud(s, p, run, app.clock),
+            "hud": lambda s, p: draw_hud(s, p, run, app.clock, hint=not app.headless),
             "leaderboard": lambda s, p: self._keep("leaderboard", draw_leaderboard(s, p, app.runs, app.focus)),
             "class": lambda s, p: draw_class_board(s, p, class_board(app), run, student_name()),
             "observation": lambda s, p: self._keep("observation", draw_observation(s, p, run, app.obs_normalised)),

@@ -110,3 +110,26 @@ def _on_board(app, run, record) -> None:
     if place is not None:
         app.toast(f"your lap {record['time']:.2f} s is number {place} on the class leaderboard of "
                   f"{record['track']}", COLOURS["good"], 6.0)
+
+
+def drive_summary(app) -> str | None:
+    """The line the terminal gets when the app closes after you drove: whose laps they were, your best, the
+    crashes of laps you drove, the class leaderboard place (None when you never had the wheel)."""
+    from coil_lab.app.quitting import lap_credit
+
+    parts = []
+    for run in app.runs:
+        if not run.human_steps:
+            continue
+        mine = [r["time"] for r in run.lap_records if r["result"] == "lap" and r["driver"] == YOURS]
+        crashes = sum(1 for r in run.lap_records if r["result"] != "lap" and r["your_steps"])
+        text = f"your drive on {run.track.name}: {lap_credit(run)}"
+        if mine:
+            text += f", your best {min(mine):.2f} s"
+        text += f", {crashes} crash{'es' if crashes != 1 else ''}"
+        b = app.class_board
+        place = b.rank(run.track.name, student_name()) if b is not None else None
+        if place is not None:
+            text += f"; number {place} on the class leaderboard ({b.path})"
+        parts.append(text)
+    return "; ".join(parts) or None
