@@ -433,6 +433,7 @@ class App(Actions):
         self.painter.relayout(self)
         view = self.screen.subsurface(self.view_rect)
         self.painter.draw(self, view)
+        wheel.draw_mouse_gauge(self, view)
         self.my_laps.step()
         if not self.headless:
             self.my_laps.draw_badge(view, self.painter.plan.free.centerx - text.px(120), text.px(40))

@@ -4,8 +4,8 @@
   takes the wheel only once held :data:`TAKEOVER_HOLD_S` (wall seconds), or at once with T or H; a tap of an
   arrow or A / D only says how (the HUD says it too: "hold Left / Right or press T to drive").
 * **The mouse steers** once ``M`` turns mouse steering on: the pointer's distance left or right of the
-  middle of the road view is the wheel (full lock at :data:`MOUSE_FULL_LOCK` of the view's width from it), so
-  a touchpad steers without a click. It steers only while the pointer is over the view; a left click there
+  middle of the road view is the wheel (full lock at the ends of the bar drawn across it: :data:`MOUSE_FULL_LOCK`
+  of the free view's width, between the panels, from the middle), so a touchpad steers without a click. It steers only while the pointer is over the view; a left click there
   starts the car in Drive mode, and the left drag no longer pans (the wheel still zooms).
 * **The sensitivity** (``,`` / ``.``, saved) multiplies every way of steering (:mod:`coil_lab.app.human`).
 * **Laps go to whoever drove them** (:func:`credit_laps`): a lap you drove all of is yours and may go on the
@@ -19,7 +19,7 @@ from coil_lab.app.human import key_input, stick_input
 from coil_lab.ui.palette import COLOURS
 
 TAKEOVER_HOLD_S = 0.5
-MOUSE_FULL_LOCK = 0.35  # of the view's width, from its middle
+MOUSE_FULL_LOCK = 0.45  # of the free view's width (between the panels), from its middle
 MOUSE_DEADZONE = 0.03  # of full lock: straight ahead
 
 
@@ -39,11 +39,20 @@ def mouse_input(app) -> float | None:
     rect = app.view_rect
     if pos is None or not rect.collidepoint(pos):
         return None
-    free = app.painter.plan.free
-    middle = rect.left + (free.centerx if free.width else rect.width // 2)
-    x = (pos[0] - middle) / max(1.0, MOUSE_FULL_LOCK * rect.width)
+    middle, half = _gauge(app)
+    x = (pos[0] - rect.left - middle) / half
     x = max(-1.0, min(1.0, x))
     return 0.0 if abs(x) < MOUSE_DEADZONE else -x
+
+
+def _gauge(app) -> tuple[int, int]:
+    """(the middle, the distance to full lock) of mouse steering, in view pixels."""
+    from coil_lab.ui import text
+
+    free = app.painter.plan.free
+    width = free.width if free.width else app.view_rect.width
+    middle = free.centerx if free.width else app.view_rect.width // 2
+    return middle, max(text.px(80), int(MOUSE_FULL_LOCK * width))
 
 
 def human_input(app) -> None:
@@ -133,3 +142,26 @@ def drive_summary(app) -> str | None:
             text += f"; number {place} on the class leaderboard ({b.path})"
         parts.append(text)
     return "; ".join(parts) or None
+
+
+def draw_mouse_gauge(app, view) -> None:
+    """While mouse steering is on: a bar across the top of the free view, the middle (straight) marked, full
+    lock at its ends, and where the pointer steers now (so a student sees where "straight" is)."""
+    if not app.mouse_steering:
+        return
+    import pygame
+
+    from coil_lab.ui import text
+
+    free = app.painter.plan.free
+    middle, half = _gauge(app)
+    y = free.top + text.px(72)  # below the badges at the top, clear of the toasts at the bottom
+    colour = COLOURS["human"]
+    pygame.draw.line(view, COLOURS["muted"], (middle - half, y), (middle + half, y), max(1, text.px(2)))
+    for x in (middle - half, middle, middle + half):
+        pygame.draw.line(view, COLOURS["muted"], (x, y - text.px(6)), (x, y + text.px(6)), max(1, text.px(2)))
+    value = mouse_input(app)
+    if value is not None:
+        x = int(middle - value * half)
+        pygame.draw.circle(view, colour, (x, y), text.px(6))
+    text.blit(view, "mouse steering (M turns it off)", (middle, y + text.px(10)), 12, colour, anchor="midtop")
