@@ -201,6 +201,7 @@ def test_laps_are_credited_to_whoever_drove_them_and_the_class_board_keeps_yours
     frames(app, 2)
     assert run.lap_records[0]["driver"] == "shared" and run.laps_total >= 1
     assert run.your_laps == 0 and run.shared_laps == 1
+    assert run.best_lap is not None and run.own_best != run.lap_records[0]["time"]  # not the driver's best
     assert any("shared with Guide (centre)" in msg for _, msg in run.log)
     tap(app, pygame.K_q, "q")  # the quit question: no lap is yours ("your drive ... 1 lap" was the fault)
     assert "0 laps yours, 1 shared with Guide (centre)" in " ".join(app.quit_question)
@@ -277,6 +278,11 @@ def test_the_class_leaderboard_file_is_checked_and_cleared_by_the_teacher(tmp_pa
     assert main(["leaderboard", "--clear"]) == 2 and Board().laps == 3
     assert "--yes" in capsys.readouterr().err
     assert main(["leaderboard", "--clear", "--yes"]) == 0 and Board().laps == 0 and Board().problem is None
+    open_in_app = Board()  # a board an app loaded before the teacher cleared it: its next lap keeps the clear
+    Board().add("lagoon", "bo", 65.0)
+    assert main(["leaderboard", "--clear", "--yes"]) == 0
+    open_in_app.add("harbour", "ana", 130.0)
+    assert Board().tracks == {"harbour": [Board().tracks["harbour"][0]]} and Board().laps == 1
 
 
 def test_r_asks_before_ending_a_recording_of_your_laps_and_adding_a_car_before_losing_your_drive():

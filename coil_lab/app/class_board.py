@@ -133,7 +133,11 @@ class Board:
     # ------------------------------------------------------------------ writing
     def add(self, track: str, name: str, seconds: float) -> int | None:
         """A whole lap of ``name``'s: kept when it is their best on ``track`` and among the :data:`KEEP` best;
-        returns its place (1 = fastest) or None when it did not make the board. Saved at once."""
+        returns its place (1 = fastest) or None when it did not make the board. Saved at once, over the file as
+        it is now (another window's laps, or the teacher's --clear, since this board was loaded are kept)."""
+        if not self.broken:
+            self.tracks, self.problem = {}, None
+            self._load()
         entries = self.tracks.setdefault(track, [])
         mine = [e for e in entries if e["name"] == name]
         if mine and mine[0]["time"] <= seconds:
