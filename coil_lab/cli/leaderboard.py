@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 
-from coil_lab.cli.errors import UserError
+from coil_lab.errors import UserError
 
 
 def register(sub) -> None:
