@@ -17,7 +17,8 @@ from coil_lab.cli.args import check_outputs
 from coil_lab.cli.demo import default_demo
 from coil_lab.errors import UserError
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "lesson", "study", "learn",
+COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "virtual_robot",
+            "transfer", "robot_bridge", "robot_estop", "lesson", "study", "learn",
             "leaderboard"]
 
 
