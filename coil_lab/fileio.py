@@ -81,7 +81,7 @@ def open_regular(path):
         if not stat.S_ISREG(mode):
             raise NotARegularFile(path, kind_of(mode))
         try:
-            import fcntl  # POSIX only: elsewhere the descriptor is left as it is
+            import fcntl  # noqa: PLC0415 - optional: may be missing; POSIX only: elsewhere the descriptor is left as it is
 
             fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
         except ImportError:  # pragma: no cover - not POSIX

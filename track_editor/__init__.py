@@ -13,6 +13,6 @@ __all__ = ["Document", "EditorState", "run_editor"]
 
 def run_editor(path: str | None = None, **kwargs) -> int:
     """Open the editor window (on ``path`` when given); returns an exit code."""
-    from track_editor.app import run
+    from track_editor.app import run  # noqa: PLC0415 - heavy: pygame, pygame_gui
 
     return run(path, **kwargs)

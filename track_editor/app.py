@@ -28,8 +28,9 @@ from __future__ import annotations
 import pygame
 import pygame_gui
 
+from coil_lab.app.app import UI_STEPS, auto_scale
 from coil_lab.env import EnvConfig
-from coil_lab.ui import editor_claims, text
+from coil_lab.ui import editor_claims, settings, text
 from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.theme import gui_theme
 from track_editor.callouts import Callouts
@@ -52,9 +53,6 @@ def editor_scale(size, factor: float | None = None) -> int:
     """The editor's UI scale for a window of ``size``: a whole number (each pixel shown n × n, crisp), from the
     app's automatic size times ``factor`` (None: the app's saved setting, so one Ctrl +/- serves both), and
     never so large that the editor would have less than 1024 × 640 pixels to draw in."""
-    from coil_lab.app.app import auto_scale
-    from coil_lab.ui import settings
-
     if factor is None:
         try:
             factor = float(settings.load("app").get("ui_scale", 1.0))
@@ -161,9 +159,6 @@ class EditorApp(EditCommands, FileCommands):
     def ui_step(self, times: float) -> None:
         """Ctrl + / Ctrl −: the shared UI-scale setting times ``times`` (saved: the app uses it too), and the
         editor laid out again at the whole-number scale it now gives."""
-        from coil_lab.app.app import UI_STEPS
-        from coil_lab.ui import settings
-
         current = self.ui_factor if self.ui_factor is not None else float(settings.load("app").get("ui_scale", 1.0))
         factor = min(UI_STEPS, key=lambda s: abs(s - current * times))
         settings.save("app", {"ui_scale": factor})

@@ -15,6 +15,7 @@ pointing at it.
 from __future__ import annotations
 
 import math
+import re
 
 import pygame
 
@@ -105,8 +106,6 @@ def plain(problem) -> tuple[str, str]:
 
 def _loop_sentence(problem) -> str:
     """The centre line's loop is too small for enough cones: how big it is and how big it should be."""
-    import re
-
     sizes = re.findall(r"(\d+(?:\.\d+)?) m round", problem.message)
     if len(sizes) == 2:
         return (f"The loop is {sizes[0]} m round, too small to hold enough cones. Drag its points out to about "

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -30,6 +31,7 @@ import numpy as np
 from coil_lab.tracks import Problem, Track, inspect_track, track_from_centre_line
 from coil_lab.tracks import geometry as geo
 from coil_lab.tracks.generator import PAPER_KIND
+from coil_lab.tracks.validate import MIN_CONES_PER_SIDE
 
 LEFT, RIGHT = "left", "right"
 SIDES = (LEFT, RIGHT)
@@ -156,10 +158,6 @@ def nearest_on_polyline(points: np.ndarray, p) -> tuple[np.ndarray, np.ndarray, 
 
 def _loop_too_small(state: EditorState, problem: Problem) -> Problem:
     """A drawn centre line whose loop gives too few cones: its length, and the length that would do."""
-    import re
-
-    from coil_lab.tracks.validate import MIN_CONES_PER_SIDE
-
     length = float(np.hypot(*np.diff(geo.closed_spline(state.control_points, 0.1), axis=0).T).sum())
     shortest = min(len(state.left), len(state.right))
     found = re.search(r"at least (\d+)", problem.message)

@@ -9,9 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 import numpy as np
 
+import coil_lab  # noqa: F401  (registers the environment)
+from coil_lab.agents import load_policy
+from coil_lab.agents.rollout import Rollout
+from coil_lab.app.drivers import SHORT, menu_label
+from coil_lab.env import EnvConfig
 from coil_lab.tracks import Track
+from coil_lab.ui.palette import driver_colour
 
 DEFAULT_DRIVER = "guide:centre"
 
@@ -64,8 +71,6 @@ def make_driver(spec: str, env=None):
 
     ``env`` lets a model check that its observation layout matches the environment's.
     """
-    from coil_lab.agents import load_policy
-
     try:
         return load_policy(spec, env=env) if env is not None else load_policy(spec)
     except (ValueError, OSError, KeyError, ImportError) as exc:
@@ -74,8 +79,6 @@ def make_driver(spec: str, env=None):
 
 def driver_label(spec: str) -> str:
     """The name the desktop app gives ``spec`` ("Guide (centre)", "COIL", a model file's name)."""
-    from coil_lab.app.drivers import menu_label  # the app's naming, without its window
-
     try:
         return menu_label(spec)
     except Exception:  # noqa: BLE001 - a name is never worth a failed drive
@@ -84,9 +87,6 @@ def driver_label(spec: str) -> str:
 
 def driver_colour_of(spec: str) -> tuple:
     """The colour the desktop app gives ``spec``'s car (a guide's green, COIL's orange ...)."""
-    from coil_lab.app.drivers import SHORT
-    from coil_lab.ui.palette import driver_colour
-
     low = spec.lower()
     if low.startswith("guide:"):
         return driver_colour("guide", low.split(":", 1)[1])
@@ -99,10 +99,6 @@ class TestDrive:
     __test__ = False  # not a pytest class
 
     def __init__(self, track: Track, driver_spec: str = DEFAULT_DRIVER, laps: int = 1) -> None:
-        import gymnasium as gym
-
-        import coil_lab  # noqa: F401  (registers the environment)
-
         self.track = track
         self.result = DriveResult(driver=driver_spec, laps_wanted=int(laps), label=driver_label(driver_spec))
         self.path: list[tuple[float, float]] = []
@@ -113,7 +109,6 @@ class TestDrive:
             # No layout check against this bare environment: a COIL model adds its own guide inputs
             # from info["perception"], so act(obs20, info) suits every driver.
             self.driver = make_driver(driver_spec)
-            from coil_lab.agents.rollout import Rollout  # the one rollout loop
 
             self.rollout = Rollout(self.env, self.driver)
             self.obs, self.info = self.rollout.reset(seed=0)
@@ -136,8 +131,6 @@ class TestDrive:
     def config(self):
         """The environment's config (the world's car, cones and sensor), or the default world's."""
         if self.env is None:
-            from coil_lab.env import EnvConfig
-
             return EnvConfig()
         return self.env.unwrapped.config
 

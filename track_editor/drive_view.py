@@ -12,7 +12,10 @@ through the shared UI layer.
 from __future__ import annotations
 
 import numpy as np
+import pygame
 
+from coil_lab.app.overlays import OverlayRenderer
+from coil_lab.guides import guide_from_spec
 from coil_lab.sim import LEFT
 from coil_lab.ui import text
 from coil_lab.ui import track as track_draw
@@ -97,8 +100,6 @@ class DriveView:
     # ------------------------------------------------------------------ drawing
     def _overlay_renderer(self):
         if self._renderer is None:
-            from coil_lab.app.overlays import OverlayRenderer
-
             self._renderer = OverlayRenderer()
             for key in self._renderer.enabled:
                 self._renderer.enabled[key] = key in EDITOR_LAYERS
@@ -107,8 +108,6 @@ class DriveView:
     def guides(self):
         """The guide whose target is drawn: the driver itself when it is a guide, else the centre guide."""
         if self._guides is None:
-            from coil_lab.guides import guide_from_spec
-
             spec = self._driver if self._driver.startswith("guide:") else DEFAULT_DRIVER
             name = spec.split(":", 1)[1]
             try:
@@ -135,8 +134,6 @@ class DriveView:
             self._draw_seen_cones(surf, cam, d, run.info["perception"])
             self._overlay_renderer().draw_over(surf, cam, run, d.pose)
         if len(d.path) >= 2:
-            import pygame
-
             pygame.draw.aalines(surf, driver_colour_of(self._driver), False, cam.to_screen(d.path).tolist())
         if d.world is not None:
             draw_car(surf, cam, d.pose, d.config.sim.car, 0.0, driver_colour_of(self._driver),
@@ -156,8 +153,6 @@ class DriveView:
 
     @staticmethod
     def _draw_crash(surf, cam, point) -> None:
-        import pygame
-
         c = cam.to_screen([point])[0]
         r = text.px(10)
         for s in (-1, 1):

@@ -140,7 +140,7 @@ def generated_state(seed: int, config: GeneratorConfig = PAPER_KIND) -> EditorSt
 def _generator_centre_line(seed: int, config: GeneratorConfig, track: Track) -> tuple[np.ndarray, float] | None:
     """Replay the generator's random stream to find the control points and mean width it drew (checked)."""
     try:
-        from coil_lab.tracks.generator import _draft, _width_profile
+        from coil_lab.tracks.generator import _draft, _width_profile  # noqa: PLC0415 - optional: may be missing
 
         attempt = int(track.metadata["generator"]["attempt"])
         rng = np.random.default_rng(seed)

@@ -12,6 +12,8 @@ field's own Ctrl-A/C/V/X/Z/Y), the function keys and Esc reach the keymap.
 
 from __future__ import annotations
 
+import os
+
 import pygame
 
 from coil_lab.ui.keymap import KeyMap
@@ -103,8 +105,6 @@ def _add_drive_and_file_actions(km: KeyMap, h) -> None:
 
 def markdown() -> str:
     """The editor's key table for docs/editor.md."""
-    import os
-
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     pygame.display.init()  # pygame names keys once its display is up
     return build_keymap(None).markdown()

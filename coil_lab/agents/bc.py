@@ -22,6 +22,7 @@ the same numbers in tens of microseconds.
 from __future__ import annotations
 
 import dataclasses
+import dataclasses as dc
 import io
 import json
 import os
@@ -30,17 +31,24 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents import ziplimits
 from coil_lab.agents.modelfile import (
     ModelFileError,
     box_action,
+    layout_of,
     library_versions,
     model_stem,
     read_metadata,
     to_degrees,
     write_metadata,
 )
+from coil_lab.agents.rollout import rollout
+from coil_lab.env import ConeTrackEnv
 from coil_lab.env.config import EnvConfig
-from coil_lab.fileio import atomic_output, atomic_write_bytes
+from coil_lab.env.wrappers import ObservationLayout
+from coil_lab.fileio import atomic_output, atomic_write_bytes, open_regular
+from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
+from coil_lab.seeding import derive_seed
 
 SKOPS_TRUSTED = ["sklearn.tree._tree.Tree"]
 MAX_SKOPS_BYTES = 256 * 2**20  # the file, and all its members decompressed together
@@ -60,8 +68,8 @@ def _one_line(exc: BaseException, limit: int = 160) -> str:
 def check_forest(forest, n_inputs: int, file) -> None:
     """Raise :class:`ModelFileError` unless ``forest`` is a fitted single-output forest over ``n_inputs`` numbers
     whose every tree :class:`ForestWalker` can walk (so prediction can neither index out of range nor loop)."""
-    from sklearn.tree import DecisionTreeRegressor
-    from sklearn.tree._tree import Tree
+    from sklearn.tree import DecisionTreeRegressor  # noqa: PLC0415 - heavy: sklearn
+    from sklearn.tree._tree import Tree  # noqa: PLC0415 - heavy: sklearn
 
     def bad(message: str) -> ModelFileError:
         return ModelFileError(f"{file}: {message}")
@@ -131,20 +139,13 @@ def tree_depth(left: np.ndarray, right: np.ndarray, internal: np.ndarray) -> int
 
 
 # ---------------------------------------------------------------------- demonstrations
-def collect_demos(guide="centre", tracks="train", laps: int = 3, seed: int = 0, config=None) -> dict:
+def collect_demos(guide=DEFAULT_GUIDE, tracks="train", laps: int = 3, seed: int = 0, config=None) -> dict:
     """The guide drives ``laps`` laps of each track; returns arrays of every step's (observation, action) pair.
 
     Keys: ``observations`` (N, 20) float32, ``actions`` (N,) normalised to
     [-1, 1], ``actions_deg`` (N,), ``track_index`` (N,) into ``tracks``, and
     ``episodes`` (one dict per track: steps, laps, crash).
     """
-    import dataclasses as dc
-
-    from coil_lab.agents.rollout import rollout
-    from coil_lab.env import ConeTrackEnv
-    from coil_lab.guides import guide_from_spec
-    from coil_lab.seeding import derive_seed
-
     cfg = EnvConfig.coerce(config)
     cfg = dc.replace(cfg, laps=int(laps))
     max_steer = cfg.sim.car.max_steer_deg
@@ -186,9 +187,6 @@ def save_demos(path, demos: dict) -> Path:
 
 def load_demos(path) -> dict:
     """Read :func:`save_demos` output; errors name the file and the missing part."""
-    from coil_lab.agents import ziplimits
-    from coil_lab.fileio import open_regular
-
     try:
         with open_regular(path) as fh:  # a FIFO or a device is refused, without blocking
             with ziplimits.open_zip(fh, 64, 64 * 1024) as zf:
@@ -278,7 +276,7 @@ class BCDriver:
         parent, features in range, finite thresholds and values). Every failure
         is a one-line :class:`ModelFileError`.
         """
-        import skops.io as sio
+        import skops.io as sio  # noqa: PLC0415 - heavy: skops
 
         stem = model_stem(path)
         file = stem.with_suffix(".skops")
@@ -295,14 +293,13 @@ class BCDriver:
             forest = sio.load(str(file), trusted=SKOPS_TRUSTED)
         except Exception as exc:  # noqa: BLE001 - a damaged or lying file; skops raises many kinds
             raise ModelFileError(f"{file}: cannot load the forest ({_one_line(exc)})") from None
-        from sklearn.ensemble import RandomForestRegressor
+        from sklearn.ensemble import RandomForestRegressor  # noqa: PLC0415 - heavy: sklearn
 
         if not isinstance(forest, RandomForestRegressor):
             raise ModelFileError(f"{file}: holds a {type(forest).__name__}, not a RandomForestRegressor")
         meta = read_metadata(file)
         if meta["algorithm"] != "RandomForest":
             raise ModelFileError(f"{file}: its metadata says algorithm {meta['algorithm']!r}, not RandomForest")
-        from coil_lab.agents.modelfile import layout_of
 
         check_forest(forest, layout_of(meta).size, file)
         return cls(forest, meta, file)
@@ -322,9 +319,6 @@ def check_skops_archive(file) -> None:
     :data:`MAX_SKOPS_BYTES`, a directory of at most :data:`MAX_SKOPS_MEMBERS` entries, ``schema.json``
     within :data:`MAX_SCHEMA_BYTES` and every member together within :data:`MAX_SKOPS_BYTES` once
     decompressed (skops reads members through :mod:`zipfile`, which stops at the declared sizes)."""
-    from coil_lab.agents import ziplimits
-    from coil_lab.fileio import open_regular
-
     try:
         fh = open_regular(file)
     except OSError as exc:
@@ -371,8 +365,8 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     The pairs are split at random: ``test_fraction`` held out for the MSE.
     ``out`` without extension: writes ``out.skops`` and ``out.json``.
     """
-    import skops.io as sio
-    from sklearn.ensemble import RandomForestRegressor
+    import skops.io as sio  # noqa: PLC0415 - heavy: skops
+    from sklearn.ensemble import RandomForestRegressor  # noqa: PLC0415 - heavy: sklearn
 
     source = str(demos) if not isinstance(demos, dict) else "(in memory)"
     data = load_demos(demos) if not isinstance(demos, dict) else demos
@@ -407,7 +401,6 @@ def train_bc(demos, out="models/bc", n_estimators: int = 25, min_samples_leaf: i
     file = stem.with_suffix(".skops")
     with atomic_output(file, ".tmp.skops") as tmp:
         sio.dump(forest, tmp)
-    from coil_lab.env.wrappers import ObservationLayout
 
     write_metadata(file, {
         "name": stem.name, "method": "bc", "algorithm": "RandomForest",

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coil_lab.agents.bc import collect_demos
+
 DEMO_LAPS = 1
 EPOCHS = 30
 BATCH = 256
@@ -21,9 +23,7 @@ LEARNING_RATE = 1e-3
 
 def pretrain_actor(model, guide: str, tracks, env_config: dict, seed: int = 0) -> dict:
     """Fit ``model``'s actor mean to ``guide`` on its demonstrations; returns the pairs and the final MSE."""
-    import torch
-
-    from coil_lab.agents.bc import collect_demos
+    import torch  # noqa: PLC0415 - heavy: torch
 
     demos = collect_demos(guide=guide, tracks=tracks, laps=DEMO_LAPS, seed=seed, config=env_config)
     policy = model.policy

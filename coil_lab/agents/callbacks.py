@@ -36,6 +36,12 @@ from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from tqdm import tqdm
+
+from coil_lab.agents.hyperparams import ON_POLICY
+from coil_lab.agents.iterations import ITERATION_FIELDS, IterationLog
+from coil_lab.agents.rollout import ModelPolicy, rollout
+from coil_lab.fileio import csv_cell
 
 EPISODE_FIELDS = ["step", "wall_s", "env", "track", "reward", "length", "laps", "crash", "success", "sim_time"]
 
@@ -43,8 +49,6 @@ EPISODE_FIELDS = ["step", "wall_s", "env", "track", "reward", "length", "laps", 
 def append_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
     """Append rows (header first when the file is new); flushed so a killed run keeps its log. Text
     cells that start like a spreadsheet formula (a track named ``=cmd``) are escaped (:func:`csv_cell`)."""
-    from coil_lab.fileio import csv_cell
-
     new = not path.exists() or path.stat().st_size == 0
     with open(path, "a", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
@@ -55,8 +59,6 @@ def append_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
 
 def drive_model(model, env, track: str, deterministic: bool = True) -> dict:
     """One episode (reset seed 0) of an in-memory model on ``track`` of a policy env; its outcome."""
-    from coil_lab.agents.rollout import ModelPolicy, rollout
-
     ep = rollout(env, ModelPolicy(model, deterministic), seed=0, options={"track": track})
     info = ep.info
     return {"track": track, "laps": int(info["laps"]), "crash": info["crash"],
@@ -105,8 +107,6 @@ class RunCallback(BaseCallback):
         self.stopped_by: str | None = None
         self.stopped_early = False  # learning stopped inside a rollout (a signal, or stop_when_solved)
         self.checkpoint_steps: int | None = None  # the step of the latest checkpoints/last
-        from coil_lab.agents.hyperparams import ON_POLICY
-        from coil_lab.agents.iterations import IterationLog
 
         on_policy = run.config.algo in ON_POLICY
         self.iterations = IterationLog(float(run.derived["action"].get("high_deg", 1.0))) if on_policy else None
@@ -132,8 +132,6 @@ class RunCallback(BaseCallback):
         self._last_ckpt = self.num_timesteps if self.num_timesteps > 0 else None  # a fresh run: step 0 too
         self.checkpoint_steps = self.num_timesteps
         if self.run.progress:
-            from tqdm import tqdm
-
             self._bar = tqdm(total=self.run.target_steps, initial=self.num_timesteps, unit="step",
                              dynamic_ncols=True, mininterval=1.0, disable=not sys.stderr.isatty())
 
@@ -236,8 +234,6 @@ class RunCallback(BaseCallback):
             append_csv(self.run.dir / "episodes.csv", EPISODE_FIELDS, self._rows)
             self._rows = []
         if self.iterations is not None and self.iterations.rows:
-            from coil_lab.agents.iterations import ITERATION_FIELDS
-
             append_csv(self.run.dir / "iterations.csv", ITERATION_FIELDS, self.iterations.take())
 
     def _on_training_end(self) -> None:

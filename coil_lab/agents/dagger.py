@@ -21,6 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.bc import BCDriver, collect_demos, train_bc
+from coil_lab.agents.modelfile import model_stem
+from coil_lab.env import ConeTrackEnv, EnvConfig
+from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
+from coil_lab.seeding import derive_seed
+
 
 @dataclass
 class DaggerResult:
@@ -38,15 +44,9 @@ class DaggerResult:
         return d
 
 
-def train_dagger(guide: str = "centre", tracks="train", steps: int = 20_000, iterations: int = 4, seed: int = 0,
+def train_dagger(guide: str = DEFAULT_GUIDE, tracks="train", steps: int = 20_000, iterations: int = 4, seed: int = 0,
                  out="models/dagger", env_config: dict | None = None, command: str | None = None) -> DaggerResult:
     """Run DAgger (module docstring) and save the final forest at ``out.skops`` (+ ``out.json``, ``out.dagger.json``)."""
-    from coil_lab.agents.bc import BCDriver, collect_demos, train_bc
-    from coil_lab.agents.modelfile import model_stem
-    from coil_lab.env import ConeTrackEnv, EnvConfig
-    from coil_lab.guides import guide_from_spec
-    from coil_lab.seeding import derive_seed
-
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise ValueError(f"steps must be a whole number >= 1, got {steps!r}")
     if not isinstance(iterations, int) or iterations < 1:

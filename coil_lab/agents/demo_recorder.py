@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from coil_lab.agents.bc import save_demos
 from coil_lab.agents.modelfile import library_versions
 
 
@@ -149,6 +150,4 @@ class DemoRecorder:
 
     def save(self, path):
         """Write the demonstrations (``.npz``, atomically); :class:`DemoRefused` when they are not laps."""
-        from coil_lab.agents.bc import save_demos
-
         return save_demos(path, self.demos())

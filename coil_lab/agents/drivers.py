@@ -11,16 +11,19 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from gymnasium import spaces
 
 from coil_lab.agents.modelfile import ModelFileError, check_world, find_model, layout_of, read_metadata, to_degrees
+from coil_lab.agents.safe_load import load_sb3_policy
 from coil_lab.env.wrappers import LayoutMismatch, ObservationLayout, augment, check_layout, env_layout, suggest
+from coil_lab.guides import guide_from_spec
 from coil_lab.seeding import derive_seed
 
 ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DQN")
 
 
 def algorithm_class(name: str):
-    import stable_baselines3 as sb3
+    import stable_baselines3 as sb3  # noqa: PLC0415 - heavy: stable_baselines3
 
     if name.upper() not in ALGORITHMS:
         raise ModelFileError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
@@ -44,8 +47,6 @@ class ModelDriver:
     """
 
     def __init__(self, model, meta: dict, path: str | Path, deterministic: bool = True) -> None:
-        from coil_lab.guides import guide_from_spec
-
         self.model = model
         self.meta = meta
         self.path = Path(path)
@@ -76,8 +77,6 @@ class ModelDriver:
         ``env``, the observation layout and the world are checked first.
         Every failure is a one-line :class:`ModelFileError` or ``LayoutMismatch``.
         """
-        from coil_lab.agents.safe_load import load_sb3_policy
-
         file = find_model(path)
         meta = read_metadata(file)
         if meta["algorithm"] not in ALGORITHMS:
@@ -132,8 +131,7 @@ class ModelDriver:
         """The policy's action for one network input ``x``: what SB3's ``policy.predict(x, deterministic)``
         returns, bit for bit, without what it repeats on every call (switching every module to evaluation
         mode, the input checks): 190 µs a step instead of 670 on this machine's CPU."""
-        import torch
-        from gymnasium import spaces
+        import torch  # noqa: PLC0415 - heavy: torch
 
         policy = self.model
         with torch.no_grad():

@@ -10,13 +10,19 @@ SB3 ``Monitor`` (training only: episode statistics) → :class:`Resumable`
 
 from __future__ import annotations
 
+import ctypes
+import multiprocessing
 import os
+import select
 import signal
 import sys
+import threading
+import time
 
 import gymnasium as gym
 import numpy as np
 
+from coil_lab.agents.hyperparams import check_n_envs
 from coil_lab.env import ConeTrackEnv, DiscreteSteering, DropInfo, EnvConfig, GuideObservation, NormalizedSteering
 
 # What training reads of an episode's last info (the episode log: coil_lab.agents.callbacks, and the Monitor's
@@ -40,7 +46,7 @@ def make_policy_env(tracks="train", guides=(), config: EnvConfig | dict | None =
         env = wrap(env)
     env = DiscreteSteering(env, discrete) if discrete else NormalizedSteering(env)
     if training:
-        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.monitor import Monitor  # noqa: PLC0415 - heavy: stable_baselines3
 
         env = Monitor(DropInfo(env, keep=TRAINING_INFO + TRAINING_STEP_INFO, at_end_only=True,
                                step_keys=TRAINING_STEP_INFO), info_keywords=TRAINING_INFO)
@@ -57,7 +63,7 @@ def _generators(env) -> dict:
 
     SB3's ``Monitor`` is passed over: it holds no generator, only its episode records, lists that grow by one
     entry an episode (walking them at every reset made a long run's resets cost more and more)."""
-    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.monitor import Monitor  # noqa: PLC0415 - heavy: stable_baselines3
 
     found: dict = {}
 
@@ -178,8 +184,6 @@ def exit_with_parent(trainer_pid: int | None = None) -> None:
         _watch_process(int(trainer_pid))
     if sys.platform.startswith("linux"):
         try:
-            import ctypes
-
             libc = ctypes.CDLL(None, use_errno=True)
             if libc.prctl(1, signal.SIGKILL, 0, 0, 0) == 0:  # 1 = PR_SET_PDEATHSIG
                 if os.getppid() != parent:  # the parent died before prctl took effect
@@ -187,8 +191,6 @@ def exit_with_parent(trainer_pid: int | None = None) -> None:
                 return
         except (OSError, AttributeError):  # pragma: no cover - fall back to the watchdog
             pass
-    import threading
-    import time
 
     def watch() -> None:  # pragma: no cover - non-Linux
         while True:
@@ -211,8 +213,6 @@ def _alive(pid: int) -> bool:
 
 def _watch_process(pid: int) -> None:
     """Exit this process (``os._exit``) as soon as process ``pid`` ends (at once if it has already)."""
-    import threading
-
     fd = None
     if hasattr(os, "pidfd_open"):
         try:
@@ -226,11 +226,8 @@ def _watch_process(pid: int) -> None:
 
     def watch() -> None:
         if fd is not None:
-            import select
-
             select.select([fd], [], [])  # readable once the process has ended
             os._exit(1)
-        import time
 
         while _alive(pid):  # pragma: no cover - no pidfd
             time.sleep(0.5)
@@ -257,7 +254,7 @@ class EnvFactory:
             exit_with_parent(getattr(self, "trainer_pid", None))
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             try:
-                import torch
+                import torch  # noqa: PLC0415 - optional: may be missing
 
                 torch.set_num_threads(1)
             except ImportError:  # pragma: no cover
@@ -273,9 +270,7 @@ def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int |
     ``ValueError``). When not every worker starts (a process limit, a worker that fails while it builds its
     environment), those that did are stopped before the one-line ``ValueError`` is raised; each worker also
     ends when the trainer does (:func:`exit_with_parent`)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from coil_lab.agents.hyperparams import check_n_envs
+    from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: PLC0415 - heavy: stable_baselines3
 
     if vec not in ("auto", "dummy", "subproc"):
         raise ValueError(f"vec must be auto, dummy or subproc, got {vec!r}")
@@ -290,7 +285,7 @@ def make_vec_env(n_envs: int, tracks, guides, config: EnvConfig, discrete: int |
 def start_workers(fns: list, start_method: str | None = None):
     """A ``SubprocVecEnv`` of ``fns``, or, when not all of its workers start, none left running: the ones
     that did are killed and reaped, and a one-line ``ValueError`` says how many started."""
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+    from stable_baselines3.common.vec_env import SubprocVecEnv  # noqa: PLC0415 - heavy: stable_baselines3
 
     class Workers(SubprocVecEnv):
         def __init__(self, env_fns, method):
@@ -327,6 +322,4 @@ def safe_start_method() -> str:
     held: a trainer or an evaluation started from the app or after other work
     hung that way. A fork server forks from a clean, single-threaded process.
     """
-    import multiprocessing
-
     return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"

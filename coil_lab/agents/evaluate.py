@@ -37,13 +37,25 @@ model uses its guide.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing as mp
 import os
+from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.modelfile import check_world, trained_config
+from coil_lab.agents import influence, listening
+from coil_lab.agents.envs import exit_with_parent, safe_start_method
+from coil_lab.agents.guide_input import parse_guide_input
+from coil_lab.agents.influence import has_guide_input
+from coil_lab.agents.listening import EpisodeListener, guide_specs_of
+from coil_lab.agents.loading import load_policy
+from coil_lab.agents.modelfile import check_world, find_model, trained_config
+from coil_lab.agents.rollout import Rollout
+from coil_lab.env import ConeTrackEnv, EnvConfig
+from coil_lab.seeding import derive_seed
+from coil_lab.tracks import resolve_tracks
 
 # Evaluation trials start from slightly perturbed poses so that the paper's 10 trials per track differ.
 EVAL_START_NOISE = {"start_noise_m": 0.3, "start_noise_deg": 4.0}
@@ -55,8 +67,6 @@ _DRIVERS: dict = {}
 
 def _files_of(spec: str) -> tuple:
     """(path, size, mtime_ns) of the model file a spec names and of its metadata; () for a guide."""
-    from pathlib import Path
-
     text = str(spec).strip()
     if text.startswith("guide:"):
         return ()
@@ -64,8 +74,6 @@ def _files_of(spec: str) -> tuple:
         if text.startswith(prefix):
             text = text[len(prefix):]
     try:
-        from coil_lab.agents.modelfile import find_model
-
         file = find_model(text)
     except Exception:  # noqa: BLE001 - load_policy reports a bad spec itself
         return ()
@@ -82,8 +90,6 @@ def _files_of(spec: str) -> tuple:
 def _driver(spec: str, deterministic: bool):
     key = (spec, deterministic, _files_of(spec))
     if key not in _DRIVERS:
-        from coil_lab.agents.loading import load_policy
-
         for stale in [k for k in _DRIVERS if k[:2] == key[:2]]:
             del _DRIVERS[stale]
         _DRIVERS[key] = load_policy(spec, deterministic=deterministic)
@@ -92,20 +98,12 @@ def _driver(spec: str, deterministic: bool):
 
 def trial_seed(seed: int, track_index: int, trial: int) -> int:
     """Trial ``trial`` of track ``track_index``'s seed (:func:`coil_lab.seeding.derive_seed`)."""
-    from coil_lab.seeding import derive_seed
-
     return derive_seed(int(seed), "trial", int(track_index), int(trial))
 
 
 def run_trial(task: tuple) -> dict:
     """One trial: ``(spec, track, track_index, trial, seed, laps, config_dict, deterministic[, guide_input
     [, measure_influence]])`` → its record."""
-    import dataclasses
-
-    from coil_lab.agents.listening import EpisodeListener, guide_specs_of
-    from coil_lab.agents.rollout import Rollout
-    from coil_lab.env import ConeTrackEnv, EnvConfig
-
     spec, track, ti, trial, seed, laps, config, deterministic = task[:8]
     guide_input = task[8] if len(task) > 8 else "real"
     measure_influence = bool(task[9]) if len(task) > 9 else True
@@ -116,9 +114,7 @@ def run_trial(task: tuple) -> dict:
     s = trial_seed(seed, ti, trial)
     _set_guide_input(driver, guide_input, s)
     if not deterministic:  # a model's sampling draws from torch's global generator: seed it per trial
-        import torch
-
-        from coil_lab.seeding import derive_seed
+        import torch  # noqa: PLC0415 - heavy: torch
 
         torch.manual_seed(derive_seed(s, "sampling"))
     smooth = [0.0]
@@ -150,8 +146,6 @@ def _set_guide_input(driver, spec: str, trial_seed_: int) -> None:
     if spec == "real":
         driver.guide_input = None
         return
-    from coil_lab.agents.guide_input import parse_guide_input
-    from coil_lab.seeding import derive_seed
 
     g = parse_guide_input(spec)
     g.seed(derive_seed(trial_seed_, "guide-input"))
@@ -181,8 +175,6 @@ def summarise(records: list[dict]) -> dict:
 
 def _listening(reports):
     """The trials' listening figures merged: ``{"agreement", "influence"}`` (each None where they do not merge)."""
-    from coil_lab.agents import influence, listening
-
     reports = [r for r in reports if r]
 
     def merged(fn, key):
@@ -195,12 +187,10 @@ def _listening(reports):
 
 
 def _init_worker() -> None:
-    from coil_lab.agents.envs import exit_with_parent
-
     exit_with_parent()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
-        import torch
+        import torch  # noqa: PLC0415 - optional: may be missing
 
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
@@ -230,9 +220,6 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     "per_track": {name: summary}, "overall": summary, "records": [...]}``. Raises ``ValueError``
     for a bad spec before starting any worker.
     """
-    from coil_lab.env import EnvConfig
-    from coil_lab.tracks import resolve_tracks
-
     if trials < 1 or laps < 1:
         raise ValueError(f"trials and laps must be >= 1 (got trials={trials}, laps={laps})")
     driver = _driver(policy_spec, deterministic)  # fail here, clearly, on a bad spec
@@ -261,8 +248,6 @@ def evaluate(policy_spec: str, tracks="test", trials: int = 10, laps: int = 3, s
     if workers <= 1 or len(tasks) == 1:
         records = [run_trial(t) for t in tasks]
     else:
-        from coil_lab.agents.envs import safe_start_method
-
         ctx = mp.get_context(safe_start_method())  # never plain fork: this process may run threads
         with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
             records = pool.map(run_trial, tasks, chunksize=1)
@@ -290,9 +275,6 @@ def track_labels(names: list[str]) -> list[str]:
 
 def _check_guide_input(driver, spec: str, guide_input: str) -> str:
     """The canonical guide-input spec; a one-line ValueError for a bad one or a driver without guide inputs."""
-    from coil_lab.agents.guide_input import parse_guide_input
-    from coil_lab.agents.influence import has_guide_input
-
     g = parse_guide_input(guide_input)
     if g.kind != "real" and not has_guide_input(driver):
         raise ValueError(f"--guide-input {g.spec}: {spec} has no guide input to replace "

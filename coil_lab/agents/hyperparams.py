@@ -285,7 +285,7 @@ def hyperparameters(algo: str, preset: str, overrides: dict | None = None) -> di
 def sb3_kwargs(hp: dict) -> dict:
     """SB3's keyword arguments from :func:`hyperparameters`' JSON-friendly ones (the activation as a class,
     a linear schedule as a callable)."""
-    import torch  # heavy: only when a model is built
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: only when a model is built
 
     kw = copy.deepcopy(hp)
     pk = kw.get("policy_kwargs", {})

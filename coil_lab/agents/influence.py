@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coil_lab.agents.modelfile import to_degrees
+
 DELTA_DEG = 1.0  # the finite difference's step in the suggestion, degrees
 USES_DEG_PER_DEG = 0.1  # a step "depends on" a guide when |dA/dG| is at least this
 MOVES_DEG = 2.0  # ... or when replacing its suggestion by 0 moves the steering more than this
@@ -55,7 +57,6 @@ class InfluenceProbe:
             raise ValueError(not_applicable(driver)["reason"])
         if not delta_deg > 0:
             raise ValueError(f"the influence step must be > 0 degrees (got {delta_deg})")
-        from coil_lab.agents.modelfile import to_degrees
 
         self.driver = driver
         self._to_degrees = to_degrees
@@ -116,7 +117,7 @@ def _predict_one_thread(policy, rows):
     cheaper on one thread than split over two (measured: ~2 ms against ~40 ms
     a step on the 2-core machine under load); the caller's thread count is restored.
     """
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     n = torch.get_num_threads()
     if n != 1:

@@ -59,7 +59,7 @@ def _cell(v) -> str | float | int:
 def rollout_stats(model) -> dict:
     """Of the rollout just collected (``model.rollout_buffer``): the share of sampled actions outside the
     action bounds and of the policy's means outside ±1 (a forward pass without gradients: no random draw)."""
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     buf = model.rollout_buffer
     actions = np.asarray(buf.actions, dtype=np.float64).reshape(-1)

@@ -26,6 +26,8 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 
+from coil_lab.env.wrappers import as_guide
+
 START_STEPS = 600  # about half a lap of a training track in the paper world
 STAGES = 6
 WINDOW = 10
@@ -38,7 +40,6 @@ class JumpStart(gym.Wrapper):
     def __init__(self, env: gym.Env, guide, start_steps: int = START_STEPS, stages: int = STAGES,
                  window: int = WINDOW, threshold: float = THRESHOLD) -> None:
         super().__init__(env)
-        from coil_lab.env.wrappers import as_guide
 
         self.guide = as_guide(guide)
         self.start_steps = int(start_steps)

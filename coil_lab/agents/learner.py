@@ -34,6 +34,9 @@ watches the parent's pid), so no learner outlives the app.
 
 from __future__ import annotations
 
+import csv
+import ctypes
+import multiprocessing
 import os
 import queue
 import signal
@@ -45,6 +48,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from coil_lab.agents.modelfile import write_metadata
+from coil_lab.agents.training import TrainConfig, train
 from coil_lab.fileio import atomic_output
 
 # The learner's priority below its client's: 1 step of nice. The window wakes for a few ms each frame and gets
@@ -161,8 +166,6 @@ class LivePublisher(BaseCallback):
 
     def _rows_out(self) -> None:
         """The rows of iterations.csv written since the last look (the file the run keeps)."""
-        import csv
-
         path = Path(self.run.dir) / "iterations.csv"
         if not path.exists():
             return
@@ -192,8 +195,6 @@ class LivePublisher(BaseCallback):
 
     def save_now(self) -> Path:
         """The current weights as a model file beside the run: ``OUT/<name>-step<N>.zip`` (+ metadata)."""
-        from coil_lab.agents.modelfile import write_metadata
-
         steps = int(self.num_timesteps)
         stem = Path(str(self.run.stem) + f"-step{steps}")
         with atomic_output(stem.with_suffix(".zip"), ".tmp.zip") as tmp:
@@ -205,8 +206,6 @@ class LivePublisher(BaseCallback):
 def _die_with_parent(parent: int) -> None:
     """SIGTERM this process when its parent dies (then the run stops at its next step, checkpointed)."""
     try:
-        import ctypes
-
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         if libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0:  # PR_SET_PDEATHSIG
             if os.getppid() != parent:  # it died before the call
@@ -232,8 +231,6 @@ def learner_main(config: dict, out: str, outbox, inbox, name: str, parent: int, 
         pass
     publisher = LivePublisher(outbox, inbox, name)
     try:
-        from coil_lab.agents.training import TrainConfig, train
-
         result = train(TrainConfig.from_dict(config), out, False, progress=False, command=command,
                        callbacks=[publisher])
         publisher.send("done", {"model": str(result.model_path), "steps": int(result.steps),
@@ -260,8 +257,6 @@ class LearnerHandle:
     """
 
     def __init__(self, spec: dict, context=None) -> None:
-        import multiprocessing
-
         self.spec = spec
         self.name = spec["name"]
         self._ctx = context or multiprocessing.get_context("spawn")

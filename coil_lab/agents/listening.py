@@ -27,6 +27,11 @@ import math
 
 import numpy as np
 
+from coil_lab.agents.influence import InfluenceMeter, InfluenceProbe, has_guide_input, not_applicable
+from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
+from coil_lab.seeding import derive_seed
+from coil_lab.tracks import geometry as geo
+
 TOLERANCE_DEG = 2.0
 CORNER_WIDTHS = 6.0  # a corner bends tighter than a radius of this many track widths
 
@@ -43,8 +48,6 @@ class CornerMap:
     """
 
     def __init__(self, track, corner_radius: float | None = None, window_m: float | None = None) -> None:
-        from coil_lab.tracks import geometry as geo
-
         width = float(np.median(track.widths)) if len(track.left) else 2.5
         pts = geo.resample_closed(np.asarray(track.centre_line, dtype=float), 0.25)
         kappa = geo.curvature_closed(pts)
@@ -173,7 +176,7 @@ def merge(summaries) -> dict | None:
 def guide_specs_of(driver) -> list[str]:
     """The guides a driver listens to: a COIL model's own (its observation layout), else the centre guide."""
     layout = getattr(driver, "layout", None)
-    return list(getattr(layout, "guides", ()) or ()) or ["centre"]
+    return list(getattr(layout, "guides", ()) or ()) or [DEFAULT_GUIDE]
 
 
 class EpisodeListener:
@@ -189,14 +192,10 @@ class EpisodeListener:
 
     def __init__(self, track, guide_specs, seed: int | None = None, tolerance_deg: float = TOLERANCE_DEG,
                  driver=None) -> None:
-        from coil_lab.guides import guide_from_spec
-
         self.specs = list(guide_specs)
         self.guides = [guide_from_spec(s) for s in self.specs]
         for i, g in enumerate(self.guides):
             if seed is not None and hasattr(g, "seed"):
-                from coil_lab.seeding import derive_seed
-
                 g.seed(derive_seed(seed, "listening", i))
             if hasattr(g, "reset"):
                 g.reset()
@@ -204,8 +203,6 @@ class EpisodeListener:
         self._info = None
         self.probe = self.influence = self.not_applicable = None
         if driver is not None:
-            from coil_lab.agents.influence import InfluenceMeter, InfluenceProbe, has_guide_input, not_applicable
-
             if has_guide_input(driver):
                 self.probe = InfluenceProbe(driver)
                 self.influence = InfluenceMeter(self.probe.guides, self.meter.corners)

@@ -20,19 +20,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coil_lab.agents.bc import BCDriver
+from coil_lab.agents.drivers import ModelDriver
+from coil_lab.agents.modelfile import ModelFileError, check_world, find_model, layout_of, read_metadata
 from coil_lab.agents.policy import Driver
+from coil_lab.agents.residual import ResidualDriver
+from coil_lab.env.wrappers import check_layout, env_layout
+from coil_lab.guides import GUIDES, guide_from_spec, register_spec_loader
 
 
 def _load_bc_guide(path: str):
-    from coil_lab.agents.bc import BCDriver
-
     return BCDriver.load(path)
 
 
 def _register_guides() -> None:
     """``bc:PATH`` guide specs are Behavioral Cloning models: guides cannot import agents, so agents says how."""
-    from coil_lab.guides import register_spec_loader
-
     register_spec_loader("bc", _load_bc_guide)
 
 
@@ -43,25 +45,19 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
     """A driver ready to use, from a spec string (see the module docstring)."""
     text = str(spec).strip()
     if text.startswith("guide:"):
-        from coil_lab.guides import guide_from_spec
-
         return guide_from_spec(text.split(":", 1)[1])
     if text.startswith("bc:"):
-        from coil_lab.agents.bc import BCDriver
-
         driver = BCDriver.load(text[3:])
         _check(driver, env, text)
         return driver
     if text.startswith("model:"):
         text = text[len("model:"):]
-    from coil_lab.agents.modelfile import ModelFileError, find_model, read_metadata
 
     try:
         file = find_model(text)
     except ModelFileError as exc:
         if "regular file" in str(exc):  # it is there, but a FIFO or a device: say that, not "no such file"
             raise
-        from coil_lab.guides import GUIDES
 
         if text.split(":", 1)[0] in GUIDES and not Path(text).exists():
             raise ValueError(f"cannot load policy {text!r}: a guide is written guide:{text}") from None
@@ -69,16 +65,12 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
                          f"(PATH.zip / PATH.skops with PATH.json beside it), and {text} is none") from None
     meta = read_metadata(file)
     if meta["method"] == "bc" or file.suffix == ".skops":
-        from coil_lab.agents.bc import BCDriver
-
         driver = BCDriver.load(file)
         _check(driver, env, text)
         return driver
-    from coil_lab.agents.drivers import ModelDriver
 
     driver = ModelDriver.load(file, deterministic=deterministic, env=env)
     if isinstance(meta.get("residual"), dict):  # residual RL: the guide's suggestion + the model's correction
-        from coil_lab.agents.residual import ResidualDriver
 
         return ResidualDriver.of(driver, meta["residual"], file)
     return driver
@@ -87,8 +79,6 @@ def load_policy(spec: str, env=None, deterministic: bool = True) -> Driver:
 def _check(driver, env, what) -> None:
     if env is None:
         return
-    from coil_lab.agents.modelfile import check_world, layout_of
-    from coil_lab.env.wrappers import check_layout, env_layout
 
     check_layout(layout_of(driver.meta), env_layout(env), what=f"model {what}")
     check_world(driver.meta, env, what=f"model {what}")

@@ -17,6 +17,10 @@ DAgger with the Random Forest is not PPO: :mod:`coil_lab.agents.dagger`
 
 from __future__ import annotations
 
+from coil_lab.agents.bc_ppo import pretrain_actor
+from coil_lab.agents.jsrl import JumpStartWrap
+from coil_lab.agents.residual import SCALE, ResidualWrap
+
 TRAINED = ("ppo", "coil", "bc-ppo", "jsrl", "residual")
 GUIDED = ("coil", "bc-ppo", "jsrl", "residual")
 
@@ -29,8 +33,6 @@ def observation_guides(method: str, guides) -> tuple[str, ...]:
 def training_wrap(method: str, guides):
     """The wrapper between the guide observation and the steering in training environments (None: none)."""
     if method == "jsrl":
-        from coil_lab.agents.jsrl import JumpStartWrap
-
         return JumpStartWrap(guides[0])
     return evaluation_wrap(method)
 
@@ -38,8 +40,6 @@ def training_wrap(method: str, guides):
 def evaluation_wrap(method: str):
     """The wrapper of the environment the trained policy drives alone (the residual keeps its guide)."""
     if method == "residual":
-        from coil_lab.agents.residual import ResidualWrap
-
         return ResidualWrap()
     return None
 
@@ -49,8 +49,6 @@ def metadata(method: str) -> dict:
     if method in ("bc-ppo", "jsrl"):
         return {"method": "ppo", "training_method": method}
     if method == "residual":
-        from coil_lab.agents.residual import SCALE
-
         return {"method": "coil", "training_method": method, "residual": {"scale": SCALE}}
     return {"method": method}
 
@@ -59,6 +57,5 @@ def before_learning(model, config) -> dict | None:
     """Anything a method does to a fresh model before PPO learns (BC pre-training); its figures, or None."""
     if config.method != "bc-ppo":
         return None
-    from coil_lab.agents.bc_ppo import pretrain_actor
 
     return pretrain_actor(model, config.guides[0], config.tracks, config.env_config, seed=config.seed)

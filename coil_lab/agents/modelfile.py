@@ -205,7 +205,19 @@ def validate_metadata(data, path) -> None:
                   "ppo and coil are SB3 algorithms)")
     if "name" in data and data["name"] is not None and not isinstance(data["name"], str):
         raise bad("name must be a string")
-    obs = data["observation"]
+    _check_observation(data["observation"], method, bad)
+    _check_action(data["action"], algorithm, bad)
+    for key in ("hyperparameters", "env"):
+        if key in data and data[key] is not None and not isinstance(data[key], dict):
+            raise bad(f"{key} must be an object")
+    env = data.get("env") or {}
+    if "config" in env and env["config"] is not None and not isinstance(env["config"], dict):
+        raise bad("env.config must be an object")
+    trained_config(data, f"{path}: model metadata")  # every physical and sensor setting in its range
+
+
+def _check_observation(obs, method: str, bad) -> None:
+    """The metadata's observation layout (:func:`validate_metadata`; ``bad(message)`` makes its error)."""
     if not isinstance(obs, dict):
         raise bad("observation must be an object {base_size, guides, size}")
     base = obs.get("base_size", 20)
@@ -223,7 +235,10 @@ def validate_metadata(data, path) -> None:
         raise bad("a coil model needs at least one guide in observation.guides")
     if method != "coil" and guides:
         raise bad(f"a {method} model takes no guide suggestions, but observation.guides lists {guides}")
-    action = data["action"]
+
+
+def _check_action(action, algorithm: str, bad) -> None:
+    """The metadata's action: a finite steering range, or DQN's list of angles (:func:`validate_metadata`)."""
     if not isinstance(action, dict):
         raise bad("action must be an object")
     kind = action.get("kind")
@@ -250,13 +265,6 @@ def validate_metadata(data, path) -> None:
         raise bad(f"action.kind {kind!r} is not 'box' or 'discrete'")
     if algorithm == "DQN" and kind != "discrete":
         raise bad("a DQN model needs a discrete action (values_deg)")
-    for key in ("hyperparameters", "env"):
-        if key in data and data[key] is not None and not isinstance(data[key], dict):
-            raise bad(f"{key} must be an object")
-    env = data.get("env") or {}
-    if "config" in env and env["config"] is not None and not isinstance(env["config"], dict):
-        raise bad("env.config must be an object")
-    trained_config(data, f"{path}: model metadata")  # every physical and sensor setting in its range
 
 
 def trained_config(meta: dict, what: str = "the model") -> EnvConfig | None:

@@ -9,6 +9,8 @@ weights-only. A resumed off-policy run then gives the numbers of an uninterrupte
 
 from __future__ import annotations
 
+import numpy as np
+
 #: The replay buffer's arrays, first axis the buffer's slots (SB3's ``ReplayBuffer``; ``next_observations``
 #: is None with ``optimize_memory_usage``).
 REPLAY_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
@@ -18,8 +20,7 @@ COUNTERS = ("_n_calls", "exploration_rate")
 
 def replay_state(model) -> tuple[dict, dict] | None:
     """``(tensors, meta)`` of ``model``'s replay buffer (only its filled slots), or None when it has none."""
-    import numpy as np
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     buf = getattr(model, "replay_buffer", None)
     if buf is None:

@@ -18,6 +18,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from coil_lab.agents.modelfile import ModelFileError
+
 SCALE = 0.5  # the correction spans ±half the steering limit
 
 
@@ -94,8 +96,6 @@ class ResidualDriver:
     @classmethod
     def of(cls, inner, residual: dict, file) -> ResidualDriver:
         """From a model file's ``residual`` metadata (a scale in (0, 2]; anything else: one-line ModelFileError)."""
-        from coil_lab.agents.modelfile import ModelFileError
-
         scale = residual.get("scale")
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 2:
             raise ModelFileError(f"{file}: model metadata: residual.scale {str(scale)[:40]!r} is not a number in (0, 2]")

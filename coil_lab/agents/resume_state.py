@@ -23,7 +23,7 @@ from coil_lab.fileio import atomic_output
 
 
 def _tensor(a):
-    import torch  # heavy: loaded by training only
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded by training only
 
     return torch.from_numpy(np.ascontiguousarray(a))
 
@@ -46,7 +46,7 @@ def _torch_parts(model) -> tuple[dict, dict]:
 def torch_save(data, path) -> None:
     """``torch.save(data, path)``, its write failures as :class:`OSError` (torch's zip writer reports a full
     disk as a ``RuntimeError`` such as "unexpected pos 704 vs 598"), so callers say it in one line."""
-    import torch  # heavy: loaded by training only
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded by training only
 
     try:
         torch.save(data, path)
@@ -69,7 +69,7 @@ def save_resume_state(path: Path, model, extra: dict, best_policy: dict | None) 
     (:class:`~coil_lab.agents.envs.Resumable`); ``extra`` (steps, wall time, the run's and the callback's
     state) and the best checkpoint's weights.
     """
-    import torch  # heavy: loaded by training only
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded by training only
 
     mt = np.random.get_state()
     optimizers, variables = _torch_parts(model)
@@ -115,7 +115,7 @@ def _json_default(o):
 def load_resume_state(path: Path) -> dict:
     """A resume file's tensors and its JSON part (``meta``), loaded weights-only; a one-line ``ValueError`` when it
     cannot be read or is not a COIL Lab resume file."""
-    import torch  # heavy: loaded by training only
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded by training only
 
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
@@ -133,7 +133,7 @@ def restore_resume_state(model, data: dict) -> bool:
     Returns True when every environment's episode was rebuilt exactly (its replayed observation equals
     the saved one); False when one was not, and then the environments start new episodes instead.
     """
-    import torch  # heavy: loaded by training only
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded by training only
 
     meta = data["meta"]
     model.policy.load_state_dict(data["policy"])

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coil_lab.agents import methods
+from coil_lab.agents.envs import make_policy_env
 from coil_lab.agents.hyperparams import OFF_POLICY
 from coil_lab.agents.modelfile import library_versions, model_stem, write_metadata
 from coil_lab.agents.resume_state import load_resume_state, save_resume_state
@@ -140,8 +141,7 @@ class Run:
     # ------------------------------------------------------------------ test-track check
     def evaluate_best(self, model, step: int, wall_s: float) -> dict:
         """Drive the best checkpoint round each eval track (deterministic); log to ``evals.csv``."""
-        from coil_lab.agents.callbacks import append_csv, drive_model  # heavy: SB3
-        from coil_lab.agents.envs import make_policy_env  # heavy: SB3's vectorised environments
+        from coil_lab.agents.callbacks import append_csv, drive_model  # noqa: PLC0415 - heavy: torch, stable_baselines3; heavy: SB3
 
         c, d = self.config, self.derived
         if self._eval_env is None:

@@ -37,9 +37,9 @@ def _lock(fd: int) -> None:
     """An exclusive, non-blocking lock on ``fd`` (flock; a byte-range lock on Windows); BlockingIOError
     when another process holds it. The system releases it when the holder exits."""
     try:
-        import fcntl
+        import fcntl  # noqa: PLC0415 - optional: may be missing
     except ImportError:  # pragma: no cover - Windows
-        import msvcrt
+        import msvcrt  # noqa: PLC0415 - optional: may be missing
 
         try:
             msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)

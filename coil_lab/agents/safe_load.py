@@ -27,13 +27,20 @@ one line naming the file and what is wrong.
 from __future__ import annotations
 
 import io
+import json
 import math
 import os
+import pickletools
 import re
 import warnings
 import zipfile
 
-from coil_lab.agents.modelfile import ModelFileError
+import numpy as np
+from gymnasium import spaces
+
+from coil_lab.agents import ziplimits
+from coil_lab.agents.modelfile import ModelFileError, layout_of
+from coil_lab.fileio import open_regular
 
 MAX_FILE_BYTES = 256 * 2**20  # the whole .zip
 MAX_DATA_BYTES = 4 * 2**20  # the `data` JSON (SB3 writes about 20 KB; 4 MiB of hostile JSON: 118 MB)
@@ -104,11 +111,6 @@ def _short(exc: BaseException, limit: int = 160) -> str:
 # ---------------------------------------------------------------------- the zip
 def read_zip(file, algorithm: str) -> tuple[set, bytes]:
     """The ``data`` keys and the ``policy.pth`` bytes of an SB3 zip, after every structural check."""
-    import json
-
-    from coil_lab.agents import ziplimits
-    from coil_lab.fileio import open_regular
-
     try:
         fh = open_regular(file)  # a FIFO or /dev/zero is refused here, without blocking
     except OSError as exc:
@@ -172,7 +174,7 @@ def _layers(value, file, what: str) -> list[int]:
 
 def policy_kwargs_from_meta(meta: dict, file) -> dict:
     """The SB3 policy keyword arguments the metadata describes (checked; activation as a torch class)."""
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     hp = meta.get("hyperparameters") or {}
     if not isinstance(hp, dict):
@@ -213,11 +215,6 @@ def policy_kwargs_from_meta(meta: dict, file) -> dict:
 
 def build_policy(meta: dict, file):
     """An untrained SB3 policy of the shape the metadata describes."""
-    import numpy as np
-    from gymnasium import spaces
-
-    from coil_lab.agents.modelfile import layout_of
-
     algorithm = meta["algorithm"]
     layout = layout_of(meta)
     obs_space = spaces.Box(-np.inf, np.inf, shape=(layout.size,), dtype=np.float32)
@@ -232,11 +229,11 @@ def build_policy(meta: dict, file):
             raise _fail(file, f"model metadata: a {algorithm} model needs a box action (low, high)")
         action_space = spaces.Box(float(action["low"]), float(action["high"]), shape=(1,), dtype=np.float32)
     if algorithm in ("PPO", "A2C"):
-        from stable_baselines3.common.policies import ActorCriticPolicy as cls
+        from stable_baselines3.common.policies import ActorCriticPolicy as cls  # noqa: PLC0415 - heavy: stable_baselines3
 
         kw["ortho_init"] = False  # the weights are replaced anyway
         if kw.get("squash_output"):
-            from coil_lab.agents.squashed import SquashedActorCriticPolicy as cls
+            from coil_lab.agents.squashed import SquashedActorCriticPolicy as cls  # noqa: PLC0415 - heavy: torch, stable_baselines3
         else:
             kw.pop("squash_output", None)
     else:
@@ -244,12 +241,12 @@ def build_policy(meta: dict, file):
             raise _fail(file, f"model metadata: squash_output is for PPO and A2C, not {algorithm}")
         kw.pop("ortho_init", None)
         if algorithm == "SAC":
-            from stable_baselines3.sac.policies import SACPolicy as cls
+            from stable_baselines3.sac.policies import SACPolicy as cls  # noqa: PLC0415 - heavy: stable_baselines3
         elif algorithm == "TD3":
-            from stable_baselines3.td3.policies import TD3Policy as cls
+            from stable_baselines3.td3.policies import TD3Policy as cls  # noqa: PLC0415 - heavy: stable_baselines3
             kw.pop("log_std_init", None)
         else:
-            from stable_baselines3.dqn.policies import DQNPolicy as cls
+            from stable_baselines3.dqn.policies import DQNPolicy as cls  # noqa: PLC0415 - heavy: stable_baselines3
             kw.pop("log_std_init", None)
     if algorithm in ("PPO", "A2C") and isinstance(kw.get("net_arch"), dict) and "qf" in kw["net_arch"]:
         raise _fail(file, "model metadata: net_arch.qf is for SAC / TD3, not an actor-critic policy")
@@ -272,8 +269,6 @@ def _mlp(inputs: int, layers: list[int], outputs: int) -> int:
 def parameter_bound(meta: dict, file) -> int:
     """At most how many numbers the networks the metadata describes hold, from ``net_arch`` alone (no
     module is built); over :data:`MAX_PARAMETERS` is refused here, before anything is allocated."""
-    from coil_lab.agents.modelfile import layout_of
-
     algorithm = meta["algorithm"]
     kw = policy_kwargs_from_meta(meta, file)
     arch = kw.get("net_arch", DEFAULT_ARCH[algorithm])
@@ -292,10 +287,6 @@ def parameter_bound(meta: dict, file) -> int:
 def _check_archive(blob: bytes, file) -> None:
     """policy.pth, before torch reads it: torch's zip format, uncompressed members within the limits, and a
     pickle whose instructions are counted (torch's own reader has no such limits)."""
-    import pickletools
-
-    from coil_lab.agents import ziplimits
-
     if not blob.startswith(b"PK\x03\x04"):
         raise _fail(file, "policy.pth is not in torch's zip format (the legacy format is not read)")
     try:
@@ -328,7 +319,7 @@ def _check_archive(blob: bytes, file) -> None:
 
 def read_state(blob: bytes, file) -> dict:
     """policy.pth's tensors by name, each dense, on the CPU and of a real floating-point dtype."""
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     _check_archive(blob, file)
     try:
@@ -359,7 +350,7 @@ def read_state(blob: bytes, file) -> dict:
 def load_weights(policy, state: dict, file) -> None:
     """``state`` into ``policy``, after checking every tensor's name and shape and, once cast to the
     float32 the policy runs in, its values (1e300 in float64 is inf in float32, and refused)."""
-    import torch
+    import torch  # noqa: PLC0415 - heavy: torch
 
     expected = policy.state_dict()
     missing = [k for k in expected if k not in state]

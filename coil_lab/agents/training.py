@@ -43,8 +43,11 @@ import sys
 from pathlib import Path
 
 from coil_lab.agents import methods
+from coil_lab.agents.drivers import algorithm_class
+from coil_lab.agents.envs import make_vec_env
 from coil_lab.agents.hyperparams import PRESETS, hyperparameters, sb3_kwargs
 from coil_lab.agents.modelfile import model_stem
+from coil_lab.agents.offpolicy_state import restore_replay
 from coil_lab.agents.resume_state import restore_resume_state
 from coil_lab.agents.run_folder import Run, TrainResult, check_resume, export_final, read_csv, truncate_csv
 from coil_lab.agents.runlock import RunLock
@@ -137,10 +140,9 @@ def _train(config: TrainConfig, out="runs/coil", resume: bool = False, *, progre
     environment's episode, so an interrupted and resumed run gives the numbers of an uninterrupted one
     (docs/guarantees.md says what differs: wall-clock times and TensorBoard's event files).
     """
-    import torch  # heavy: loaded when a run starts, not when the CLI is
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded when a run starts, not when the CLI is
 
-    from coil_lab.agents.callbacks import RunCallback, StopFlag  # heavy: SB3
-    from coil_lab.agents.envs import make_vec_env  # heavy: SB3's vectorised environments
+    from coil_lab.agents.callbacks import RunCallback, StopFlag  # noqa: PLC0415 - heavy: torch, stable_baselines3; heavy: SB3
 
     config, derived = normalise(config)
     run = Run(model_stem(out), config, derived, progress=progress, command=command or " ".join(sys.argv))
@@ -201,8 +203,7 @@ def _prepare_folder(run: Run, config: TrainConfig, resume: bool) -> dict | None:
 def _build_model(run: Run, vec_env, tensorboard: bool, fresh: bool):
     """The SB3 model of the run's algorithm and hyperparameters on ``vec_env``; a fresh run's gets its method's
     preparation (BC pre-training: ``pretrain.json``), a resumed one has it in its checkpoint already."""
-    from coil_lab.agents.drivers import algorithm_class  # heavy: SB3
-    from coil_lab.agents.squashed import policy_for  # heavy: SB3's policies
+    from coil_lab.agents.squashed import policy_for  # noqa: PLC0415 - heavy: torch, stable_baselines3; heavy: SB3's policies
 
     config, hp = run.config, run.derived["hyperparameters"]
     model = algorithm_class(config.algo)(
@@ -218,8 +219,6 @@ def _build_model(run: Run, vec_env, tensorboard: bool, fresh: bool):
 
 def _restore(run: Run, model, callback, state: dict) -> None:
     """Put the model and the run's callback where the resume file says (a warning where it cannot be exact)."""
-    from coil_lab.agents.offpolicy_state import restore_replay
-
     callback.load_resume_state(state["meta"]["callback"])
     if not restore_resume_state(model, state):
         print(f"warning: {run.dir}: an environment's episode could not be rebuilt exactly; the "
@@ -236,7 +235,7 @@ def _restore(run: Run, model, callback, state: dict) -> None:
 
 def _learn(model, stop, callback, callbacks: list, remaining: int, fresh: bool) -> None:
     """``model.learn`` for the ``remaining`` steps, ending between two minibatches on SIGTERM / Ctrl-C."""
-    import torch  # heavy: loaded when a run starts
+    import torch  # noqa: PLC0415 - heavy: torch; heavy: loaded when a run starts
 
     validate = torch.distributions.Distribution._validate_args
     # torch re-checks every action distribution's parameters at each step (a few % of PPO's time); the

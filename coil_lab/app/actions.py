@@ -8,11 +8,21 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+from coil_lab.app.class_board import student_name, write_drives
 from coil_lab.app.clock import paper_rate, warp_label
+from coil_lab.app.human import SENSITIVITY_STEPS
+from coil_lab.app.human import SENSITIVITY_STEPS as steps
+from coil_lab.app.listening_map import switch_colouring
 from coil_lab.app.quitting import drive_losses, forget_drive, losses
-from coil_lab.app.recorder import Recorder, mp4_available, save_png, timestamped
+from coil_lab.app.recorder import Recorder, default_kind, mp4_available, save_png, timestamped
+from coil_lab.app.wheel import TAKEOVER_HOLD_S
+from coil_lab.fileio import safe_filename
+from coil_lab.tracks import TrackError, generate_track, tracks_dir
+from coil_lab.tracks.io import save_track_json
+from coil_lab.ui import editor_claims, settings
 from coil_lab.ui.palette import COLOURS
 
 MAX_CARS = 6
@@ -119,8 +129,6 @@ class Actions:
 
     def set_track(self, track) -> None:
         """Drive ``track`` (a name, a file or a Track); a bad file says why and the menu keeps the old track."""
-        from coil_lab.tracks import TrackError
-
         if self.ask_first("Change the track?", lambda: self.set_track(track)):
             return
         self.lessons.current = None
@@ -134,8 +142,6 @@ class Actions:
         self.layout()
 
     def random_track(self) -> None:
-        from coil_lab.tracks import generate_track
-
         seed = self._rng.randrange(1, 100000)
         self.set_track(generate_track(seed, name=f"generated-{seed}"))
         self.toast(f"generated track, seed {seed}")
@@ -158,8 +164,6 @@ class Actions:
 
     def _editor_on(self, path) -> str | None:
         """Who has ``path`` open in an editor: " (process N)", "" for one this app started, None for nobody."""
-        from coil_lab.ui import editor_claims
-
         pid = editor_claims.holder(path)
         if pid is not None:
             return f" (process {pid})"
@@ -177,12 +181,8 @@ class Actions:
 
     def track_file(self) -> Path:
         """The file of the current track (saving a generated track to the tracks folder first)."""
-        from coil_lab.tracks import tracks_dir
-        from coil_lab.tracks.io import save_track_json
-
         if self.track.source and Path(self.track.source).exists():
             return Path(self.track.source)
-        from coil_lab.fileio import safe_filename
 
         candidate = tracks_dir() / f"{safe_filename(self.track.name, 'track')}.json"  # a name is not a path
         if candidate.exists() and not self.track.name.startswith("generated-"):
@@ -228,8 +228,6 @@ class Actions:
         (:data:`~coil_lab.app.wheel.TAKEOVER_HOLD_S`) or T takes it (an accidental tap crashed a lap: issue 28)."""
         run = self.run
         if not run.human_driving:
-            from coil_lab.app.wheel import TAKEOVER_HOLD_S
-
             self.toast(f"hold Left / Right ({TAKEOVER_HOLD_S:g} s) or press T to take the wheel from "
                        f"{run.choice.label}", COLOURS["human"])
             return
@@ -247,24 +245,16 @@ class Actions:
 
     def set_steer_sensitivity(self, value: float) -> None:
         """How far a tap, a hold, the stick and the mouse turn the wheel (, softer · . sharper; remembered)."""
-        from coil_lab.app.human import SENSITIVITY_STEPS
-
         self.steer_sensitivity = min(SENSITIVITY_STEPS, key=lambda v: abs(v - value))
         if self.options.remember:
-            from coil_lab.ui import settings
-
             settings.save("app", {"steer_sensitivity": self.steer_sensitivity})
         self.toast(f"steering sensitivity ×{self.steer_sensitivity:g}  (, softer · . sharper; remembered)")
 
     def steer_softer(self) -> None:
-        from coil_lab.app.human import SENSITIVITY_STEPS as steps
-
         i = steps.index(min(steps, key=lambda v: abs(v - self.steer_sensitivity)))
         self.set_steer_sensitivity(steps[max(0, i - 1)])
 
     def steer_sharper(self) -> None:
-        from coil_lab.app.human import SENSITIVITY_STEPS as steps
-
         i = steps.index(min(steps, key=lambda v: abs(v - self.steer_sensitivity)))
         self.set_steer_sensitivity(steps[min(len(steps) - 1, i + 1)])
 
@@ -281,11 +271,6 @@ class Actions:
     def export_drives(self, path=None):
         """X: your laps and crashes this session (the laps you drove all or part of) as CSV, written atomically
         to the recordings folder; returns the path (None when there is nothing or it cannot be written)."""
-        import time
-
-        from coil_lab.app.class_board import student_name, write_drives
-        from coil_lab.fileio import safe_filename
-
         rows = [r for run in self.runs for r in run.lap_records if r["your_steps"]]
         if not rows:
             self.toast("no drive of yours to export yet: drive a lap (or take the wheel), then X", COLOURS["warn"])
@@ -327,8 +312,6 @@ class Actions:
         self._place_camera()
 
     def switch_listening_colour(self) -> None:
-        from coil_lab.app.listening_map import switch_colouring
-
         switch_colouring(self)
 
     def toggle_obs_units(self) -> None:
@@ -422,8 +405,6 @@ class Actions:
         """Start or stop a recording of the view: ``kind`` "mp4", "gif", or None for the default (an MP4 where
         imageio-ffmpeg is installed, else a GIF: :func:`coil_lab.app.recorder.default_kind`)."""
         if kind is None:
-            from coil_lab.app.recorder import default_kind
-
             kind = default_kind()
         if self.recorder is not None:
             rec, self.recorder = self.recorder, None

@@ -28,7 +28,7 @@ import time
 
 import pygame
 
-from coil_lab.app import events, wheel
+from coil_lab.app import events, loading, wheel
 from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, warp_label
@@ -36,13 +36,18 @@ from coil_lab.app.commands import build_keymap, value_actions
 from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.lesson_menu import LessonMenu
+from coil_lab.app.my_laps import MyLaps
 from coil_lab.app.options import AppOptions, parse_command
 from coil_lab.app.recorder import Recorder
 from coil_lab.app.view import ViewPainter
 from coil_lab.env import EnvConfig
+from coil_lab.env.worlds import WORLD_TRACKS, WORLDS, world_config
 from coil_lab.errors import UserError
+from coil_lab.tracks import Track, load_track, track_sets
 from coil_lab.ui import settings, text
+from coil_lab.ui.camera import Camera
 from coil_lab.ui.palette import COLOURS, driver_colour
+from coil_lab.ui.theme import gui_theme
 
 MODES = ("watch", "drive", "compare")
 RESTART_AFTER_S = {"crashed": 2.5, "finished": 1.5, "timeout": 1.0}  # simulated seconds of coasting, then reset
@@ -53,9 +58,6 @@ UI_STEPS = (0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.4, 1.6, 1.8, 2.0, 2.5)
 
 def default_track(config) -> str:
     """A test track (unseen in training, as in the paper's Table 2) of ``config``'s world."""
-    from coil_lab.env.worlds import WORLD_TRACKS
-    from coil_lab.tracks import track_sets
-
     if config.world == "classic":
         return "monza"
     names = track_sets().get(WORLD_TRACKS.get(config.world, ("train", "test"))[1]) or ["monza"]
@@ -112,7 +114,6 @@ class App(Actions):
         self.config = self._world(o, track)
         self.track = track if track is not None else self._load_track(default_track(self.config))
         self.clock = SimClock(self.config.sim.control_dt, o.time_warp or self.mode_rate(o.mode))
-        from coil_lab.ui.camera import Camera
 
         self.camera = Camera(o.size, o.zoom or 40.0)
         self.camera.follow = o.follow
@@ -139,7 +140,6 @@ class App(Actions):
         self.joysticks: dict = {}
         self.toasts: list[list] = []
         self.recorder: Recorder | None = None
-        from coil_lab.app.my_laps import MyLaps
 
         self.my_laps = MyLaps(self)  # your laps as demonstrations, your clone, Learn mode (K, B, F4)
         self._writers: list = []  # GIFs being written in the background
@@ -193,17 +193,14 @@ class App(Actions):
     def loading(self, message: str, step: int = 0, steps: int = 0) -> None:
         """The loading screen while the app starts or loads drivers (nothing headless)."""
         if not self.headless and pygame.display.get_surface() is not None and getattr(self, "frames", 0) == 0:
-            from coil_lab.app import loading
-
             loading.show(self.screen, message, step, steps)
 
     def _make_sidebar(self, visible: bool) -> None:
         if self.headless:
             return
-        import pygame_gui
+        import pygame_gui  # noqa: PLC0415 - heavy: pygame_gui
 
-        from coil_lab.app.sidebar import Sidebar
-        from coil_lab.ui.theme import gui_theme
+        from coil_lab.app.sidebar import Sidebar  # noqa: PLC0415 - heavy: pygame_gui
 
         text.set_scale(self.ui_scale_for(self.screen.get_size()))
         self._theme_scale = text.get_scale()
@@ -218,8 +215,6 @@ class App(Actions):
         return DRIVE_WARP if mode == "drive" else paper_rate(self.config.sim.paper_clock)
 
     def _load_track(self, spec):
-        from coil_lab.tracks import Track, load_track
-
         return spec if isinstance(spec, Track) else load_track(str(spec))
 
     def _world(self, o, track) -> EnvConfig:
@@ -235,7 +230,6 @@ class App(Actions):
                 world = model_world(choice)
                 if world is not None:
                     return world
-        from coil_lab.env.worlds import WORLDS, world_config
 
         name = (getattr(track, "metadata", None) or {}).get("world")
         return world_config(name) if name in WORLDS else EnvConfig()

@@ -17,10 +17,13 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+from coil_lab.agents.influence import has_guide_input
 from coil_lab.agents.listening import CornerMap, ListeningMeter
+from coil_lab.app.class_board import SHARED, YOURS
 from coil_lab.app.drivers import DriverChoice, check_fits, guide_driver, reported_suggestions
 from coil_lab.app.human import HumanDriver
 from coil_lab.env.cone_track import ConeTrackEnv
+from coil_lab.guides import DEFAULT_GUIDE
 from coil_lab.seeding import derive_seed
 
 CRASH_TEXT = {"cone": "touched a cone", "off_track": "left the track"}
@@ -59,10 +62,9 @@ class CarRun:
         self.human = HumanDriver(sim.car.max_steer_deg, control_dt=sim.control_dt)
         self.agent = self.choice.driver
         self.human_driving = self.choice.is_human
-        from coil_lab.agents.influence import has_guide_input
 
         self.has_guide_input = has_guide_input(self.agent)  # a COIL model: the listening map can show influence
-        names = guides or self.choice.guide_names or ["centre"]
+        names = guides or self.choice.guide_names or [DEFAULT_GUIDE]
         self.guides = [(n, guide_driver(n)) for n in names]
         self.corners = CornerMap(track)
         self.history: deque[StepRecord] = deque(maxlen=history)
@@ -177,8 +179,6 @@ class CarRun:
     def lap_driver(self) -> str:
         """Who drove the lap under way (or the one just finished): "you" for all of it, "shared" when you and
         the driver both did, else the driver's label."""
-        from coil_lab.app.class_board import SHARED, YOURS
-
         you, driver = self.lap_steps["you"], self.lap_steps["driver"]
         if you and not driver:
             return YOURS
@@ -188,14 +188,10 @@ class CarRun:
 
     @property
     def your_laps(self) -> int:
-        from coil_lab.app.class_board import YOURS
-
         return sum(1 for r in self.lap_records if r["result"] == "lap" and r["driver"] == YOURS)
 
     @property
     def shared_laps(self) -> int:
-        from coil_lab.app.class_board import SHARED
-
         return sum(1 for r in self.lap_records if r["result"] == "lap" and r["driver"] == SHARED)
 
     def _lap_record(self, result: str, seconds: float) -> dict:

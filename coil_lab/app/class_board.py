@@ -25,11 +25,15 @@ from __future__ import annotations
 import csv
 import getpass
 import io
+import json
 import math
 import os
 import re
 import time
 from pathlib import Path
+
+from coil_lab.fileio import atomic_write_text, csv_cell, output_problem, read_small_json
+from coil_lab.ui.settings import config_dir
 
 FORMAT = "coil-lab class leaderboard"
 KEEP = 20  # entries kept a track
@@ -38,8 +42,6 @@ _NAME = re.compile(r"^[^\x00-\x1f\x7f]{1,40}$")
 
 
 def board_path() -> Path:
-    from coil_lab.ui.settings import config_dir
-
     return config_dir() / "leaderboard.json"
 
 
@@ -79,8 +81,6 @@ class Board:
         self._load()
 
     def _load(self) -> None:
-        from coil_lab.fileio import read_small_json
-
         if not self.path.exists() and not self.path.is_symlink():
             return
         try:
@@ -159,10 +159,6 @@ class Board:
         return n
 
     def save(self) -> None:
-        import json
-
-        from coil_lab.fileio import atomic_write_text
-
         if self.broken and self.path.exists():  # the file we could not read is kept, not overwritten
             os.replace(self.path, self.path.with_name(self.path.name + ".bad"))
             self.broken = False
@@ -172,8 +168,6 @@ class Board:
 
     def csv(self) -> str:
         """The board as CSV: track, place, name, lap time, date."""
-        from coil_lab.fileio import csv_cell
-
         out = io.StringIO()
         w = csv.writer(out, lineterminator="\n")
         w.writerow(["track", "place", "name", "lap_time_s", "date"])
@@ -191,8 +185,6 @@ DRIVE_COLUMNS = ["student", "track", "episode", "lap", "driver", "result", "lap_
 def drives_csv(rows: list[dict], student: str) -> str:
     """CSV of a student's laps and crashes (:attr:`coil_lab.app.car_run.CarRun.lap_records` rows that they
     drove all or part of): one row a lap or crash, the lap time and Ω1–Ω3 summed over that lap."""
-    from coil_lab.fileio import csv_cell
-
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     w.writerow(DRIVE_COLUMNS)
@@ -206,8 +198,6 @@ def drives_csv(rows: list[dict], student: str) -> str:
 
 def write_drives(path, rows: list[dict], student: str) -> Path:
     """Write :func:`drives_csv` to ``path`` atomically; an OSError (one line) when the path cannot be written."""
-    from coil_lab.fileio import atomic_write_text, output_problem
-
     path = Path(path)
     problem = output_problem(path)
     if problem:

@@ -30,7 +30,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coil_lab.agents.modelfile import ModelFileError, trained_config
+from coil_lab.agents import load_policy
+from coil_lab.agents.modelfile import ModelFileError, check_world, trained_config
+from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
 from coil_lab.tracks.library import PROJECT_ROOT
 
 # Short name -> (kind, candidate specs tried in order).
@@ -73,7 +75,7 @@ def menu_label(spec: str) -> str:
         return "You"
     if low in SHORT:
         kind = SHORT[low][0]
-        return KIND_NAMES.get(kind) or guide_label("centre")
+        return KIND_NAMES.get(kind) or guide_label(DEFAULT_GUIDE)
     if low.startswith("guide:"):
         return guide_label(spec.split(":", 1)[1])
     return Path(spec.split(":", 1)[-1]).name
@@ -133,8 +135,6 @@ def with_subject(subject: str, message: str) -> str:
 
 def guide_driver(spec: str):
     """A guide from a spec (``centre``, ``racing``, ``noisy:0.2:0`` ...)."""
-    from coil_lab.guides import guide_from_spec
-
     return guide_from_spec(spec)
 
 
@@ -182,7 +182,7 @@ def loaded_choice(text: str, driver, short_kind: str | None = None) -> DriverCho
     _wrap_guides(driver)
     kind = short_kind or kind_of(driver, text)
     if kind == "guide":
-        guide = text.split(":", 1)[1] if ":" in text else "centre"
+        guide = text.split(":", 1)[1] if ":" in text else DEFAULT_GUIDE
         return DriverChoice(text, guide_label(guide), driver, kind="guide", guide=guide,
                             guide_names=_guide_names(driver))
     name = KIND_NAMES.get(kind, "Model")
@@ -196,14 +196,14 @@ def fallback_choice(text: str, who: str, why: str, kind: str | None = None) -> D
     key = Path(text.split(":", 1)[-1]).name
     if who not in why and text not in why and not (key and key in why):
         why = f"{who}: {why}"
-    return DriverChoice(text, guide_label("centre"), guide_driver("centre"), kind="guide", guide="centre",
-                        note=f"{why}. The centre guide drives instead.", guide_names=["centre"])
+    return DriverChoice(text, guide_label(DEFAULT_GUIDE), guide_driver(DEFAULT_GUIDE), kind="guide",
+                        guide=DEFAULT_GUIDE, note=f"{why}. The centre guide drives instead.",
+                        guide_names=[DEFAULT_GUIDE])
 
 
 def _load(spec: str):
     if spec.startswith("guide:"):
         return guide_driver(spec.split(":", 1)[1])
-    from coil_lab.agents import load_policy
 
     return load_policy(spec)
 
@@ -223,8 +223,6 @@ def check_fits(choice: DriverChoice, env) -> DriverChoice:
     if not meta:
         return choice
     try:
-        from coil_lab.agents.modelfile import check_world
-
         check_world(meta, env)
     except Exception as exc:  # noqa: BLE001 - a mismatch becomes an on-screen note
         return fallback_choice(choice.spec, choice.label, str(exc))
@@ -272,7 +270,7 @@ def _wrap_guides(driver) -> None:
 
 def _guide_names(driver) -> list[str]:
     """The guides a driver listens to (a COIL model's layout), else the centre guide."""
-    return _guide_specs(driver) or ["centre"]
+    return _guide_specs(driver) or [DEFAULT_GUIDE]
 
 
 def reported_suggestions(driver) -> list[tuple[str, float]] | None:

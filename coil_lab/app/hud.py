@@ -10,6 +10,7 @@ import pygame
 
 from coil_lab.app.car_run import CRASH_TEXT
 from coil_lab.app.clock import warp_label
+from coil_lab.app.quitting import lap_credit
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
@@ -205,7 +206,6 @@ def draw_class_board(surf: pygame.Surface, pos, board, run, name: str) -> pygame
         text.blit(surf, label, (x, y), 13, colour, bold=mine)
         text.blit(surf, value, (right, y), 13, colour, bold=mine, anchor="topright")
         y += row_h
-    from coil_lab.app.quitting import lap_credit
 
     text.blit(surf, f"this drive: {lap_credit(run)}", (x, y), 12, COLOURS["muted"])
     return rect

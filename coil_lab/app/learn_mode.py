@@ -21,12 +21,15 @@ import os
 import signal
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pygame
 
 from coil_lab.agents.learner import LearnerHandle
 from coil_lab.app import learn_view as lv
+from coil_lab.app.app import auto_scale, fit_to_screen
 from coil_lab.app.live_car import LiveCar
+from coil_lab.tracks import load_track
 from coil_lab.ui import text
 from coil_lab.ui.palette import COLOURS, driver_colour
 
@@ -53,8 +56,6 @@ class LearnApp:
     """The Learn mode window and its loop (``frame(dt)`` is one frame, for tests and benchmarks)."""
 
     def __init__(self, options: LearnOptions) -> None:
-        from coil_lab.tracks import load_track
-
         self.options = o = options
         self.track = load_track(o.track)  # a ValueError (one line) before any learner starts
         pygame.font.init()
@@ -67,12 +68,10 @@ class LearnApp:
             os.environ.setdefault("SDL_FRAMEBUFFER_ACCELERATION", "0")
             pygame.display.init()
             pygame.display.set_caption("COIL Lab: Learn — RL and COIL training, live")
-            from coil_lab.app.app import fit_to_screen
 
             size = fit_to_screen(o.size) if o.fit_screen else tuple(o.size)
             flags = pygame.FULLSCREEN if o.fullscreen else pygame.RESIZABLE
             self.screen = pygame.display.set_mode((0, 0) if o.fullscreen else size, flags)
-        from coil_lab.app.app import auto_scale
 
         text.set_scale(auto_scale(self.screen.get_size()) * float(o.ui_scale or 1.0))
         self.warp = float(o.time_warp or 2.0)
@@ -125,8 +124,6 @@ class LearnApp:
 
     def restart_with_seed(self) -> None:
         """Every learner again with the next seed, into ``OUT/seed<N>/``."""
-        from pathlib import Path
-
         self.end_learners()
         self.seed_offset += 1
         specs = []
@@ -424,8 +421,6 @@ class LearnApp:
         if name is None:
             return None
         if name not in self._practice_tracks:
-            from coil_lab.tracks import load_track
-
             try:
                 self._practice_tracks[name] = load_track(name)
             except (ValueError, OSError):

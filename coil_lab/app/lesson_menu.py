@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pygame
 
+from coil_lab.lessons import LESSONS, get_lesson
+from coil_lab.lessons.readme import lesson_text
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
@@ -78,14 +80,9 @@ class LessonMenu:
     # ------------------------------------------------------------------ what it shows
     @staticmethod
     def lessons():
-        from coil_lab.lessons import LESSONS
-
         return LESSONS
 
     def text_of(self, n: int):
-        from coil_lab.lessons import get_lesson
-        from coil_lab.lessons.readme import lesson_text
-
         if n not in self._text:
             self._text[n] = lesson_text(get_lesson(n))
         return self._text[n]
@@ -143,8 +140,6 @@ class LessonMenu:
     def run(self, app, argv: list[str]) -> None:
         """Run a step's command: in the app when it is an app command, else beside it."""
         if argv[:1] == ["lesson"] and len(argv) == 2 and argv[1].isdigit():
-            from coil_lab.lessons import get_lesson
-
             lesson = get_lesson(int(argv[1]))
             if lesson.app:
                 self._in_app(app, lesson.app_command(), int(argv[1]))
@@ -216,7 +211,6 @@ class LessonMenu:
                             f"{mark}{lesson.number}. {lesson.title}  ({lesson.minutes})"))
                 para(lesson.summary, 12, body if on else muted, indent="      ")
             return out
-        from coil_lab.lessons import get_lesson
 
         lesson, words = get_lesson(self.lesson), self.text_of(self.lesson)
         out.append((18, title, True, f"Lesson {lesson.number}: {lesson.title}"))
@@ -266,7 +260,6 @@ class LessonMenu:
         """"Lesson N: title (F3)" at the top of the free area while the app is set up for a lesson."""
         if self.current is None or self.visible:
             return
-        from coil_lab.lessons import get_lesson
 
         label = f"Lesson {self.current}: {get_lesson(self.current).title}  (F3: its steps)"
         s = text.render(label, 12, COLOURS["title"], True)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 import pygame
 
+from coil_lab.agents.influence import InfluenceProbe
 from coil_lab.agents.listening import TOLERANCE_DEG
 from coil_lab.app.car_run import HUMAN_STEP
 from coil_lab.ui import draw, text
@@ -138,8 +139,6 @@ class ListeningMap:
         idx = [i for i, x in enumerate(inputs) if x is not None]
         if idx and run.agent is not None:
             if self._probe is None or self._probe.driver is not run.agent:
-                from coil_lab.agents.influence import InfluenceProbe
-
                 self._probe = InfluenceProbe(run.agent)
             _, sens, _ = self._probe.measure_many(np.stack([inputs[i] for i in idx]))
             values[idx] = np.abs(sens).max(axis=1)

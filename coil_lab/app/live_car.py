@@ -21,6 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.drivers import ModelDriver
+from coil_lab.agents.influence import InfluenceProbe, has_guide_input
+from coil_lab.agents.modelfile import layout_of
+from coil_lab.agents.numpy_actor import NumpyActor
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.drivers import DriverChoice
 from coil_lab.env import EnvConfig
@@ -63,11 +67,6 @@ class LiveCar:
         return self.run is not None
 
     def _build(self, meta: dict) -> None:
-        from coil_lab.agents.drivers import ModelDriver
-        from coil_lab.agents.influence import InfluenceProbe, has_guide_input
-        from coil_lab.agents.modelfile import layout_of
-        from coil_lab.agents.numpy_actor import NumpyActor
-
         path = Path(self.handle.spec["out"] + ".zip")
         pk = (meta.get("hyperparameters") or {}).get("policy_kwargs") or {}
         action = meta["action"]

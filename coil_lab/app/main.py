@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 NO_DISPLAY = """\
 COIL Lab: no display found ({why}), so the desktop app cannot open a window.
@@ -32,7 +33,7 @@ def display_problem() -> str | None:
     if not driver and sys.platform.startswith("linux") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         return "neither DISPLAY nor WAYLAND_DISPLAY is set"
-    import pygame
+    import pygame  # noqa: PLC0415 - heavy: pygame
 
     try:
         pygame.display.init()
@@ -43,7 +44,7 @@ def display_problem() -> str | None:
 
 def run_app(options=None, max_frames: int | None = None) -> int:
     """Open the app with ``options`` (an :class:`~coil_lab.app.app.AppOptions`); 0 when closed, 1 without a display."""
-    from coil_lab.app.app import App, AppOptions
+    from coil_lab.app.app import App, AppOptions  # noqa: PLC0415 - heavy: pygame
 
     why = display_problem()
     if why is not None:
@@ -57,7 +58,7 @@ def run_default(max_frames: int | None = None, **window) -> int:
     """``python main.py``: the shipped COIL driver laps a test track of its world (unseen in training), the
     guide's suggestion drawn beside its steering. ``window``: AppOptions' size, ui_scale, fullscreen,
     fit_screen (default: a window that fits the screen)."""
-    from coil_lab.app.app import AppOptions
+    from coil_lab.app.app import AppOptions  # noqa: PLC0415 - heavy: pygame
 
     window.setdefault("fit_screen", "size" not in window)
     return run_app(AppOptions(mode="watch", drivers=["coil"], track=None, **window), max_frames)
@@ -84,10 +85,9 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
     a driver could not be loaded: a recording must show the driver asked for.
     """
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    from dataclasses import replace
 
-    from coil_lab.app.app import App
-    from coil_lab.app.recorder import Recorder
+    from coil_lab.app.app import App  # noqa: PLC0415 - heavy: pygame
+    from coil_lab.app.recorder import Recorder  # noqa: PLC0415 - heavy: pygame
 
     kind = str(path).lower().rsplit(".", 1)[-1]
     fps = float(fps or (20.0 if kind == "gif" else 30.0))
@@ -106,7 +106,7 @@ def record(options, path, frames: int | None = None, seconds: float | None = Non
     try:
         _record_frames(app, frames, fps, until_lap)
         if screenshot:
-            from coil_lab.app.recorder import save_png
+            from coil_lab.app.recorder import save_png  # noqa: PLC0415 - heavy: pygame
 
             save_png(app.screen, screenshot)
         app.recorder = None
@@ -126,10 +126,9 @@ def screenshot(options, path, frames: int | None = None, fps: float = 30.0) -> d
     """Draw the app's view off-screen for ``frames`` frames (default 2 s) and save the last as a PNG at
     ``path``; needs no display (``watch ... --screenshot out.png`` without ``--record``)."""
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    from dataclasses import replace
 
-    from coil_lab.app.app import App
-    from coil_lab.app.recorder import save_png
+    from coil_lab.app.app import App  # noqa: PLC0415 - heavy: pygame
+    from coil_lab.app.recorder import save_png  # noqa: PLC0415 - heavy: pygame
 
     options = replace(options, headless=True, fixed_dt=1.0 / fps, remember=False)
     app = App(options)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from coil_lab.argtypes import positive_float, positive_int, seed
 from coil_lab.errors import UserError
 from coil_lab.tracks import TrackError, load_track
+from coil_lab.ui.settings import UI_SCALE_RANGE
 
 
 @dataclass
@@ -150,8 +151,6 @@ def options_from_args(args) -> AppOptions:
 
 
 def _ui_scale(value):
-    from coil_lab.ui.settings import UI_SCALE_RANGE  # the one range: the saved setting's too
-
     lo, hi = UI_SCALE_RANGE
     if value is not None and not lo <= value <= hi:
         raise UserError(f"--ui-scale {value:g}: expected a factor from {lo:g} to {hi:g}")

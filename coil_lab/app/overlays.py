@@ -22,7 +22,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pygame
 
+from coil_lab.guides.centre import MidpointCache, centre_path
 from coil_lab.ui import draw, text
 from coil_lab.ui.car import drawn_size, front_axle
 from coil_lab.ui.palette import COLOURS, guide_colour
@@ -125,8 +127,6 @@ class OverlayRenderer:
 
     def _centre_geometry(self, run):
         """The centre guide's path and each guide's target point, in world metres; computed once per step."""
-        from coil_lab.guides.centre import MidpointCache, centre_path
-
         p = run.info["perception"]
         key = (id(run), id(p))
         if self._centre_key == key:
@@ -175,8 +175,6 @@ class OverlayRenderer:
 
     def needle_boxes(self, cam, run, pose) -> list:
         """Screen rectangles the needles of ``run`` will cover (car labels keep out of them)."""
-        import pygame
-
         if not self.on("needles"):
             return []
         rec, car, h = run.last, run.config.sim.car, pose[2]

@@ -23,6 +23,7 @@ import zlib
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pygame
 
 GIF_MAX_BYTES = 9_500_000  # a recording's GIF stays under 10 MB (a lap of the app at its default size)
@@ -92,7 +93,7 @@ def save_png(surface: pygame.Surface, path: str | os.PathLike) -> Path:
 
 def mp4_available() -> bool:
     try:
-        import imageio_ffmpeg  # noqa: F401  (only whether it is there)
+        import imageio_ffmpeg  # noqa: F401, PLC0415 - optional: may be missing (only whether it is there)
     except ImportError:
         return False
     return True
@@ -156,11 +157,10 @@ class Recorder:
             self._gif.append(zlib.compress(raw, 1))
         else:
             if self._writer is None:
-                import imageio.v2 as iio
+                import imageio.v2 as iio  # noqa: PLC0415 - heavy: imageio
 
                 self._writer = iio.get_writer(str(self._tmp), format="FFMPEG", fps=self.fps, codec="libx264",
                                               quality=MP4_QUALITY, macro_block_size=2, pixelformat="yuv420p")
-            import numpy as np
 
             self._writer.append_data(np.frombuffer(raw, np.uint8).reshape(self._size[1], self._size[0], 3))
         self.frames += 1
@@ -218,14 +218,14 @@ class Recorder:
 
     # -------------------------------------------------------------- fitting a GIF to its budget
     def _rgb(self, i: int):
-        from PIL import Image
+        from PIL import Image  # noqa: PLC0415 - heavy: PIL
 
         return Image.frombytes("RGB", self._size, zlib.decompress(self._gif[i]))
 
     def _palette(self):
         """One palette of ``colours`` colours for the whole recording, from frames spread over it (index 255:
         unchanged)."""
-        from PIL import Image
+        from PIL import Image  # noqa: PLC0415 - heavy: PIL
 
         n = len(self._gif)
         picks = sorted({int(round(k * (n - 1) / 7)) for k in range(8)}) if n > 1 else [0]
@@ -243,8 +243,7 @@ class Recorder:
 
     def _indexed(self, keep, size, palette):
         """The kept frames as palette images, each pixel that did not change since the last one transparent."""
-        import numpy as np
-        from PIL import Image
+        from PIL import Image  # noqa: PLC0415 - heavy: PIL
 
         prev = None
         colours = palette.getpalette()

@@ -18,6 +18,8 @@ from pygame_gui.elements import UIButton, UICheckBox, UIDropDownMenu, UILabel, U
 from coil_lab.app.clock import TIME_WARPS, warp_label
 from coil_lab.app.drivers import MENU, menu_label
 from coil_lab.app.overlays import LAYERS
+from coil_lab.tracks import track_names, track_sets, tracks_dir
+from coil_lab.tracks.library import PROJECT_ROOT
 from coil_lab.ui import text
 from coil_lab.ui.dialogs import open_file_dialog
 
@@ -29,8 +31,6 @@ MODE_TIPS = {"watch": "watch a driver; steer to take over", "drive": "drive the 
 
 def track_menu() -> list[tuple[str, str]]:
     """Shipped tracks by set, then the user's own tracks (labelled so), then a random one and a file."""
-    from coil_lab.tracks import track_names, track_sets
-
     sets = track_sets()
     shipped = {n: k for k, names in sets.items() for n in names}
     out = []
@@ -310,9 +310,6 @@ class Sidebar:
 
     def open_file(self, purpose: str) -> None:
         """A file dialog listing only model files or only track files (the app waits while it is open)."""
-        from coil_lab.tracks import tracks_dir
-        from coil_lab.tracks.library import PROJECT_ROOT
-
         if self.file_dialog is not None:
             self.file_dialog.kill()
         start = PROJECT_ROOT / "models" if purpose == "model" else tracks_dir()

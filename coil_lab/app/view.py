@@ -3,6 +3,7 @@ their labels) and then the panels, placed by :mod:`coil_lab.app.layout` so the c
 
 from __future__ import annotations
 
+import numpy as np
 import pygame
 
 from coil_lab.app import layout
@@ -29,7 +30,7 @@ from coil_lab.app.overlays import LAYERS, OverlayRenderer
 from coil_lab.app.quitting import draw_question
 from coil_lab.app.wheel import board as class_board
 from coil_lab.sim import LEFT
-from coil_lab.ui import draw, text
+from coil_lab.ui import draw, settings, text
 from coil_lab.ui.car import draw_car
 from coil_lab.ui.palette import COLOURS
 from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
@@ -229,7 +230,6 @@ class ViewPainter:
     def _draw_notes(self, app, view) -> None:
         """Passing messages (saved files, speed, notes), stacked upwards from the bottom of the free area."""
         free = self.plan.free
-        from coil_lab.ui import settings
 
         for problem in settings.take_problems():  # a bad settings.json: the default is in use, and it says so
             app.toast(problem, COLOURS["warn"], 12.0)
@@ -259,8 +259,6 @@ class ViewPainter:
 
 
 def _seen(run):
-    import numpy as np
-
     seen = np.zeros(len(run.world.cone_positions), dtype=bool)
     detected = run.info["perception"].detected
     if len(detected):

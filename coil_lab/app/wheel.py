@@ -47,7 +47,7 @@ def mouse_input(app) -> float | None:
 
 def _gauge(app) -> tuple[int, int]:
     """(the middle, the distance to full lock) of mouse steering, in view pixels."""
-    from coil_lab.ui import text
+    from coil_lab.ui import text  # noqa: PLC0415 - heavy: pygame
 
     free = app.painter.plan.free
     width = free.width if free.width else app.view_rect.width
@@ -124,7 +124,7 @@ def _on_board(app, run, record) -> None:
 def drive_summary(app) -> str | None:
     """The line the terminal gets when the app closes after you drove: whose laps they were, your best, the
     crashes of laps you drove, the class leaderboard place (None when you never had the wheel)."""
-    from coil_lab.app.quitting import lap_credit
+    from coil_lab.app.quitting import lap_credit  # noqa: PLC0415 - heavy: pygame
 
     parts = []
     for run in app.runs:
@@ -149,9 +149,9 @@ def draw_mouse_gauge(app, view) -> None:
     lock at its ends, and where the pointer steers now (so a student sees where "straight" is)."""
     if not app.mouse_steering:
         return
-    import pygame
+    import pygame  # noqa: PLC0415 - heavy: pygame
 
-    from coil_lab.ui import text
+    from coil_lab.ui import text  # noqa: PLC0415 - heavy: pygame
 
     free = app.painter.plan.free
     middle, half = _gauge(app)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coil_lab.app.main import record, run_app, screenshot, summary_line
 from coil_lab.app.options import add_commands, options_from_args
 from coil_lab.cli.args import check_output_file
 from coil_lab.errors import UserError
@@ -25,8 +26,6 @@ def register(sub) -> None:
 def cmd_app(args) -> int:
     options = options_from_args(args)
     if getattr(args, "record", None):
-        from coil_lab.app.main import record, summary_line
-
         if not str(args.record).lower().endswith((".gif", ".mp4")):
             raise UserError(f"--record {args.record}: the file must end in .gif or .mp4")
         check_output_file(args.record, "--record")  # before the first frame
@@ -44,7 +43,6 @@ def cmd_app(args) -> int:
         print(summary_line(summary))
         return 0
     if getattr(args, "screenshot", None):  # a screenshot alone: drawn off-screen, no display needed
-        from coil_lab.app.main import screenshot
 
         check_output_file(args.screenshot, "--screenshot")
         try:
@@ -54,6 +52,5 @@ def cmd_app(args) -> int:
         print(f"wrote {shot['path']}: the app's window ({shot['size'][0]}x{shot['size'][1]}) after "
               f"{shot['frames']} frames")
         return 0
-    from coil_lab.app.main import run_app
 
     return run_app(options, args.frames)

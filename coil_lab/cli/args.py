@@ -17,6 +17,8 @@ import tempfile
 from pathlib import Path
 
 from coil_lab.agents import hyperparams
+from coil_lab.agents.bc import MAX_TREES
+from coil_lab.agents.training import TrainConfig
 from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_float, positive_int, seed, track_spec
 from coil_lab.errors import UserError
 from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
@@ -172,8 +174,6 @@ def check_train_args(args) -> None:
 
     need(0 <= args.seed <= MAX_SEED, f"--seed {args.seed}: a seed is an integer 0..{MAX_SEED}")
     if args.method == "bc":
-        from coil_lab.agents.bc import MAX_TREES
-
         need(1 <= args.trees <= MAX_TREES, f"--trees {args.trees}: 1 to {MAX_TREES} trees (the most a BC model "
                                            "file may hold)")
         need(args.min_samples_leaf >= 1, f"--min-samples-leaf {args.min_samples_leaf}: at least 1")
@@ -211,11 +211,8 @@ def check_train_args(args) -> None:
 
 def config_from_args(args):
     """The :class:`TrainConfig` of ``train``'s parsed arguments (``learn`` builds its learners' with it too)."""
-    from coil_lab.agents.training import TrainConfig
-
-    guides = args.guides if args.guides is not None else ("" if args.method == "ppo" else "centre")
-    return TrainConfig(
-        method=args.method, guides=tuple(g for g in guides.split(",")), steps=args.steps, seed=args.seed,
+    return TrainConfig(  # no --guides: none for RL, DEFAULT_GUIDE for a guided method (normalise decides)
+        method=args.method, guides=tuple((args.guides or "").split(",")), steps=args.steps, seed=args.seed,
         n_envs=args.n_envs, preset=args.preset, algo=args.algo, tracks=args.tracks,
         eval_tracks=None if args.eval_tracks in ("none", "") else args.eval_tracks,
         checkpoint_every=args.checkpoint_every, best_window=args.best_window,

@@ -7,9 +7,16 @@ from __future__ import annotations
 
 import sys
 
+import gymnasium as gym
+
+import coil_lab  # noqa: F401
+from coil_lab.agents.rollout import rollout
 from coil_lab.app.options import window_options
 from coil_lab.cli.args import check_output_file, positive_int, track_spec
 from coil_lab.errors import UserError
+from coil_lab.fileio import safe_filename
+from coil_lab.guides.centre import CentreGuide
+from coil_lab.tracks import TrackError, resolve_tracks
 
 
 def register(sub) -> None:
@@ -24,24 +31,16 @@ def register(sub) -> None:
 def frame_path(prefix: str, track_name: str) -> str:
     """``--frame PREFIX``'s file for a track: the prefix, then the track's name made a safe file name
     (a name is data: ``../../x`` or ``/etc/x`` become ``x`` and ``etc_x``, inside the prefix's folder)."""
-    from coil_lab.fileio import safe_filename
-
     return f"{prefix}{safe_filename(track_name, 'track')}.png"
 
 
 def drive(track, laps: int = 3, frame: str | None = None) -> dict:
-    import gymnasium as gym
-
-    import coil_lab  # noqa: F401
-    from coil_lab.agents.rollout import rollout
-    from coil_lab.guides.centre import CentreGuide
-
     env = gym.make("CoilLab/ConeTrack-v1", tracks=[track], laps=laps,
                    render_mode="rgb_array" if frame else None)
     ep = rollout(env, CentreGuide(), seed=0)
     info, ret = ep.info, ep.reward
     if frame:
-        import pygame
+        import pygame  # noqa: PLC0415 - heavy: pygame
 
         image = env.render()
         pygame.image.save(pygame.surfarray.make_surface(image.transpose(1, 0, 2)), frame_path(frame, track.name))
@@ -51,8 +50,6 @@ def drive(track, laps: int = 3, frame: str | None = None) -> dict:
 
 
 def cmd_demo(args) -> int:
-    from coil_lab.tracks import TrackError, resolve_tracks
-
     try:
         tracks = resolve_tracks(args.track)
     except TrackError as exc:
@@ -72,7 +69,7 @@ def default_demo(args=None) -> int:
     """``python main.py`` (with the window options, ``--size`` and the rest, or none): the desktop app when
     there is one, else a headless drive."""
     try:
-        from coil_lab.app.main import run_default  # the desktop app
+        from coil_lab.app.main import run_default  # noqa: PLC0415 - optional: may be missing; the desktop app
     except ImportError:
         run_default = None
     if run_default is not None:

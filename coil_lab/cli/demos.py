@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from coil_lab.agents.bc import collect_demos, save_demos
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
 from coil_lab.errors import UserError
+from coil_lab.guides import DEFAULT_GUIDE
+from coil_lab.tracks import TrackError
 
 
 def register(sub) -> None:
     p = sub.add_parser("demos", help="record a guide's demonstrations (observation, action pairs) for BC")
-    p.add_argument("--guide", default="centre", help="guide spec (centre, racing, noisy:0.1, bc:PATH, ...)")
+    p.add_argument("--guide", default=DEFAULT_GUIDE, help="guide spec (centre, racing, noisy:0.1, bc:PATH, ...)")
     p.add_argument("--tracks", type=track_spec, default="train",
                    help="track set, names or files (default: the 7 training tracks)")
     p.add_argument("--laps", type=positive_int, default=3)
@@ -18,9 +21,6 @@ def register(sub) -> None:
 
 
 def cmd_demos(args) -> int:
-    from coil_lab.agents.bc import collect_demos, save_demos
-    from coil_lab.tracks import TrackError
-
     if args.laps < 1:
         raise UserError(f"--laps must be at least 1, got {args.laps}")
     output = args.output if str(args.output).endswith(".npz") else str(args.output) + ".npz"

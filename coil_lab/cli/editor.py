@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+from coil_lab.cli.args import check_output_file
 from coil_lab.errors import UserError
+from coil_lab.tracks import track_names, tracks_dir
+from track_editor import run_editor
 
 
 def register(sub) -> None:
@@ -24,7 +28,6 @@ def resolve_track_path(track: str | None) -> str | None:
     path = Path(track)
     if path.exists():
         return str(path)
-    from coil_lab.tracks import track_names, tracks_dir
 
     candidate = tracks_dir() / f"{track}.json"
     if candidate.exists():
@@ -44,13 +47,9 @@ def cmd_editor(args) -> int:
         size = (w, h)
     path = resolve_track_path(args.track)
     if args.screenshot:
-        from coil_lab.cli.args import check_output_file
-
         check_output_file(args.screenshot, "--screenshot")
-        import os
 
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    from track_editor import run_editor
 
     return run_editor(path, size=size, screenshot=args.screenshot, driver=args.driver,
                       fullscreen=bool(getattr(args, "fullscreen", False)))

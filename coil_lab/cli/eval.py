@@ -11,8 +11,13 @@ from __future__ import annotations
 import argparse
 import json
 
+from coil_lab.agents.evaluate import evaluate
+from coil_lab.agents.guide_input import parse_guide_input, parse_guide_inputs
+from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
 from coil_lab.errors import UserError
+from coil_lab.fileio import atomic_write_text
+from coil_lab.tracks import TrackError
 
 
 def register(sub) -> None:
@@ -37,8 +42,6 @@ def register(sub) -> None:
 
 def guide_inputs(text: str) -> list[str]:
     """``--guide-input``'s argparse type: the canonical specs, in order."""
-    from coil_lab.agents.guide_input import parse_guide_inputs
-
     try:
         return [g.spec for g in parse_guide_inputs(text)]
     except ValueError as exc:
@@ -125,8 +128,6 @@ def listening_line(result: dict) -> str:
 
 def ablation_table(results: dict) -> str:
     """One table: each guide input's completion and mean reward per track and overall, beside the real input's."""
-    from coil_lab.agents.guide_input import parse_guide_input
-
     first = next(iter(results.values()))
     tracks = list(first["per_track"])
     real = results.get("real")
@@ -155,10 +156,6 @@ def _cell(summary: dict, records: list[dict]) -> str:
 
 
 def cmd_eval(args) -> int:
-    from coil_lab.agents.evaluate import evaluate
-    from coil_lab.agents.modelfile import ModelFileError
-    from coil_lab.tracks import TrackError
-
     if args.json:
         check_output_file(args.json, "--json")  # before the trials, not after
     specs = args.guide_input or ["real"]
@@ -175,8 +172,6 @@ def cmd_eval(args) -> int:
     if len(results) == 1:
         result = results[specs[0]]
         if specs[0] != "real":
-            from coil_lab.agents.guide_input import parse_guide_input
-
             print(f"guide input replaced at test time: {parse_guide_input(specs[0]).words}")
         print(format_table(result))
         print(listening_line(result))
@@ -184,8 +179,6 @@ def cmd_eval(args) -> int:
         print(ablation_table(results))
         result = {"policy": args.policy, "guide_inputs": list(results), "results": results}
     if args.json:
-        from coil_lab.fileio import atomic_write_text
-
         try:
             atomic_write_text(args.json, json.dumps(result, indent=1) + "\n")
         except OSError as exc:

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import sys
 
+from coil_lab.app.class_board import Board
 from coil_lab.errors import UserError
+from coil_lab.fileio import atomic_write_text
 
 
 def register(sub) -> None:
@@ -24,8 +26,6 @@ def register(sub) -> None:
 
 
 def cmd_leaderboard(args) -> int:
-    from coil_lab.app.class_board import Board
-
     board = Board()
     if board.problem:
         print(board.problem, file=sys.stderr)
@@ -34,8 +34,6 @@ def cmd_leaderboard(args) -> int:
     if args.track is not None:
         board.tracks = {k: v for k, v in board.tracks.items() if k == args.track}
     if args.csv:
-        from coil_lab.fileio import atomic_write_text
-
         try:
             atomic_write_text(args.csv, board.csv())
         except OSError as exc:

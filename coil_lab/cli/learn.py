@@ -16,6 +16,9 @@ import shlex
 import sys
 from pathlib import Path
 
+from coil_lab.agents.training import DEFAULTS, PRESETS, normalise
+from coil_lab.app.main import NO_DISPLAY, display_problem
+from coil_lab.app.options import add_window_options, window_options
 from coil_lab.cli.args import check_output_dir, check_train_args, config_from_args
 from coil_lab.errors import UserError
 
@@ -23,9 +26,6 @@ LEARN_METHODS = ("coil", "ppo", "bc-ppo", "jsrl", "residual")
 
 
 def register(sub) -> None:
-    from coil_lab.agents.training import DEFAULTS, PRESETS
-    from coil_lab.app.options import add_window_options
-
     p = sub.add_parser("learn", help="watch RL and COIL learn live, side by side: each trains in its own process "
                                      "while the app drives its newest policy on a test track")
     p.add_argument("--methods", default="coil,ppo",
@@ -56,8 +56,6 @@ def register(sub) -> None:
 def learner_specs(args) -> list[dict]:
     """One spec per method: its name, TrainConfig (as a dict), output and the command it equals; every
     argument checked (as ``train`` checks its own) before anything starts."""
-    from coil_lab.agents.training import DEFAULTS
-
     methods = [m.strip() for m in str(args.methods).split(",") if m.strip()]
     if not methods:
         raise UserError("--methods: name at least one learner, for example --methods coil,ppo")
@@ -86,7 +84,6 @@ def learner_specs(args) -> list[dict]:
         check_train_args(targs)
         try:
             config = config_from_args(targs)
-            from coil_lab.agents.training import normalise
 
             normalise(config)  # guides, tracks and hyperparameters checked here, not in the learner
         except (ValueError, FileNotFoundError) as exc:
@@ -99,10 +96,9 @@ def learner_specs(args) -> list[dict]:
 def cmd_learn(args) -> int:
     specs = learner_specs(args)
     if args.headless:
-        from coil_lab.agents.learner import run_headless
+        from coil_lab.agents.learner import run_headless  # noqa: PLC0415 - heavy: torch, stable_baselines3
 
         return run_headless(specs)
-    from coil_lab.app.main import NO_DISPLAY, display_problem
 
     why = display_problem()
     if why is not None:
@@ -110,8 +106,7 @@ def cmd_learn(args) -> int:
         print("Without a display, `python main.py learn --headless` trains the same learners and prints their "
               "progress.", file=sys.stderr)
         return 1
-    from coil_lab.app.learn_mode import LearnApp, LearnOptions
-    from coil_lab.app.options import window_options
+    from coil_lab.app.learn_mode import LearnApp, LearnOptions  # noqa: PLC0415 - heavy: torch, stable_baselines3
 
     try:
         window = window_options(args.size, args.ui_scale, args.fullscreen)

@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from coil_lab.cli.args import check_output_dir, positive_int, track_spec
 from coil_lab.errors import UserError
+from coil_lab.experiments.backends import make_backend
+from coil_lab.experiments.config import build_config
+from coil_lab.experiments.manifest import FAILED
+from coil_lab.experiments.report import build_report_data
+from coil_lab.experiments.sweep import run_sweep
 
 
 def register(sub) -> None:
@@ -39,12 +45,6 @@ def register(sub) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from coil_lab.experiments.backends import make_backend
-    from coil_lab.experiments.config import build_config
-    from coil_lab.experiments.manifest import FAILED
-    from coil_lab.experiments.report import build_report_data
-    from coil_lab.experiments.sweep import run_sweep
-
     overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "world", "guides", "trials", "laps",
                                                "train_tracks", "test_tracks", "methods")}
     check_output_dir(args.out, "--out")  # before any run starts
@@ -88,10 +88,6 @@ def _say_left_out(data: dict) -> None:
 
 
 def cmd_report(args) -> int:
-    from pathlib import Path
-
-    from coil_lab.experiments.report import build_report_data
-
     if not (Path(args.folder) / "runs").is_dir():
         raise UserError(f"{args.folder}: not a results folder (no runs/ inside)")
     try:

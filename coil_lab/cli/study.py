@@ -6,11 +6,10 @@ import os
 
 from coil_lab.cli.args import check_output_dir, positive_int
 from coil_lab.errors import UserError
+from coil_lab.experiments.studies import SCALE_NAMES, STUDIES, available, load_study
 
 
 def register(sub) -> None:
-    from coil_lab.experiments.studies import SCALE_NAMES, STUDIES
-
     p = sub.add_parser("study", help="run a study (guide ablation, listening, guide quality, methods, ...) "
                                      "and write its report; `study list` names them")
     p.add_argument("name", choices=["list", *STUDIES], metavar="NAME",
@@ -24,8 +23,6 @@ def register(sub) -> None:
 
 
 def cmd_study(args) -> int:
-    from coil_lab.experiments.studies import available, load_study
-
     if args.name == "list":
         studies = available()
         width = max(len(n) for n in studies)

@@ -6,7 +6,25 @@ import json
 import sys
 
 from coil_lab.cli.args import check_output_file, positive_float, seed
+from coil_lab.env.track_rules import world_track_rules
 from coil_lab.errors import UserError
+from coil_lab.tracks import (
+    TrackError,
+    export_fs_csv,
+    generate_track,
+    import_fs_csv,
+    import_original_csv,
+    inspect_track,
+    load_track,
+    read_track_file,
+    safe_name,
+    save_track_json,
+    track_names,
+    track_sets,
+)
+from coil_lab.tracks.densify import check_spacing
+from coil_lab.tracks.generator import KINDS
+from coil_lab.tracks.io import csv_format, csv_header
 
 
 def register(sub) -> None:
@@ -68,8 +86,6 @@ def _write(writer, track, path) -> None:
 
 
 def _load(name: str):
-    from coil_lab.tracks import TrackError, load_track
-
     try:
         return load_track(name)
     except TrackError as exc:
@@ -77,8 +93,6 @@ def _load(name: str):
 
 
 def cmd_list(args) -> int:
-    from coil_lab.tracks import track_names, track_sets
-
     sets = track_sets()
     membership = {n: s for s, names in sets.items() for n in names}
     print(f"{'name':12s} {'set':13s} {'length':>9s} {'cones':>6s}  description")
@@ -102,8 +116,6 @@ def cmd_show(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from coil_lab.tracks import TrackError, inspect_track, read_track_file
-
     try:
         track = read_track_file(args.file, args.format, args.scale)
     except TrackError as exc:
@@ -128,8 +140,6 @@ def _warn(path, warnings) -> None:
 
 def _name(name):
     """``--name`` as given, or a one-line refusal: a track name is data, never a path."""
-    from coil_lab.tracks import TrackError, safe_name
-
     if name is None:
         return None
     try:
@@ -140,9 +150,6 @@ def _name(name):
 
 def _sniff_csv(path) -> str:
     """``original`` or ``fs`` from a CSV's header line (as :func:`~coil_lab.tracks.read_track_file` sniffs)."""
-    from coil_lab.tracks import TrackError
-    from coil_lab.tracks.io import csv_format, csv_header
-
     try:
         head = csv_header(path)
     except TrackError as exc:
@@ -155,9 +162,6 @@ def _sniff_csv(path) -> str:
 
 
 def cmd_import(args) -> int:
-    from coil_lab.tracks import TrackError, import_fs_csv, import_original_csv, inspect_track, save_track_json
-    from coil_lab.tracks.densify import check_spacing
-
     check_output_file(args.output)
     name = _name(args.name)
     try:
@@ -181,8 +185,6 @@ def cmd_import(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from coil_lab.tracks import export_fs_csv
-
     check_output_file(args.output)
     track = _load(args.name)
     _write(export_fs_csv, track, args.output)
@@ -191,15 +193,10 @@ def cmd_export(args) -> int:
 
 
 def _rules(world: str):
-    from coil_lab.env.track_rules import world_track_rules
-
     return world_track_rules(world)
 
 
 def cmd_generate(args) -> int:
-    from coil_lab.tracks import generate_track, save_track_json
-    from coil_lab.tracks.generator import KINDS
-
     check_output_file(args.output)
     name = _name(args.name)
     try:

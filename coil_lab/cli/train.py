@@ -6,12 +6,15 @@ import errno
 import shlex
 import sys
 
+from coil_lab.agents.bc import train_bc
+from coil_lab.agents.dagger import train_dagger
 from coil_lab.agents.hyperparams import ALGOS, PRESETS
 from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.agents.train_config import DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY
 from coil_lab.agents.training import train
 from coil_lab.cli.args import check_train_args, config_from_args
 from coil_lab.errors import UserError
+from coil_lab.guides import DEFAULT_GUIDE
 from coil_lab.tracks import TrackError
 
 
@@ -100,7 +103,6 @@ def cmd_train(args) -> int:
 
 
 def _train_bc(args, command) -> int:
-    from coil_lab.agents.bc import train_bc  # start-up cost: scikit-learn and skops, for --method bc only
     if not args.demos:
         raise UserError("--method bc needs --demos FILE.npz (record one with `python main.py demos`)")
     try:
@@ -116,8 +118,7 @@ def _train_bc(args, command) -> int:
 
 
 def _train_dagger(args, command) -> int:
-    from coil_lab.agents.dagger import train_dagger  # start-up cost: BC's scikit-learn, for dagger only
-    guide = (args.guides or "centre").split(",")[0].strip() or "centre"
+    guide = (args.guides or DEFAULT_GUIDE).split(",")[0].strip() or DEFAULT_GUIDE
     try:
         r = train_dagger(guide=guide, tracks=args.tracks, steps=args.steps, seed=args.seed, out=args.output,
                          command=command)

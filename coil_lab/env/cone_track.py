@@ -295,7 +295,7 @@ class ConeTrackEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from coil_lab.ui.topdown import TopDownRenderer  # heavy: pygame (surfaces only, no display)
+        from coil_lab.ui.topdown import TopDownRenderer  # noqa: PLC0415 - heavy: pygame; heavy: pygame (surfaces only, no display)
 
         if self._renderer is None:
             self._renderer = TopDownRenderer(self.render_size)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.box2d.lunar_lander import heuristic
 
 from coil_lab.env.wrappers import GuideObservation
 
@@ -35,8 +36,6 @@ class LunarHeuristicGuide:
         pass
 
     def act(self, observation, info):
-        from gymnasium.envs.box2d.lunar_lander import heuristic  # optional: box2d (the box2d extra)
-
         return np.asarray(heuristic(self.env, np.asarray(observation, dtype=np.float64)), dtype=np.float32)
 
 

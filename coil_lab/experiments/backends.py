@@ -11,15 +11,16 @@ import multiprocessing
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+from coil_lab.agents.envs import exit_with_parent
+from coil_lab.experiments.tasks import run_task
+
 
 def _init_worker() -> None:
-    from coil_lab.agents.envs import exit_with_parent
-
     exit_with_parent()  # a SIGKILLed sweep leaves no worker behind
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
     try:
-        import torch
+        import torch  # noqa: PLC0415 - optional: may be missing
 
         torch.set_num_threads(1)
     except ImportError:  # pragma: no cover
@@ -28,7 +29,6 @@ def _init_worker() -> None:
 
 def _run(spec: dict, root: str) -> dict:
     _init_worker()
-    from coil_lab.experiments.tasks import run_task
 
     return run_task(spec, root)
 
@@ -69,7 +69,7 @@ class RayBackend:
 
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
         try:
-            import ray
+            import ray  # noqa: PLC0415 - optional: may be missing
         except ImportError:
             raise RuntimeError(
                 "the Ray backend needs Ray, which is optional: pip install -r requirements-cluster.txt "

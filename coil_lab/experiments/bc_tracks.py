@@ -13,11 +13,11 @@ import inspect
 
 import numpy as np
 
+from coil_lab.agents.bc import train_bc
+
 
 def bc_settings() -> dict:
     """The Random Forest settings ``train_bc`` uses by default (one source for both splits)."""
-    from coil_lab.agents.bc import train_bc
-
     params = inspect.signature(train_bc).parameters
     return {k: params[k].default for k in ("n_estimators", "min_samples_leaf", "max_depth", "seed")}
 
@@ -29,7 +29,7 @@ def leave_one_track_out(demos: dict, n_jobs: int = 1) -> dict:
     unweighted mean over tracks), ``"mse_pooled"`` (over all held-out pairs), ``"pairs", "settings"}``.
     Needs the ``track_index`` array :func:`coil_lab.agents.bc.collect_demos` writes and two tracks or more.
     """
-    from sklearn.ensemble import RandomForestRegressor
+    from sklearn.ensemble import RandomForestRegressor  # noqa: PLC0415 - heavy: sklearn
 
     if "track_index" not in demos:
         raise ValueError("the demonstrations name no track per pair (no 'track_index'); collect them again")

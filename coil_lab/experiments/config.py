@@ -10,6 +10,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from coil_lab.agents.hyperparams import check_overrides
+from coil_lab.env.worlds import WORLDS
+from coil_lab.fileio import read_small_json
+from coil_lab.guides import guide_from_spec
+from coil_lab.tracks import TrackError, resolve_tracks
+
 PAPER = {
     # Table 1: mean over 6 runs of the max average episode reward during training (2M steps each).
     "table1": {"coil": 477.6, "rl": 414.2, "p": 0.034},
@@ -85,8 +91,6 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     values = dict(SCALES[scale])
     values["scale"] = scale
     if config_file:
-        from coil_lab.fileio import read_small_json
-
         try:
             data = read_small_json(config_file, "sweep config")  # a regular file, never a FIFO or /dev/zero
         except ValueError as exc:
@@ -117,7 +121,6 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
     elif "guides" in values:
         values["guides"] = tuple(values["guides"])
     cfg = SweepConfig(**values)
-    from coil_lab.env.worlds import WORLDS
 
     if cfg.world not in WORLDS:
         raise ValueError(f"unknown world {cfg.world!r}; known worlds: {', '.join(WORLDS)}")
@@ -131,9 +134,6 @@ def build_config(scale: str, overrides: dict | None = None, config_file: str | N
 def check_inputs(cfg: SweepConfig, source) -> None:
     """Every track and guide a sweep names exists, before any run starts (and before a results folder is bound
     to the settings): a one-line ``ValueError`` naming ``source``, the setting and the reason otherwise."""
-    from coil_lab.guides import guide_from_spec
-    from coil_lab.tracks import TrackError, resolve_tracks
-
     for key in ("train_tracks", "test_tracks"):
         try:
             if not resolve_tracks(getattr(cfg, key)):
@@ -182,7 +182,6 @@ def check_types(values: dict, source) -> None:
     if "ppo_overrides" in values:
         if not isinstance(over, dict):
             raise bad("ppo_overrides", "an object of PPO hyperparameters")
-        from coil_lab.agents.hyperparams import check_overrides
 
         try:
             check_overrides(over, "ppo")

@@ -61,10 +61,10 @@ def draw(path: Path, groups: dict[str, list[dict]], title: str) -> str | None:
     curves = {label: {k: mean_over_runs(runs, k) for k, _, _ in PANELS} for label, runs in groups.items()}
     if not any(len(c[k][0]) for c in curves.values() for k, _, _ in PANELS):
         return None
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     fig, axes = plt.subplots(2, 2, figsize=(9, 5.5), dpi=100, sharex=True)
     for ax, (key, label, scale) in zip(axes.flat, PANELS, strict=True):

@@ -14,7 +14,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coil_lab.fileio import atomic_write_text
+from coil_lab.experiments.schema import manifest_problem, result_problem
+from coil_lab.fileio import atomic_write_text, read_limited
 
 PENDING, RUNNING, DONE, FAILED, BLOCKED = "pending", "running", "done", "failed", "blocked"
 
@@ -44,8 +45,6 @@ RESULT_LIMIT = 64 << 20  # bytes of a result.json, eval.json or manifest.json (t
 def read_json_file(path: Path, what: str):
     """The JSON value of a results folder's file: a regular file of at most 64 MiB; a one-line ``ValueError``
     (the reason alone) when it cannot be read or parsed, :class:`FileNotFoundError` when it is not there."""
-    from coil_lab.fileio import read_limited
-
     try:
         blob = read_limited(path, RESULT_LIMIT)
     except FileNotFoundError:
@@ -64,8 +63,6 @@ def check_result_file(run_dir: Path) -> tuple[dict | None, str | None]:
     """``(result, None)`` for a sound ``result.json``; ``(None, None)`` when there is none (the run has not
     finished); ``(None, reason)`` when there is one that fails its check (:mod:`coil_lab.experiments.schema`):
     the reason in one line, ``"field: reason"``."""
-    from coil_lab.experiments.schema import result_problem
-
     try:
         data = read_json_file(Path(run_dir) / "result.json", "result.json")
     except FileNotFoundError:
@@ -114,8 +111,6 @@ class Manifest:
         self.save()
 
     def _load(self) -> dict | None:
-        from coil_lab.experiments.schema import manifest_problem
-
         if not self.path.exists():
             return None
         try:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.experiments import diagnostics
 from coil_lab.experiments.config import PAPER
 from coil_lab.experiments.manifest import write_json
 from coil_lab.experiments.stats import Summary, fmt_p, welch_greater
@@ -34,7 +35,7 @@ from coil_lab.experiments.tables import (
     table2,
 )
 from coil_lab.experiments.verdicts import verdicts
-from coil_lab.fileio import atomic_output, atomic_write_text
+from coil_lab.fileio import atomic_output, atomic_write_text, csv_cell
 
 # the names other modules and tests import from here
 __all__ = ["DRIVERS", "DRIVER_NAMES", "build_report", "coil_vs_rl", "collect", "render_markdown", "table1",
@@ -45,10 +46,10 @@ __all__ = ["DRIVERS", "DRIVER_NAMES", "build_report", "coil_vs_rl", "collect", "
 def _figure(curves: dict, path: Path, title: str) -> bool:
     if not curves:
         return False
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     colours = {"rl": "#d95f02", "coil": "#1b9e77"}
@@ -74,8 +75,6 @@ def _figure(curves: dict, path: Path, title: str) -> bool:
 
 
 def _csv(rows: list[list]) -> str:
-    from coil_lab.fileio import csv_cell  # a driver or track named "=cmd" stays text in a spreadsheet
-
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerows([csv_cell(c) for c in row] for row in rows)
     return buf.getvalue()
@@ -267,8 +266,6 @@ def render_markdown(data: dict) -> str:
 def _diagnostics_figure(root: Path, data: dict) -> str | None:
     """``diagnostics.png`` from the training runs' ``iterations.csv`` (runs made before it existed have none:
     then no figure), a line per method; its file name, or None."""
-    from coil_lab.experiments import diagnostics
-
     groups = {}
     for label, runs in data["training"].items():
         found = [diagnostics.read_iterations(root / "runs" / str(r.get("id")) / "model.run" / "iterations.csv")

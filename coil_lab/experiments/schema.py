@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import math
 
+from coil_lab.env.worlds import WORLDS
+from coil_lab.experiments.config import INTS
+
 # Ranges, each with its reason (the message gives the range; these say why it is the range).
 REWARD_LIMIT = 1e6  # an episode's reward is a few hundred (finish +70, crash -100, 2.5 a cone); 1e6 is beyond any
 LAP_LIMIT = 1e5  # seconds: a lap of the longest track at cruise speed takes minutes
@@ -224,7 +227,6 @@ _CONFIG_STRS = ("scale", "world", "preset", "train_tracks", "test_tracks")
 
 def check_config(cfg, where: str = "config") -> None:
     obj(cfg, where)
-    from coil_lab.experiments.config import INTS
 
     for key in _CONFIG_INTS:
         if key in cfg:
@@ -234,8 +236,6 @@ def check_config(cfg, where: str = "config") -> None:
         if key in cfg:
             text(cfg[key], f"{where}.{key}")
     if "world" in cfg:
-        from coil_lab.env.worlds import WORLDS
-
         text(cfg["world"], f"{where}.world", tuple(WORLDS))
     if "guides" in cfg:
         for i, g in enumerate(items(cfg["guides"], f"{where}.guides", 64)):

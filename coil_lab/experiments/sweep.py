@@ -6,8 +6,10 @@ import sys
 import time
 from pathlib import Path
 
+from coil_lab.agents.runlock import RunLock
 from coil_lab.experiments.config import SweepConfig
 from coil_lab.experiments.manifest import DONE, FAILED, RUNNING, Manifest, RunSpec, check_result_file
+from coil_lab.experiments.tasks import environment_versions, training_progress
 
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
@@ -105,7 +107,6 @@ class ProgressLine:
 def _steps_done(manifest: Manifest, run: RunSpec) -> int:
     if manifest.state[run.id]["state"] == DONE:
         return run.steps
-    from coil_lab.experiments.tasks import training_progress
 
     return min(run.steps, training_progress(manifest.run_dir(run.id)))
 
@@ -121,8 +122,6 @@ def run_sweep(cfg: SweepConfig, out: str | Path, backend, progress: bool = True,
     A run whose ``result.json`` fails its check (:mod:`coil_lab.experiments.schema`) is not finished: it runs
     again, and ``on_invalid(run_id, reason)`` is called for it first.
     """
-    from coil_lab.agents.runlock import RunLock
-
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     with RunLock(root, what="sweep"):  # one sweep writes a results folder: a second is refused, naming the first
@@ -131,8 +130,6 @@ def run_sweep(cfg: SweepConfig, out: str | Path, backend, progress: bool = True,
 
 def _run_locked(cfg: SweepConfig, root: Path, backend, progress: bool, stop_after: int | None,
                 on_invalid=None) -> Manifest:
-    from coil_lab.experiments.tasks import environment_versions
-
     manifest = Manifest(root, {**cfg.to_dict(), "versions": environment_versions()}, plan(cfg))
     for run_id, problem in sorted(manifest.invalid.items()):
         if on_invalid is not None:

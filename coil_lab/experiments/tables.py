@@ -19,10 +19,14 @@ Run results (written by :mod:`coil_lab.experiments.tasks`):
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from coil_lab.env.worlds import WORLDS
+from coil_lab.experiments.manifest import check_result_file, read_json_file
+from coil_lab.experiments.schema import eval_problem, manifest_problem
 from coil_lab.experiments.stats import Summary, paired_greater, summarise, welch_greater
 
 DRIVERS = ("guide", "oil", "rl", "coil", "bc-ppo", "jsrl", "residual", "dagger")  # reproduce --methods adds the last 4
@@ -41,9 +45,6 @@ def collect(root: str | Path) -> dict:
     the plan are known). ``plan`` (from the manifest) gives, per table, the runs it was to hold:
     ``{"training": {label: [ids]}, "eval": {split: {driver: [ids]}}}``.
     """
-    from coil_lab.experiments.manifest import check_result_file, read_json_file
-    from coil_lab.experiments.schema import manifest_problem
-
     root = Path(root)
     out: dict = {"training": {"rl": [], "coil": []}, "eval": {}, "bc": None, "bc_tracks": None, "demos": None,
                  "left_out": {}, "notes": []}
@@ -107,9 +108,6 @@ def _plan_by_table(runs: list[dict]) -> dict:
 
 def _backfill_trial_seeds(result: dict, run_dir: Path, notes: list | None = None) -> None:
     """Results written before trials carried their seed: take it from the run's eval.json (same order)."""
-    from coil_lab.experiments.manifest import read_json_file
-    from coil_lab.experiments.schema import eval_problem
-
     trials = result.get("trials", [])
     if not trials or all("trial_seed" in t for t in trials):
         return
@@ -229,7 +227,6 @@ def learning_curves(data: dict, window: int | None, points: int = 50) -> dict:
             ys.append(np.interp(grid, t, y, left=np.nan))
         if ys:
             stack = np.vstack(ys)
-            import warnings
 
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # steps no seed has reached: nan
@@ -241,8 +238,6 @@ def learning_curves(data: dict, window: int | None, points: int = 50) -> dict:
 
 def early_areas(data: dict, window: int | None) -> dict[str, list[float]]:
     """Per method and seed, the mean of the learning curve over the early window (how fast it learns)."""
-    import warnings
-
     curves = learning_curves(data, window)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a run with no episode in the window: nan, not a warning
@@ -256,8 +251,6 @@ def first_success(data: dict) -> dict:
 
 def paper_clock(cfg: dict) -> float:
     """The paper's seconds per simulated second in the sweep's world (0.5 in the paper world)."""
-    from coil_lab.env.worlds import WORLDS
-
     # a sweep recorded before worlds were named ran in the classic world
     world = WORLDS.get(cfg.get("world", "classic")) if isinstance(cfg, dict) else None
     return world.sim.paper_clock if world is not None else 1.0

@@ -16,7 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.evaluate import EVAL_START_NOISE  # trials start from seeded, slightly perturbed poses
+from coil_lab.agents.bc import collect_demos, load_demos, save_demos, train_bc
+from coil_lab.agents.dagger import train_dagger
+from coil_lab.agents.evaluate import (
+    EVAL_START_NOISE,  # trials start from seeded, slightly perturbed poses
+    evaluate,
+)
+from coil_lab.agents.modelfile import library_versions
+from coil_lab.agents.training import hyperparameters, train_ppo
+from coil_lab.experiments.bc_tracks import leave_one_track_out
 from coil_lab.experiments.manifest import read_result, write_json
 
 # A sweep's evaluation measures a COIL model's influence (how its steering follows the guide's suggestion,
@@ -26,8 +34,6 @@ SWEEP_INFLUENCE_TRIALS = 1
 
 
 def environment_versions() -> dict:
-    from coil_lab.agents.modelfile import library_versions
-
     return library_versions()
 
 
@@ -56,8 +62,6 @@ def run_task(spec: dict, root: str) -> dict:
 
 
 def _demos(params: dict, run_dir: Path) -> dict:
-    from coil_lab.agents.bc import collect_demos, save_demos
-
     demos = collect_demos(guide=params["guide"], tracks=params["tracks"], laps=params["laps"],
                           config={"world": params.get("world", "paper")})
     save_demos(run_dir / "demos.npz", demos)
@@ -65,8 +69,6 @@ def _demos(params: dict, run_dir: Path) -> dict:
 
 
 def _bc(spec: dict, run_dir: Path, root: Path) -> dict:
-    from coil_lab.agents.bc import train_bc
-
     demos = root / "runs" / spec["depends"][0] / "demos.npz"
     result = train_bc(demos, out=run_dir / "bc")
     return {"mse": float(result.mse_test), "mse_train": float(result.mse_train), "pairs": int(result.pairs),
@@ -76,9 +78,6 @@ def _bc(spec: dict, run_dir: Path, root: Path) -> dict:
 def _bc_tracks(spec: dict, run_dir: Path, root: Path) -> dict:
     """Leave-one-track-out BC error; rebuilds the demonstrations when the demos run's file is gone
     (a committed folder leaves it out): the guide's laps are deterministic, so they are the same pairs."""
-    from coil_lab.agents.bc import collect_demos, load_demos
-    from coil_lab.experiments.bc_tracks import leave_one_track_out
-
     params = spec["params"]
     file = root / "runs" / spec["depends"][0] / "demos.npz"
     demos = load_demos(file) if file.exists() else None
@@ -139,8 +138,6 @@ def first_success_step(episodes_csv: Path) -> int | None:
 
 
 def _train(params: dict, run_dir: Path) -> dict:
-    from coil_lab.agents.training import hyperparameters, train_ppo
-
     out = run_dir / "model"
     resume = (run_dir / "model.run" / "checkpoints" / "last.zip").exists()
     overrides = params.get("overrides") or None
@@ -162,8 +159,6 @@ def _train(params: dict, run_dir: Path) -> dict:
 
 
 def _dagger(params: dict, run_dir: Path) -> dict:
-    from coil_lab.agents.dagger import train_dagger
-
     r = train_dagger(guide=params["guide"], tracks=params["tracks"], steps=int(params["steps"]),
                      seed=int(params["seed"]), out=run_dir / "dagger", env_config={"world": params.get("world", "paper")},
                      command=f"python main.py reproduce (run {run_dir.name})")
@@ -184,8 +179,6 @@ def _policy_spec(params: dict, root: Path) -> str:
 
 
 def _eval(params: dict, run_dir: Path, root: Path) -> dict:
-    from coil_lab.agents.evaluate import evaluate
-
     spec = _policy_spec(params, root)
     report = evaluate(spec, tracks=params["tracks"], trials=params["trials"], laps=params["laps"],
                       seed=int(params.get("eval_seed", 1000)), workers=1,

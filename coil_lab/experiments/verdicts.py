@@ -33,6 +33,12 @@ CLAIM_BC = "Behavioral Cloning imitates the guide with a held-out MSE of about 0
 
 def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
     """(claim, verdict, evidence, the paper's value) for each claim of the paper."""
+    return (_table1_verdict(data) + _table2_verdicts(data) + _curve_verdicts(data, window)
+            + _first_success_verdict(data) + _bc_verdict(data))
+
+
+def _table1_verdict(data: dict) -> list[tuple[str, str, str, str]]:
+    """Table 1: COIL's best average training reward above RL's."""
     out = []
     t1 = table1(data)
     better = t1["coil"].n and t1["rl"].n and t1["coil"].mean > t1["rl"].mean
@@ -41,7 +47,12 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                 f"COIL {t1['coil'].fmt()} vs RL {t1['rl'].fmt()} ({t1['coil'].n} and {t1['rl'].n} seeds), "
                 f"one-sided Welch p = {fmt_p(t1['p'])}",
                 f"COIL {p1['coil']} vs RL {p1['rl']} (6 seeds each), p = {p1['p']}"))
+    return out
 
+
+def _table2_verdicts(data: dict) -> list[tuple[str, str, str, str]]:
+    """Table 2 on the test tracks: the highest reward, the fastest lap."""
+    out = []
     t2 = table2(data, "test")
     rows = t2["rows"]
     p2 = PAPER["table2"]
@@ -76,6 +87,12 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                             if "coil" in timed else "COIL completed no lap" if "coil" in rows else "COIL not evaluated yet")
             out.append((CLAIM_LAP, _verdict(fastest == "coil", p) if "coil" in rows else NOT_RUN, evidence,
                         f"COIL {p2['coil']['lap_time']} s, next RL {p2['rl']['lap_time']} s (no test given)"))
+    return out
+
+
+def _curve_verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
+    """Figure 6: COIL above RL over the plotted window and over the whole run."""
+    out = []
     for claim, win, paper in ((CLAIM_CURVE, window, "COIL above RL over the first 200,000 steps (a figure, no test)"),
                               (CLAIM_CURVE_FULL, None, "not shown (the paper plots the first 200,000 steps)")):
         areas = {k: [a for a in v if not math.isnan(a)] for k, v in early_areas(data, win).items()}
@@ -87,6 +104,12 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
             out.append((claim, _verdict(c.mean > r.mean, p) if testable else "not testable at this scale",
                         f"mean average episode reward over {span}: COIL {c.fmt()} vs RL {r.fmt()}, p = {fmt_p(p)}",
                         paper))
+    return out
+
+
+def _first_success_verdict(data: dict) -> list[tuple[str, str, str, str]]:
+    """The first 3-lap episode: COIL gets there sooner."""
+    out = []
     fs = first_success(data)
     if fs.get("rl") and fs.get("coil"):
         rl_done = [s for s in fs["rl"] if s is not None]
@@ -108,6 +131,12 @@ def verdicts(data: dict, window: int | None) -> list[tuple[str, str, str, str]]:
                     f"COIL {med(coil_done, len(fs['coil']))} vs RL {med(rl_done, len(fs['rl']))}, "
                     f"one-sided Welch p = {fmt_p(p)} (seeds that got there)",
                     "not given as a number (Figure 6: COIL learns faster)"))
+    return out
+
+
+def _bc_verdict(data: dict) -> list[tuple[str, str, str, str]]:
+    """Behavioral Cloning's error against the paper's."""
+    out = []
     bc, lo = data.get("bc"), data.get("bc_tracks")
     lo = lo if lo and lo.get("mse_mean") is not None else None  # skipped: one training track
     if bc or lo:

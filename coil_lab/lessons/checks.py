@@ -18,9 +18,16 @@ import math
 
 import numpy as np
 
+from coil_lab.agents.bc import ForestWalker, collect_demos
+from coil_lab.agents.listening import ListeningMeter
+from coil_lab.agents.rollout import Rollout
+from coil_lab.env import ConeTrackEnv, EnvConfig, GuideObservation
 from coil_lab.env.config import world_config
+from coil_lab.guides import CentreGuide, NoisyGuide, guide_from_spec
 from coil_lab.lessons.sandbox import attribute, method
 from coil_lab.lessons.student import NotYet, as_float, as_points, as_vector, call
+from coil_lab.robot.virtual import raycast
+from coil_lab.tracks import load_track
 
 MAX_STEER_DEG = world_config("paper").sim.car.max_steer_deg  # the lessons' world's steering limit (80)
 TRAIN_TRACKS = ("brook", "delta", "fjord", "heron", "quarry", "willow", "maple")  # tracks/sets.json "train"
@@ -28,15 +35,11 @@ TEST_TRACKS = ("lagoon", "summit", "harbour")  # tracks/sets.json "test"
 
 
 def _env(track: str, laps: int = 1):
-    from coil_lab.env import ConeTrackEnv
-
     return ConeTrackEnv(tracks=track, laps=laps)
 
 
 def _drive(env, driver, seed: int = 0, max_steps: int | None = None, on_step=None):
     """Drive one episode (or ``max_steps`` steps) with the library's rollout loop; the Episode."""
-    from coil_lab.agents.rollout import Rollout
-
     r = Rollout(env, driver, on_step=on_step)
     r.reset(seed=seed)
     n = 0
@@ -84,8 +87,6 @@ def check_1(student, report) -> None:
             raise NotYet(f"speed(finished={args[0]}, T={args[1]:g}) returned {got:g}, expected {want:g}: {hint}.")
     report.lines.append("speed() gives the right value in 3 worked cases")
 
-    from coil_lab.guides import CentreGuide
-
     class Straight:
         name = "straight ahead"
 
@@ -115,56 +116,61 @@ def check_1(student, report) -> None:
 
 
 # ---------------------------------------------------------------- lesson 2: the observation
+_VIEW = 7.03125  # the paper world's sensor range, m
+
+
+def _encode_want(points, theta=np.arctan2, clip=True):
+    """Lesson 2's observation of ``points`` (car frame), as the lab computes it."""
+    r = 2 * np.hypot(points[:, 0], points[:, 1]) / _VIEW - 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.degrees(theta(points[:, 1], points[:, 0]) if theta is np.arctan2 else theta(points[:, 1] / points[:, 0]))
+    out = np.column_stack([r, t / 90]).ravel()
+    return np.clip(out, -1, 1) if clip else out
+
+
+def _encode_mistake(got, points, what) -> str | None:
+    """None when ``got`` is right for ``points``, else the mistake in plain words."""
+    want = _encode_want(points)
+    if np.allclose(got, want, atol=1e-3):
+        return None
+    if np.allclose(got, np.concatenate([want[0::2], want[1::2]]), atol=1e-3):
+        return ("your numbers are right but in the wrong order: the observation interleaves them, "
+                "[r1, θ1, r2, θ2, ...], not all the r's and then all the θ's")
+    flipped = want.copy()
+    flipped[1::2] *= -1
+    if np.allclose(got, flipped, atol=1e-3) and np.abs(want[1::2]).max() > 1e-3:
+        return (f"for {what} your θ has the wrong sign: θ is positive to the LEFT (y points left), "
+                f"so θ = degrees(arctan2(y, x)), not arctan2(−y, x)")
+    radians = _encode_want(points).copy()
+    radians[1::2] = np.clip(np.arctan2(points[:, 1], points[:, 0]) / 90, -1, 1)
+    if np.allclose(got, radians, atol=1e-3):
+        return f"for {what} your θ looks like radians: convert it to degrees before dividing by 90"
+    arctan = _encode_want(points, theta=np.arctan)
+    if np.allclose(got[0::2], want[0::2], atol=1e-3) and np.allclose(np.nan_to_num(got[1::2]),
+                                                                      np.nan_to_num(arctan[1::2]), atol=1e-3):
+        return (f"for {what} your θ is wrong behind the car: np.arctan(y / x) cannot tell a point behind "
+                "from one ahead (and divides by zero beside the car); use np.arctan2(y, x)")
+    unclipped = _encode_want(points, clip=False)
+    if np.allclose(got, unclipped, atol=1e-3):
+        return f"for {what} some numbers are outside [-1, 1]: clip every number to [-1, 1] (np.clip)"
+    inside = np.abs(unclipped) <= 1
+    if np.allclose(got[inside], want[inside], atol=1e-3):
+        wrong = ~np.isclose(got, want, atol=1e-3)
+        names = [n for n, w in (("r", wrong[0::2].any()), ("θ", wrong[1::2].any())) if w]
+        return (f"for {what} your {' and '.join(names)} numbers outside [-1, 1] are not clipped right: clip every "
+                "number, r and θ, to [-1, 1] (np.clip on the whole observation)")
+    return (f"for {what} you returned {np.round(got[:4], 3).tolist()}..., expected {np.round(want[:4], 3).tolist()}"
+            "...: check r_n = 2r/VIEW_RANGE − 1 and θ_n = θ/90°")
+
+
 def check_2(student, report) -> None:
     encode = student.function("encode")
-    VIEW = 7.03125
     hint = " (the observation is flat: [r1, θ1, r2, θ2, ...], 10 samples × (r, θ))"
 
     def run(points, what):
         return as_vector(call(encode, np.asarray(points, dtype=float), what=what), what, 20, hint)
 
-    def want_for(points, theta=np.arctan2, clip=True):
-        r = 2 * np.hypot(points[:, 0], points[:, 1]) / VIEW - 1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.degrees(theta(points[:, 1], points[:, 0]) if theta is np.arctan2 else theta(points[:, 1] / points[:, 0]))
-        out = np.column_stack([r, t / 90]).ravel()
-        return np.clip(out, -1, 1) if clip else out
-
-    def diagnose(got, points, what) -> str | None:
-        """None when ``got`` is right for ``points``, else the mistake in plain words."""
-        want = want_for(points)
-        if np.allclose(got, want, atol=1e-3):
-            return None
-        if np.allclose(got, np.concatenate([want[0::2], want[1::2]]), atol=1e-3):
-            return ("your numbers are right but in the wrong order: the observation interleaves them, "
-                    "[r1, θ1, r2, θ2, ...], not all the r's and then all the θ's")
-        flipped = want.copy()
-        flipped[1::2] *= -1
-        if np.allclose(got, flipped, atol=1e-3) and np.abs(want[1::2]).max() > 1e-3:
-            return (f"for {what} your θ has the wrong sign: θ is positive to the LEFT (y points left), "
-                    f"so θ = degrees(arctan2(y, x)), not arctan2(−y, x)")
-        radians = want_for(points).copy()
-        radians[1::2] = np.clip(np.arctan2(points[:, 1], points[:, 0]) / 90, -1, 1)
-        if np.allclose(got, radians, atol=1e-3):
-            return f"for {what} your θ looks like radians: convert it to degrees before dividing by 90"
-        arctan = want_for(points, theta=np.arctan)
-        if np.allclose(got[0::2], want[0::2], atol=1e-3) and np.allclose(np.nan_to_num(got[1::2]),
-                                                                          np.nan_to_num(arctan[1::2]), atol=1e-3):
-            return (f"for {what} your θ is wrong behind the car: np.arctan(y / x) cannot tell a point behind "
-                    "from one ahead (and divides by zero beside the car); use np.arctan2(y, x)")
-        unclipped = want_for(points, clip=False)
-        if np.allclose(got, unclipped, atol=1e-3):
-            return f"for {what} some numbers are outside [-1, 1]: clip every number to [-1, 1] (np.clip)"
-        inside = np.abs(unclipped) <= 1
-        if np.allclose(got[inside], want[inside], atol=1e-3):
-            wrong = ~np.isclose(got, want, atol=1e-3)
-            names = [n for n, w in (("r", wrong[0::2].any()), ("θ", wrong[1::2].any())) if w]
-            return (f"for {what} your {' and '.join(names)} numbers outside [-1, 1] are not clipped right: clip every "
-                    "number, r and θ, to [-1, 1] (np.clip on the whole observation)")
-        return (f"for {what} you returned {np.round(got[:4], 3).tolist()}..., expected {np.round(want[:4], 3).tolist()}"
-                "...: check r_n = 2r/VIEW_RANGE − 1 and θ_n = θ/90°")
-
-    cases = [(np.tile([[VIEW / 2, 0.0]], (10, 1)), "10 points 3.5 m straight ahead"),
+    cases = [(np.tile([[_VIEW / 2, 0.0]], (10, 1)), "10 points 3.5 m straight ahead"),
              (np.tile([[0.0, 2.0]], (10, 1)), "10 points 2 m to the left (θ = +90°)"),
              (np.tile([[0.5, -1.5]], (10, 1)), "10 points ahead and to the right"),
              (np.tile([[-20.0, 0.0]], (10, 1)), "10 points 20 m behind"),
@@ -174,13 +180,11 @@ def check_2(student, report) -> None:
         return as_vector(answer, "encode", 20, hint)
 
     for points, what in cases:
-        mistake = diagnose(run(points, f"encode({what})"), points, what)
+        mistake = _encode_mistake(run(points, f"encode({what})"), points, what)
         if mistake:
             raise NotYet(mistake)
     report.lines.append(f"encode() is right on {len(cases)} worked cases (ahead, left, right, far behind, "
                         "behind the car, mixed)")
-
-    from coil_lab.guides import CentreGuide
 
     env = _env("summit")
     seen, want = [], []
@@ -250,8 +254,6 @@ class _Logged(_Fn):
         super().__init__(fn, what)
         self.log, self.guide_log = log, guide_log
         if guide_log is not None:
-            from coil_lab.guides import CentreGuide
-
             self.guide = CentreGuide()
 
     def act(self, observation, info):
@@ -315,9 +317,7 @@ DEMO_TRACKS_4 = ("brook", "quarry")  # the training tracks lesson 4's demonstrat
 
 
 def check_4(student, report) -> None:
-    from sklearn.ensemble import RandomForestRegressor
-
-    from coil_lab.agents.bc import ForestWalker, collect_demos
+    from sklearn.ensemble import RandomForestRegressor  # noqa: PLC0415 - heavy: sklearn
 
     features = student.function("features")
     demos = collect_demos("centre", tracks=list(DEMO_TRACKS_4), laps=1, seed=0)
@@ -459,8 +459,6 @@ def check_5(student, report) -> None:
                                                         "ALPHA); use alpha" if ignored else ""))
     report.lines.append("smoothness() is right on 6 worked cases, with α = 0.2 and three other values of α")
 
-    from coil_lab.guides import NoisyGuide
-
     env = _env("summit")
     state = {"bar": None, "worst": 0.0, "steps": 0, "total": 0.0}
 
@@ -470,8 +468,6 @@ def check_5(student, report) -> None:
         state["worst"] = max(state["worst"], abs(pen - info["reward_terms"]["omega3"]))
         state["steps"] += 1
         state["total"] += pen
-
-    from coil_lab.agents.rollout import Rollout
 
     r = Rollout(env, NoisyGuide(sigma=0.2, seed=1), on_step=compare)
     _, info = r.reset(seed=0)
@@ -487,9 +483,6 @@ def check_5(student, report) -> None:
 
 # ---------------------------------------------------------------- lesson 6: a COIL wrapper
 def check_6(student, report) -> None:
-    from coil_lab.env import GuideObservation
-    from coil_lab.guides import CentreGuide
-
     Wrapper = student.function("CoilObservation")
     env, guide = student.make("env", "env", track="summit"), student.make("centre_guide", "guide")
     mine = call(Wrapper, env, guide, what="CoilObservation(env, guide)", keep="wrapper")
@@ -579,9 +572,6 @@ def check_7(student, report) -> None:
     report.lines.append("right on the exercise's example, on a tie, at the tolerance's edge and with tolerances "
                         "0.5 and 40")
 
-    from coil_lab.agents.listening import ListeningMeter
-    from coil_lab.guides import guide_from_spec
-
     guides = {"centre": guide_from_spec("centre"), "racing": guide_from_spec("racing"),
               "noisy:0.1": guide_from_spec("noisy:0.1:3")}
     driver = guide_from_spec("noisy:0.3:7")  # none of the three: it agrees with each of them only some of the time
@@ -628,10 +618,6 @@ def scan_points(track_name: str = "lagoon", at: float = 0.3, samples: int = 720,
 
     ``radius``: the cones' radius (default the simulator's); ``samples``: rays per turn.
     """
-    from coil_lab.env import EnvConfig
-    from coil_lab.robot.virtual import raycast
-    from coil_lab.tracks import load_track
-
     track = load_track(track_name)
     line = np.asarray(track.centre_line, dtype=float)
     i = int(at * len(line)) % len(line)

@@ -26,6 +26,8 @@ runs as the same user, and a student who wants to read the reference solution ca
 from __future__ import annotations
 
 import base64
+import faulthandler
+import importlib.util
 import json
 import os
 import queue
@@ -35,10 +37,14 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from coil_lab.env import ConeTrackEnv
+from coil_lab.guides import CentreGuide
 
 MAX_ANSWER_BYTES = 64 * 2**20  # one answer from the child; more is "your function returned too much data"
 STARTUP_S = 60.0  # the most Python and numpy may take to start in the child, on a very busy machine
@@ -553,7 +559,7 @@ def attribute(student: Student, obj: Ref, dotted: str, what: str):
 # ----------------------------------------------------------------------------------------- the child
 def _limits(memory_mb: int, time_limit: float) -> None:
     try:
-        import resource
+        import resource  # noqa: PLC0415 - optional: may be missing
     except ImportError:  # not POSIX: the parent's time limit is the only one
         return
 
@@ -572,8 +578,6 @@ def _limits(memory_mb: int, time_limit: float) -> None:
 
 
 def _describe(exc: BaseException, path: str, at_load: bool = False) -> dict:
-    import traceback
-
     out = {"type": _type_name(exc), "at_load": at_load}
     try:
         out["message"] = str(exc)[:400]
@@ -614,12 +618,8 @@ class _Fixed:
 
 def _make(what: str, kw: dict):
     if what == "env":
-        from coil_lab.env import ConeTrackEnv
-
         return ConeTrackEnv(tracks=kw["track"], laps=int(kw.get("laps", 1)))
     if what == "centre_guide":
-        from coil_lab.guides import CentreGuide
-
         return CentreGuide()
     if what == "fixed_guide":
         return _Fixed(float(kw["value"]))
@@ -628,9 +628,6 @@ def _make(what: str, kw: dict):
 
 def serve(path: str, dump_path: str, memory_mb: int, time_limit: float) -> None:
     """The child: load the student's file, then answer requests until "bye" (or the parent kills it)."""
-    import faulthandler
-    import importlib.util
-
     dumps, loads, write, exit_now = json.dumps, json.loads, os.write, os._exit  # before the student's code runs
     rfd, wfd = os.dup(0), os.dup(1)  # the requests and answers, on descriptors of their own
     devnull = os.open(os.devnull, os.O_RDONLY)
@@ -682,14 +679,6 @@ def serve(path: str, dump_path: str, memory_mb: int, time_limit: float) -> None:
         flush_prints()
         exit_now(0)
 
-    def target(t):
-        if "name" in t:
-            return getattr(module, t["name"])
-        obj = objects[t["obj"]]
-        for part in t["attr"].split("."):
-            obj = getattr(obj, part)
-        return obj
-
     for raw in reader:
         try:
             msg = loads(raw)
@@ -700,37 +689,53 @@ def serve(path: str, dump_path: str, memory_mb: int, time_limit: float) -> None:
             flush_prints()
             exit_now(0)
         try:
-            if op == "has":
-                fn = getattr(module, msg["name"], None)
-                out = {"ok": encode("missing" if fn is None else "callable" if callable(fn) else _type_name(fn))}
-            elif op == "make":
-                objects[msg["as"]] = _make(msg["what"], msg["kw"])
-                out = {"ok": {"t": "none"}}
-            elif op == "getattr":
-                value = objects[msg["obj"]]
-                for part in msg["attr"].split("."):
-                    value = getattr(value, part)
-                out = answer(value)
-            elif op == "setattr":
-                setattr(objects[msg["obj"]], msg["attr"], decode(msg["value"], objects))
-                out = {"ok": {"t": "none"}}
-            elif op == "call":
-                value = target(msg["target"])(*decode(msg["args"], objects), **decode(msg["kwargs"], objects))
-                if "pick" in msg:
-                    value = value[msg["pick"]]
-                if "keep" in msg:
-                    objects[msg["keep"]] = value
-                    value = None
-                out = answer(value)
-            elif op == "map":
-                fn = target(msg["target"])
-                out = answer([fn(*args) for args in decode(msg["args"], objects)])
-            else:
-                out = {"error": {"type": "ValueError", "message": f"unknown request {op!r}"}}
+            out = _request(op, msg, module, objects, answer)
         except BaseException as exc:  # noqa: BLE001 - SystemExit, KeyboardInterrupt, a BaseException subclass
             out = {"error": _describe(exc, path)}
         reply(out)
     exit_now(0)
+
+
+def _target(t: dict, module, objects: dict):
+    """A request's callable: a name in the student's module, or an attribute of an object made before."""
+    if "name" in t:
+        return getattr(module, t["name"])
+    obj = objects[t["obj"]]
+    for part in t["attr"].split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _request(op, msg: dict, module, objects: dict, answer) -> dict:
+    """One request's answer (:func:`serve`): ``has``, ``make``, ``getattr``, ``setattr``, ``call`` or ``map``.
+    What the student's code raises goes up to :func:`serve`, which describes it."""
+    if op == "has":
+        fn = getattr(module, msg["name"], None)
+        return {"ok": encode("missing" if fn is None else "callable" if callable(fn) else _type_name(fn))}
+    if op == "make":
+        objects[msg["as"]] = _make(msg["what"], msg["kw"])
+        return {"ok": {"t": "none"}}
+    if op == "getattr":
+        value = objects[msg["obj"]]
+        for part in msg["attr"].split("."):
+            value = getattr(value, part)
+        return answer(value)
+    if op == "setattr":
+        setattr(objects[msg["obj"]], msg["attr"], decode(msg["value"], objects))
+        return {"ok": {"t": "none"}}
+    if op == "call":
+        value = _target(msg["target"], module, objects)(*decode(msg["args"], objects),
+                                                        **decode(msg["kwargs"], objects))
+        if "pick" in msg:
+            value = value[msg["pick"]]
+        if "keep" in msg:
+            objects[msg["keep"]] = value
+            value = None
+        return answer(value)
+    if op == "map":
+        fn = _target(msg["target"], module, objects)
+        return answer([fn(*args) for args in decode(msg["args"], objects)])
+    return {"error": {"type": "ValueError", "message": f"unknown request {op!r}"}}
 
 
 if __name__ == "__main__":

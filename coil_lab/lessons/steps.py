@@ -11,12 +11,24 @@ from __future__ import annotations
 
 import csv
 import math
+import re
+import shutil
 from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents import load_policy
+from coil_lab.agents.bc import collect_demos, save_demos, train_bc
+from coil_lab.agents.evaluate import evaluate
+from coil_lab.agents.listening import EpisodeListener
+from coil_lab.agents.rollout import Rollout
+from coil_lab.cli.entry import main
+from coil_lab.env import ConeTrackEnv, EnvConfig
+from coil_lab.guides import CentreGuide, guide_from_spec
 from coil_lab.lessons.catalog import get_lesson, world_of_model
-from coil_lab.lessons.checks import _drive, _env
+from coil_lab.lessons.checks import _drive, _env, _Fn, scan_points
+from coil_lab.lessons.student import CheckError, NotYet, load_exercise
+from coil_lab.perception import observation_labels
 
 
 def _say(text: str = "") -> None:
@@ -24,8 +36,6 @@ def _say(text: str = "") -> None:
 
 
 def _cli(*argv: str) -> int:
-    from coil_lab.cli.entry import main
-
     _say("$ python main.py " + " ".join(argv))
     code = main(list(argv))
     if code:
@@ -42,8 +52,6 @@ def _row(name, ep, env) -> str:
 
 def _student(lesson: int, name: str):
     """The student's exercise function if it loads and runs, else None (headless steps never fail on it)."""
-    from coil_lab.lessons.student import CheckError, NotYet, load_exercise
-
     try:
         return getattr(load_exercise(get_lesson(lesson).exercise_path), name, None)
     except (NotYet, CheckError):
@@ -52,8 +60,6 @@ def _student(lesson: int, name: str):
 
 def _load(spec: str):
     """A driver for the paper world: guides as they are; a model file only if it was trained in this world."""
-    from coil_lab.agents import load_policy
-
     if spec.endswith((".zip", ".skops")):
         world = world_of_model(spec.removeprefix("bc:"))
         if world != "paper":
@@ -62,18 +68,16 @@ def _load(spec: str):
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     return plt
 
 
 # ---------------------------------------------------------------- 1
 def lesson_1(out: Path, quick: bool) -> None:
-    from coil_lab.guides import CentreGuide, guide_from_spec
-
     class Straight:
         name = "straight ahead"
 
@@ -99,9 +103,6 @@ def lesson_1(out: Path, quick: bool) -> None:
 
 # ---------------------------------------------------------------- 2
 def lesson_2(out: Path, quick: bool) -> None:
-    from coil_lab.guides import CentreGuide
-    from coil_lab.perception import observation_labels
-
     env = _env("summit")
     ep = _drive(env, CentreGuide(), seed=0, max_steps=450)
     info = ep.info
@@ -155,9 +156,6 @@ def lesson_2(out: Path, quick: bool) -> None:
 
 # ---------------------------------------------------------------- 3
 def lesson_3(out: Path, quick: bool) -> None:
-    from coil_lab.guides import guide_from_spec
-    from coil_lab.lessons.checks import _Fn
-
     tracks = ["lagoon"] if quick else ["lagoon", "summit", "harbour"]
     drivers = [("guide:centre", guide_from_spec("centre")), ("guide:racing", guide_from_spec("racing")),
                ("guide:straights", guide_from_spec("straights"))]
@@ -182,11 +180,7 @@ def lesson_3(out: Path, quick: bool) -> None:
 
 # ---------------------------------------------------------------- 4
 def lesson_4(out: Path, quick: bool) -> None:
-    from sklearn.neighbors import NearestNeighbors
-
-    from coil_lab.agents import load_policy
-    from coil_lab.agents.bc import collect_demos, save_demos, train_bc
-    from coil_lab.env import ConeTrackEnv, EnvConfig
+    from sklearn.neighbors import NearestNeighbors  # noqa: PLC0415 - heavy: sklearn
 
     tracks = ["brook", "quarry"] if quick else "train"
     demos = collect_demos("centre", tracks=tracks, laps=1, seed=0)
@@ -262,8 +256,6 @@ def _print_curve(name: str, curve) -> None:
 
 
 def _train(method: str, steps: int, out: Path) -> Path:
-    import shutil
-
     for old in (out / f"{method}.run", out / f"{method}.zip", out / f"{method}.json"):  # the lesson's own last run
         if old.is_dir():
             shutil.rmtree(old)
@@ -319,9 +311,6 @@ def lesson_5(out: Path, quick: bool, steps: int | None = None) -> None:
 
 
 def _listening(spec: str, guides: list[str], track: str) -> dict | None:
-    from coil_lab.agents.listening import EpisodeListener
-    from coil_lab.agents.rollout import Rollout
-
     env = _env(track)
     try:
         driver = _load(spec)
@@ -349,9 +338,6 @@ def _print_listening(name: str, s: dict | None) -> None:
 
 def _listening_6(spec: str, track: str) -> dict | None:
     """Lesson 6: one lap of ``track`` by ``spec`` with both listening figures (agreement and influence)."""
-    from coil_lab.agents.listening import EpisodeListener
-    from coil_lab.agents.rollout import Rollout
-
     env = _env(track)
     try:
         driver = _load(spec)
@@ -382,8 +368,6 @@ def _print_influence(name: str, rep: dict | None) -> None:
 
 def _flip_6(spec: str, track: str) -> None:
     """Lesson 6: the same lap with only the guide's input changed (eval --guide-input)."""
-    from coil_lab.agents.evaluate import evaluate
-
     try:
         rows = {g: evaluate(spec, tracks=track, trials=1, laps=1, workers=1, guide_input=g)["records"][0]
                 for g in ("real", "flip")}
@@ -427,8 +411,6 @@ def lesson_6(out: Path, quick: bool, steps: int | None = None) -> None:
 
 def _report_6(report: Path) -> None:
     """The reproduction's verdicts with their p-values, and its test of the head start (first 3-lap episode)."""
-    import re
-
     full = report.read_text(encoding="utf-8")
     _say(f"\nThe paper-world reproduction ({report}), its verdicts (claim | verdict at α = 0.05 | evidence):")
     text = full.split("## Verdicts", 1)[-1].split("\n## ", 1)[0]
@@ -451,8 +433,6 @@ def _report_6(report: Path) -> None:
 
 # ---------------------------------------------------------------- 7
 def lesson_7(out: Path, quick: bool) -> None:
-    from coil_lab.agents.evaluate import evaluate
-
     guides = ["guide:centre", "guide:straights", "guide:noisy:0.2", "guide:noisy:0.5", "guide:random"]
     tracks = "lagoon" if quick else "test"
     _say(f"Each guide alone, 1 lap of {'lagoon' if quick else 'each test track'}, {1 if quick else 3} trial(s):")
@@ -480,8 +460,6 @@ def lesson_7(out: Path, quick: bool) -> None:
 
 # ---------------------------------------------------------------- 8
 def lesson_8(out: Path, quick: bool) -> None:
-    from coil_lab.lessons.checks import scan_points
-
     fn = _student(8, "find_cones")
     _say("A lidar scan of lagoon (720 rays, one every 0.5°), noise-free and with 1 cm and 3 cm of range noise:")
     for noise in (0.0, 0.01, 0.03):

@@ -8,8 +8,10 @@ whose last line a program can read: ``lesson N: passed``, ``lesson N: not yet`` 
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import numbers
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -97,9 +99,6 @@ def read_source(path: Path) -> str:
 
 def load_exercise(path: Path):
     """Import the student's file in this process, for a lesson's headless steps (never for a verdict)."""
-    import importlib.util
-    import sys
-
     read_source(path)
     name = f"coil_lab_lesson_exercise_{abs(hash(str(Path(path).resolve())))}"
     spec = importlib.util.spec_from_file_location(name, path)

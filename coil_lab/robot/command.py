@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import ipaddress
 import math
 import os
 import select
@@ -363,7 +364,6 @@ def parse_address(url: str, allow_remote: bool = False, default_port: int = DEFA
         infos = socket.getaddrinfo(host, port_n, type=socket.SOCK_DGRAM)
     except socket.gaierror as exc:
         raise CommandError(f"cannot resolve {host!r} in {url!r}: {exc}") from None
-    import ipaddress
 
     addr = infos[0][4][0]
     if not allow_remote and not ipaddress.ip_address(addr).is_loopback:
@@ -399,7 +399,7 @@ class CommandSender:
         self._sock = None
         self._stream = FrameStream()
         if url.startswith("serial:"):
-            import serial
+            import serial  # noqa: PLC0415 - optional: pyserial
 
             try:
                 self._serial = serial.serial_for_url(url[len("serial:"):], baudrate=115200, timeout=0,

@@ -47,6 +47,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from coil_lab.robot.limits import check
+
 MAX_RETURNS = 20000  # returns a rotation (the decoder's cap on samples a scan; an A1 gives 360-1,500)
 MAX_CONES = 300  # cone candidates a rotation (a track in view has a few dozen)
 
@@ -61,8 +63,6 @@ class LidarMount:
     clockwise: bool = True  # RPLidar angles grow clockwise seen from above
 
     def __post_init__(self) -> None:
-        from coil_lab.robot.limits import check
-
         for name in ("x_m", "y_m", "yaw_deg"):  # a NaN mount would put every cone at NaN
             check(f"mount.{name}", getattr(self, name), f"lidar mount {name}")
 

@@ -17,9 +17,13 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from coil_lab.agents.modelfile import ModelFileError, find_model, read_metadata, trained_config
 from coil_lab.configs import load
+from coil_lab.env.worlds import world_config
+from coil_lab.fileio import read_small_json
 from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE
 from coil_lab.robot.cones import LidarMount
+from coil_lab.robot.limits import check
 
 PAPER_ROBOT_SPEED = 0.15  # m/s, the paper's robot (§3.2)
 
@@ -40,8 +44,6 @@ class RobotConfig:
     max_yaw_rate: float = DEFAULT_MAX_YAW_RATE  # rad/s, likewise
 
     def __post_init__(self) -> None:
-        from coil_lab.robot.limits import check
-
         for name in ("speed", "scale", "watchdog_s", "max_speed", "max_yaw_rate", "cone_radius_m",
                      "left_radius_m", "right_radius_m"):
             check(name, getattr(self, name), f"robot setting {name}")  # finite and in range, or one line
@@ -73,8 +75,6 @@ def load_robot_config(path: str | None, **overrides) -> RobotConfig:
     """Settings from a JSON file (keys of :class:`RobotConfig`; ``mount`` a dict), then ``overrides`` (None = keep)."""
     data: dict = {}
     if path:
-        from coil_lab.fileio import read_small_json
-
         try:
             data = read_small_json(path, "robot config")  # a regular file only: never a FIFO or /dev/zero
         except ValueError as exc:
@@ -91,13 +91,9 @@ def load_robot_config(path: str | None, **overrides) -> RobotConfig:
 def world_for(world: str | None = None, policy: str | None = None):
     """The :class:`~coil_lab.env.EnvConfig` the link runs in: ``world`` by name, else the model's own
     (from its metadata), else the default world."""
-    from coil_lab.env.worlds import world_config
-
     if world:
         return world_config(world)
     if policy and not policy.startswith("guide:"):
-        from coil_lab.agents.modelfile import ModelFileError, find_model, read_metadata, trained_config
-
         spec = policy[3:] if policy.startswith("bc:") else policy
         spec = spec[len("model:"):] if spec.startswith("model:") else spec
         try:

@@ -63,7 +63,7 @@ class RPLidar:
         self.url = url
         self.timeout = timeout
         if port is None:
-            import serial
+            import serial  # noqa: PLC0415 - optional: pyserial
 
             try:
                 port = serial.serial_for_url(url, baudrate=baudrate, timeout=timeout,

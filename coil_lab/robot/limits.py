@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from coil_lab.errors import UserError
+
 
 class LimitError(ValueError):
     """A value out of its range (one line naming it and the range)."""
@@ -112,7 +114,6 @@ def check_cli(flag: str, value, name: str):
     """:func:`check` for a command-line flag (None = not given): a :class:`~coil_lab.errors.UserError`."""
     if value is None:
         return None
-    from coil_lab.errors import UserError
 
     why = problem(name, value, flag)
     if why:

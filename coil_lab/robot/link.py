@@ -59,10 +59,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
 from coil_lab.perception import BoundaryPerception
 from coil_lab.robot.cones import ConeDetector, ConeDetectorConfig
 from coil_lab.robot.lidar import LidarError
-from coil_lab.robot.protocol import DecoderStats
+from coil_lab.robot.protocol import (
+    MAX_SCAN_SAMPLES,
+    SAMPLE_LEN,
+    DecoderStats,
+    ProtocolError,
+    decode_sample,
+    encode_sample,
+)
+from coil_lab.sim.steering import command
 
 WATCHDOG_MARGIN_S = 0.03  # the stop leaves this much (plus one poll) before watchdog_s: time to reach the robot
 MIN_CONES_PER_SIDE = 1  # the perception's least on a side (one cone: five samples at it; none: "not seen")
@@ -85,8 +94,6 @@ class ScanRecorder:
         self.count = 0
 
     def write(self, t: float, scan) -> None:
-        from coil_lab.robot.protocol import encode_sample
-
         body = b"".join(encode_sample(i == 0, q, a, d) for i, (q, a, d) in enumerate(scan))
         self.file.write(_REC.pack(t, len(scan)) + body)
         self.count += 1
@@ -98,8 +105,6 @@ class ScanRecorder:
 def read_recording(path):
     """Yield (time, scan) from a ``--record`` file; a truncated or foreign file, a scan of more samples than
     the live decoder takes (``MAX_SCAN_SAMPLES``) or a time that is not finite raise ValueError naming it."""
-    from coil_lab.robot.protocol import MAX_SCAN_SAMPLES, SAMPLE_LEN, ProtocolError, decode_sample
-
     with open(path, "rb") as f:
         if f.read(len(RECORD_MAGIC)) != RECORD_MAGIC:
             raise ValueError(f"{path}: not a scan recording (no {RECORD_MAGIC.decode()} header)")
@@ -173,8 +178,6 @@ class RobotLink:
 
     def __init__(self, driver, env_config, robot, sender=None, log_path=None, record_path=None,
                  suggest: bool = True, overwrite: bool = False) -> None:
-        from coil_lab.guides import guide_from_spec
-
         self.env_config = env_config
         self.robot = robot = robot.resolved(env_config)
         self.scale = robot.scale
@@ -188,7 +191,7 @@ class RobotLink:
             # returns beyond the perception's range (plus room for the cone chains) cannot change the observation
             max_range_m=min(12.0, 1.5 * env_config.sensor.range * self.scale
                             + math.hypot(robot.mount.x_m, robot.mount.y_m))))
-        self.guide = guide_from_spec("centre") if suggest else None
+        self.guide = guide_from_spec(DEFAULT_GUIDE) if suggest else None
         self.stats = LinkStats()
         # outputs are created exclusively (an existing file is never cut) unless ``overwrite``
         self.log = open(log_path, "w" if overwrite else "x", buffering=1) if log_path else None
@@ -214,8 +217,6 @@ class RobotLink:
     # ------------------------------------------------------------------ one cycle
     def process(self, scan, scan_time: float | None = None) -> dict:
         """Scan → cycle record (cones, observation, suggestion, action, (v, ω)); sends nothing."""
-        from coil_lab.sim.steering import command
-
         cones = self.detector.detect(scan)
         left, right = cones.left / self.scale, cones.right / self.scale
         p = self.perception.perceive_points((0.0, 0.0, 0.0), left, right)

@@ -25,8 +25,8 @@ class BridgeError(RuntimeError):
 def make_ros_publisher(topic: str, node_name: str = "coil_lab_bridge"):
     """(publish(v, omega), shutdown()) backed by rclpy; raises :class:`BridgeError` without ROS 2."""
     try:
-        import rclpy
-        from geometry_msgs.msg import Twist
+        import rclpy  # noqa: PLC0415 - optional: may be missing
+        from geometry_msgs.msg import Twist  # noqa: PLC0415 - optional: may be missing
     except ImportError:
         raise BridgeError("ROS 2 (rclpy, geometry_msgs) is not importable here: source your ROS 2 setup "
                           "(e.g. /opt/ros/<distro>/setup.bash) before running the bridge") from None

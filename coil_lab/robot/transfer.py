@@ -12,11 +12,19 @@ attempt's control steps. Lidar noise levels show how each driver degrades.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import threading
 
 import numpy as np
+
+from coil_lab.agents.loading import load_policy
+from coil_lab.robot.command import CommandSender
+from coil_lab.robot.config import RobotConfig, world_for
+from coil_lab.robot.lidar import RPLidar
+from coil_lab.robot.link import RobotLink
+from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
 
 PAPER_TABLE3 = {  # method: (mean smoothness, mean lap time s), the paper's Table 3 (real robot)
     "guide": (0.265, 43.67),
@@ -44,15 +52,6 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
                   max_time: float | None = None, wall_limit_s: float | None = None, real_time: bool = False) -> dict:
     """One attempt: a fresh virtual robot (lockstep, or ``real_time``; loopback) driven by ``policy`` for
     ``laps`` laps."""
-    import dataclasses
-
-    from coil_lab.agents.loading import load_policy
-    from coil_lab.robot.command import CommandSender
-    from coil_lab.robot.config import RobotConfig, world_for
-    from coil_lab.robot.lidar import RPLidar
-    from coil_lab.robot.link import RobotLink
-    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
-
     env_config = env_config or world_for(policy=policy)
     robot = (robot or RobotConfig()).resolved(env_config)
     lidar = dataclasses.replace(lidar or LidarSimConfig(), seed=seed)
@@ -107,11 +106,6 @@ def drive_attempt(policy: str, track, env_config=None, robot=None, lidar=None, l
 def transfer(policies, track, noise_levels=(0.0,), attempts: int = 3, laps: int = 1, robot=None, lidar=None,
              world: str | None = None, progress=None, real_time: bool = False) -> dict:
     """Every policy x noise level x attempt; per (policy, noise) mean lap time and mean smoothness."""
-    import dataclasses
-
-    from coil_lab.robot.config import world_for
-    from coil_lab.robot.virtual import LidarSimConfig
-
     rows = []
     for name in policies:
         spec = SHORT_NAMES.get(name, name)

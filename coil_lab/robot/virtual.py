@@ -39,7 +39,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import pymunk
 
+from coil_lab.env.progress import Progress
 from coil_lab.robot.command import (
     DEFAULT_MAX_SPEED,
     DEFAULT_MAX_YAW_RATE,
@@ -49,6 +51,8 @@ from coil_lab.robot.command import (
 )
 from coil_lab.robot.cones import LidarMount
 from coil_lab.robot.emulator import LidarEmulator, encode_samples
+from coil_lab.sim import CONE, World
+from coil_lab.sim.steering import steering_for_curvature
 
 
 @dataclass(frozen=True)
@@ -109,9 +113,6 @@ class VirtualRobot:
                  allow_remote: bool = False, lockstep: bool = False, lockstep_timeout_s: float = 1.0,
                  time_scale: float = 1.0, command_timeout_s: float = DEFAULT_ROBOT_TIMEOUT_S,
                  max_speed: float = DEFAULT_MAX_SPEED, max_yaw_rate: float = DEFAULT_MAX_YAW_RATE) -> None:
-        from coil_lab.env.progress import Progress
-        from coil_lab.sim import World
-
         if not scale > 0:
             raise ValueError(f"scale must be > 0 metres per unit, got {scale}")
         self.track = track
@@ -177,9 +178,6 @@ class VirtualRobot:
         ox = x + (m.x_m * math.cos(h) - m.y_m * math.sin(h)) / self.scale
         oy = y + (m.x_m * math.sin(h) + m.y_m * math.cos(h)) / self.scale
         reach = cfg.max_range_m / self.scale
-        import pymunk
-
-        from coil_lab.sim import CONE
 
         hits = self.world.space.bb_query(pymunk.BB(ox - reach, oy - reach, ox + reach, oy + reach),
                                          pymunk.ShapeFilter())
@@ -279,8 +277,6 @@ class VirtualRobot:
 
     def _step(self) -> None:
         """One control period of the world with the current command."""
-        from coil_lab.sim.steering import steering_for_curvature
-
         dt = self._base_sim.control_dt
         if not self.lockstep:
             self._check_timeout()

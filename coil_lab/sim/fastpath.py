@@ -34,7 +34,7 @@ def _probe():
     if not str(getattr(pymunk, "version", "")).startswith(SUPPORTED):
         return None
     try:
-        from pymunk._chipmunk import lib as cp  # private to pymunk: only where the version matches (optional)
+        from pymunk._chipmunk import lib as cp  # noqa: PLC0415 - optional: may be missing; private to pymunk: only where the version matches (optional)
     except ImportError:  # pragma: no cover - other pymunk builds
         return None
     if not all(hasattr(cp, name) for name in _NEEDED):  # pragma: no cover

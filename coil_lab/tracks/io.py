@@ -479,6 +479,45 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         raise TrackError(f"scale must be a positive number, got {scale!r}", source, "--scale")
     spacing = check_spacing(DEFAULT_SPACING if densify_to is None else densify_to, source)
     rows = _read_csv(path, ["tag", "x", "y"], "Formula Student", FS_OPTIONAL, _fs_headerless)
+    groups, car_heading = _fs_groups(rows, scale, source)
+    left, dropped_left = drop_repeats(groups["left"])
+    right, dropped_right = drop_repeats(groups["right"])
+    if len(left) < 2 or len(right) < 2:
+        raise TrackError(
+            f"needs blue and yellow cones on both sides (found {len(left)} blue, {len(right)} yellow)", source)
+    markers = np.array(groups["start"], dtype=float).reshape(-1, 2)
+    if groups["car_start"]:
+        start = np.array(groups["car_start"][0], dtype=float)
+    elif len(markers):
+        start = markers.mean(axis=0)
+    elif groups["start_area"]:
+        start = np.array(groups["start_area"]).mean(axis=0)
+    else:
+        start = (left[0] + right[np.argmin(np.hypot(*(right - left[0]).T))]) / 2
+    order = {}
+    left, right = _fs_ordered(left, start, "left", order), _fs_ordered(right, start, "right", order)
+    left, right, heading_vec = _fs_driving_order(left, right, groups["start_area"], start, markers, car_heading)
+    metadata = _dropped_metadata(dropped_left, dropped_right)
+    metadata["cone_order"] = order
+    track = Track(
+        name=sanity.check_text(name or Path(source).stem, source, "name"),
+        left=left,
+        right=right,
+        start_position=start,
+        start_heading=math.atan2(heading_vec[1], heading_vec[0]),
+        description=f"imported from the Formula Student CSV {_printable(Path(source).name)}",
+        source=source,
+        metadata=metadata,
+    )
+    sanity.check_sane(track, source)
+    if spacing > 0:
+        track = densify(track, spacing, max_cones=sanity.MAX_CONES_PER_SIDE)
+    return track
+
+
+def _fs_groups(rows, scale: float, source: str) -> tuple[dict[str, list], float | None]:
+    """A Formula Student file's cones by role (``left``, ``right``, ``start_area``, ``start``, ``car_start``), each
+    checked, and the ``car_start`` row's heading in radians (``None`` when the file gives none)."""
     groups: dict[str, list] = {"left": [], "right": [], "start_area": [], "start": [], "car_start": []}
     car_heading = None
     for n, row in rows:
@@ -501,39 +540,28 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         sanity.check_coordinates(points, source, f"{side} cone")
     if len(groups["car_start"]) > 1:
         raise TrackError(f"{len(groups['car_start'])} car_start rows; a track has one start", source)
-    left, dropped_left = drop_repeats(groups["left"])
-    right, dropped_right = drop_repeats(groups["right"])
-    if len(left) < 2 or len(right) < 2:
-        raise TrackError(
-            f"needs blue and yellow cones on both sides (found {len(left)} blue, {len(right)} yellow)", source)
-    markers = np.array(groups["start"], dtype=float).reshape(-1, 2)
-    if groups["car_start"]:
-        start = np.array(groups["car_start"][0], dtype=float)
-    elif len(markers):
-        start = markers.mean(axis=0)
-    elif groups["start_area"]:
-        start = np.array(groups["start_area"]).mean(axis=0)
-    else:
-        start = (left[0] + right[np.argmin(np.hypot(*(right - left[0]).T))]) / 2
+    return groups, car_heading
 
-    order = {}
 
-    def ordered(points, side):
-        """The side's cones in driving order (either way round), and how that order was found."""
-        if clean_loop(points):
-            order[side] = "file"
-            return points
-        if _plausible_order(points) and _crossings(points) <= 2:  # the file's order but for a crossing or two (a drawn zigzag at an apex)
-            tidy = untangle(points)
-            if clean_loop(tidy):
-                order[side] = "file, untangled"
-                return tidy
-        order[side] = "nearest-neighbour walk, untangled"
-        return untangle(_chain(points, int(np.argmin(np.hypot(*(points - start).T)))))
+def _fs_ordered(points, start, side: str, order: dict):
+    """The side's cones in driving order (either way round); ``order[side]`` says how that order was found."""
+    if clean_loop(points):
+        order[side] = "file"
+        return points
+    if _plausible_order(points) and _crossings(points) <= 2:  # the file's order but for a crossing or two (a drawn zigzag at an apex)
+        tidy = untangle(points)
+        if clean_loop(tidy):
+            order[side] = "file, untangled"
+            return tidy
+    order[side] = "nearest-neighbour walk, untangled"
+    return untangle(_chain(points, int(np.argmin(np.hypot(*(points - start).T)))))
 
-    left, right = ordered(left, "left"), ordered(right, "right")
+
+def _fs_driving_order(left, right, start_area, start, markers, car_heading):
+    """Both sides from the start, the small orange cones joined to them, in the driving direction (blue on the
+    driver's left), and that direction as a vector."""
     # Small orange cones belong to whichever side they are closer to, where they lengthen it least.
-    for p in groups["start_area"]:
+    for p in start_area:
         p = np.array(p)
         if np.hypot(*(left - p).T).min() <= np.hypot(*(right - p).T).min():
             left = _insert_nearest(left, p)
@@ -559,22 +587,7 @@ def import_fs_csv(path: str | os.PathLike, scale: float = 1.0, name: str | None 
         heading_vec = -heading_vec
         left = np.vstack([left[:1], left[1:][::-1]])
         right = np.vstack([right[:1], right[1:][::-1]])
-    metadata = _dropped_metadata(dropped_left, dropped_right)
-    metadata["cone_order"] = order
-    track = Track(
-        name=sanity.check_text(name or Path(source).stem, source, "name"),
-        left=left,
-        right=right,
-        start_position=start,
-        start_heading=math.atan2(heading_vec[1], heading_vec[0]),
-        description=f"imported from the Formula Student CSV {_printable(Path(source).name)}",
-        source=source,
-        metadata=metadata,
-    )
-    sanity.check_sane(track, source)
-    if spacing > 0:
-        track = densify(track, spacing, max_cones=sanity.MAX_CONES_PER_SIDE)
-    return track
+    return left, right, heading_vec
 
 
 def _start_line(markers: np.ndarray) -> np.ndarray:

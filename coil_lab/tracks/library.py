@@ -7,6 +7,7 @@ are held out for testing (3), as in the paper. Any other ``*.json`` track in
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import sys
@@ -111,7 +112,6 @@ def split_spec(text: str) -> list[str]:
     file is that one file (``tracks/a,b.json``)."""
     if '"' not in text and looks_like_path(text) and Path(text).is_file():
         return [text]
-    import csv
 
     try:
         parts = next(csv.reader([text], skipinitialspace=True, strict=True))

@@ -21,6 +21,8 @@ import os
 import sys
 from pathlib import Path
 
+from coil_lab.fileio import read_small_json
+
 UI_SCALE_RANGE = (0.6, 2.5)  # the text-size factor the app offers (Ctrl +/-) and --ui-scale takes
 
 
@@ -78,8 +80,6 @@ def settings_path() -> Path:
 
 
 def _read_all(report: bool = False) -> dict:
-    from coil_lab.fileio import read_small_json
-
     path = settings_path()
     try:
         data = read_small_json(path, "settings file")  # a regular file of at most 1 MiB, never a FIFO

@@ -44,7 +44,7 @@ def px(value: float) -> int:
 def font_path(bold: bool = False) -> str | None:
     """pygame_gui's bundled Noto Sans, or None for pygame's default font."""
     try:
-        import pygame_gui  # optional (the app extra): without it, pygame's default font
+        import pygame_gui  # noqa: PLC0415 - optional: may be missing; optional (the app extra): without it, pygame's default font
 
         folder = os.path.join(os.path.dirname(pygame_gui.__file__), "data")
     except ImportError:  # pragma: no cover

@@ -20,9 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.evaluate import EVAL_START_NOISE, evaluate
+from coil_lab.agents.guide_input import parse_guide_input
 from coil_lab.experiments.manifest import RunSpec, write_json
 from coil_lab.experiments.studies import common
 from coil_lab.fileio import atomic_output
+from coil_lab.tracks import resolve_tracks
 
 DESCRIPTION = ("COIL's guide input replaced at test time (zero, flipped, noise, random, offset): completion and "
                "reward beside the real input, paired over the same trials")
@@ -71,8 +74,6 @@ def plan(cfg: dict) -> list[RunSpec]:
 
 def ablation_eval(params: dict, run_dir: Path, root: Path) -> dict:
     """One model, one guide input, every track and trial; the trials' outcomes and the listening figures."""
-    from coil_lab.agents.evaluate import EVAL_START_NOISE, evaluate
-
     report_ = evaluate(common.policy_of(params["policy"], root), tracks=params["tracks"],
                        trials=int(params["trials"]), laps=int(params["laps"]), seed=int(params["eval_seed"]),
                        workers=1, config={**EVAL_START_NOISE, **params.get("env", {})},
@@ -109,7 +110,7 @@ def _agreement(ls: dict) -> float | None:
 
 def _paired(a: list[float], b: list[float]) -> tuple[float, float, float]:
     """Mean of b − a, its 95 % CI half-width and the two-sided paired t-test's p."""
-    from scipy import stats
+    from scipy import stats  # noqa: PLC0415 - heavy: scipy
 
     d = np.asarray(b, float) - np.asarray(a, float)
     if len(d) < 2:
@@ -128,8 +129,6 @@ def _ended(trials: list[dict]) -> str:
 
 
 def model_rows(cfg: dict, res: dict, label: str) -> tuple[list[list], dict]:
-    from coil_lab.agents.guide_input import parse_guide_input
-
     rows, data = [], {}
     base = res.get(f"eval-{label}-real")
     for g in cfg["inputs"]:
@@ -162,12 +161,10 @@ def model_rows(cfg: dict, res: dict, label: str) -> tuple[list[list], dict]:
 def _figure(out_dir: Path, label: str, data: dict, tracks: list[str]) -> str | None:
     if not data or not tracks:
         return None
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from coil_lab.agents.guide_input import parse_guide_input
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     inputs = list(data)
     fig, ax = plt.subplots(figsize=(7.2, 3.8), dpi=100)
@@ -193,8 +190,6 @@ def _figure(out_dir: Path, label: str, data: dict, tracks: list[str]) -> str | N
 
 def verdict(label: str, data: dict) -> str:
     """A plain sentence from the figures (no claim the numbers do not carry)."""
-    from coil_lab.agents.guide_input import parse_guide_input
-
     if "real" not in data:
         return f"{label}: no real-input run yet."
     real = data["real"]
@@ -230,9 +225,6 @@ def verdict(label: str, data: dict) -> str:
 
 def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict]:
     """The report's markdown and data; with ``out_dir``, a completion figure per model is drawn there."""
-    from coil_lab.agents.guide_input import parse_guide_input
-    from coil_lab.tracks import resolve_tracks
-
     tracks = [t.name for t in resolve_tracks(cfg["tracks"])]
     md = ["# Ablation: the guide's input replaced at test time\n",
           common.scale_line(cfg),

@@ -24,6 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.evaluate import EVAL_START_NOISE, evaluate
+from coil_lab.agents.training import TrainConfig, hyperparameters, train
+from coil_lab.experiments.backends import _init_worker
 from coil_lab.experiments.manifest import (
     DONE,
     FAILED,
@@ -34,6 +37,7 @@ from coil_lab.experiments.manifest import (
     read_result,
     write_json,
 )
+from coil_lab.experiments.tasks import environment_versions, first_success_step, iteration_rewards, run_task
 from coil_lab.fileio import atomic_output, atomic_write_text
 
 SWEEP_KINDS = ("demos", "bc", "train", "eval", "dagger")
@@ -50,8 +54,6 @@ def execute(spec: dict, root: str) -> dict:
     """Do one run in ``root/runs/<id>/`` and write its ``result.json`` (atomically, last)."""
     kind = spec["kind"]
     if kind in SWEEP_KINDS:
-        from coil_lab.experiments.tasks import run_task
-
         return run_task(spec, root)
     if not kind.startswith("call:"):
         raise ValueError(f"unknown run kind {kind!r}")
@@ -67,8 +69,6 @@ def execute(spec: dict, root: str) -> dict:
 
 
 def _worker_run(spec: dict, root: str) -> dict:
-    from coil_lab.experiments.backends import _init_worker
-
     _init_worker()
     return execute(spec, root)
 
@@ -85,8 +85,6 @@ def run_jobs(out: Path, config: dict, jobs: list[RunSpec], workers: int = 1, pro
     manifest = Manifest(out, config, jobs)
     pool = None
     if workers > 1:
-        from coil_lab.experiments.backends import _init_worker
-
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
     running: dict = {}
     t0 = time.monotonic()
@@ -162,7 +160,6 @@ def run_study(name: str, scale: str, scales: dict, plan: Callable, report: Calla
         raise ValueError(f"study {name}: unknown scale {scale!r}; expected one of {', '.join(scales)}")
     out = Path(out)
     cfg = {"study": name, "scale": scale, **scales[scale]}
-    from coil_lab.experiments.tasks import environment_versions
 
     manifest = run_jobs(out, {**cfg, "versions": environment_versions()}, plan(cfg), workers, progress)
     failed = {k: v.get("error") for k, v in manifest.state.items() if v["state"] == FAILED}
@@ -180,9 +177,6 @@ def run_study(name: str, scale: str, scales: dict, plan: Callable, report: Calla
 def train_job(params: dict, run_dir: Path, root: Path) -> dict:
     """One ConeTrack training run (any :class:`~coil_lab.agents.training.TrainConfig` field in ``params["config"]``),
     resumed from its last checkpoint when a killed attempt left one; the model is ``run_dir/model.zip``."""
-    from coil_lab.agents.training import TrainConfig, hyperparameters, train
-    from coil_lab.experiments.tasks import first_success_step, iteration_rewards
-
     config = TrainConfig.from_dict({"n_envs": 1, "vec": "dummy", "eval_tracks": None, "threads": 1,
                                     **params["config"]})
     resume = (run_dir / "model.run" / "checkpoints" / "last.resume.pt").exists()
@@ -211,8 +205,6 @@ def policy_of(spec: str, root: Path) -> str:
 
 def eval_job(params: dict, run_dir: Path, root: Path) -> dict:
     """Drive ``params["policy"]`` (``run:ID/model.zip`` for a study's own model) round ``params["tracks"]``."""
-    from coil_lab.agents.evaluate import EVAL_START_NOISE, evaluate
-
     spec = policy_of(params["policy"], root)
     report = evaluate(spec, tracks=params["tracks"], trials=int(params["trials"]), laps=int(params["laps"]),
                       seed=int(params.get("eval_seed", 1000)), workers=1,
@@ -229,7 +221,7 @@ def eval_job(params: dict, run_dir: Path, root: Path) -> dict:
 # ---------------------------------------------------------------------- statistics and tables
 def mean_ci(values, confidence: float = 0.95) -> tuple[float, float, int]:
     """Mean and the half-width of its Student-t confidence interval (NaN half-width below two values)."""
-    from scipy import stats
+    from scipy import stats  # noqa: PLC0415 - heavy: scipy
 
     a = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if not len(a):
@@ -249,7 +241,7 @@ def fmt_ci(values, digits: int = 1) -> str:
 
 def welch_p(a, b) -> float:
     """Two-sided Welch t-test p-value (NaN when undefined)."""
-    from scipy import stats
+    from scipy import stats  # noqa: PLC0415 - heavy: scipy
 
     a = np.asarray([v for v in a if v is not None and math.isfinite(v)], dtype=float)
     b = np.asarray([v for v in b if v is not None and math.isfinite(v)], dtype=float)
@@ -287,10 +279,10 @@ def plot(path: Path, series: dict[str, tuple[list, list]], xlabel: str, ylabel: 
     """A line figure of ``series`` (label -> (x, y)) at ``path`` (PNG, headless); its file name, None without data."""
     if not any(len(x) for x, _ in series.values()):
         return None
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=100)
     for label, (x, y) in series.items():

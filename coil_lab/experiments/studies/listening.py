@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.training import TrainConfig, train
 from coil_lab.experiments.manifest import RunSpec
 from coil_lab.experiments.studies import ablation, common
 from coil_lab.fileio import atomic_output
@@ -73,8 +74,6 @@ def plan(cfg: dict) -> list[RunSpec]:
 
 def train_stage(params: dict, run_dir: Path, root: Path) -> dict:
     """Train the seed's run (``runs/<train_dir>/``) on to ``steps``, then keep that model as ``run_dir/ckpt.zip``."""
-    from coil_lab.agents.training import TrainConfig, train
-
     config = TrainConfig.from_dict({"n_envs": 1, "vec": "dummy", "eval_tracks": None, "threads": 1,
                                     **params["config"], "steps": int(params["steps"])})
     train_dir = Path(root) / "runs" / params["train_dir"]
@@ -120,10 +119,10 @@ def _figure(out_dir: Path, data: dict) -> str | None:
     steps = [s for s, row in data.items() if row["reward"]]
     if not steps:
         return None
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - heavy: matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - heavy: matplotlib
 
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.0), dpi=100, sharex=True)
     panels = [("completion", "test trials completed (%)", 100.0), ("reward", "test reward (mean)", 1.0),

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.env.gym_tasks import TASKS, make_task_env, task_guide
 from coil_lab.experiments.manifest import RunSpec
 from coil_lab.experiments.studies import common
 
@@ -64,8 +65,6 @@ def plan(cfg: dict) -> list[RunSpec]:
 
 
 def _env(task: str, guided: bool, max_episode_steps):
-    from coil_lab.env.gym_tasks import make_task_env
-
     kw = {"max_episode_steps": int(max_episode_steps)} if max_episode_steps else {}
     return make_task_env(task, guided=guided, **kw)
 
@@ -88,8 +87,6 @@ def score(act, env, episodes: int) -> list[float]:
 
 
 def guide_job(params: dict, run_dir: Path, root: Path) -> dict:
-    from coil_lab.env.gym_tasks import task_guide
-
     env = _env(params["task"], False, params["max_episode_steps"])
     guide = task_guide(params["task"], env)
     returns = score(guide.act, env, int(params["eval_episodes"]))
@@ -99,13 +96,11 @@ def guide_job(params: dict, run_dir: Path, root: Path) -> dict:
 
 def train_job(params: dict, run_dir: Path, root: Path) -> dict:
     """PPO (``method`` ppo) or COIL (PPO on the guided task) with a score curve; the model is ``model.zip``."""
-    import torch
-    from stable_baselines3 import PPO as SB3PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from coil_lab.env.gym_tasks import TASKS
+    import torch  # noqa: PLC0415 - heavy: torch
+    from stable_baselines3 import PPO as SB3PPO  # noqa: PLC0415 - heavy: stable_baselines3
+    from stable_baselines3.common.callbacks import BaseCallback  # noqa: PLC0415 - heavy: stable_baselines3
+    from stable_baselines3.common.env_util import make_vec_env  # noqa: PLC0415 - heavy: stable_baselines3
+    from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: PLC0415 - heavy: stable_baselines3
 
     task, guided, seed = params["task"], params["method"] == "coil", int(params["seed"])
     hp = dict(params["ppo"])
@@ -150,8 +145,6 @@ def train_job(params: dict, run_dir: Path, root: Path) -> dict:
 
 def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict]:
     """The report's markdown and data; with ``out_dir``, a figure per task is drawn there and linked at the end."""
-    from coil_lab.env.gym_tasks import TASKS
-
     md = ["# Study: COIL on a second task\n", common.scale_line(cfg),
           "\nCOIL here is SB3's PPO on the task wrapped in `GuideObservation(env, guides=[guide])`: the guide's "
           "action, normalised to [-1, 1], appended to the observation; nothing else changes. PPO is the same "

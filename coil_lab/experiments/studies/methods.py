@@ -10,7 +10,10 @@ test against COIL in one table.
 
 from __future__ import annotations
 
+from coil_lab.experiments.config import METHODS, build_config
+from coil_lab.experiments.report import DRIVER_NAMES, DRIVERS
 from coil_lab.experiments.studies import common
+from coil_lab.experiments.sweep import plan as sweep_plan
 
 DESCRIPTION = ("every way to use the guide side by side (guide, OIL, RL, COIL, BC-PPO, JSRL, residual, DAgger): "
                "test reward, completion, steps to 3 laps")
@@ -23,23 +26,17 @@ SCALES = {
 
 
 def sweep_config(cfg: dict):
-    from coil_lab.experiments.config import METHODS, build_config
-
     extra = {k: cfg[k] for k in ("trials", "train_tracks") if k in cfg}
     return build_config(cfg["sweep_scale"], {"seeds": cfg["seeds"], "steps": cfg["steps"], "methods": METHODS,
                                              "eval_on_train": False, **extra})
 
 
 def plan(cfg: dict):
-    from coil_lab.experiments.sweep import plan as sweep_plan
-
     # bc-tracks (BC's leave-one-track-out error) is the reproduction report's; this study does not read it
     return [r for r in sweep_plan(sweep_config(cfg)) if r.id != "bc-tracks"]
 
 
 def report(cfg: dict, res: dict) -> tuple[str, dict]:
-    from coil_lab.experiments.report import DRIVER_NAMES, DRIVERS
-
     trials: dict = {}
     for r in res.values():
         if r.get("kind") == "eval" and r.get("split") == "test":

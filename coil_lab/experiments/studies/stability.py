@@ -42,6 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
+from coil_lab.agents.modelfile import write_metadata
+from coil_lab.agents.training import TrainConfig, hyperparameters
+from coil_lab.experiments import diagnostics
 from coil_lab.experiments.manifest import RunSpec
 from coil_lab.experiments.stats import fmt_p, welch_greater
 from coil_lab.experiments.studies import common
@@ -123,14 +126,11 @@ def _per_update(run_dir: Path, n_steps: int) -> dict:
 
 def train_job(params: dict, run_dir: Path, root: Path) -> dict:
     """:func:`common.train_job`, and the run's per-update curves and diagnostics."""
-    from coil_lab.agents.training import TrainConfig, hyperparameters
-
     result = common.train_job(params, run_dir, root)
     config = TrainConfig.from_dict({"n_envs": 1, **params["config"]})
     n_steps = int(hyperparameters("ppo", config.preset, config.overrides)["n_steps"])
     best_iteration = run_dir / "model.run" / "checkpoints" / "best-iteration.zip"
     if not best_iteration.exists():  # no episode ended in any rollout (a smoke run): the final model stands in
-        from coil_lab.agents.modelfile import write_metadata
 
         best_iteration.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(run_dir / "model.zip", best_iteration)
@@ -198,57 +198,11 @@ def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict
     for variant in VARIANTS:
         per = {}
         for method, label in METHODS:
-            falls = [fall_back(res[f"train-{variant}-{method}-s{s}"]) for s in seeds
-                     if f"train-{variant}-{method}-s{s}" in res]
-            d = {
-                "first": [_get(res, f"train-{variant}-{method}-s{s}", "first_success_step") for s in seeds
-                          if f"train-{variant}-{method}-s{s}" in res],
-                "table1": [_get(res, f"train-{variant}-{method}-s{s}", "max_avg_reward") for s in seeds],
-                "area": [float(np.mean(res[f"train-{variant}-{method}-s{s}"]["curve_r"])) for s in seeds
-                         if (res.get(f"train-{variant}-{method}-s{s}") or {}).get("curve_r")],
-                "reward_drop": [f["reward"]["drop"] for f in falls],
-                "completion_drop": [f["completion"]["drop"] for f in falls],
-                "falls": falls,
-            }
-            for which in ("best", "iteration"):
-                d[f"test_reward_{which}"] = [_get(res, f"eval-{variant}-{method}-s{s}-{which}", "reward")
-                                             for s in seeds]
-                d[f"test_completion_{which}"] = [_get(res, f"eval-{variant}-{method}-s{s}-{which}", "completion")
-                                                 for s in seeds]
-            per[method] = d
-            c_mean, c_half, _ = common.mean_ci(d["completion_drop"])
-            happens = (math.isfinite(c_mean) and c_mean >= FALL_BACK
-                       and (not math.isfinite(c_half) or c_mean - c_half > 0))
-            d["fall_back"] = happens if math.isfinite(c_mean) else None
-            rows.append([VARIANT_NAMES[variant], label, common.fmt_ci(d["reward_drop"]),
-                         common.fmt_ci([100 * v for v in d["completion_drop"]], 0),
-                         "yes" if happens else ("no" if math.isfinite(c_mean) else "–"),
-                         common.fmt_steps(d["first"], cfg["steps"]) if d["first"] else "–",
-                         common.fmt_ci(d["table1"]),
-                         common.fmt_ci([100 * v for v in d["test_completion_best"] if v is not None], 0) + " / "
-                         + common.fmt_ci([100 * v for v in d["test_completion_iteration"] if v is not None], 0),
-                         common.fmt_ci(d["test_reward_best"]) + " / " + common.fmt_ci(d["test_reward_iteration"])])
-
-            def avg(key, part, falls=falls):
-                vals = [f[key][part] for f in falls if f[key][part] is not None]
-                return float(np.mean(vals)) if vals else math.nan
-
-            def pair(key, spec, scale=1.0, second="fall"):
-                return " / ".join(_num(scale * avg(key, part), spec) for part in ("whole", second))
-
-            diag_rows.append([VARIANT_NAMES[variant], label, pair("sigma_deg", ".1f", second="last"),
-                              pair("clipped_share", ".0f", 100), pair("mean_beyond_share", ".0f", 100),
-                              pair("approx_kl", ".2g"), pair("clip_fraction", ".3f"),
-                              pair("explained_variance", ".2f")])
+            d = per[method] = _method_figures(res, variant, method, seeds)
+            rows.append(_summary_row(cfg, VARIANT_NAMES[variant], label, d))
+            diag_rows.append(_diagnostics_row(VARIANT_NAMES[variant], label, d["falls"]))
         c, r = per["coil"], per["ppo"]
-        tests = {
-            "table1": welch_greater(c["table1"], r["table1"]),
-            "test_reward_best": welch_greater(c["test_reward_best"], r["test_reward_best"]),
-            "test_reward_iteration": welch_greater(c["test_reward_iteration"], r["test_reward_iteration"]),
-            "first": welch_greater([-v for v in c["first"] if v is not None],
-                                   [-v for v in r["first"] if v is not None]),
-            "area": welch_greater(c["area"], r["area"]),
-        }
+        tests = _coil_vs_rl(c, r)
         vs_rows.append([VARIANT_NAMES[variant]] + [fmt_p(tests[k]) for k in
                                                    ("table1", "first", "area", "test_reward_best",
                                                     "test_reward_iteration")])
@@ -286,10 +240,68 @@ def report(cfg: dict, res: dict, out_dir: Path | None = None) -> tuple[str, dict
     return "".join(md), data
 
 
+def _method_figures(res: dict, variant: str, method: str, seeds) -> dict:
+    """One method under one variant, per seed: the fall-back, first 3-lap episode, Table 1, Figure 6's area and
+    the test figures of both checkpoints; ``fall_back`` is the verdict (``None`` before any run finished)."""
+    train = [f"train-{variant}-{method}-s{s}" for s in seeds]
+    falls = [fall_back(res[t]) for t in train if t in res]
+    d = {
+        "first": [_get(res, t, "first_success_step") for t in train if t in res],
+        "table1": [_get(res, t, "max_avg_reward") for t in train],
+        "area": [float(np.mean(res[t]["curve_r"])) for t in train if (res.get(t) or {}).get("curve_r")],
+        "reward_drop": [f["reward"]["drop"] for f in falls],
+        "completion_drop": [f["completion"]["drop"] for f in falls],
+        "falls": falls,
+    }
+    for which in ("best", "iteration"):
+        d[f"test_reward_{which}"] = [_get(res, f"eval-{variant}-{method}-s{s}-{which}", "reward") for s in seeds]
+        d[f"test_completion_{which}"] = [_get(res, f"eval-{variant}-{method}-s{s}-{which}", "completion")
+                                         for s in seeds]
+    c_mean, c_half, _ = common.mean_ci(d["completion_drop"])
+    happens = (math.isfinite(c_mean) and c_mean >= FALL_BACK and (not math.isfinite(c_half) or c_mean - c_half > 0))
+    d["fall_back"] = happens if math.isfinite(c_mean) else None
+    return d
+
+
+def _summary_row(cfg: dict, variant_name: str, label: str, d: dict) -> list[str]:
+    return [variant_name, label, common.fmt_ci(d["reward_drop"]),
+            common.fmt_ci([100 * v for v in d["completion_drop"]], 0),
+            "yes" if d["fall_back"] else ("no" if d["fall_back"] is not None else "–"),
+            common.fmt_steps(d["first"], cfg["steps"]) if d["first"] else "–",
+            common.fmt_ci(d["table1"]),
+            common.fmt_ci([100 * v for v in d["test_completion_best"] if v is not None], 0) + " / "
+            + common.fmt_ci([100 * v for v in d["test_completion_iteration"] if v is not None], 0),
+            common.fmt_ci(d["test_reward_best"]) + " / " + common.fmt_ci(d["test_reward_iteration"])]
+
+
+def _diagnostics_row(variant_name: str, label: str, falls: list[dict]) -> list[str]:
+    """PPO's diagnostics averaged over seeds: over the whole run / over the fall-back (σ: whole run / last)."""
+    def avg(key, part):
+        vals = [f[key][part] for f in falls if f[key][part] is not None]
+        return float(np.mean(vals)) if vals else math.nan
+
+    def pair(key, spec, scale=1.0, second="fall"):
+        return " / ".join(_num(scale * avg(key, part), spec) for part in ("whole", second))
+
+    return [variant_name, label, pair("sigma_deg", ".1f", second="last"), pair("clipped_share", ".0f", 100),
+            pair("mean_beyond_share", ".0f", 100), pair("approx_kl", ".2g"), pair("clip_fraction", ".3f"),
+            pair("explained_variance", ".2f")]
+
+
+def _coil_vs_rl(c: dict, r: dict) -> dict:
+    """One-sided Welch p-values over seeds, COIL better: Table 1, test reward of each checkpoint, first 3-lap
+    episode (fewer steps), Figure 6's whole-run area."""
+    return {
+        "table1": welch_greater(c["table1"], r["table1"]),
+        "test_reward_best": welch_greater(c["test_reward_best"], r["test_reward_best"]),
+        "test_reward_iteration": welch_greater(c["test_reward_iteration"], r["test_reward_iteration"]),
+        "first": welch_greater([-v for v in c["first"] if v is not None], [-v for v in r["first"] if v is not None]),
+        "area": welch_greater(c["area"], r["area"]),
+    }
+
+
 def _figures(cfg: dict, res: dict, out_dir: Path | None) -> list[str]:
     """Per method, the diagnostics over training of each variant (mean over seeds), drawn into ``out_dir``."""
-    from coil_lab.experiments import diagnostics
-
     if out_dir is None:
         return []
     lines = []

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from coil_lab.experiments.manifest import RunSpec, read_result
 from coil_lab.experiments.studies import common
+from coil_lab.guides.tuned import spec as tuned_spec
 
 DESCRIPTION = ("the centre guide's lookahead and gain tuned on training reward (outer grid search), then COIL on "
                "the tuned vs the fixed guide")
@@ -34,9 +35,7 @@ FIXED = "centre"
 
 
 def candidates(cfg: dict) -> list[str]:
-    from coil_lab.guides.tuned import spec
-
-    return [spec(look, gain) for look in cfg["lookaheads"] for gain in cfg["gains"]]
+    return [tuned_spec(look, gain) for look in cfg["lookaheads"] for gain in cfg["gains"]]
 
 
 def plan(cfg: dict) -> list[RunSpec]:
