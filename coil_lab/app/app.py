@@ -28,7 +28,7 @@ import time
 
 import pygame
 
-from coil_lab.app import events
+from coil_lab.app import events, startup
 from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, warp_label
@@ -449,6 +449,12 @@ class App(Actions):
         self._draw_widgets(dt)
         if not self.headless:
             pygame.display.flip()
+            startup.mark("first_frame")
+            startup.mark("first_track")
+            if any(r.total_steps for r in self.runs):
+                startup.mark("first_moving_car")
+                if startup.exit_after_first_car():
+                    self.running = False
         self.detail.record(time.perf_counter() - started)
 
     def _sync_if_changed(self) -> None:

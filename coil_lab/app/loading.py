@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pygame
 
+from coil_lab.app import startup
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
@@ -30,3 +31,4 @@ def show(screen: pygame.Surface, message: str, step: int = 0, steps: int = 0) ->
         done.width = max(text.px(8), bar.width * min(step, steps) // steps)
         pygame.draw.rect(screen, COLOURS["good"], done, border_radius=text.px(4))
     pygame.display.flip()
+    startup.mark("first_frame")
