@@ -5,11 +5,13 @@ command that would throw away unsaved changes asks first; every failure is one
 line in the status bar naming the file. "Watch in app" saves the track (a new
 or changed shipped track to your tracks, under a free name) and starts
 ``python main.py watch --track PATH`` as a separate process, so the editor
-keeps running.
+keeps running; ``W`` again while that app is open sends it the track instead of starting a second one
+(:mod:`coil_lab.app.handoff`).
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from collections.abc import Callable
@@ -27,6 +29,8 @@ class FileCommands:
 
     _after_save: Callable[[], None] | None = None
     app_process: subprocess.Popen | None = None
+    app_channel: Path | None = None  # where a later W sends its track to that app (coil_lab.app.handoff)
+    _app_shown: tuple = (None, None)  # (path, modification time) the app was last given
     watch_extra_args: list[str] = []  # appended to the app's command line (tests: ["--frames", "3"])
 
     def replace_document(self, doc: Document, message: str) -> None:
@@ -224,14 +228,46 @@ class FileCommands:
         if self.doc.dirty or path != self.doc.path:
             if not self.save_to(path):
                 return None
+        proc = self.app_process
+        if proc is not None and proc.poll() is None:  # one app per editor: the open one takes the track
+            return self._reuse_app(proc, path)
         cmd = self.app_command(path)
+        from coil_lab.app import handoff
+
+        if self.app_channel is not None:
+            self.app_channel.unlink(missing_ok=True)  # a request the last app never took
+        channel = handoff.new_channel()
         try:
-            self.app_process = subprocess.Popen(cmd, cwd=str(PROJECT_ROOT))
+            self.app_process = subprocess.Popen(cmd, cwd=str(PROJECT_ROOT),
+                                                env=dict(os.environ, **{handoff.ENV: str(channel)}))
         except OSError as exc:
             self.set_status(f"could not start the app ({' '.join(cmd[:3])} …): {exc}", error=True)
             return None
+        self.app_channel, self._app_shown = channel, (path, _mtime(path))
         self.set_status(f"opened the app on {path} (it runs in its own window; the editor stays open)")
         return self.app_process
+
+    def _reuse_app(self, proc, path: str):
+        """``W`` while the app this editor opened still runs: send it the track if it changed (another file,
+        or saved since), else just say where it is; never a second app process."""
+        from coil_lab.app import handoff
+
+        name = Path(path).name
+        if (path, _mtime(path)) == self._app_shown:
+            self.set_status(f"the app is already open on {name} (process {proc.pid}): switch to its window")
+            return proc
+        handoff.send(self.app_channel, path)
+        self._app_shown = (path, _mtime(path))
+        self.set_status(f"sent {name} to the app already open (process {proc.pid}); it opens it and comes "
+                        "to the front")
+        return proc
+
+
+def _mtime(path) -> float | None:
+    try:
+        return os.stat(path).st_mtime_ns
+    except OSError:
+        return None
 
 
 __all__ = ["FileCommands"]

@@ -211,8 +211,16 @@ def policy_kwargs_from_meta(meta: dict, file) -> dict:
     return out
 
 
+class _NoOptimizer:
+    """A loaded policy only drives, so it gets no optimizer: building torch's Adam imports ``torch._dynamo``,
+    about 3 s of a cold start (issue 28: the app's start-up)."""
+
+    def __init__(self, params, lr=0.0, **_kw) -> None:
+        self.param_groups: list = []
+
+
 def build_policy(meta: dict, file):
-    """An untrained SB3 policy of the shape the metadata describes."""
+    """An untrained SB3 policy of the shape the metadata describes (for driving: it has no optimizer)."""
     import numpy as np
     from gymnasium import spaces
 
@@ -254,7 +262,7 @@ def build_policy(meta: dict, file):
     if algorithm in ("PPO", "A2C") and isinstance(kw.get("net_arch"), dict) and "qf" in kw["net_arch"]:
         raise _fail(file, "model metadata: net_arch.qf is for SAC / TD3, not an actor-critic policy")
     try:
-        return cls(obs_space, action_space, lambda _: 0.0, **kw)
+        return cls(obs_space, action_space, lambda _: 0.0, optimizer_class=_NoOptimizer, **kw)
     except (TypeError, ValueError, AssertionError, KeyError) as exc:
         raise _fail(file, f"cannot build the policy its metadata describes ({_short(exc)})") from None
 

@@ -23,12 +23,13 @@ are their handlers.
 from __future__ import annotations
 
 import math
+import os
 import random
 import time
 
 import pygame
 
-from coil_lab.app import events, startup
+from coil_lab.app import events, loading, startup
 from coil_lab.app.actions import Actions
 from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, warp_label
@@ -37,6 +38,7 @@ from coil_lab.app.detail import WIDGETS_EVERY, Detail
 from coil_lab.app.drivers import human_choice, load_driver, model_world
 from coil_lab.app.human import key_input, stick_input
 from coil_lab.app.lesson_menu import LessonMenu
+from coil_lab.app.loading import auto_scale, fitting_size  # noqa: F401 - auto_scale: the editor's too
 from coil_lab.app.options import AppOptions, parse_command
 from coil_lab.app.recorder import Recorder
 from coil_lab.app.view import ViewPainter
@@ -80,12 +82,6 @@ def max_scale(size) -> float:
     return max(0.85, min(0.40 * w / 286.0, h / 400.0))
 
 
-def auto_scale(size) -> float:
-    """The UI scale a window of ``size`` gets before the user's factor: 1 at 1280×720, 1.5 at 1920×1080."""
-    w, h = size
-    return max(0.85, min(3.0, min(w / 1280.0, h / 720.0)))
-
-
 class App(Actions):
     """The window and its loop; the key and widget handlers are the :class:`~coil_lab.app.actions.Actions`."""
 
@@ -99,13 +95,21 @@ class App(Actions):
         pygame.font.init()
         self._open_window(o)
         text.set_scale(self.ui_scale_for(self.screen.get_size()))
-        self.loading("starting: loading the drivers (the first start imports torch and can take a minute)")
         self.mode = o.mode
         self.driver_specs = list(o.drivers) or ["coil"]
         self.guides = list(o.guides) if o.guides else None
         self._preloaded: dict = {}
+        self._backdrop = None  # the track behind the loading card while the drivers load
+        self._load_steps = (0, 0)  # (stages done before the cars are set up, all stages)
+        self._ready: list = []  # (driver, loaded) on the loading card
         track = self._load_track(o.track) if o.track is not None else None
-        self.config = self._world(o, track)
+        if self.headless:  # a recording or a screenshot: nobody watches the start
+            self.config = self._world(o, track)
+        else:
+            self._load_in_background(o, track)
+        if track is None and getattr(self, "_shown", None) is not None and \
+                self._shown.name == default_track(self.config):
+            track = self._shown  # the track drawn while loading (the models' world was as their metadata said)
         self.track = track if track is not None else self._load_track(default_track(self.config))
         self.clock = SimClock(self.config.sim.control_dt, o.time_warp or self.mode_rate(o.mode))
         from coil_lab.ui.camera import Camera
@@ -162,7 +166,7 @@ class App(Actions):
             return
         pygame.display.init()
         pygame.display.set_caption("COIL Lab: Contextual Online Imitation Learning")
-        self.windowed_size = fit_to_screen(o.size) if o.fit_screen else tuple(o.size)
+        self.windowed_size = fitting_size() if o.fit_screen else tuple(o.size)
         self.screen = pygame.display.set_mode(self.windowed_size, pygame.RESIZABLE)
         if o.fullscreen:
             self.set_fullscreen(True, layout=False)
@@ -187,11 +191,84 @@ class App(Actions):
             self.layout()
 
     def loading(self, message: str, step: int = 0, steps: int = 0) -> None:
-        """The loading screen while the app starts or loads drivers (nothing headless)."""
+        """The loading screen while the app starts (nothing headless, nothing once the first frame is drawn)."""
         if not self.headless and pygame.display.get_surface() is not None and getattr(self, "frames", 0) == 0:
-            from coil_lab.app import loading
+            base, total = self._load_steps
+            loading.say(f"{message} ({base + step + 1} of {total or steps})" if total or steps else message)
+            loading.show(self.screen, message, base + step, total or steps, self._backdrop, self._ready)
 
-            loading.show(self.screen, message, step, steps)
+    def _load_in_background(self, o, track) -> None:
+        """Start: the track drawn at once behind the loading card while torch, SB3 and the models load in a
+        thread (:class:`~coil_lab.app.loading.DriverLoader`), each stage a step of the bar and a line on the
+        terminal; then the world the loaded models say (the same as their metadata's, read first)."""
+        specs = [] if self.mode == "drive" else self.driver_specs[:1 if self.mode == "watch" else MAX_CARS]
+        loader = loading.DriverLoader(specs)
+        cars = 1 if self.mode != "compare" else len(specs)
+        self._load_steps = (len(loader.stages), len(loader.stages) + cars)
+        loader.total = self._load_steps[1]
+        if o.config is not None:
+            self.config = EnvConfig.coerce(o.config)
+        else:
+            self.config = loading.peek_world(specs) or self._track_world(track)
+        loading.say(f"drawing the track ({o.track if isinstance(o.track, str) else 'a test track of the world'})")
+        shown = self._shown = track if track is not None else self._load_track(default_track(self.config))
+        picture = self._track_picture(shown)
+        self._backdrop = picture[0]
+        loading.show(self.screen, loader.current, 0, self._load_steps[1], self._backdrop, loader.ready())
+        loader.start()  # after the track is on screen: until then the thread would slow the drawing down
+        joined: tuple = ()
+        while not loader.finished:
+            for event in pygame.event.get():
+                if event.type == pygame.QUIT:  # closed while loading: nothing to lose yet
+                    pygame.display.quit()
+                    raise SystemExit(0)
+                if event.type in (pygame.VIDEORESIZE, pygame.WINDOWSIZECHANGED):
+                    self.screen = pygame.display.get_surface()
+                    picture, joined = self._track_picture(shown), ()
+            ready = tuple(s for s in loader.specs if s in loader.choices)
+            if ready != joined:  # a car joins the start line as soon as its driver is ready
+                joined = ready
+                self._backdrop = self._with_cars(picture, shown, [loader.choices[s] for s in ready])
+            loading.show(self.screen, loader.current, loader.done, self._load_steps[1], self._backdrop,
+                         loader.ready())
+            pygame.time.wait(50)  # the loader gets the interpreter most of the time
+        self._preloaded.update(loader.choices)
+        self._ready = loader.ready()
+        self._backdrop = self._with_cars(picture, shown, [loader.choices[s] for s in loader.specs])
+        self.config = self._world(o, track)  # what the models say (no second load: they are preloaded)
+
+    def _track_picture(self, track):
+        """The track as the app will show it, whole, above the loading card: (picture, camera)."""
+        import numpy as np
+
+        from coil_lab.ui.camera import Camera
+        from coil_lab.ui.track import GroundPainter, cone_radius_px, draw_cones
+
+        surf = pygame.Surface(self.screen.get_size())
+        surf.fill(COLOURS["background"])
+        w, h = surf.get_size()
+        cam = Camera((w, h), 20.0)
+        ground = GroundPainter()
+        cam.fit_in(ground.geometry(track).outline, (0, 0, w, max(h // 2, h - text.px(200))))
+        ground.draw(surf, cam, track)
+        pts = np.vstack([track.left, track.right])
+        left = np.r_[np.ones(len(track.left), bool), np.zeros(len(track.right), bool)]
+        draw_cones(surf, cam.to_screen(pts), left, cone_radius_px(cam, self.config.sim.cone_radius))
+        return surf, cam
+
+    def _with_cars(self, picture, track, choices):
+        """The track picture with a car on the start line for each driver that is ready."""
+        from coil_lab.ui.car import draw_car
+
+        surf, cam = picture
+        surf = surf.copy()
+        pose = (float(track.start_position[0]), float(track.start_position[1]), float(track.start_heading))
+        taken = []
+        for choice in choices:
+            colour = driver_colour(choice.kind, choice.guide, taken)
+            taken.append(colour)
+            draw_car(surf, cam, pose, self.config.sim.car, 0.0, colour)
+        return surf
 
     def _make_sidebar(self, visible: bool) -> None:
         if self.headless:
@@ -226,11 +303,17 @@ class App(Actions):
         if self.mode != "drive":
             specs = self.driver_specs[:1] if self.mode == "watch" else self.driver_specs
             for i, spec in enumerate(specs):
-                self.loading(f"loading {spec} ({i + 1} of {len(specs)})", i, len(specs))
-                choice = self._preloaded[spec] = load_driver(spec)  # build_runs uses it, not a second load
+                if spec not in self._preloaded:
+                    self.loading(f"loading {spec} ({i + 1} of {len(specs)})", i, len(specs))
+                choice = self._preloaded[spec] = self._preloaded.get(spec) or load_driver(spec)  # build_runs uses it
                 world = model_world(choice)
                 if world is not None:
                     return world
+        return self._track_world(track)
+
+    @staticmethod
+    def _track_world(track) -> EnvConfig:
+        """The world the track was built for (its metadata), else the paper's."""
         from coil_lab.env.worlds import WORLDS, world_config
 
         name = (getattr(track, "metadata", None) or {}).get("world")
@@ -446,6 +529,8 @@ class App(Actions):
         if not self.headless:
             self.my_laps.draw_badge(view, self.painter.plan.free.centerx - text.px(120), text.px(40))
         self._record_frame(dt)
+        if not self.headless and self.frames % 15 == 0:
+            self._take_handoff()
         self._draw_widgets(dt)
         if not self.headless:
             pygame.display.flip()
@@ -456,6 +541,24 @@ class App(Actions):
                 if startup.exit_after_first_car():
                     self.running = False
         self.detail.record(time.perf_counter() - started)
+
+    def _take_handoff(self) -> None:
+        """A track the editor that opened this app sent it (its ``W`` again: :mod:`coil_lab.app.handoff`)."""
+        from coil_lab.app import handoff
+
+        path = handoff.receive()
+        if path is None:
+            return
+        import warnings
+
+        try:
+            with warnings.catch_warnings():  # pygame-ce deprecates the call for windows it draws to itself
+                warnings.simplefilter("ignore", DeprecationWarning)
+                pygame.Window.from_display_module().focus()  # to the front, where the window manager lets it
+        except (AttributeError, pygame.error):
+            pass
+        self.toast(f"the track editor sent {os.path.basename(path)}", COLOURS["good"])
+        self.set_track(path)
 
     def _sync_if_changed(self) -> None:
         """Widgets follow state the app changed by itself (a new episode hands the wheel back)."""
