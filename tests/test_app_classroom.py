@@ -123,7 +123,7 @@ def test_the_observation_panel_switches_between_raw_and_normalised_numbers():
     assert raw[0][0] == "1–2 | 11–12" and raw[4][0] == "9–10 | 19–20" and " m " in raw[0][1]
     tap(app, pygame.K_o, "o")
     norm = app.painter.shown["observation"]
-    obs = app.run.info["perception"].observation
+    obs = app.run.decided_on.observation  # the step the dial shows: what its steering was chosen on (issue 28)
     assert norm[0][1] == f"{obs[0]:+.2f}  {obs[1]:+.2f}" and norm[0][2] == f"{obs[10]:+.2f}  {obs[11]:+.2f}"
 
 

@@ -271,6 +271,8 @@ class SidePanel:
             room = (area.bottom - y) // line - 1 - (k < n - 1)  # lines under its title, "… and more" kept below
             if len(pieces) > room and not is_open:
                 pieces = []  # short of room: its title alone (the callout on the canvas says the rest)
+            elif len(pieces) > room and not k:  # the first, open: what fits, never past the panel (issue 28)
+                pieces = pieces[:max(0, room - 1)] + [("… the rest is in the callout on the canvas", COLOURS["muted"])]
             if k and len(pieces) > room:
                 text.blit(scr, f"… and {n - k} more", (area.left, y), 12, COLOURS["muted"])
                 break

@@ -159,6 +159,7 @@ class CarRun:
         self.suggestions = self._own_suggestions()
         self.episodes += 0 if first else 1
         self.history.clear()
+        self.decided_on = None  # the perception the last step's steering was chosen on
         # (x, y, |A − G| deg, nearest guide, or HUMAN_STEP where you drove) per step
         self.path: list[tuple[float, float, float, int]] = []
         self.inputs: list = []  # per path point: the network input a COIL agent saw (None elsewhere), for influence
@@ -216,7 +217,9 @@ class CarRun:
             reported = reported_suggestions(self.agent)
             if reported:
                 suggestions = tuple(reported)
+        decided_on = self.info["perception"]
         self.obs, reward, terminated, truncated, self.info = self.env.step([command])
+        self.decided_on = decided_on  # what this step's steering was chosen on (the observation panel)
         if self.demo is not None:
             if human is not None:
                 self.demo.add(seen, human, int(self.info["laps"]))

@@ -17,6 +17,12 @@ def dial_width() -> int:
     return text.px(W)
 
 
+def degrees(value: float) -> str:
+    """A dial value: tenths of a degree, but whole degrees where the text is drawn smaller than 12 pixels,
+    whose decimal point is a pixel or two and vanishes ("+25.2°" read as "+252°" at 800×500: issue 28)."""
+    return f"{round(value):+d}°" if text.px(13) < 12 else f"{value:+5.1f}°"  # round: never "-0°"
+
+
 def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float | None = None) -> dict:
     """Draw the dial in ``rect``; returns the values drawn (degrees).
 
@@ -51,7 +57,7 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float | None 
         draw.thick_line(surf, (130, 138, 156), p0, p1, 2)
     text.blit(surf, "L", (cx - radius, cy + px(1)), 11, COLOURS["muted"], anchor="midtop")
     text.blit(surf, "R", (cx + radius, cy + px(1)), 11, COLOURS["muted"], anchor="midtop")
-    shown = {"guides": [], "driver": None}
+    shown = {"guides": [], "driver": None, "labels": []}
     for i, (name, deg) in enumerate(guides):
         a = math.radians(max(-limit, min(limit, deg)))
         draw.arrow(surf, guide_colour(i), (cx, cy), -math.pi / 2 - a, radius * 0.95, width=2, head=px(9),
@@ -65,17 +71,19 @@ def draw_dial(surf: pygame.Surface, rect: pygame.Rect, run, limit: float | None 
     draw.disc(surf, (220, 224, 232), (cx, cy), px(4))
     y = rows_top
     many = len(guides) > 1
+    labels = shown["labels"]
     for i, (_, deg) in enumerate(guides):
-        text.blit(surf, f"G{i + 1 if many else ''} {deg:+5.1f}°", (rect.left + px(8), y + i * value_h), 13,
-                  guide_colour(i), bold=True)
+        labels.append(f"G{i + 1 if many else ''} {degrees(deg)}")
+        text.blit(surf, labels[-1], (rect.left + px(8), y + i * value_h), 13, guide_colour(i), bold=True)
     me = "Y" if human else "A"
     if shown["driver"] is not None:
-        text.blit(surf, f"{me} {shown['driver']:+5.1f}°", (rect.right - px(8), y), 13, colour,
-                  bold=True, anchor="topright")
+        labels.append(f"{me} {degrees(shown['driver'])}")
+        text.blit(surf, labels[-1], (rect.right - px(8), y), 13, colour, bold=True, anchor="topright")
         if guides:
             d = shown["driver"] - guides[0][1]
             shown["delta"] = d
-            text.blit(surf, f"Δ = {me} − G{'1' if many else ''}  {d:+.1f}°",
-                      (rect.centerx, y + value_h * max(1, len(guides))), 11, COLOURS["muted"], anchor="midtop")
+            labels.append(f"Δ = {me} − G{'1' if many else ''}  {degrees(d)}")
+            text.blit(surf, labels[-1], (rect.centerx, y + value_h * max(1, len(guides))), 11, COLOURS["muted"],
+                      anchor="midtop")
     text.blit(surf, "Steering", (rect.left + px(8), rect.top + px(4)), 12, COLOURS["muted"], bold=True)
     return shown

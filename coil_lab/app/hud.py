@@ -34,6 +34,19 @@ def hud_width() -> int:
     return text.px(W)
 
 
+def fitted(value: str, room: int, size: float = 13, bold: bool = True) -> tuple[str, float]:
+    """``value`` and its text size as the HUD draws it in ``room`` pixels: its gaps closed up, then a size or
+    two smaller, so it never runs past the card (at UI scale 0.6 the text does not shrink as far as the card,
+    and "episode +104.0" was cut: issue 28)."""
+    for v in (value, " ".join(value.split())):
+        for s in (size, size - 1, size - 2):
+            if text.width(v, s, bold) <= room:
+                return v, s
+    while len(v) > 4 and text.width(v + "…", size - 2, bold) > room:  # still too long: its end goes
+        v = v[:-1]
+    return v + "…", size - 2
+
+
 def hud_rows(run, compact: bool = False) -> list[tuple[str, str, tuple]]:
     """(label, value, colour) rows of the HUD for ``run``."""
     info = run.info
@@ -81,7 +94,8 @@ def draw_hud(surf: pygame.Surface, pos, run, clock, compact: bool = False) -> py
     vx = text.px(96)
     for label, value, c in rows:
         text.blit(surf, label, (x, y), 13, COLOURS["muted"])
-        text.blit(surf, value, (x + vx, y), 13, c, bold=True)
+        value, size = fitted(value, w - 2 * pad - vx)
+        text.blit(surf, value, (x + vx, y), size, c, bold=True)
         y += line
     if not compact:
         terms = run.step_terms

@@ -33,7 +33,46 @@ def plain_markdown(message: str) -> str:
     message = re.sub(r"\[([^\]]+)\]\([^)]*\)", r"\1", message)
     message = re.sub(r"(\*\*|__)(?=\S)(.+?)(?<=\S)\1", r"\2", message)
     message = re.sub(r"(?<![\w*])\*(?=\S)([^*]+?)(?<=\S)\*(?![\w*])", r"\1", message)
-    return message.replace("`", "")
+    return message.replace("`", "").replace("→", "->")  # the bundled Noto Sans has no arrow: it drew a box
+
+
+def mono_font(size: float) -> pygame.font.Font:
+    """A fixed-width font at logical ``size`` (pygame_gui's Fira Code), so a command's tables keep their columns."""
+    key = (size, text.px(size))
+    if key not in _MONO:
+        path = None
+        try:
+            import pygame_gui
+
+            candidate = Path(pygame_gui.__file__).parent / "data" / "FiraCode-Regular.ttf"
+            path = str(candidate) if candidate.exists() else None
+        except ImportError:
+            pass
+        _MONO[key] = pygame.font.Font(path, text.px(size))
+    return _MONO[key]
+
+
+_MONO: dict = {}
+
+
+def tail_with_heading(lines: list[str], room: int) -> list[str]:
+    """The last ``room`` lines of a command's output; when they begin inside a table (a block of indented
+    rows), the table's heading (the line above the block) is kept as the first line, so the rows shown keep
+    their column names (lesson output run from the menu lost them: issue 28)."""
+    if room <= 0:
+        return []
+    if len(lines) <= room:
+        return list(lines)
+    start = len(lines) - room
+    if room < 3 or not lines[start].startswith(" ") or not lines[start].strip():
+        return lines[start:]
+    head = start
+    while head > 0 and lines[head - 1].startswith(" ") and lines[head - 1].strip():
+        head -= 1
+    head -= 1
+    if head < 0 or not lines[head].strip():
+        return lines[start:]
+    return [lines[head], *lines[start + 1:]]
 
 
 class Job:
@@ -253,13 +292,14 @@ class LessonMenu:
         colour = COLOURS["muted"] if code is None else (COLOURS["good"] if code == 0 else COLOURS["bad"])
         text.blit(surf, f"$ python main.py {' '.join(job.argv)}   {state}", (box.left + text.px(8),
                   box.top + text.px(4)), 11, colour, bold=True)
-        line_h = text.line_height(11)
+        font = mono_font(11)
+        line_h = font.get_linesize()
         room = (box.height - text.px(12)) // line_h - 1
-        y = box.top + text.px(6) + line_h
-        for line in job.lines[-room:] if room > 0 else []:
-            while text.width(line, 11) > box.width - text.px(16) and len(line) > 8:
+        y = box.top + text.px(6) + text.line_height(11)
+        for line in tail_with_heading(job.lines, room):
+            while font.size(line)[0] > box.width - text.px(16) and len(line) > 8:
                 line = line[:-8] + "…"
-            text.blit(surf, line, (box.left + text.px(8), y), 11, (200, 204, 214))
+            surf.blit(font.render(line, True, (200, 204, 214)), (box.left + text.px(8), y))
             y += line_h
 
     def draw_badge(self, surf: pygame.Surface, free: pygame.Rect) -> None:

@@ -245,8 +245,11 @@ class ListeningMap:
         else:
             self._scale_bar(surf, pygame.Rect(x0 + pad, y, width - 2 * pad, text.px(10)))
         y += self._legend_height(run)
-        for line in lines:
-            text.blit(surf, line, (x0 + pad, y), 12, COLOURS["text"])
+        from coil_lab.app.hud import fitted
+
+        for line in lines:  # a line longer than the panel closes up, then shrinks (never cut at its edge)
+            shown, size = fitted(line, width - 2 * pad, 12, False)
+            text.blit(surf, shown, (x0 + pad, y), size, COLOURS["text"])
             y += row
         return surf
 

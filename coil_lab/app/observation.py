@@ -6,8 +6,9 @@ side's nearest. A COIL driver gets one more number per guide (21, 22 …): its
 suggestion divided by the steering limit. ``O`` switches between *raw*
 values (metres, degrees) and *normalised* ones — exactly what the network
 reads: r_n = 2 r / range − 1, θ_n = θ / 90°, the suggestion / 80°, all in
-[−1, 1]. The guide row is the suggestion for the observation shown (the one
-the next action will be chosen on).
+[−1, 1]. The panel shows the step the dial shows: the observation the last
+steering was chosen on and the suggestion in it, so its number 21 and the
+dial's G are the same value (before the first step: the observation now).
 """
 
 from __future__ import annotations
@@ -34,9 +35,17 @@ def guide_inputs(run) -> list[str]:
     return list(getattr(layout, "guides", ()) or ())
 
 
+def shown_step(run) -> tuple:
+    """(perception, suggestions) of the step the dial shows: the last step's input, else the one now."""
+    rec, p = run.last, getattr(run, "decided_on", None)
+    if rec is not None and p is not None:
+        return p, tuple(rec.guides)
+    return run.info["perception"], tuple(run.current_suggestions)
+
+
 def observation_rows(run, normalised: bool) -> list[tuple[str, str, str]]:
     """(numbers, left cell, right cell) for each sample pair, then (number, guide text, '') per guide input."""
-    p = run.info["perception"]
+    p, shown = shown_step(run)
     n = len(p.r) // 2
     obs = p.observation
     rows = []
@@ -50,9 +59,9 @@ def observation_rows(run, normalised: bool) -> list[tuple[str, str, str]]:
                 cells.append(f"{p.r[j]:4.1f} m  {math.degrees(p.theta[j]):+4.0f}°")
         rows.append((f"{2 * i + 1}–{2 * i + 2} | {2 * n + 2 * i + 1}–{2 * n + 2 * i + 2}", *cells))
     limit = run.config.sim.car.max_steer_deg
-    suggestions = dict(run.current_suggestions)
+    suggestions = dict(shown)
     for k, spec in enumerate(guide_inputs(run)):
-        deg = suggestions.get(spec, run.current_suggestions[k][1] if len(run.current_suggestions) > k else 0.0)
+        deg = suggestions.get(spec, shown[k][1] if len(shown) > k else 0.0)
         value = f"{max(-1.0, min(1.0, deg / limit)):+.3f}" if normalised else f"{deg:+.1f}°"
         rows.append((f"{4 * n + 1 + k}", f"guide {spec}: {value}", ""))
     return rows
@@ -79,7 +88,7 @@ def draw_observation(surf: pygame.Surface, pos, run, normalised: bool = False) -
     rect = pygame.Rect(pos[0], pos[1], w, observation_height(run))
     draw.panel(surf, rect)
     x, y = rect.left + pad, rect.top + pad // 2
-    p = run.info["perception"]
+    p = shown_step(run)[0]
     size = len(p.observation) + len(guides)
     mode = "normalised, as the network reads them" if normalised else "raw: metres, degrees"
     text.blit(surf, f"Observation: {size} numbers", (x, y), 13, COLOURS["title"], bold=True)

@@ -38,7 +38,7 @@ class AppOptions:
     config: object = None  # an EnvConfig (or its dict) for every car; None: the first model's world, else paper
     ui_scale: float | None = None  # × the automatic size; None: the saved setting (Ctrl +/−), else 1
     remember: bool = True  # save the UI scale to the settings file when it changes
-    fit_screen: bool = False  # shrink ``size`` to fit the screen (the command line's default window)
+    fit_screen: bool = False  # a window that fits the screen, not ``size`` (the command line's default window)
     fullscreen: bool = False  # open full screen (F11 toggles)
     adaptive: bool | None = None  # drop optional detail when frames cost too much; None: unless fixed_dt is set
     lesson: int | None = None  # open the lesson menu on this lesson (``python main.py lesson N``)
@@ -77,10 +77,11 @@ def _common(p, record: bool = True) -> None:
 def add_window_options(p, dest: str = "") -> None:
     """--size, --ui-scale and --fullscreen (``dest`` prefixes their names in the namespace)."""
     p.add_argument("--size", dest=f"{dest}size", default=None, metavar="WxH",
-                   help="window size, for example 1024x600 (default: 1280x720, or less to fit the screen)")
+                   help="window size, for example 1024x600 (default: 85%% of the screen, 1280x720 where that "
+                        "fits; the text follows the window's size)")
     p.add_argument("--ui-scale", dest=f"{dest}ui_scale", type=float, default=None, metavar="X",
-                   help="text and panels X times their automatic size (0.6 to 2.5; default: the saved setting, "
-                        "which Ctrl +/- changes)")
+                   help="text and panels X times their automatic size, which follows the screen (0.6 to 2.5; "
+                        "default: the saved setting, which Ctrl +/- changes)")
     p.add_argument("--fullscreen", dest=f"{dest}fullscreen", action="store_true",
                    help="open full screen (F11 toggles)")
 

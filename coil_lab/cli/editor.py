@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coil_lab.app.options import add_window_options, window_options
 from coil_lab.cli.errors import UserError
 
 
 def register(sub) -> None:
     p = sub.add_parser("editor", help="draw, edit, validate and test-drive cone tracks (a window)")
     p.add_argument("track", nargs="?", help="a shipped track name or a JSON file to open (default: a new track)")
-    p.add_argument("--size", help="window size WIDTHxHEIGHT (default: 85 %% of the screen; F11 toggles full screen)")
-    p.add_argument("--fullscreen", action="store_true", help="open full screen (F11 toggles)")
+    add_window_options(p)  # --size, --ui-scale, --fullscreen: the app's, with its bounds
     p.add_argument("--driver", default="guide:centre", help="who test-drives: guide:centre (default) or a model file")
     p.add_argument("--screenshot", metavar="PNG", help="draw one frame into this PNG and exit (no window needed)")
     p.set_defaults(func=cmd_editor)
@@ -33,15 +33,7 @@ def resolve_track_path(track: str | None) -> str | None:
 
 
 def cmd_editor(args) -> int:
-    size = None  # fit the screen
-    if args.size is not None:
-        try:
-            w, h = (int(v) for v in args.size.lower().split("x"))
-        except ValueError:
-            raise UserError(f"--size must look like 1360x860, got {args.size!r}") from None
-        if w < 320 or h < 240:
-            raise UserError(f"--size {args.size}: give at least 320x240")
-        size = (w, h)
+    window = window_options(args.size, args.ui_scale, args.fullscreen)  # a one-line UserError for a bad value
     path = resolve_track_path(args.track)
     if args.screenshot:
         from coil_lab.cli.args import check_output_file
@@ -52,5 +44,5 @@ def cmd_editor(args) -> int:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     from track_editor import run_editor
 
-    return run_editor(path, size=size, screenshot=args.screenshot, driver=args.driver,
-                      fullscreen=bool(getattr(args, "fullscreen", False)))
+    return run_editor(path, size=window.get("size"), screenshot=args.screenshot, driver=args.driver,
+                      ui_scale=window["ui_scale"], fullscreen=window["fullscreen"])
