@@ -217,6 +217,7 @@ class App(Actions):
         loading.show(self.screen, loader.current, 0, self._load_steps[1], self._backdrop, loader.ready())
         loader.start()  # after the track is on screen: until then the thread would slow the drawing down
         joined: tuple = ()
+        drawn = None
         while not loader.finished:
             for event in pygame.event.get():
                 if event.type == pygame.QUIT:  # closed while loading: nothing to lose yet
@@ -224,14 +225,17 @@ class App(Actions):
                     raise SystemExit(0)
                 if event.type in (pygame.VIDEORESIZE, pygame.WINDOWSIZECHANGED):
                     self.screen = pygame.display.get_surface()
-                    picture, joined = self._track_picture(shown), ()
+                    picture, joined, drawn = self._track_picture(shown), (), None
             ready = tuple(s for s in loader.specs if s in loader.choices)
             if ready != joined:  # a car joins the start line as soon as its driver is ready
                 joined = ready
                 self._backdrop = self._with_cars(picture, shown, [loader.choices[s] for s in ready])
-            loading.show(self.screen, loader.current, loader.done, self._load_steps[1], self._backdrop,
-                         loader.ready())
-            pygame.time.wait(50)  # the loader gets the interpreter most of the time
+            state = (loader.done, loader.current, ready, self.screen.get_size())
+            if state != drawn:  # drawn again only when it changed: the loader gets the interpreter
+                drawn = state
+                loading.show(self.screen, loader.current, loader.done, self._load_steps[1], self._backdrop,
+                             loader.ready())
+            pygame.time.wait(50)
         self._preloaded.update(loader.choices)
         self._ready = loader.ready()
         self._backdrop = self._with_cars(picture, shown, [loader.choices[s] for s in loader.specs])
