@@ -46,8 +46,7 @@ def test_the_window_comes_before_torch_and_the_bar_follows_the_real_stages(tmp_p
     assert not first["torch"], "the first frame waited for torch"
     assert not first["track"] and "starting" in first["message"]
     tracked = [s for s in shows if s["track"]]
-    assert tracked and not tracked[0]["torch"] or tracked[0]["step"] < tracked[0]["steps"], \
-        "the track was drawn only once everything had loaded"
+    assert tracked and not tracked[0]["torch"], "the track was drawn only once torch had loaded"
     # the bar: from the first stage to the last, never back (a quick stage may pass between two frames)
     steps = [s["step"] for s in tracked]
     total = tracked[0]["steps"]

@@ -7,8 +7,10 @@ Order of a start (``python main.py``):
    that fits the screen, with the loading card — about half a second after the command, torch not imported.
 2. The app reads each model's world from its metadata file (:func:`peek_world`, no torch), loads the track and
    draws it behind the card (:func:`show` with a ``backdrop``).
-3. :class:`DriverLoader` imports torch and SB3 and loads each driver in a thread; each stage is a step of the
-   bar and one line on the terminal (stderr). The window stays live (it can be moved and closed).
+3. Then, and only then, :class:`DriverLoader` imports torch and SB3 and loads each driver in a thread; each
+   stage is a step of the bar and one line on the terminal (stderr). The window stays live (it can be moved
+   and closed). Starting torch's import earlier, beside the window's own start, was measured: the two share
+   one interpreter, so the track came a second later and the first car no sooner.
 4. The cars are set up (one more step each) and the first car moves.
 
 This module imports pygame and the UI layer only, so it can open the window before the rest of the app loads.
@@ -78,25 +80,10 @@ def open_early(argv) -> bool:
     text.set_scale(auto_scale(screen.get_size()))
     say("opening the window; loading the simulator")
     show(screen, "starting: loading the simulator (the track shows in a moment, then the cars)")
-    global _warm
-    _warm = threading.Thread(target=_import_torch, name="coil-lab-torch", daemon=True)
-    _warm.start()  # the default driver's library (COIL, a network) while the rest of the app loads
     return True
 
 
-_warm: threading.Thread | None = None  # open_early's import of torch and SB3, under way or done
-
-
 def _import_torch() -> None:
-    try:
-        import stable_baselines3.common.policies  # noqa: F401 - imports torch; the loader's stages then wait on it
-    except Exception:  # noqa: BLE001 - the driver's own load says what is wrong, on screen
-        pass
-
-
-def _wait_for_torch() -> None:
-    if _warm is not None:
-        _warm.join()  # open_early started it
     import torch  # noqa: F401
 
 
@@ -142,6 +129,7 @@ def show(screen: pygame.Surface, message: str, step: int = 0, steps: int = 0, ba
     startup.mark("first_frame")
     if backdrop is not None:
         startup.mark("first_track")
+
 
 
 # ---------------------------------------------------------------------- what a driver spec needs
@@ -190,10 +178,9 @@ class DriverLoader:
         files = [_model_file(s) for s in self.specs]
         self.stages: list[tuple[str, object]] = [(f"loading {menu_label(s)}", s)  # guides first: they are quick
                                                   for s, f in zip(self.specs, files, strict=True) if f is None]
-        if any(f and f.endswith(".zip") for f in files) and (
-                "stable_baselines3.common.policies" not in sys.modules or _warm is not None and _warm.is_alive()):
+        if any(f and f.endswith(".zip") for f in files) and "stable_baselines3.common.policies" not in sys.modules:
             self.stages.append(("importing torch, the networks' library (the longest part of a first start)",
-                                _wait_for_torch))
+                                _import_torch))
             self.stages.append(("importing Stable-Baselines3",
                                 lambda: __import__("stable_baselines3.common.policies")))
         if any(f and f.endswith(".skops") for f in files) and "sklearn.ensemble" not in sys.modules:
