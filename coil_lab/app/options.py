@@ -77,8 +77,8 @@ def _common(p, record: bool = True) -> None:
 def add_window_options(p, dest: str = "") -> None:
     """--size, --ui-scale and --fullscreen (``dest`` prefixes their names in the namespace)."""
     p.add_argument("--size", dest=f"{dest}size", default=None, metavar="WxH",
-                   help="window size, for example 1024x600 (default: 85%% of the screen, 1280x720 where that "
-                        "fits; the text follows the window's size)")
+                   help="window size, for example 1024x600 (default: one that fits the screen, 85%% of it; "
+                        "the text follows the window's size)")
     p.add_argument("--ui-scale", dest=f"{dest}ui_scale", type=float, default=None, metavar="X",
                    help="text and panels X times their automatic size, which follows the screen (0.6 to 2.5; "
                         "default: the saved setting, which Ctrl +/- changes)")
