@@ -31,6 +31,7 @@ import pygame
 from coil_lab.agents.influence import InfluenceProbe
 from coil_lab.agents.listening import TOLERANCE_DEG
 from coil_lab.app.car_run import HUMAN_STEP
+from coil_lab.app.hud import fitted
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS, dimmed, guide_colour
 
@@ -244,8 +245,10 @@ class ListeningMap:
         else:
             self._scale_bar(surf, pygame.Rect(x0 + pad, y, width - 2 * pad, text.px(10)))
         y += self._legend_height(run)
-        for line in lines:
-            text.blit(surf, line, (x0 + pad, y), 12, COLOURS["text"])
+
+        for line in lines:  # a line longer than the panel closes up, then shrinks (never cut at its edge)
+            shown, size = fitted(line, width - 2 * pad, 12, False)
+            text.blit(surf, shown, (x0 + pad, y), size, COLOURS["text"])
             y += row
         return surf
 
