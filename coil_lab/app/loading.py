@@ -24,9 +24,7 @@ import threading
 
 import pygame
 
-from coil_lab.agents.modelfile import ModelFileError, read_metadata, trained_config
 from coil_lab.app import startup
-from coil_lab.app.drivers import HUMAN, SHORT, _model_path, _resolve_path, load_driver, menu_label
 from coil_lab.ui import draw, text
 from coil_lab.ui.palette import COLOURS
 
@@ -137,6 +135,8 @@ def show(screen: pygame.Surface, message: str, step: int = 0, steps: int = 0, ba
 # ---------------------------------------------------------------------- what a driver spec needs
 def _model_file(spec: str) -> str | None:
     """The model file ``spec`` would load first (None: a guide, the human, or nothing on disk)."""
+    from coil_lab.app.drivers import HUMAN, SHORT, _model_path, _resolve_path  # noqa: PLC0415 - start-up: after the window opens
+
     low = str(spec).strip().lower()
     if low in HUMAN or low.startswith("guide"):
         return None
@@ -151,6 +151,8 @@ def peek_world(specs):
     """The world (an EnvConfig) of the first of ``specs`` whose model file's metadata names one, read from
     the metadata beside it without importing torch; None when none does (the app then falls back as
     :meth:`App._world` does). What the loaded models say is checked again once they are loaded."""
+    from coil_lab.agents.modelfile import ModelFileError, read_metadata, trained_config  # noqa: PLC0415 - start-up: after the window opens
+
     for spec in specs:
         path = _model_file(spec)
         if path is None:
@@ -170,6 +172,8 @@ class DriverLoader:
     under way, ``choices`` the loaded drivers by spec. Each stage is printed as it starts (``echo``)."""
 
     def __init__(self, specs, echo: bool = True) -> None:
+        from coil_lab.app.drivers import HUMAN, menu_label  # noqa: PLC0415 - start-up: after the window opens
+
         self.specs = [s for s in dict.fromkeys(specs) if str(s).strip().lower() not in HUMAN]
         files = [_model_file(s) for s in self.specs]
         self.stages: list[tuple[str, object]] = [(f"loading {menu_label(s)}", s)  # guides first: they are quick
@@ -206,6 +210,8 @@ class DriverLoader:
         return [(self.labels[s], s in self.choices) for s in self.specs]
 
     def _run(self) -> None:
+        from coil_lab.app.drivers import load_driver  # noqa: PLC0415 - start-up: after the window opens
+
         n = self.total
         for i, (label, job) in enumerate(self.stages):
             self.current = label

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from coil_lab.app.main import record, run_app, screenshot, summary_line
 from coil_lab.app.options import add_commands, options_from_args
 from coil_lab.cli.args import check_output_file
 from coil_lab.errors import UserError
@@ -24,6 +23,8 @@ def register(sub) -> None:
 
 
 def cmd_app(args) -> int:
+    from coil_lab.app.main import record, run_app, screenshot, summary_line  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     options = options_from_args(args)
     if getattr(args, "record", None):
         if not str(args.record).lower().endswith((".gif", ".mp4")):

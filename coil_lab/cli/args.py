@@ -17,7 +17,6 @@ import tempfile
 from pathlib import Path
 
 from coil_lab.agents import hyperparams
-from coil_lab.agents.bc import MAX_TREES
 from coil_lab.agents.training import TrainConfig
 from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_float, positive_int, seed, track_spec
 from coil_lab.errors import UserError
@@ -168,6 +167,8 @@ def check_overrides(overrides: dict, algo: str) -> dict:
 
 def check_train_args(args) -> None:
     """Every ``train`` argument in range, and the outputs writable, before anything is loaded or trained."""
+    from coil_lab.agents.bc import MAX_TREES  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     def need(ok: bool, message: str) -> None:
         if not ok:
             raise UserError(message)

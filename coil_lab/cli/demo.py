@@ -10,7 +10,6 @@ import sys
 import gymnasium as gym
 
 import coil_lab  # noqa: F401
-from coil_lab.agents.rollout import rollout
 from coil_lab.app.options import window_options
 from coil_lab.cli.args import check_output_file, positive_int, track_spec
 from coil_lab.errors import UserError
@@ -35,6 +34,8 @@ def frame_path(prefix: str, track_name: str) -> str:
 
 
 def drive(track, laps: int = 3, frame: str | None = None) -> dict:
+    from coil_lab.agents.rollout import rollout  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     env = gym.make("CoilLab/ConeTrack-v1", tracks=[track], laps=laps,
                    render_mode="rgb_array" if frame else None)
     ep = rollout(env, CentreGuide(), seed=0)

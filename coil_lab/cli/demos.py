@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from coil_lab.agents.bc import collect_demos, save_demos
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
 from coil_lab.errors import UserError
 from coil_lab.guides import DEFAULT_GUIDE
@@ -21,6 +20,8 @@ def register(sub) -> None:
 
 
 def cmd_demos(args) -> int:
+    from coil_lab.agents.bc import collect_demos, save_demos  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if args.laps < 1:
         raise UserError(f"--laps must be at least 1, got {args.laps}")
     output = args.output if str(args.output).endswith(".npz") else str(args.output) + ".npz"

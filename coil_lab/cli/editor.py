@@ -9,7 +9,6 @@ from coil_lab.app.options import add_window_options, window_options
 from coil_lab.cli.args import check_output_file
 from coil_lab.errors import UserError
 from coil_lab.tracks import track_names, tracks_dir
-from track_editor import run_editor
 
 
 def register(sub) -> None:
@@ -36,6 +35,8 @@ def resolve_track_path(track: str | None) -> str | None:
 
 
 def cmd_editor(args) -> int:
+    from track_editor import run_editor  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     window = window_options(args.size, args.ui_scale, args.fullscreen)  # a one-line UserError for a bad value
     path = resolve_track_path(args.track)
     if args.screenshot:

@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from coil_lab.agents.evaluate import evaluate
-from coil_lab.agents.guide_input import parse_guide_input, parse_guide_inputs
 from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.cli.args import check_output_file, positive_int, seed, track_spec
 from coil_lab.errors import UserError
@@ -42,6 +40,8 @@ def register(sub) -> None:
 
 def guide_inputs(text: str) -> list[str]:
     """``--guide-input``'s argparse type: the canonical specs, in order."""
+    from coil_lab.agents.guide_input import parse_guide_inputs  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     try:
         return [g.spec for g in parse_guide_inputs(text)]
     except ValueError as exc:
@@ -128,6 +128,8 @@ def listening_line(result: dict) -> str:
 
 def ablation_table(results: dict) -> str:
     """One table: each guide input's completion and mean reward per track and overall, beside the real input's."""
+    from coil_lab.agents.guide_input import parse_guide_input  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     first = next(iter(results.values()))
     tracks = list(first["per_track"])
     real = results.get("real")
@@ -156,6 +158,9 @@ def _cell(summary: dict, records: list[dict]) -> str:
 
 
 def cmd_eval(args) -> int:
+    from coil_lab.agents.evaluate import evaluate  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.agents.guide_input import parse_guide_input  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if args.json:
         check_output_file(args.json, "--json")  # before the trials, not after
     specs = args.guide_input or ["real"]

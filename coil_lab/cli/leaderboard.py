@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import sys
 
-from coil_lab.app.class_board import Board
 from coil_lab.errors import UserError
 from coil_lab.fileio import atomic_write_text
 
@@ -26,6 +25,8 @@ def register(sub) -> None:
 
 
 def cmd_leaderboard(args) -> int:
+    from coil_lab.app.class_board import Board  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     board = Board()
     if board.problem:
         print(board.problem, file=sys.stderr)

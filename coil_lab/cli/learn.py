@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 from coil_lab.agents.training import DEFAULTS, PRESETS, normalise
-from coil_lab.app.main import NO_DISPLAY, display_problem
 from coil_lab.app.options import add_window_options, window_options
 from coil_lab.cli.args import check_output_dir, check_train_args, config_from_args
 from coil_lab.errors import UserError
@@ -94,6 +93,8 @@ def learner_specs(args) -> list[dict]:
 
 
 def cmd_learn(args) -> int:
+    from coil_lab.app.main import NO_DISPLAY, display_problem  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     specs = learner_specs(args)
     if args.headless:
         from coil_lab.agents.learner import run_headless  # noqa: PLC0415 - heavy: torch, stable_baselines3

@@ -18,14 +18,9 @@ import sys
 import time
 from pathlib import Path
 
-from coil_lab.app.main import run_app
 from coil_lab.cli.app import options_from_args
 from coil_lab.cli.entry import build_parser
 from coil_lab.errors import UserError
-from coil_lab.lessons import LESSONS, get_lesson
-from coil_lab.lessons.checks import CHECKS
-from coil_lab.lessons.steps import STEPS
-from coil_lab.lessons.student import run_check
 
 
 def register(sub) -> None:
@@ -50,6 +45,8 @@ def register(sub) -> None:
 
 
 def _number(text: str) -> int:
+    from coil_lab.lessons import LESSONS  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     try:
         n = int(text)
     except ValueError:
@@ -60,6 +57,8 @@ def _number(text: str) -> int:
 
 
 def list_lessons() -> int:
+    from coil_lab.lessons import LESSONS  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     print("COIL Lab lessons (lessons/README.md is the teacher's overview):\n")
     for lesson in LESSONS:
         print(f"  {lesson.number}. {lesson.title:<36} {lesson.minutes:>7}  lessons/{lesson.slug}/")
@@ -79,6 +78,9 @@ def has_display() -> bool:
 
 
 def run_lesson(n: int, args) -> int:
+    from coil_lab.lessons import get_lesson  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.lessons.steps import STEPS  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     lesson = get_lesson(n)
     print(f"Lesson {n}: {lesson.title} — {lesson.summary}")
     print(f"Read lessons/{lesson.slug}/README.md; your exercise is lessons/{lesson.slug}/{lesson.exercise}.\n")
@@ -100,6 +102,8 @@ def run_lesson(n: int, args) -> int:
 
 def open_in_app(argv: list[str], n: int) -> int:
     """The app as ``python main.py ARGV`` opens it, with the lesson menu open on lesson ``n``."""
+    from coil_lab.app.main import run_app  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     args = build_parser().parse_args(argv)
     options = options_from_args(args)
     options.lesson = n
@@ -108,6 +112,10 @@ def open_in_app(argv: list[str], n: int) -> int:
 
 def check_lesson(n: int, file: str | None, time_limit: float = 20.0, memory_mb: int = 2048) -> int:
     """Check the exercise; 0 passed, 1 not yet, 2 the check could not run (the report's last line says which)."""
+    from coil_lab.lessons import get_lesson  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.lessons.checks import CHECKS  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.lessons.student import run_check  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if not time_limit > 0 or not time_limit < 3600:
         raise UserError(f"--time-limit {time_limit:g}: give a number of seconds between 0 and 3600")
     if memory_mb < 256:

@@ -7,11 +7,6 @@ from pathlib import Path
 
 from coil_lab.cli.args import check_output_dir, positive_int, track_spec
 from coil_lab.errors import UserError
-from coil_lab.experiments.backends import make_backend
-from coil_lab.experiments.config import build_config
-from coil_lab.experiments.manifest import FAILED
-from coil_lab.experiments.report import build_report_data
-from coil_lab.experiments.sweep import run_sweep
 
 
 def register(sub) -> None:
@@ -45,6 +40,11 @@ def register(sub) -> None:
 
 
 def cmd_reproduce(args) -> int:
+    from coil_lab.experiments.backends import make_backend  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.experiments.config import build_config  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.experiments.manifest import FAILED  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.experiments.sweep import run_sweep  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     overrides = {k: getattr(args, k) for k in ("seeds", "steps", "preset", "world", "guides", "trials", "laps",
                                                "train_tracks", "test_tracks", "methods")}
     check_output_dir(args.out, "--out")  # before any run starts
@@ -60,6 +60,8 @@ def cmd_reproduce(args) -> int:
         raise UserError(str(exc)) from None
     print(f"reproduce: scale {cfg.scale}, {cfg.seeds} seeds x {cfg.steps:,} steps, preset {cfg.preset}, "
           f"{backend.workers} {backend.name} workers -> {args.out}")
+    from coil_lab.experiments.report import build_report_data  # noqa: PLC0415 - heavy: scipy.stats
+
     try:
         manifest = run_sweep(cfg, args.out, backend, progress=not args.quiet, on_invalid=_say_rerun)
         report, data = build_report_data(args.out)
@@ -90,6 +92,8 @@ def _say_left_out(data: dict) -> None:
 def cmd_report(args) -> int:
     if not (Path(args.folder) / "runs").is_dir():
         raise UserError(f"{args.folder}: not a results folder (no runs/ inside)")
+    from coil_lab.experiments.report import build_report_data  # noqa: PLC0415 - heavy: scipy.stats
+
     try:
         report, data = build_report_data(args.folder)
     except ValueError as exc:

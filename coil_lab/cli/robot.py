@@ -11,22 +11,9 @@ import threading
 from coil_lab.agents.loading import load_policy
 from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.cli.args import check_output_file
-from coil_lab.cli.robot_options import (
-    check_flags,
-    check_world,
-    common_args,
-    limit_args,
-    on_sigterm,
-    real_time_process,
-    robot_config,
-    robot_key,
-    world,
-)
+from coil_lab.cli.robot_options import common_args, limit_args
 from coil_lab.errors import UserError
 from coil_lab.robot.command import CommandError, CommandSender
-from coil_lab.robot.lidar import LidarError, RPLidar
-from coil_lab.robot.limits import problem
-from coil_lab.robot.link import RobotLink
 
 DEFAULT_LOG = "robot_log.jsonl"
 
@@ -102,6 +89,9 @@ class _Console:
 
 
 def cmd_robot(args) -> int:
+    from coil_lab.cli.robot_options import check_flags, check_world, on_sigterm, real_time_process, robot_config, world  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.lidar import LidarError  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     env = world(args, args.policy)
     robot = robot_config(args, env)
     check_flags(args, (("--duration", "duration", "duration_s"),))
@@ -171,6 +161,8 @@ def cmd_robot(args) -> int:
 
 def _sender(args):
     """The command sender (none when a replay sends nothing), after the robot's handshake or a warning."""
+    from coil_lab.cli.robot_options import robot_key  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if args.replay and args.cmd == "udp://127.0.0.1:5601":
         return None
     sender = None
@@ -186,8 +178,10 @@ def _sender(args):
     return sender
 
 
-def _make_link(args, driver, env, robot, sender, log_path, record_path) -> RobotLink:
+def _make_link(args, driver, env, robot, sender, log_path, record_path):
     """The link, its log and recording created now (exclusively: an existing file is never cut)."""
+    from coil_lab.robot.link import RobotLink  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     try:
         return RobotLink(driver, env, robot, sender, log_path=log_path, record_path=record_path,
                          overwrite=args.force)
@@ -201,8 +195,11 @@ def _make_link(args, driver, env, robot, sender, log_path, record_path) -> Robot
         raise UserError(f"cannot open {exc.filename}: {exc.strerror or exc}") from None
 
 
-def _open_lidar(args) -> RPLidar:
+def _open_lidar(args):
     """The lidar, healthy, with a sample rate the link can date scans by, its motor on and scanning."""
+    from coil_lab.robot.lidar import LidarError, RPLidar  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.limits import problem  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     lidar = RPLidar(args.lidar, args.baud, timeout=0.01)  # the watchdog checks once a poll
     try:
         health = lidar.get_health()

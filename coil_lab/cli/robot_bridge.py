@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import json
 
-from coil_lab.cli.robot_options import check_flags, key_args, limit_args, limits, robot_key
+from coil_lab.cli.robot_options import key_args, limit_args
 from coil_lab.errors import UserError
 from coil_lab.robot.command import DEFAULT_ROBOT_TIMEOUT_S, CommandError, CommandReceiver
-from coil_lab.robot.ros2_bridge import BridgeError, make_ros_publisher, run_bridge
 
 
 def register(sub) -> None:
@@ -21,6 +20,9 @@ def register(sub) -> None:
 
 
 def cmd_bridge(args) -> int:
+    from coil_lab.cli.robot_options import check_flags, limits, robot_key  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.ros2_bridge import BridgeError, make_ros_publisher, run_bridge  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     max_speed, max_yaw = limits(args)
     check_flags(args, (("--timeout", "timeout", "timeout_s"),))
     timeout = DEFAULT_ROBOT_TIMEOUT_S if args.timeout is None else args.timeout

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from coil_lab.cli.robot_options import key_args, robot_key
+from coil_lab.cli.robot_options import key_args
 from coil_lab.errors import UserError
 from coil_lab.robot.command import CommandError, send_estop
-from coil_lab.robot.limits import check_cli
 
 
 def register(sub) -> None:
@@ -22,6 +21,9 @@ def register(sub) -> None:
 
 def cmd_estop(args) -> int:
     """Exit 0 only when the robot side acknowledged the e-stop (a signed ESTOP_ACK); otherwise 1 and why."""
+    from coil_lab.cli.robot_options import robot_key  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.limits import check_cli  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     check_cli("--wait", args.wait, "estop_wait_s")
     key = robot_key(args, create=False)  # never a new key: one made here could only be the wrong one
     try:

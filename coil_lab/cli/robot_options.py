@@ -10,12 +10,11 @@ import sys
 from coil_lab.env.worlds import world_mismatch
 from coil_lab.errors import UserError
 from coil_lab.robot.command import DEFAULT_MAX_SPEED, DEFAULT_MAX_YAW_RATE, CommandError, load_key
-from coil_lab.robot.cones import LidarMount
-from coil_lab.robot.config import load_robot_config, world_for
-from coil_lab.robot.limits import check_cli
 
 
 def mount(text):
+    from coil_lab.robot.cones import LidarMount  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if text is None:
         return None
 
@@ -60,6 +59,8 @@ def robot_key(args, create: bool = True):
 
 
 def radii(text):
+    from coil_lab.robot.limits import check_cli  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if not text:
         return None, None
 
@@ -76,6 +77,8 @@ def radii(text):
 
 def check_flags(args, table) -> None:
     """Each given flag of ``table`` ((flag, attribute, limit name), ...) finite and in range, in one line."""
+    from coil_lab.robot.limits import check_cli  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     for flag, attr, name in table:
         check_cli(flag, getattr(args, attr, None), name)
 
@@ -86,6 +89,8 @@ LINK_FLAGS = (("--speed", "speed", "speed"), ("--scale", "scale", "scale"),
 
 
 def robot_config(args, env):
+    from coil_lab.robot.config import load_robot_config  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     check_flags(args, LINK_FLAGS)
     left, right = radii(getattr(args, "cone_sizes", None))
     try:
@@ -101,6 +106,8 @@ def robot_config(args, env):
 
 
 def world(args, policy=None):
+    from coil_lab.robot.config import world_for  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     try:
         return world_for(args.world, policy)
     except ValueError as exc:
@@ -131,6 +138,8 @@ def limits(args):
 
 def check_world(policy, env) -> None:
     """A model driven in another world than it was trained in is refused (its observation would mean nothing)."""
+    from coil_lab.robot.config import world_for  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if policy.startswith("guide:"):
         return
 

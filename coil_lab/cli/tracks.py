@@ -6,7 +6,6 @@ import json
 import sys
 
 from coil_lab.cli.args import check_output_file, positive_float, seed
-from coil_lab.env.track_rules import world_track_rules
 from coil_lab.errors import UserError
 from coil_lab.tracks import (
     TrackError,
@@ -193,6 +192,8 @@ def cmd_export(args) -> int:
 
 
 def _rules(world: str):
+    from coil_lab.env.track_rules import world_track_rules  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     return world_track_rules(world)
 
 

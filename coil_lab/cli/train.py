@@ -6,8 +6,6 @@ import errno
 import shlex
 import sys
 
-from coil_lab.agents.bc import train_bc
-from coil_lab.agents.dagger import train_dagger
 from coil_lab.agents.hyperparams import ALGOS, PRESETS
 from coil_lab.agents.modelfile import ModelFileError
 from coil_lab.agents.train_config import DEFAULTS, OFF_POLICY_CHECKPOINT_EVERY
@@ -103,6 +101,8 @@ def cmd_train(args) -> int:
 
 
 def _train_bc(args, command) -> int:
+    from coil_lab.agents.bc import train_bc  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     if not args.demos:
         raise UserError("--method bc needs --demos FILE.npz (record one with `python main.py demos`)")
     try:
@@ -118,6 +118,8 @@ def _train_bc(args, command) -> int:
 
 
 def _train_dagger(args, command) -> int:
+    from coil_lab.agents.dagger import train_dagger  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     guide = (args.guides or DEFAULT_GUIDE).split(",")[0].strip() or DEFAULT_GUIDE
     try:
         r = train_dagger(guide=guide, tracks=args.tracks, steps=args.steps, seed=args.seed, out=args.output,

@@ -8,13 +8,9 @@ import os
 import sys
 
 from coil_lab.cli.args import check_output_dir
-from coil_lab.cli.robot_options import check_flags, common_args
+from coil_lab.cli.robot_options import common_args
 from coil_lab.errors import UserError
 from coil_lab.fileio import atomic_write_text
-from coil_lab.robot.config import RobotConfig
-from coil_lab.robot.limits import check_cli
-from coil_lab.robot.transfer import format_report, transfer
-from coil_lab.robot.virtual import LidarSimConfig
 from coil_lab.tracks import TrackError, load_track
 
 
@@ -34,6 +30,12 @@ def register(sub) -> None:
 
 
 def cmd_transfer(args) -> int:
+    from coil_lab.cli.robot_options import check_flags  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.config import RobotConfig  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.limits import check_cli  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.transfer import format_report, transfer  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.virtual import LidarSimConfig  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     check_flags(args, (("--attempts", "attempts", "attempts"), ("--laps", "laps", "transfer_laps"),
                         ("--scan-hz", "scan_hz", "scan_hz"), ("--speed", "speed", "speed"),
                         ("--scale", "scale", "scale")))

@@ -8,22 +8,9 @@ import json
 import signal
 import sys
 
-from coil_lab.cli.robot_options import (
-    check_flags,
-    common_args,
-    limit_args,
-    mount,
-    on_sigterm,
-    radii,
-    real_time_process,
-    robot_config,
-    robot_key,
-    world,
-)
+from coil_lab.cli.robot_options import common_args, limit_args
 from coil_lab.errors import UserError
 from coil_lab.robot.command import CommandError
-from coil_lab.robot.limits import A1_SAMPLE_US
-from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot
 from coil_lab.tracks import TrackError, load_track
 
 
@@ -51,6 +38,19 @@ def register(sub) -> None:
 
 
 def cmd_virtual(args) -> int:
+    from coil_lab.cli.robot_options import (  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+        check_flags,
+        mount,
+        on_sigterm,
+        radii,
+        real_time_process,
+        robot_config,
+        robot_key,
+        world,
+    )
+    from coil_lab.robot.limits import A1_SAMPLE_US  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+    from coil_lab.robot.virtual import LidarSimConfig, VirtualRobot  # noqa: PLC0415 - start-up: -h builds every subcommand's parser
+
     check_flags(args, (("--timeout", "timeout", "timeout_s"), ("--time-scale", "time_scale", "time_scale"),
                         ("--lidar-port", "lidar_port", "port"), ("--duration", "duration", "duration_s"),
                         ("--noise", "noise", "noise_m"), ("--dropout", "dropout", "dropout"),
