@@ -2,7 +2,7 @@
 
     python benchmarks/scripted_human_laps.py [--tracks lagoon,summit,harbour,fjord,willow]
 
-The human of ``tests/scripted_human.py``, without the window (the test drives the real App with posted key
+The human of ``tests/helpers/scripted_human.py``, without the window (the test drives the real App with posted key
 events; this runs the same decisions on a :class:`~coil_lab.app.car_run.CarRun` so that 60 laps take a minute):
 it looks ``N`` times a wall second at the dial's G (the centre guide's suggestion) and A (the wheel), and holds
 Left when G is more than 3° left of A, Right when more than 3° right, and lets go otherwise, as a key press
@@ -24,7 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from coil_lab.app.car_run import CarRun  # noqa: E402
-from coil_lab.app.drivers import human_choice  # noqa: E402
+from coil_lab.app.driver_choices import human_choice  # noqa: E402
 from coil_lab.app.human import HumanDriver  # noqa: E402
 from coil_lab.tracks import load_track  # noqa: E402
 

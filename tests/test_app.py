@@ -8,9 +8,9 @@ import pytest
 
 from coil_lab.app.app import App, AppOptions
 from coil_lab.app.clock import SimClock
-from coil_lab.app.drivers import load_driver
+from coil_lab.app.driver_choices import load_driver
 from coil_lab.tracks.library import PROJECT_ROOT
-from tests.test_app_support import frames, key, make, tap, until, view_pixels
+from tests.helpers.app_window import frames, key, make, tap, until, view_pixels
 
 
 @pytest.fixture(autouse=True)
@@ -267,7 +267,7 @@ def test_after_a_crash_the_episode_restarts_and_the_driver_has_the_wheel_again()
 
 
 def test_sidebar_widgets_drive_the_app():
-    from tests.test_app_support import choose, click
+    from tests.helpers.app_window import choose, click
 
     app = make(mode="watch")
     frames(app, 3)

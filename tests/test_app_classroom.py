@@ -14,7 +14,7 @@ from coil_lab.app.app import auto_scale
 from coil_lab.tracks.library import PROJECT_ROOT
 from coil_lab.ui import text
 from coil_lab.ui.car import draw_car
-from tests.test_app_support import frames, make, tap
+from tests.helpers.app_window import frames, make, tap
 
 
 @pytest.fixture(autouse=True)
@@ -227,7 +227,7 @@ def test_with_two_guides_the_path_takes_the_colour_of_the_one_followed():
 
 
 def until_lap(app):
-    from tests.test_app_support import until
+    from tests.helpers.app_window import until
 
     until(app, lambda: app.run.lap_listening, 400, steps_per_frame=60)
     frames(app, 2)

@@ -13,8 +13,8 @@ import pytest
 
 from coil_lab.app.app import App, AppOptions
 from coil_lab.app.class_board import Board, board_path
-from tests.scripted_human import ScriptedHuman
-from tests.test_app_support import frames, key, make, move_mouse, tap
+from tests.helpers.app_window import frames, key, make, move_mouse, tap
+from tests.helpers.scripted_human import ScriptedHuman
 
 FRAME = 1.0 / 30.0  # the driving tests' frame: 30 fps (the simulation owes the same steps as at 60)
 

@@ -11,7 +11,7 @@ import pygame
 import pygame_gui
 import pytest
 
-from tests.test_app_support import DT, click, frames, key, make, move_mouse, pixels, tap, until
+from tests.helpers.app_window import DT, click, frames, key, make, move_mouse, pixels, tap, until
 
 
 @pytest.fixture(autouse=True)
@@ -182,7 +182,7 @@ def test_at_step_0_the_observation_panel_shows_the_guide_value_the_needle_shows(
 
 
 def test_load_errors_name_the_file_or_guide_once(tmp_path):
-    from coil_lab.app.drivers import load_driver
+    from coil_lab.app.driver_choices import load_driver
 
     note = load_driver("guide:nosuch").note
     assert note.count("nosuch") == 1 and "centre guide drives instead" in note

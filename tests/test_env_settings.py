@@ -119,7 +119,7 @@ def test_eval_refuses_a_hostile_model_in_one_line(tmp_path, capsys, where, key, 
 
 @pytest.mark.parametrize(("where", "key", "value"), HOSTILE[:2])
 def test_watch_falls_back_to_the_centre_guide_saying_why(tmp_path, where, key, value):
-    from coil_lab.app.drivers import load_driver, model_world
+    from coil_lab.app.driver_choices import load_driver, model_world
 
     choice = load_driver(str(stem := _hostile_model(tmp_path, where, key, value)))
     assert choice.note and f"{key} = " in choice.note and "centre guide drives instead" in choice.note

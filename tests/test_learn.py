@@ -16,6 +16,7 @@ import pygame
 import pytest
 
 from coil_lab.cli import main
+from tests.helpers.processes import descendant_pids, process_alive
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,38 +28,11 @@ def _rows(path: Path, drop=("wall_s",)) -> list[dict]:
         return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(fh)]
 
 
-def _children(pid: int) -> set[int]:
-    """Every living descendant of ``pid`` (from /proc)."""
-    parents: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z":
-                parents.setdefault(int(fields[1]), []).append(int(entry.name))
-    out, todo = set(), [pid]
-    while todo:
-        for child in parents.get(todo.pop(), []):
-            out.add(child)
-            todo.append(child)
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def _gone(pids, timeout: float = 20.0) -> set[int]:
     deadline = time.monotonic() + timeout
     left = set(pids)
     while left and time.monotonic() < deadline:
-        left = {p for p in left if _alive(p)}
+        left = {p for p in left if process_alive(p)}
         time.sleep(0.1)
     return left
 
@@ -109,8 +83,8 @@ def test_closing_the_window_asks_first_then_leaves_no_learner_process(tmp_path):
     app = _app(tmp_path)
     _until(app, lambda: all(h.state == "training" for h in app.handles))
     learners = {h.process.pid for h in app.handles}
-    assert learners <= _children(os.getpid())
-    family = learners.union(*(_children(p) for p in learners))  # the learners and their environment workers
+    assert learners <= descendant_pids(os.getpid())
+    family = learners.union(*(descendant_pids(p) for p in learners))  # the learners and their environment workers
     pygame.event.post(pygame.event.Event(pygame.QUIT))
     app.frame(1 / 30)
     assert app.running and app.question == "quit"  # learners are training: it asks
@@ -150,7 +124,7 @@ def test_sigterm_to_the_app_and_quitting_mid_training_leave_no_learner_process(t
             while not all((out / f"{m}.run" / "config.json").exists() for m in ("coil", "ppo")):
                 assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
                 time.sleep(0.2)
-            family = _children(proc.pid)
+            family = descendant_pids(proc.pid)
             assert len(family) >= 2  # the two learners (and their environment workers)
             if how == "sigterm":
                 proc.send_signal(signal.SIGTERM)
@@ -165,8 +139,8 @@ def test_sigterm_to_the_app_and_quitting_mid_training_leave_no_learner_process(t
 def test_the_numpy_actor_gives_sb3s_deterministic_action(tmp_path):
     import numpy as np
 
-    from coil_lab.agents.drivers import ModelDriver
     from coil_lab.agents.learner import _actor_weights
+    from coil_lab.agents.model_driver import ModelDriver
     from coil_lab.agents.numpy_actor import NumpyActor
 
     driver = ModelDriver.load(ROOT / "models" / "coil.zip")

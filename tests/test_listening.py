@@ -99,7 +99,7 @@ def _linear_coil(guide_weight: float, obs_weight: float = 0.0):
 
     import torch
 
-    from coil_lab.agents.drivers import ModelDriver
+    from coil_lab.agents.model_driver import ModelDriver
     from coil_lab.agents.modelfile import read_metadata
     from coil_lab.agents.safe_load import build_policy
 
@@ -284,7 +284,7 @@ def test_the_app_colours_a_coil_path_by_influence_and_shift_l_switches_to_agreem
     import pygame
 
     from coil_lab.app.listening_map import _BIN_COLOURS, _INFLUENCE_COLOURS
-    from tests.test_app_support import frames, make, tap, until
+    from tests.helpers.app_window import frames, make, tap, until
 
     app = make(mode="watch", drivers=["coil"], track="lagoon")
     until(app, lambda: len(app.run.path) > 300, 200, steps_per_frame=30)
@@ -310,7 +310,7 @@ def test_the_app_colours_a_coil_path_by_influence_and_shift_l_switches_to_agreem
 def test_a_driver_without_guide_input_is_coloured_by_agreement_and_says_influence_does_not_apply():
     import pygame
 
-    from tests.test_app_support import frames, make, tap
+    from tests.helpers.app_window import frames, make, tap
 
     app = make(mode="watch", drivers=["guide:centre"], track="lagoon")
     frames(app, 30)

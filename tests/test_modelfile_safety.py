@@ -100,7 +100,7 @@ def test_eval_and_watch_give_one_line_for_a_lying_model(crafted, tmp_path, capsy
 
 
 def test_watch_never_stops_on_a_bad_model(crafted, tmp_path, capsys):
-    from coil_lab.app.drivers import load_driver
+    from coil_lab.app.driver_choices import load_driver
     from coil_lab.cli import main
 
     _, _, _, cases = crafted
@@ -320,7 +320,7 @@ def test_large_bombs_are_refused_within_90_s_and_2_gb(tmp_path):
 @pytest.mark.parametrize("name", ["sb3-deflated-storage", "sb3-tensor-float8", "sb3-tensor-meta",
                                   "sb3-sac-net-arch-bomb", "bc-max-depth-0", "bc-schema-bomb"])
 def test_eval_and_the_app_give_one_line_for_a_hostile_corpus_file(name, capsys):
-    from coil_lab.app.drivers import load_driver
+    from coil_lab.app.driver_choices import load_driver
     from coil_lab.cli import main
 
     case = next(c for c in MANIFEST if c["name"] == name)

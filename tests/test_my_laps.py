@@ -10,11 +10,11 @@ import pytest
 
 from coil_lab.agents.bc import load_demos
 from coil_lab.agents.demo_recorder import DemoRecorder, DemoRefused
-from coil_lab.app.drivers import guide_driver
+from coil_lab.app.driver_choices import guide_driver
 from coil_lab.cli import main
 from coil_lab.env import EnvConfig
 from coil_lab.tracks import load_track
-from tests.test_app_support import make, tap, until
+from tests.helpers.app_window import make, tap, until
 
 pytestmark = pytest.mark.slow
 

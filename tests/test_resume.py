@@ -20,6 +20,7 @@ import torch
 from coil_lab.agents.callbacks import RunCallback
 from coil_lab.agents.resume_state import load_resume_state
 from coil_lab.agents.training import train_ppo
+from tests.helpers.processes import child_pids, process_alive
 
 ROOT = Path(__file__).resolve().parents[1]
 # Two environments, a noisy guide and random starts: every random generator a run has takes part.
@@ -147,24 +148,6 @@ def test_a_short_run_checkpoints_every_rollout_by_default(tmp_path):
     assert steps == [0, 128]  # every boundary (n_steps 64 x 2 envs), the first before any step
 
 
-def _children(pid: int) -> list[int]:
-    kids = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        try:
-            kids += [int(c) for c in (task / "children").read_text().split()]
-        except OSError:
-            pass
-    return kids
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_subprocess_workers_exit_when_the_trainer_is_killed(tmp_path):
@@ -178,14 +161,14 @@ def test_subprocess_workers_exit_when_the_trainer_is_killed(tmp_path):
     while not ckpt.exists():
         assert proc.poll() is None and time.time() < deadline
         time.sleep(0.2)
-    workers = _children(proc.pid)
+    workers = child_pids(proc.pid)
     assert len(workers) >= 2
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     deadline = time.time() + 10
-    while any(_alive(w) for w in workers) and time.time() < deadline:
+    while any(process_alive(w) for w in workers) and time.time() < deadline:
         time.sleep(0.1)
-    left = [w for w in workers if _alive(w)]
+    left = [w for w in workers if process_alive(w)]
     for w in left:
         os.kill(w, signal.SIGKILL)
     assert not left, "workers outlived their trainer"

@@ -62,7 +62,7 @@ def test_a_good_value_is_kept():
 
 @pytest.mark.parametrize("value", ['"big"', "[2]"])
 def test_the_app_opens_with_a_bad_ui_scale_and_says_so_in_its_hud(value, tmp_path):
-    from tests.test_app_support import frames, make
+    from tests.helpers.app_window import frames, make
 
     _write(tmp_path, json.dumps({"app": {"ui_scale": json.loads(value)}}))
     app = make(remember=True)

@@ -177,7 +177,7 @@ def test_a_drivers_own_predict_is_sb3s_predict_bit_for_bit(algo, tmp_path):
     import numpy as np
     import torch
 
-    from coil_lab.agents.drivers import ModelDriver
+    from coil_lab.agents.model_driver import ModelDriver
     from coil_lab.cli import main
 
     if algo == "ppo":

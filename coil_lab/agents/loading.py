@@ -21,7 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from coil_lab.agents.bc import BCDriver
-from coil_lab.agents.drivers import ModelDriver
+from coil_lab.agents.model_driver import ModelDriver
 from coil_lab.agents.modelfile import ModelFileError, check_world, find_model, layout_of, read_metadata
 from coil_lab.agents.policy import Driver
 from coil_lab.agents.residual import ResidualDriver

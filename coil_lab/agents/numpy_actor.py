@@ -4,7 +4,7 @@
 and ``action_net``, the tensors a learner sends after each update) as float32
 arrays and computes the policy's mean action, clipped to the action bounds (or
 squashed by tanh for a squashed policy), as SB3's ``predict(deterministic=True)``
-does. It has the few members :class:`~coil_lab.agents.drivers.ModelDriver` and
+does. It has the few members :class:`~coil_lab.agents.model_driver.ModelDriver` and
 :class:`~coil_lab.agents.influence.InfluenceProbe` use (``observation_space``,
 ``predict``, ``set_training_mode``), so a live car is a plain model driver.
 A forward pass of one row costs microseconds, where SB3's ``predict`` builds a

@@ -43,9 +43,9 @@ import sys
 from pathlib import Path
 
 from coil_lab.agents import methods
-from coil_lab.agents.drivers import algorithm_class
 from coil_lab.agents.envs import make_vec_env
 from coil_lab.agents.hyperparams import PRESETS, hyperparameters, sb3_kwargs
+from coil_lab.agents.model_driver import algorithm_class
 from coil_lab.agents.modelfile import model_stem
 from coil_lab.agents.offpolicy_state import restore_replay
 from coil_lab.agents.resume_state import restore_resume_state

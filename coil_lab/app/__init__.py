@@ -18,7 +18,7 @@ Modules, one idea each:
 * :mod:`~coil_lab.app.layout` — where panels go and what folds, so the car is never hidden
 * :mod:`~coil_lab.app.clock` — fixed-step simulation clock; speed changes steps per frame, never the step
 * :mod:`~coil_lab.app.car_run` — one car: environment, driver, human takeover, history, crash coasting
-* :mod:`~coil_lab.app.drivers` — driver names and kinds, model loading with a fallback, guide suggestions
+* :mod:`~coil_lab.app.driver_choices` — driver names and kinds, model loading with a fallback, guide suggestions
 * :mod:`~coil_lab.app.human` — the human driver (keys, gamepad)
 * :mod:`~coil_lab.app.overlays` — what the agent sees: field of view, cones, splines, samples, centre path, needles
 * :mod:`~coil_lab.app.listening_map` — the path coloured by |A − G|, its scale bar and lap summaries

@@ -37,7 +37,7 @@ from coil_lab.app.car_run import CarRun
 from coil_lab.app.clock import SimClock, paper_rate, warp_label
 from coil_lab.app.commands import build_keymap, value_actions
 from coil_lab.app.detail import WIDGETS_EVERY, Detail
-from coil_lab.app.drivers import human_choice, load_driver, model_world
+from coil_lab.app.driver_choices import human_choice, load_driver, model_world
 from coil_lab.app.lesson_menu import LessonMenu
 from coil_lab.app.loading import auto_scale, fitting_size  # noqa: F401 - auto_scale: the editor's too
 from coil_lab.app.my_laps import MyLaps

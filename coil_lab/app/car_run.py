@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from coil_lab.agents.influence import has_guide_input
 from coil_lab.agents.listening import CornerMap, ListeningMeter
 from coil_lab.app.class_board import SHARED, YOURS
-from coil_lab.app.drivers import DriverChoice, check_fits, guide_driver, reported_suggestions
+from coil_lab.app.driver_choices import DriverChoice, check_fits, guide_driver, reported_suggestions
 from coil_lab.app.human import HumanDriver
 from coil_lab.env.cone_track import ConeTrackEnv
 from coil_lab.guides import DEFAULT_GUIDE

@@ -12,7 +12,7 @@ in *simulated* seconds, so a run is reproducible from the key timeline):
   car's wheel does; ``centre()`` (↓ / S) straightens it at once.
 
 The rates (20°/s, up to 40°/s after 1 s held, back to the centre at 90°/s) were chosen with a scripted
-first-timer who looks 5 times a second and acts on what it saw 0.2 s before (``tests/scripted_human.py``;
+first-timer who looks 5 times a second and acts on what it saw 0.2 s before (``tests/helpers/scripted_human.py``;
 ``benchmarks/scripted_human_laps.py`` prints the table): with the old wheel (up to 100°/s, back at 30°/s) it
 swung from lock to lock and crashed at ×2 on all 5 tracks, as the issue's tester did (issue 28); with these it
 laps all 5 at ×1 and ×2. A quick return is what damps a late driver: the wheel comes back as soon as they let go.

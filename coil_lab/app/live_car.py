@@ -21,19 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
-from coil_lab.agents.drivers import ModelDriver
 from coil_lab.agents.influence import InfluenceProbe, has_guide_input
+from coil_lab.agents.model_driver import ModelDriver
 from coil_lab.agents.modelfile import layout_of
 from coil_lab.agents.numpy_actor import NumpyActor
 from coil_lab.app.car_run import CarRun
-from coil_lab.app.drivers import DriverChoice
+from coil_lab.app.driver_choices import DriverChoice
 from coil_lab.env import EnvConfig
 
 RESTART_STEPS = 30  # control steps of coasting after a crash or the last lap, then a new episode
 
 
 def _live_driver(base):
-    """A :class:`~coil_lab.agents.drivers.ModelDriver` whose network is a NumpyActor (its own ``predict``)."""
+    """A :class:`~coil_lab.agents.model_driver.ModelDriver` whose network is a NumpyActor (its own ``predict``)."""
 
     class LiveDriver(base):
         def predict(self, x):

@@ -135,7 +135,7 @@ def show(screen: pygame.Surface, message: str, step: int = 0, steps: int = 0, ba
 # ---------------------------------------------------------------------- what a driver spec needs
 def _model_file(spec: str) -> str | None:
     """The model file ``spec`` would load first (None: a guide, the human, or nothing on disk)."""
-    from coil_lab.app.drivers import HUMAN, SHORT, _model_path, _resolve_path  # noqa: PLC0415 - start-up: after the window opens
+    from coil_lab.app.driver_choices import HUMAN, SHORT, _model_path, _resolve_path  # noqa: PLC0415 - start-up: after the window opens
 
     low = str(spec).strip().lower()
     if low in HUMAN or low.startswith("guide"):
@@ -172,7 +172,7 @@ class DriverLoader:
     under way, ``choices`` the loaded drivers by spec. Each stage is printed as it starts (``echo``)."""
 
     def __init__(self, specs, echo: bool = True) -> None:
-        from coil_lab.app.drivers import HUMAN, menu_label  # noqa: PLC0415 - start-up: after the window opens
+        from coil_lab.app.driver_choices import HUMAN, menu_label  # noqa: PLC0415 - start-up: after the window opens
 
         self.specs = [s for s in dict.fromkeys(specs) if str(s).strip().lower() not in HUMAN]
         files = [_model_file(s) for s in self.specs]
@@ -210,7 +210,7 @@ class DriverLoader:
         return [(self.labels[s], s in self.choices) for s in self.specs]
 
     def _run(self) -> None:
-        from coil_lab.app.drivers import load_driver  # noqa: PLC0415 - start-up: after the window opens
+        from coil_lab.app.driver_choices import load_driver  # noqa: PLC0415 - start-up: after the window opens
 
         n = self.total
         for i, (label, job) in enumerate(self.stages):

@@ -16,7 +16,7 @@ import pygame_gui
 from pygame_gui.elements import UIButton, UICheckBox, UIDropDownMenu, UILabel, UITextBox
 
 from coil_lab.app.clock import TIME_WARPS, warp_label
-from coil_lab.app.drivers import MENU, menu_label
+from coil_lab.app.driver_choices import MENU, menu_label
 from coil_lab.app.overlays import LAYERS
 from coil_lab.tracks import track_names, track_sets, tracks_dir
 from coil_lab.tracks.library import PROJECT_ROOT

@@ -17,7 +17,7 @@ from coil_lab.cli.args import check_outputs
 from coil_lab.cli.demo import default_demo
 from coil_lab.errors import UserError
 
-COMMANDS = ["tracks", "demo", "editor", "demos", "train", "eval", "app", "reproduce", "robot", "virtual_robot",
+COMMANDS = ["tracks", "demo", "editor", "demonstrations", "train", "eval", "app", "reproduce", "robot", "virtual_robot",
             "transfer", "robot_bridge", "robot_estop", "lesson", "study", "learn",
             "leaderboard"]
 

@@ -234,7 +234,7 @@ def augment(observation, suggestions_deg, max_steer_deg: float) -> np.ndarray:
     """The COIL observation (paper eq. 4): the observation, then each suggestion / ``max_steer_deg`` clipped to [-1, 1].
 
     The one place it is built: :class:`GuideObservation` (training) and a loaded
-    model's :meth:`~coil_lab.agents.drivers.ModelDriver.model_input` (inference)
+    model's :meth:`~coil_lab.agents.model_driver.ModelDriver.model_input` (inference)
     both call it, so the network sees the same numbers in both (float32).
     """
     base = np.asarray(observation, dtype=np.float32).reshape(-1)

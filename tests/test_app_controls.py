@@ -7,7 +7,7 @@ from __future__ import annotations
 import pygame
 import pytest
 
-from tests.test_app_support import click, frames, key, make, tap
+from tests.helpers.app_window import click, frames, key, make, tap
 
 
 @pytest.fixture(autouse=True)

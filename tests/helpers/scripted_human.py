@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import pygame
 
-from tests.test_app_support import DT, key
+from tests.helpers.app_window import DT, key
 
 
 @dataclass

@@ -1,4 +1,6 @@
-"""Small helpers shared by tests."""
+"""Small helpers shared by tests: an episode through the rollout loop, the registered environment (the app's
+window: :mod:`tests.helpers.app_window`; a scripted driver: :mod:`tests.helpers.scripted_human`; processes:
+:mod:`tests.helpers.processes`)."""
 
 from __future__ import annotations
 
