@@ -212,7 +212,7 @@ def test_every_readme_command_exists(file, command, capsys):
 def test_lesson_opens_the_app_with_a_real_command_line(n, monkeypatch, capsys):
     """`lesson N` with a display opens the app as the lesson's app command (which the real parser accepts) would,
     with the lesson menu open on lesson N."""
-    import coil_lab.cli.lesson
+    import coil_lab.app.main
 
     lesson = get_lesson(n)
     if not lesson.app:
@@ -220,7 +220,7 @@ def test_lesson_opens_the_app_with_a_real_command_line(n, monkeypatch, capsys):
     args = build_parser().parse_args(list(lesson.app_command()))
     assert args.command in ("watch", "drive", "compare")
     called = []
-    monkeypatch.setattr(coil_lab.cli.lesson, "run_app", lambda options, frames=None: called.append(options) or 0)
+    monkeypatch.setattr(coil_lab.app.main, "run_app", lambda options, frames=None: called.append(options) or 0)
     from coil_lab.cli.lesson import cmd_lesson
 
     assert cmd_lesson(build_parser().parse_args(["lesson", str(n), "--app"])) == 0

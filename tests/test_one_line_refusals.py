@@ -110,13 +110,13 @@ def test_reproduce_on_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
     train); reproduce turns it into one line rather than a traceback."""
     import errno
 
-    import coil_lab.cli.reproduce as reproduce
+    import coil_lab.experiments.sweep as sweep
     from coil_lab.cli import main
 
     def full(*_a, **_k):
         raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "out" / "manifest.json"))
 
-    monkeypatch.setattr(reproduce, "run_sweep", full)
+    monkeypatch.setattr(sweep, "run_sweep", full)
     rc = main(["reproduce", "--scale", "smoke", "--out", str(tmp_path / "out"), "--quiet"])
     assert "No space left on device" in _one_line_error(capsys, rc)
 
