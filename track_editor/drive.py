@@ -15,7 +15,7 @@ import numpy as np
 import coil_lab  # noqa: F401  (registers the environment)
 from coil_lab.agents import load_policy
 from coil_lab.agents.rollout import Rollout
-from coil_lab.app.drivers import SHORT, menu_label
+from coil_lab.app.driver_choices import SHORT, menu_label
 from coil_lab.env import EnvConfig
 from coil_lab.tracks import Track
 from coil_lab.ui.palette import driver_colour
