@@ -53,6 +53,32 @@ def test_the_api_reads_the_same_table():
         hyperparams.check_n_envs(65)
 
 
+@pytest.mark.parametrize("key, low, high", [("seed", -1, 2**32), ("steps", 0, 10**10 + 1), ("n_envs", 0, 65),
+                                            ("best_window", 0, None), ("checkpoint_every", -1, None)])
+def test_the_cli_and_the_api_share_each_settings_range(key, low, high, tmp_path, capsys):
+    """One range per TrainConfig setting (its field): the API refuses just outside it in one line, and so does the
+    CLI's flag, before anything runs; the ends of the range are accepted by both checks."""
+    from coil_lab.agents.train_config import TrainConfig, in_range, normalise, setting_range
+
+    lo, hi = setting_range(key)
+    assert in_range(key, lo) and (hi is None or in_range(key, hi))
+    for bad in (low, high, True, 1.5):
+        if bad is None:
+            continue
+        assert not in_range(key, bad)
+        with pytest.raises(ValueError, match=key) as caught:
+            normalise(TrainConfig(method="ppo", guides=(), tracks="lagoon", eval_tracks=None, **{key: bad}))
+        assert "\n" not in str(caught.value)
+    flag = "--" + key.replace("_", "-")
+    for bad in (low, high):
+        if bad is None:
+            continue
+        rc = main(["train", "--method", "ppo", "-o", str(tmp_path / "m"), "--no-progress", flag, str(bad)])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and err.count("\n") <= 1 and (flag in err or key in err), err
+    assert not (tmp_path / "m.run").exists()
+
+
 def test_make_vec_env_refuses_1000_environments_before_any_worker_starts():
     import multiprocessing
 

@@ -3,7 +3,9 @@ resume file must share with its run (:func:`run_identity`).
 
 The CLI (``python main.py train`` / ``learn``) and the Python API (:func:`coil_lab.agents.training.train_ppo`)
 build the same :class:`TrainConfig` and go through the same :func:`normalise`, so a setting has one check and
-one default.
+one default. A whole-number setting's range is beside the field (:func:`coil_lab.configs.ranged`, as
+``EnvConfig``'s are); :func:`in_range` is what the CLI checks its flags with before anything runs, and
+:func:`normalise` raises the API's message from the same ranges.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coil_lab.agents import methods
-from coil_lab.agents.hyperparams import ALGOS, MAX_TRAIN_STEPS, TRAIN_STEPS_WHY, check_n_envs, hyperparameters
+from coil_lab.agents.hyperparams import ALGOS, MAX_ENVS, MAX_TRAIN_STEPS, TRAIN_STEPS_WHY, check_n_envs, hyperparameters
 from coil_lab.agents.modelfile import box_action
+from coil_lab.argtypes import MAX_SEED
+from coil_lab.configs import ranged
 from coil_lab.env import EnvConfig
 from coil_lab.guides import DEFAULT_GUIDE, guide_from_spec
 from coil_lab.tracks import resolve_tracks
@@ -42,23 +46,23 @@ class TrainConfig:
 
     method: str = "coil"
     guides: tuple[str, ...] = (DEFAULT_GUIDE,)
-    steps: int = 200_000
-    seed: int = 0
-    n_envs: int = 2
+    steps: int = ranged(200_000, 1, MAX_TRAIN_STEPS, integer=True)
+    seed: int = ranged(0, 0, MAX_SEED, integer=True)
+    n_envs: int = ranged(2, 1, MAX_ENVS, integer=True)
     preset: str = "fast"
     algo: str = "ppo"
     tracks: str | tuple = "train"
     eval_tracks: str | None = "test"
     eval_laps: int | None = None
-    eval_gap: int = 0
-    checkpoint_every: int = 0
-    best_window: int = 10
-    best_min_episodes: int = 1
+    eval_gap: int = ranged(0, 0, None, integer=True)
+    checkpoint_every: int = ranged(0, 0, None, integer=True)
+    best_window: int = ranged(10, 1, None, integer=True)
+    best_min_episodes: int = ranged(1, 0, None, integer=True)
     stop_when_solved: bool = False
     overrides: dict = field(default_factory=dict)
     discrete: int | None = None
     vec: str = "auto"
-    threads: int = 1
+    threads: int = ranged(1, 1, None, integer=True)
     env_config: dict = field(default_factory=dict)  # an EnvConfig dict (EnvConfig.to_dict()); {} = the default
 
     # Settings that may differ on --resume (they change neither the numbers nor what is logged).
@@ -106,20 +110,33 @@ def guides_for(method: str, guides) -> list[str]:
     return []
 
 
+def setting_range(name: str) -> tuple[int, int | None]:
+    """(lowest, highest or ``None``) of a whole-number :class:`TrainConfig` setting (its :func:`ranged` field)."""
+    lo, hi = next(f for f in dataclasses.fields(TrainConfig) if f.name == name).metadata["range"][:2]
+    return lo, hi
+
+
+def in_range(name: str, value) -> bool:
+    """Whether ``value`` is a whole number in the range of the :class:`TrainConfig` setting ``name``."""
+    lo, hi = setting_range(name)
+    return (not isinstance(value, bool) and isinstance(value, int) and value >= lo
+            and (hi is None or value <= hi))
+
+
 def _check_counts(config: TrainConfig) -> None:
-    for key in ("steps", "n_envs", "best_window", "threads"):
+    """The whole-number settings in their ranges, the lowest first (one-line ``ValueError`` s)."""
+    for key in ("steps", "n_envs", "best_window", "threads", "checkpoint_every", "eval_gap", "best_min_episodes",
+                "seed"):
         value = getattr(config, key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{key} must be a whole number >= 1, got {value!r}")
-    for key in ("checkpoint_every", "eval_gap", "best_min_episodes"):
-        value = getattr(config, key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ValueError(f"{key} must be a whole number >= 0, got {value!r}")
-    if not isinstance(config.seed, int) or config.seed < 0:
-        raise ValueError(f"seed must be a whole number >= 0, got {config.seed!r}")
+        lo, _ = setting_range(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+            raise ValueError(f"{key} must be a whole number >= {lo}, got {value!r}")
     check_n_envs(config.n_envs)  # the CLI's table, for the API too: before the run folder is written
-    if config.steps > MAX_TRAIN_STEPS:
+    if not in_range("steps", config.steps):
         raise ValueError(f"steps={config.steps}: at most {MAX_TRAIN_STEPS:,}: {TRAIN_STEPS_WHY}")
+    if not in_range("seed", config.seed):
+        raise ValueError(f"seed must be a whole number 0..{MAX_SEED} (what gymnasium and SB3 take), "
+                         f"got {config.seed}")
     if config.vec not in ("auto", "dummy", "subproc"):
         raise ValueError(f"vec must be auto, dummy or subproc, got {config.vec!r}")
 

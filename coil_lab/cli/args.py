@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from coil_lab.agents import hyperparams
-from coil_lab.agents.training import TrainConfig
+from coil_lab.agents.train_config import TrainConfig, in_range
 from coil_lab.argtypes import MAX_SEED, fraction, nonnegative_int, positive_float, positive_int, seed, track_spec
 from coil_lab.errors import UserError
 from coil_lab.fileio import output_problem as _special  # a FIFO, a device, /dev/stdout: never replaced
@@ -173,7 +173,7 @@ def check_train_args(args) -> None:
         if not ok:
             raise UserError(message)
 
-    need(0 <= args.seed <= MAX_SEED, f"--seed {args.seed}: a seed is an integer 0..{MAX_SEED}")
+    need(in_range("seed", args.seed), f"--seed {args.seed}: a seed is an integer 0..{MAX_SEED}")
     if args.method == "bc":
         need(1 <= args.trees <= MAX_TREES, f"--trees {args.trees}: 1 to {MAX_TREES} trees (the most a BC model "
                                            "file may hold)")
@@ -181,15 +181,16 @@ def check_train_args(args) -> None:
         need(math.isfinite(args.test_fraction) and 0 <= args.test_fraction < 1,
              f"--test-fraction {args.test_fraction}: must be at least 0 and below 1")
     else:
-        need(1 <= args.steps <= hyperparams.MAX_TRAIN_STEPS,
+        need(in_range("steps", args.steps),
              f"--steps {str(args.steps)[:20]}{'...' if len(str(args.steps)) > 20 else ''}: 1 to "
              f"{hyperparams.MAX_TRAIN_STEPS:,} ({hyperparams.TRAIN_STEPS_WHY})")
         try:
             hyperparams.check_n_envs(args.n_envs)  # the table the API checks n_envs with
         except hyperparams.HyperparameterError as exc:
             raise UserError(f"--n-envs {args.n_envs}: {str(exc).split(': ', 1)[1]}") from None
-        need(args.checkpoint_every >= 0, f"--checkpoint-every {args.checkpoint_every}: 0 (every rollout) or more")
-        need(args.best_window >= 1, f"--best-window {args.best_window}: at least 1")
+        need(in_range("checkpoint_every", args.checkpoint_every),
+             f"--checkpoint-every {args.checkpoint_every}: 0 (every rollout) or more")
+        need(in_range("best_window", args.best_window), f"--best-window {args.best_window}: at least 1")
         check_overrides(parse_overrides(args.set), args.algo)
         for flag, value in (("--tracks", args.tracks), ("--eval-tracks", args.eval_tracks)):
             if flag == "--eval-tracks" and value in ("none", ""):
